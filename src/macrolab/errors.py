@@ -1,0 +1,69 @@
+"""User-facing errors: one clear line, no traceback.
+
+Anything a user can cause (a bad file, an unknown component name, a wrong config key or value)
+raises :class:`MacrolabError` or a subclass. The command-line apps catch it through
+:func:`exit_on_user_error`, print ``error: <message>`` on one line to stderr and exit with
+status 2. Every other exception is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+USER_ERROR_EXIT_CODE = 2
+
+
+class MacrolabError(Exception):
+    """A mistake in the user's input: printed as one line, without a traceback."""
+
+
+class ConfigError(MacrolabError):
+    """A composed configuration has a wrong key, a missing value or a value out of range."""
+
+
+class DataFileError(MacrolabError):
+    """A data file (primitive CSV, demo, macro library, track, checkpoint) cannot be used.
+
+    The message names the file and, where it applies, the row or field.
+    """
+
+    def __init__(self, path: object, problem: str, *, row: int | None = None) -> None:
+        where = f"{path}" if row is None else f"{path}, row {row}"
+        super().__init__(f"{where}: {problem}")
+        self.path = path
+        self.row = row
+        self.problem = problem
+
+
+class UnknownComponentError(MacrolabError):
+    """A component name that no registry (built-in or plugin) provides."""
+
+
+def user_error_message(error: MacrolabError) -> str:
+    """The one line printed for a user error (newlines folded so it stays one line)."""
+    return "error: " + " ".join(str(error).split())
+
+
+def exit_on_user_error(func: Callable[P, R]) -> Callable[P, R]:
+    """Wrap an entry point so a :class:`MacrolabError` ends the process with one line.
+
+    ``SystemExit`` is used rather than a return value so the wrapper also works inside a
+    ``@hydra.main`` task function: Hydra catches ``Exception`` (and would print a traceback
+    hint) but lets ``SystemExit`` through.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            return func(*args, **kwargs)
+        except MacrolabError as error:
+            print(user_error_message(error), file=sys.stderr, flush=True)
+            raise SystemExit(USER_ERROR_EXIT_CODE) from None
+
+    return wrapper

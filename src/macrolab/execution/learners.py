@@ -1,0 +1,1 @@
+"""Built-in components of this kind register here (filled by their stage)."""

@@ -1,0 +1,280 @@
+"""Registries of swappable components, one per kind, filled by built-ins and plugins.
+
+A component is any callable (usually a class) that builds the thing from keyword parameters.
+It is registered under a kind and a name::
+
+    from macrolab.registry import register
+
+    @register("distance", "manhattan")
+    class Manhattan: ...
+
+and selected from config by that name: ``conf/distance/manhattan.yaml`` holds ``name: manhattan``
+plus the parameters, and :func:`build` checks those parameters against the callable's signature
+before anything runs.
+
+Third-party packages add components through the entry-point group ``macrolab.plugins``
+(:data:`ENTRY_POINT_GROUP`): each entry point names a module, imported once (its ``@register``
+decorators run), or a zero-argument callable, called once. A plugin that fails to import or
+claims a name already taken is reported with a warning naming the plugin and its entry point;
+every other component keeps working.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import inspect
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+from importlib.metadata import EntryPoint, entry_points
+from typing import Any, TypeVar
+
+from macrolab.errors import ConfigError, UnknownComponentError
+
+ENTRY_POINT_GROUP = "macrolab.plugins"
+BUILTIN_PROVIDER = "macrolab"
+
+#: The kinds of component, in the order of the paper's stages.
+KINDS: tuple[str, ...] = (
+    "simulator",
+    "demonstrator",
+    "distance",
+    "selector",
+    "discretiser",
+    "reward",
+    "learner",
+)
+
+#: Modules whose import registers the built-in components of each kind.
+BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
+    "simulator": ("macrolab.simulators",),
+    "demonstrator": ("macrolab.demonstrations.demonstrators",),
+    "distance": ("macrolab.generation.distances",),
+    "selector": ("macrolab.generation.selectors",),
+    "discretiser": ("macrolab.execution.discretisers",),
+    "reward": ("macrolab.execution.rewards",),
+    "learner": ("macrolab.execution.learners",),
+}
+
+T = TypeVar("T", bound=Callable[..., Any])
+
+
+class PluginWarning(UserWarning):
+    """A plugin could not be loaded, or claimed a name that was already taken."""
+
+
+@dataclass(frozen=True)
+class Component:
+    """One registered component: what builds it and who provides it."""
+
+    kind: str
+    name: str
+    factory: Callable[..., Any]
+    provider: str
+    entry_point: str | None = None
+
+    @property
+    def summary(self) -> str:
+        """The first line of the factory's docstring."""
+        doc = inspect.getdoc(self.factory) or ""
+        return doc.splitlines()[0] if doc else ""
+
+
+class Registry:
+    """The components of one kind, by name."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self._components: dict[str, Component] = {}
+
+    def add(self, component: Component) -> None:
+        """Add a component; a name already taken keeps its first owner and warns."""
+        existing = self._components.get(component.name)
+        if existing is not None and existing.factory is not component.factory:
+            where = f" (entry point {component.entry_point!r})" if component.entry_point else ""
+            warnings.warn(
+                f"plugin {component.provider!r}{where} registers {self.kind} "
+                f"{component.name!r}, already provided by {existing.provider!r}; "
+                f"keeping {existing.provider!r}'s",
+                PluginWarning,
+                stacklevel=3,
+            )
+            return
+        self._components[component.name] = component
+
+    def get(self, name: str) -> Component:
+        """The component called ``name``, or an :class:`UnknownComponentError` listing all."""
+        try:
+            return self._components[name]
+        except KeyError:
+            known = ", ".join(sorted(self._components)) or "(none)"
+            raise UnknownComponentError(
+                f"unknown {self.kind} {name!r}; known {self.kind} names: {known}"
+            ) from None
+
+    def names(self) -> list[str]:
+        """The registered names, sorted."""
+        return sorted(self._components)
+
+    def __iter__(self) -> Iterator[Component]:
+        return iter(sorted(self._components.values(), key=lambda c: c.name))
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._components
+
+
+_REGISTRIES: dict[str, Registry] = {kind: Registry(kind) for kind in KINDS}
+_loaded_builtins: set[str] = set()
+_plugins_loaded = False
+_current_provider: tuple[str, str | None] = (BUILTIN_PROVIDER, None)
+
+
+def register(kind: str, name: str) -> Callable[[T], T]:
+    """Decorator registering a component factory under ``kind`` and ``name``."""
+    registry = _registry(kind)
+
+    def decorator(factory: T) -> T:
+        provider, entry_point = _current_provider
+        registry.add(Component(kind, name, factory, provider, entry_point))
+        return factory
+
+    return decorator
+
+
+def registry(kind: str) -> Registry:
+    """The fully loaded registry of ``kind``: built-ins and plugins."""
+    _load_builtins(kind)
+    load_plugins()
+    return _registry(kind)
+
+
+def get(kind: str, name: str) -> Component:
+    """Look up one component by kind and name."""
+    return registry(kind).get(name)
+
+
+def all_components() -> list[Component]:
+    """Every registered component of every kind, built-ins and plugins."""
+    return [component for kind in KINDS for component in registry(kind)]
+
+
+def build(kind: str, config: Mapping[str, Any], **context: Any) -> Any:
+    """Build a component from its config node (``name`` plus parameters).
+
+    ``context`` holds values the caller supplies rather than the user (for example the
+    simulator a discretiser reads feature names from); they are passed only where the
+    factory's signature accepts them. Parameters are checked against the signature first, so a
+    misspelt or missing key stops with one line naming it.
+    """
+    params = dict(config)
+    name = params.pop("name", None)
+    if not isinstance(name, str):
+        raise ConfigError(f"{kind}: missing 'name' (one of: {', '.join(registry(kind).names())})")
+    component = get(kind, name)
+    accepted = _accepted_parameters(component.factory)
+    if accepted is not None:
+        context = {key: value for key, value in context.items() if key in accepted}
+        check_parameters(f"{kind}.{name}", component.factory, params, supplied=set(context))
+    return component.factory(**params, **context)
+
+
+def check_parameters(
+    where: str,
+    factory: Callable[..., Any],
+    params: Mapping[str, Any],
+    *,
+    supplied: set[str] = frozenset(),  # type: ignore[assignment]
+) -> None:
+    """Raise :class:`ConfigError` if ``params`` do not fit ``factory``'s signature."""
+    accepted = _accepted_parameters(factory)
+    if accepted is None:
+        return
+    signature = inspect.signature(factory)
+    for key in params:
+        if key not in accepted:
+            choices = ", ".join(sorted(set(accepted) - supplied)) or "(none)"
+            raise ConfigError(f"{where}: unknown key {key!r}; accepted keys: {choices}")
+    for parameter in signature.parameters.values():
+        if parameter.kind not in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
+            continue
+        missing = parameter.name not in params and parameter.name not in supplied
+        if parameter.default is parameter.empty and missing:
+            raise ConfigError(f"{where}: missing required key {parameter.name!r}")
+
+
+def _accepted_parameters(factory: Callable[..., Any]) -> set[str] | None:
+    """Keyword parameters ``factory`` accepts, or None if it takes ``**kwargs``."""
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return None
+    names: set[str] = set()
+    for parameter in signature.parameters.values():
+        if parameter.kind is parameter.VAR_KEYWORD:
+            return None
+        if parameter.kind in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
+            names.add(parameter.name)
+    return names
+
+
+def _registry(kind: str) -> Registry:
+    try:
+        return _REGISTRIES[kind]
+    except KeyError:
+        raise UnknownComponentError(
+            f"unknown component kind {kind!r}; known kinds: {', '.join(KINDS)}"
+        ) from None
+
+
+def _load_builtins(kind: str) -> None:
+    if kind in _loaded_builtins:
+        return
+    _loaded_builtins.add(kind)
+    for module in BUILTIN_MODULES.get(kind, ()):
+        importlib.import_module(module)
+
+
+def load_plugins(*, force: bool = False) -> None:
+    """Import every plugin entry point once (again with ``force``, e.g. after an install)."""
+    global _plugins_loaded
+    if _plugins_loaded and not force:
+        return
+    _plugins_loaded = True
+    for kind in KINDS:
+        _load_builtins(kind)
+    for entry_point in entry_points(group=ENTRY_POINT_GROUP):
+        _load_entry_point(entry_point)
+
+
+def _load_entry_point(entry_point: EntryPoint) -> None:
+    global _current_provider
+    provider = entry_point.dist.name if entry_point.dist is not None else entry_point.name
+    label = f"{entry_point.name} = {entry_point.value}"
+    previous = _current_provider
+    _current_provider = (provider, label)
+    try:
+        loaded = entry_point.load()
+        if callable(loaded) and not inspect.ismodule(loaded):
+            loaded()
+    except Exception as error:  # a broken plugin must not take the others down
+        warnings.warn(
+            f"plugin {provider!r} (entry point {label!r}) failed to load and is skipped: "
+            f"{type(error).__name__}: {error}",
+            PluginWarning,
+            stacklevel=2,
+        )
+    finally:
+        _current_provider = previous
+
+
+@contextlib.contextmanager
+def provider(name: str, entry_point: str | None = None) -> Iterator[None]:
+    """Attribute registrations inside the block to ``name`` (used by tests and loaders)."""
+    global _current_provider
+    previous = _current_provider
+    _current_provider = (name, entry_point)
+    try:
+        yield
+    finally:
+        _current_provider = previous
