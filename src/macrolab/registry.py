@@ -22,12 +22,13 @@ every other component keeps working.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import inspect
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from importlib.metadata import EntryPoint, entry_points
+from importlib.metadata import EntryPoint, entry_points, packages_distributions
 from typing import Any, TypeVar
 
 from macrolab.errors import ConfigError, UnknownComponentError
@@ -131,11 +132,20 @@ _current_provider: tuple[str, str | None] = (BUILTIN_PROVIDER, None)
 
 
 def register(kind: str, name: str) -> Callable[[T], T]:
-    """Decorator registering a component factory under ``kind`` and ``name``."""
+    """Decorator registering a component factory under ``kind`` and ``name``.
+
+    The provider is found from where the factory is defined: code under ``macrolab`` is
+    built in; other code is attributed to the plugin whose entry point is being loaded (or the
+    :func:`provider` block), else to the installed distribution owning its module, so a plugin
+    imported early (for example by Hydra, for its config package) is still named correctly.
+    Built-ins of the kind are registered before any other component, so they keep their names.
+    """
     registry = _registry(kind)
 
     def decorator(factory: T) -> T:
-        provider, entry_point = _current_provider
+        provider, entry_point = _provider_of(factory)
+        if provider != BUILTIN_PROVIDER:
+            _load_builtins(kind)
         registry.add(Component(kind, name, factory, provider, entry_point))
         return factory
 
@@ -179,6 +189,27 @@ def build(kind: str, config: Mapping[str, Any], **context: Any) -> Any:
     return component.factory(**params, **context)
 
 
+def check_config(
+    kind: str,
+    config: Mapping[str, Any],
+    *,
+    supplied: set[str] = frozenset(),  # type: ignore[assignment]
+) -> Component:
+    """Check a config node against its component without building it; return the component.
+
+    ``supplied`` names the parameters the program will pass as context (see :func:`build`).
+    Apps call this for every component before any work, so a plugin's config that does not fit
+    its component's signature stops the run with one line before anything is computed.
+    """
+    params = dict(config)
+    name = params.pop("name", None)
+    if not isinstance(name, str):
+        raise ConfigError(f"{kind}: missing 'name' (one of: {', '.join(registry(kind).names())})")
+    component = get(kind, name)
+    check_parameters(f"{kind}.{name}", component.factory, params, supplied=supplied)
+    return component
+
+
 def check_parameters(
     where: str,
     factory: Callable[..., Any],
@@ -218,6 +249,30 @@ def _accepted_parameters(factory: Callable[..., Any]) -> set[str] | None:
     return names
 
 
+def _provider_of(factory: Callable[..., Any]) -> tuple[str, str | None]:
+    """Who provides ``factory``: (distribution or ``macrolab``, entry point label or None)."""
+    module = getattr(factory, "__module__", None) or ""
+    if module == BUILTIN_PROVIDER or module.startswith(BUILTIN_PROVIDER + "."):
+        return BUILTIN_PROVIDER, None
+    if _current_provider != (BUILTIN_PROVIDER, None):
+        return _current_provider
+    top = module.split(".", 1)[0]
+    distributions = _packages_distributions().get(top, [])
+    if not distributions:
+        return top or "unknown", None
+    distribution = distributions[0]
+    for entry_point in entry_points(group=ENTRY_POINT_GROUP):
+        if entry_point.dist is not None and entry_point.dist.name == distribution:
+            return distribution, f"{entry_point.name} = {entry_point.value}"
+    return distribution, None
+
+
+@functools.cache
+def _packages_distributions() -> Mapping[str, list[str]]:
+    """Top-level module -> distributions (cached: scanning every installed package is slow)."""
+    return packages_distributions()
+
+
 def _registry(kind: str) -> Registry:
     try:
         return _REGISTRIES[kind]
@@ -241,6 +296,8 @@ def load_plugins(*, force: bool = False) -> None:
     if _plugins_loaded and not force:
         return
     _plugins_loaded = True
+    if force:
+        _packages_distributions.cache_clear()
     for kind in KINDS:
         _load_builtins(kind)
     for entry_point in entry_points(group=ENTRY_POINT_GROUP):
@@ -253,11 +310,16 @@ def _load_entry_point(entry_point: EntryPoint) -> None:
     label = f"{entry_point.name} = {entry_point.value}"
     previous = _current_provider
     _current_provider = (provider, label)
+    before = {kind: set(_registry(kind)._components) for kind in KINDS}
     try:
         loaded = entry_point.load()
         if callable(loaded) and not inspect.ismodule(loaded):
             loaded()
     except Exception as error:  # a broken plugin must not take the others down
+        # What a half-imported plugin registered may be broken too: take it all back out.
+        for kind in KINDS:
+            for name in set(_registry(kind)._components) - before[kind]:
+                del _registry(kind)._components[name]
         warnings.warn(
             f"plugin {provider!r} (entry point {label!r}) failed to load and is skipped: "
             f"{type(error).__name__}: {error}",
