@@ -1,0 +1,374 @@
+"""The comparison report: per arm across seeds, from the MLflow runs of an experiment.
+
+:func:`load_runs` reads runs with ``MlflowClient.search_runs``; :func:`summarise` computes, per
+group (``arm`` by default), the greedy evaluation's section time (mean with a 95% t interval),
+completion rate, lateral deviation from the demonstrator's path, zigzag, and the best training
+episode; :func:`compare` tests PbD against human-defined macros (Welch's t-test and
+Mann-Whitney U, two-sided) and the PbD agent against the demonstrator's own time;
+:func:`format_report` prints it beside the paper's figures; :func:`comparison_figure` draws it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from macrolab.experiment import tracking
+
+#: The paper's figures (Sung & Cho, Section 4): evaluation section time after 8,000 episodes.
+PAPER_HUMAN_DEFINED_S = 16.032
+PAPER_PBD_S = 13.545
+PAPER_DEMONSTRATOR_S = 15.0
+PAPER_IMPROVEMENT_PCT = 100.0 * (PAPER_HUMAN_DEFINED_S - PAPER_PBD_S) / PAPER_HUMAN_DEFINED_S
+PAPER_VS_DEMONSTRATOR_PCT = 100.0 * (PAPER_DEMONSTRATOR_S - PAPER_PBD_S) / PAPER_DEMONSTRATOR_S
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """The parts of one MLflow run the report needs."""
+
+    run_id: str
+    run_name: str
+    status: str
+    tags: dict[str, str]
+    params: dict[str, str]
+    metrics: dict[str, float]
+
+    def key(self, name: str) -> str:
+        """A grouping value: ``params.<key>`` reads a param, anything else a tag."""
+        if name.startswith("params."):
+            return self.params.get(name[len("params.") :], "?")
+        return self.tags.get(name, "?")
+
+    def metric(self, name: str) -> float:
+        """A final metric value, NaN when the run has none."""
+        return float(self.metrics.get(name, math.nan))
+
+
+def load_runs(
+    uri: str,
+    experiment: str,
+    *,
+    multirun: str | None = None,
+    filter_string: str = "",
+    finished_only: bool = True,
+) -> list[RunRecord]:
+    """Runs of ``experiment`` (optionally only one multirun's), oldest first."""
+    from macrolab.errors import MacrolabError
+
+    mlflow_client = tracking.client(uri)
+    found = mlflow_client.get_experiment_by_name(experiment)
+    if found is None:
+        names = [e.name for e in mlflow_client.search_experiments()]
+        raise MacrolabError(
+            f"no MLflow experiment {experiment!r} at {uri}; experiments there: "
+            f"{', '.join(names) or '(none)'}"
+        )
+    clauses = [filter_string] if filter_string else []
+    if multirun:
+        clauses.append(f"tags.{tracking.MULTIRUN_TAG} = '{multirun}'")
+    if finished_only:
+        clauses.append("attributes.status = 'FINISHED'")
+    records: list[RunRecord] = []
+    page_token = None
+    while True:
+        page = mlflow_client.search_runs(
+            [found.experiment_id],
+            filter_string=" and ".join(clauses),
+            max_results=1000,
+            order_by=["attributes.start_time ASC"],
+            page_token=page_token,
+        )
+        for run in page:
+            records.append(
+                RunRecord(
+                    run_id=run.info.run_id,
+                    run_name=run.info.run_name or "",
+                    status=run.info.status,
+                    tags=dict(run.data.tags),
+                    params=dict(run.data.params),
+                    metrics=dict(run.data.metrics),
+                )
+            )
+        page_token = page.token
+        if not page_token:
+            break
+    return records
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A sample mean with its two-sided 95% Student-t interval."""
+
+    n: int
+    mean: float
+    low: float
+    high: float
+    std: float
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> Interval:
+        """The interval over the finite values (NaN fields when there are none)."""
+        from scipy import stats
+
+        data = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
+        n = len(data)
+        if n == 0:
+            return cls(0, math.nan, math.nan, math.nan, math.nan)
+        mean = float(data.mean())
+        if n == 1:
+            return cls(1, mean, math.nan, math.nan, math.nan)
+        std = float(data.std(ddof=1))
+        half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
+        return cls(n, mean, mean - half, mean + half, std)
+
+    def text(self, digits: int = 3) -> str:
+        """``mean [low, high]`` (or just the mean, or ``-``)."""
+        if self.n == 0:
+            return "-"
+        if not np.isfinite(self.low):
+            return f"{self.mean:.{digits}f}"
+        return f"{self.mean:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+@dataclass(frozen=True)
+class GroupSummary:
+    """One arm (or one sweep value) across its seeds."""
+
+    group: str
+    runs: int
+    section_time_s: Interval
+    completion_rate: float
+    lateral_dev_m: Interval
+    zigzag_per_s: Interval
+    best_train_section_time_s: Interval
+    demonstrator_section_time_s: float
+    section_times: tuple[float, ...] = field(repr=False, default=())
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Treatment (PbD) against baseline (human-defined) on the evaluation section time."""
+
+    baseline: str
+    treatment: str
+    improvement_pct: float
+    welch_t: float
+    welch_p: float
+    mannwhitney_u: float
+    mannwhitney_p: float
+    vs_demonstrator_pct: float
+    vs_demonstrator_p: float
+
+    @property
+    def significant(self) -> bool:
+        """Both tests below 0.05 and the treatment faster."""
+        return self.improvement_pct > 0 and self.welch_p < 0.05 and self.mannwhitney_p < 0.05
+
+
+@dataclass(frozen=True)
+class Report:
+    """Everything the table prints."""
+
+    experiment: str
+    group_by: tuple[str, ...]
+    groups: tuple[GroupSummary, ...]
+    comparison: Comparison | None
+
+
+def _group_name(record: RunRecord, group_by: Sequence[str]) -> str:
+    return " ".join(record.key(name) for name in group_by)
+
+
+def summarise(
+    records: Sequence[RunRecord], group_by: Sequence[str] = ("arm",)
+) -> list[GroupSummary]:
+    """Per-group statistics, groups in order of first appearance (baseline arms first)."""
+    groups: dict[str, list[RunRecord]] = {}
+    for record in records:
+        groups.setdefault(_group_name(record, group_by), []).append(record)
+    summaries = []
+    for name, members in groups.items():
+        completed = [r.metric(tracking.EVAL_COMPLETED) for r in members]
+        times = [
+            r.metric(tracking.EVAL_SECTION_TIME)
+            for r in members
+            if r.metric(tracking.EVAL_COMPLETED) >= 0.5
+        ]
+        demo = [r.metric(tracking.DEMO_SECTION_TIME) for r in members]
+        demo = [d for d in demo if np.isfinite(d)]
+        summaries.append(
+            GroupSummary(
+                group=name,
+                runs=len(members),
+                section_time_s=Interval.of(times),
+                completion_rate=float(np.nanmean(completed)) if completed else math.nan,
+                lateral_dev_m=Interval.of(r.metric(tracking.EVAL_LATERAL_DEV) for r in members),
+                zigzag_per_s=Interval.of(r.metric(tracking.EVAL_ZIGZAG) for r in members),
+                best_train_section_time_s=Interval.of(
+                    r.metric("train/best_section_time_s") for r in members
+                ),
+                demonstrator_section_time_s=float(np.mean(demo)) if demo else math.nan,
+                section_times=tuple(times),
+            )
+        )
+    order = {"human": 0, "pbd": 1}
+    summaries.sort(key=lambda s: order.get(s.group, 2))
+    return summaries
+
+
+def compare(
+    groups: Sequence[GroupSummary], *, baseline: str = "human", treatment: str = "pbd"
+) -> Comparison | None:
+    """Welch's t-test and Mann-Whitney U on the section times; None unless both arms have >= 2."""
+    from scipy import stats
+
+    by_name = {g.group: g for g in groups}
+    if baseline not in by_name or treatment not in by_name:
+        return None
+    base, treat = by_name[baseline], by_name[treatment]
+    a, b = np.asarray(base.section_times), np.asarray(treat.section_times)
+    if len(a) < 2 or len(b) < 2:
+        return None
+    welch = stats.ttest_ind(b, a, equal_var=False)
+    mwu = stats.mannwhitneyu(b, a, alternative="two-sided")
+    improvement = 100.0 * (a.mean() - b.mean()) / a.mean()
+    demo = treat.demonstrator_section_time_s
+    if np.isfinite(demo):
+        vs_demo = 100.0 * (demo - b.mean()) / demo
+        vs_demo_p = float(stats.ttest_1samp(b, demo).pvalue) if b.std() > 0 else math.nan
+    else:
+        vs_demo, vs_demo_p = math.nan, math.nan
+    return Comparison(
+        baseline=baseline,
+        treatment=treatment,
+        improvement_pct=float(improvement),
+        welch_t=float(welch.statistic),
+        welch_p=float(welch.pvalue),
+        mannwhitney_u=float(mwu.statistic),
+        mannwhitney_p=float(mwu.pvalue),
+        vs_demonstrator_pct=float(vs_demo),
+        vs_demonstrator_p=vs_demo_p,
+    )
+
+
+def build_report(
+    records: Sequence[RunRecord],
+    *,
+    experiment: str = "",
+    group_by: Sequence[str] = ("arm",),
+    baseline: str = "human",
+    treatment: str = "pbd",
+) -> Report:
+    """Summaries plus the comparison (when grouping by arm)."""
+    groups = summarise(records, group_by)
+    comparison = compare(groups, baseline=baseline, treatment=treatment)
+    return Report(experiment, tuple(group_by), tuple(groups), comparison)
+
+
+def _p(value: float) -> str:
+    if not np.isfinite(value):
+        return "-"
+    return f"{value:.2g}" if value >= 1e-4 else f"{value:.1e}"
+
+
+def format_report(report: Report) -> str:
+    """The table as text (fixed-width, one screen)."""
+    header = (
+        f"{'/'.join(report.group_by):<14}{'runs':>5}  {'eval section time s [95% CI]':<28}"
+        f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<14}"
+    )
+    lines = [f"macrolab report: {report.experiment}", header, "-" * len(header)]
+    for g in report.groups:
+        lines.append(
+            f"{g.group:<14}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
+            f"{g.lateral_dev_m.text(2):<22}{g.zigzag_per_s.text(2):<20}"
+            f"{g.best_train_section_time_s.text(3):<14}"
+        )
+    demo = [g.demonstrator_section_time_s for g in report.groups]
+    demo = [d for d in demo if np.isfinite(d)]
+    if demo:
+        lines.append(
+            f"{'demonstrator':<14}{'':>5}  {np.mean(demo):<28.3f}  (the scripted driver's own mean time on the section)"
+        )
+    c = report.comparison
+    lines.append("")
+    if c is not None:
+        verdict = "significant" if c.significant else "NOT significant"
+        lines.append(
+            f"{c.treatment} vs {c.baseline}: {c.improvement_pct:+.1f}% shorter section time "
+            f"(Welch t = {c.welch_t:.2f}, p = {_p(c.welch_p)}; Mann-Whitney U = "
+            f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
+        )
+        if np.isfinite(c.vs_demonstrator_pct):
+            lines.append(
+                f"{c.treatment} vs demonstrator: {c.vs_demonstrator_pct:+.1f}% shorter "
+                f"(one-sample t-test p = {_p(c.vs_demonstrator_p)})"
+            )
+    elif {"human", "pbd"} & {g.group for g in report.groups}:
+        lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+    lines.append(
+        f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s, PbD {PAPER_PBD_S:.3f} s "
+        f"({PAPER_IMPROVEMENT_PCT:.1f}% shorter), human subject {PAPER_DEMONSTRATOR_S:.0f} s "
+        f"(PbD {PAPER_VS_DEMONSTRATOR_PCT:.1f}% shorter); one run each, no test"
+    )
+    return "\n".join(lines)
+
+
+def report_dict(report: Report) -> dict[str, Any]:
+    """The report as plain data (for JSON output and the notebook)."""
+    from dataclasses import asdict
+
+    return asdict(report)
+
+
+def comparison_figure(
+    report: Report, curves: Mapping[str, Sequence[np.ndarray]] | None = None
+) -> Any:
+    """Section time per arm (dots per seed, mean and 95% CI, paper's values as marks).
+
+    ``curves`` (group -> one per-episode section-time array per seed) adds the learning curves
+    beside it, as the paper's Fig. 5.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    ncols = 2 if curves else 1
+    fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), squeeze=False)
+    ax = axes[0, 0]
+    paper = {"human": PAPER_HUMAN_DEFINED_S, "pbd": PAPER_PBD_S}
+    for i, g in enumerate(report.groups):
+        jitter = np.linspace(-0.12, 0.12, max(len(g.section_times), 1))[: len(g.section_times)]
+        ax.plot(i + jitter, g.section_times, "o", alpha=0.6, label=None)
+        s = g.section_time_s
+        if s.n:
+            err = [[s.mean - s.low], [s.high - s.mean]] if np.isfinite(s.low) else None
+            ax.errorbar(i + 0.3, s.mean, yerr=err, fmt="s", color="black", capsize=4)
+        if g.group in paper:
+            ax.plot(i + 0.45, paper[g.group], "D", color="tab:red", mfc="none")
+    demo = [
+        g.demonstrator_section_time_s
+        for g in report.groups
+        if np.isfinite(g.demonstrator_section_time_s)
+    ]
+    if demo:
+        ax.axhline(np.mean(demo), ls="--", color="gray", label="demonstrator (ours)")
+    ax.axhline(PAPER_DEMONSTRATOR_S, ls=":", color="tab:red", label="human subject (paper)")
+    ax.plot([], [], "s", color="black", label="mean, 95% CI")
+    ax.plot([], [], "D", color="tab:red", mfc="none", label="paper")
+    ax.set_xticks(range(len(report.groups)), [g.group for g in report.groups])
+    ax.set_ylabel("evaluation section time [s]")
+    ax.set_title("Section time after training, per seed")
+    ax.legend(fontsize=8)
+    if curves:
+        from macrolab.experiment.figures import plot_section_time_curves
+
+        plot_section_time_curves(axes[0, 1], curves)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,281 @@
+"""MLflow tracking with macrolab's conventions: one run per job, one experiment per experiment config.
+
+Embedded by default: an SQLite database under ``outputs/`` at an absolute path, shared by every
+job of a multirun. A fresh SQLite database raced by parallel first users fails (both try to
+create the schema), so :func:`prepare_store` creates it, and the experiment, once, under an
+exclusive file lock; the Hydra callback (:mod:`macrolab.experiment.callbacks`) calls it in the
+launching process before any job starts, and every job calls it again (a no-op once the schema
+exists). ``tracking.uri=http://host:5000`` points every job at an MLflow server instead.
+
+Everything goes through an explicit :class:`mlflow.MlflowClient` and a run id, never MLflow's
+process-global "active run": joblib reuses worker processes, and a global run would leak from one
+job into the next.
+
+Conventions (see ``docs/experiment.md``):
+    tags: ``arm``, ``seed``, ``selector``, ``distance``, ``learner``, ``simulator`` (+ ``multirun``)
+    params: the flattened composed config (``simulator.section.start_m`` ...), batched
+    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode;
+        ``eval/section_time_s``, ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``;
+        ``demo/section_time_s``, the demonstrator's own time on the section
+    artifacts: ``config.yaml``, ``macros/library.json``, ``qtable/``, ``figures/``
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import time
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
+
+from macrolab.errors import ConfigError
+
+#: Metric names, in one place so the report, the notebook and the pipeline agree.
+TRAIN_SECTION_TIME = "train/section_time_s"
+TRAIN_RETURN = "train/return"
+TRAIN_OFF_TRACK = "train/off_track"
+EVAL_SECTION_TIME = "eval/section_time_s"
+EVAL_COMPLETED = "eval/completed"
+EVAL_LATERAL_DEV = "eval/lateral_dev_m"
+EVAL_ZIGZAG = "eval/zigzag"
+DEMO_SECTION_TIME = "demo/section_time_s"
+
+#: The tags every run carries (values taken from the composed config).
+RUN_TAGS = ("arm", "seed", "selector", "distance", "learner", "simulator")
+MULTIRUN_TAG = "multirun"
+
+_MAX_PARAMS_PER_BATCH = 100
+_MAX_METRICS_PER_BATCH = 1000
+_MAX_PARAM_VALUE = 6000
+_MAX_KEY = 250
+
+
+def sqlite_path(uri: str) -> Path | None:
+    """The database file of an ``sqlite:///`` URI, or None for any other store."""
+    if not uri.startswith("sqlite:"):
+        return None
+    parsed = urlparse(uri)
+    path = parsed.path
+    if uri.startswith("sqlite:////"):  # absolute: sqlite:////abs/path.db
+        path = "/" + path.lstrip("/")
+    return Path(path)
+
+
+def sqlite_uri(db_path: str | os.PathLike[str]) -> str:
+    """``sqlite:////abs/path.db`` for a database file (made absolute)."""
+    return "sqlite:///" + str(Path(db_path).expanduser().resolve())
+
+
+def default_artifact_location(uri: str, artifact_root: str | None) -> str | None:
+    """Where an experiment's artifacts go: ``artifact_root`` if set, else beside the database."""
+    if artifact_root:
+        return Path(artifact_root).expanduser().resolve().as_uri()
+    db = sqlite_path(uri)
+    if db is not None:
+        return (db.parent / "mlartifacts").resolve().as_uri()
+    return None  # a server decides (mlflow server --artifacts-destination)
+
+
+@contextlib.contextmanager
+def _store_lock(uri: str) -> Iterator[None]:
+    """An exclusive lock beside an SQLite database (nothing for servers)."""
+    db = sqlite_path(uri)
+    if db is None:
+        yield
+        return
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with open(db.with_name(db.name + ".lock"), "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def client(uri: str) -> Any:
+    """An MlflowClient for ``uri`` (imported lazily: mlflow is slow to import)."""
+    from mlflow import MlflowClient
+
+    return MlflowClient(tracking_uri=uri)
+
+
+def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None) -> str:
+    """Create the tracking database (if SQLite) and the experiment once; return its id.
+
+    Safe to call from many processes at once: the schema creation and the experiment creation
+    run under an exclusive file lock for SQLite, and a server's "already exists" is absorbed.
+    """
+    if not experiment:
+        raise ConfigError("tracking.experiment must be a non-empty name")
+    from mlflow.exceptions import MlflowException
+
+    with _store_lock(uri):
+        mlflow_client = client(uri)
+        found = mlflow_client.get_experiment_by_name(experiment)
+        if found is not None:
+            if found.lifecycle_stage == "deleted":
+                mlflow_client.restore_experiment(found.experiment_id)
+            return found.experiment_id
+        try:
+            return mlflow_client.create_experiment(
+                experiment, artifact_location=default_artifact_location(uri, artifact_root)
+            )
+        except MlflowException:
+            found = mlflow_client.get_experiment_by_name(experiment)
+            if found is None:
+                raise
+            return found.experiment_id
+
+
+def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """A nested config as ``{"a.b.c": "value"}`` strings, lists kept whole (``[1, 2]``)."""
+    flat: dict[str, str] = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, prefix=f"{name}."))
+        else:
+            flat[name] = str(value)
+    return flat
+
+
+def _param_value(value: str) -> str:
+    if len(value) <= _MAX_PARAM_VALUE:
+        return value
+    return value[: _MAX_PARAM_VALUE - 12] + "...(cut)"
+
+
+class JobTracker:
+    """One MLflow run for one job: tags, params, buffered metrics, artifacts.
+
+    Metrics are buffered and sent with ``log_batch`` (1,000 per request), so 8,000 episodes of
+    three curves cost 24 requests, not 24,000. Use as a context manager: the run ends FINISHED,
+    or FAILED (and KILLED on Ctrl-C) with the buffer flushed either way.
+    """
+
+    def __init__(
+        self,
+        uri: str,
+        experiment: str,
+        *,
+        run_name: str | None = None,
+        tags: Mapping[str, Any] | None = None,
+        artifact_root: str | None = None,
+        flush_every: int = 5000,
+    ) -> None:
+        self.uri = uri
+        self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
+        self.client = client(uri)
+        clean_tags = {key: str(value) for key, value in (tags or {}).items() if value is not None}
+        run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
+        self.run_id: str = run.info.run_id
+        self._metrics: list[Any] = []
+        self._flush_every = flush_every
+        self._ended = False
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> JobTracker:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: Any
+    ) -> None:
+        if exc_type is None:
+            status = "FINISHED"
+        elif issubclass(exc_type, KeyboardInterrupt):
+            status = "KILLED"
+        else:
+            status = "FAILED"
+        self.end(status)
+
+    def end(self, status: str = "FINISHED") -> None:
+        """Flush the metric buffer and close the run."""
+        if self._ended:
+            return
+        self._ended = True
+        try:
+            self.flush()
+        finally:
+            self.client.set_terminated(self.run_id, status=status)
+
+    # -- logging ---------------------------------------------------------------------------
+    def set_tags(self, tags: Mapping[str, Any]) -> None:
+        """Set (or overwrite) run tags."""
+        from mlflow.entities import RunTag
+
+        items = [RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items()]
+        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+            self.client.log_batch(self.run_id, tags=items[start : start + _MAX_PARAMS_PER_BATCH])
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        """Log params (nested mappings are flattened), 100 per request, values cut to 6,000 chars."""
+        from mlflow.entities import Param
+
+        flat = flatten(params)
+        items = [Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())]
+        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+            self.client.log_batch(self.run_id, params=items[start : start + _MAX_PARAMS_PER_BATCH])
+
+    def log_metric(self, key: str, value: float, step: int = 0) -> None:
+        """Buffer one metric value (sent at ``flush_every`` values or at the end)."""
+        from mlflow.entities import Metric
+
+        self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
+        if len(self._metrics) >= self._flush_every:
+            self.flush()
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
+        """Buffer several metrics at one step."""
+        for key, value in metrics.items():
+            self.log_metric(key, value, step)
+
+    def log_series(self, key: str, values: Any, *, first_step: int = 0) -> None:
+        """Buffer a whole curve, one value per step (e.g. per episode)."""
+        for offset, value in enumerate(values):
+            self.log_metric(key, float(value), first_step + offset)
+
+    def flush(self) -> None:
+        """Send buffered metrics."""
+        pending, self._metrics = self._metrics, []
+        for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
+            self.client.log_batch(
+                self.run_id, metrics=pending[start : start + _MAX_METRICS_PER_BATCH]
+            )
+
+    def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
+        """Copy a file (or a whole folder) into the run's artifacts."""
+        path = Path(path)
+        if path.is_dir():
+            self.client.log_artifacts(self.run_id, str(path), artifact_path)
+        else:
+            self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def log_text(self, text: str, artifact_file: str) -> None:
+        """Write text as an artifact file."""
+        self.client.log_text(self.run_id, text, artifact_file)
+
+    def log_figure(self, figure: Any, artifact_file: str) -> None:
+        """Save a matplotlib figure as an artifact file."""
+        self.client.log_figure(self.run_id, figure, artifact_file)
+
+
+def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str, str]:
+    """The conventional tags from a composed config (plain containers)."""
+
+    def name_of(node: Any) -> str | None:
+        return node.get("name") if isinstance(node, Mapping) else None
+
+    tags = {
+        "arm": cfg.get("arm"),
+        "seed": cfg.get("seed"),
+        "selector": name_of(cfg.get("selector")),
+        "distance": name_of(cfg.get("distance")),
+        "learner": name_of(cfg.get("learner")),
+        "simulator": name_of(cfg.get("simulator")),
+    }
+    if multirun:
+        tags[MULTIRUN_TAG] = multirun
+    return {key: str(value) for key, value in tags.items() if value is not None}
