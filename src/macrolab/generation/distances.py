@@ -1,1 +1,410 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""Distances between macro-actions (registry ``distance``): the paper's Diff (Eq. 3-4), DTW.
+
+A macro is a run-length series: primitive ``p`` holds the movement vector ``movements[p]``
+for ``duration_ms[p]`` ms. Distances are measured in ticks of :data:`macrolab.units.TICK_MS`
+(a primitive of ``d`` ms counts ``d / 20`` ticks, exactly).
+
+Built-ins:
+
+- ``diff`` (Eq. 4): the Euclidean distance between the two tick series zero-padded to the same
+  length (squared differences over the common duration, plus the squares of the longer macro's
+  remaining ticks, square-rooted; Eq. 4's upper bound ``d_j`` is read as ``d_k``). Computed
+  exactly on the run-length form by merging the two breakpoint lists, O(n_a + n_b), in integer
+  ms, never by expanding ticks. It is a metric on tick series (so Maximin's 2-approximation of
+  the k-center radius holds).
+- ``dtw``: dynamic time warping on the tick series (each primitive expanded to
+  ``ms_to_ticks(duration_ms)`` ticks), squared Euclidean local cost, square root of the best
+  path's total. It forgives a macro for doing the same thing a little earlier or later, or
+  holding a movement a little longer. O(T_a * T_b) per pair (T = ticks), optionally restricted
+  to a Sakoe-Chiba band of ``window_ticks``.
+
+The protocol (what a selector calls, what a plugin implements)
+--------------------------------------------------------------
+Candidates reach a distance as :class:`Spans`: the shared run-length arrays
+``movements: float32[P, M]``, ``duration_ms: int64[P]`` and the spans ``start: int64[N]``,
+``stop: int64[N]`` (span ``i`` is rows ``start[i]:stop[i]``). A distance is an object with::
+
+    pair(a_movements: float32[n_a, M], a_duration_ms: int64[n_a],
+         b_movements: float32[n_b, M], b_duration_ms: int64[n_b]) -> float
+    one_to_all(spans: Spans, i: int) -> float64[N]      # distance from span i to every span
+    matrix(spans: Spans, *, dtype=np.float32, progress=False) -> ndarray[N, N]  # symmetric
+
+Subclass :class:`Distance` and provide just one of:
+
+- ``pair_kernel``: a ``numba.njit`` function with the ``pair`` signature above. The base class
+  then runs ``one_to_all`` and ``matrix`` as compiled loops over the spans (fast), or
+- ``pair``: a plain Python method (works everywhere, one Python call per pair: slow at scale).
+
+and override ``fill_row(spans, i, first, out)`` (distances from span ``i`` to spans
+``first..N-1`` into ``out[first:]``) with your own compiled loop only if you want the last bit of
+speed, as ``diff`` and ``dtw`` do. Register with ``@register("distance", "<name>")`` and ship
+``conf/distance/<name>.yaml`` (``name: <name>`` plus the constructor's parameters).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numba
+import numpy as np
+
+from macrolab.generation.candidates import Candidates
+from macrolab.primitives import Primitives
+from macrolab.registry import register
+from macrolab.units import TICK_MS
+
+
+@dataclass(frozen=True)
+class Spans:
+    """Candidate spans over shared run-length arrays (what distances and selectors use).
+
+    Attributes:
+        movements: float32[P, M], C-contiguous.
+        duration_ms: int64[P].
+        start: int64[N], first row of each span.
+        stop: int64[N], one past its last row.
+    """
+
+    movements: np.ndarray
+    duration_ms: np.ndarray
+    start: np.ndarray
+    stop: np.ndarray
+
+    @classmethod
+    def from_candidates(cls, primitives: Primitives, candidates: Candidates) -> Spans:
+        """The spans of ``candidates`` over ``primitives`` (no copy of the primitives' rows)."""
+        return cls(
+            np.ascontiguousarray(primitives.movements, dtype=np.float32),
+            np.ascontiguousarray(primitives.duration_ms, dtype=np.int64),
+            np.ascontiguousarray(candidates.start, dtype=np.int64),
+            np.ascontiguousarray(candidates.stop, dtype=np.int64),
+        )
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+    def span(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Movements and durations of span ``i`` (views)."""
+        a, b = int(self.start[i]), int(self.stop[i])
+        return self.movements[a:b], self.duration_ms[a:b]
+
+
+class Distance:
+    """Base class of distances between run-length macros; see the module docstring."""
+
+    #: Optional numba-compiled ``pair`` (same signature); enables the compiled batch loops.
+    pair_kernel: ClassVar[Callable[..., float] | None] = None
+
+    def pair(
+        self,
+        a_movements: np.ndarray,
+        a_duration_ms: np.ndarray,
+        b_movements: np.ndarray,
+        b_duration_ms: np.ndarray,
+    ) -> float:
+        """The distance between two macros given as run-length arrays."""
+        kernel = type(self).pair_kernel
+        if kernel is None:
+            raise NotImplementedError(f"{type(self).__name__} defines neither pair nor pair_kernel")
+        return float(
+            kernel(
+                np.ascontiguousarray(a_movements, dtype=np.float32),
+                np.ascontiguousarray(a_duration_ms, dtype=np.int64),
+                np.ascontiguousarray(b_movements, dtype=np.float32),
+                np.ascontiguousarray(b_duration_ms, dtype=np.int64),
+            )
+        )
+
+    def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
+        """``out[j] = distance(span i, span j)`` for ``j`` in ``first..N-1``."""
+        kernel = type(self).pair_kernel
+        if kernel is not None:
+            _generic_fill_row(
+                kernel, spans.movements, spans.duration_ms, spans.start, spans.stop, i, first, out
+            )
+            return
+        a_movements, a_duration = spans.span(i)
+        for j in range(first, len(spans)):
+            b_movements, b_duration = spans.span(j)
+            out[j] = self.pair(a_movements, a_duration, b_movements, b_duration)
+
+    def one_to_all(self, spans: Spans, i: int) -> np.ndarray:
+        """float64[N]: the distance from span ``i`` to every span."""
+        out = np.empty(len(spans), np.float64)
+        self.fill_row(spans, int(i), 0, out)
+        return out
+
+    def matrix(
+        self, spans: Spans, *, dtype: Any = np.float32, progress: bool = False
+    ) -> np.ndarray:
+        """The symmetric N x N matrix of distances (upper triangle computed, then mirrored)."""
+        n = len(spans)
+        result = np.zeros((n, n), dtype=dtype)
+        row = np.empty(n, np.float64)
+        bar = _progress(n, "distance matrix", progress)
+        for i in range(n):
+            self.fill_row(spans, i, i + 1, row)
+            result[i, i + 1 :] = row[i + 1 :]
+            if bar is not None and (i % 256 == 255 or i == n - 1):
+                bar.update(min(256, i + 1 - bar.n))
+        if bar is not None:
+            bar.close()
+        upper = np.triu_indices(n, 1)
+        result[upper[1], upper[0]] = result[upper]
+        return result
+
+
+def _progress(total: int, label: str, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit="row", leave=False)
+
+
+@numba.njit
+def _generic_fill_row(kernel, movements, duration, start, stop, i, first, out):  # pragma: no cover
+    a0, a1 = start[i], stop[i]
+    for j in range(first, len(start)):
+        out[j] = kernel(
+            movements[a0:a1],
+            duration[a0:a1],
+            movements[start[j] : stop[j]],
+            duration[start[j] : stop[j]],
+        )
+
+
+# --- diff (Eq. 4) ---------------------------------------------------------------------------
+
+
+@numba.njit(cache=True, inline="always")
+def _diff_core(am, ad, a0, a1, bm, bd, b0, b1):  # pragma: no cover - compiled
+    """Squared Eq. 4 in ms-weighted units: sum over the merged breakpoints of dt * |a - b|^2."""
+    n_moves = am.shape[1]
+    total = 0.0
+    i, j = a0, b0
+    left_a = ad[i]
+    left_b = bd[j]
+    while i < a1 and j < b1:
+        dt = min(left_a, left_b)
+        s = 0.0
+        for m in range(n_moves):
+            x = np.float64(am[i, m]) - np.float64(bm[j, m])
+            s += x * x
+        total += dt * s
+        left_a -= dt
+        left_b -= dt
+        if left_a == 0:
+            i += 1
+            if i < a1:
+                left_a = ad[i]
+        if left_b == 0:
+            j += 1
+            if j < b1:
+                left_b = bd[j]
+    # The longer macro's remaining ticks against zero padding (Eq. 4's second and third sums).
+    while i < a1:
+        s = 0.0
+        for m in range(n_moves):
+            x = np.float64(am[i, m])
+            s += x * x
+        total += left_a * s
+        i += 1
+        if i < a1:
+            left_a = ad[i]
+    while j < b1:
+        s = 0.0
+        for m in range(n_moves):
+            x = np.float64(bm[j, m])
+            s += x * x
+        total += left_b * s
+        j += 1
+        if j < b1:
+            left_b = bd[j]
+    return total
+
+
+@numba.njit(cache=True)
+def diff_pair(a_movements, a_duration_ms, b_movements, b_duration_ms):  # pragma: no cover
+    """Eq. 4 between two run-length macros, in tick units (compiled)."""
+    total = _diff_core(
+        a_movements, a_duration_ms, 0, len(a_duration_ms),
+        b_movements, b_duration_ms, 0, len(b_duration_ms),
+    )  # fmt: skip
+    return math.sqrt(total / TICK_MS)
+
+
+@numba.njit(cache=True)
+def _diff_fill_row(movements, duration, start, stop, i, first, out):  # pragma: no cover
+    a0, a1 = start[i], stop[i]
+    for j in range(first, len(start)):
+        total = _diff_core(movements, duration, a0, a1, movements, duration, start[j], stop[j])
+        out[j] = math.sqrt(total / TICK_MS)
+
+
+@register("distance", "diff")
+class Diff(Distance):
+    """The paper's Diff (Eq. 4): Euclidean distance of zero-padded tick series, run-length exact."""
+
+    pair_kernel = diff_pair
+
+    def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
+        _diff_fill_row(
+            spans.movements, spans.duration_ms, spans.start, spans.stop, int(i), int(first), out
+        )
+
+
+def diff_ticks(a_ticks: np.ndarray, b_ticks: np.ndarray) -> float:
+    """Eq. 4 literally, on tick series ``float[T, M]``: the test oracle for :class:`Diff`."""
+    t = max(len(a_ticks), len(b_ticks))
+    m = a_ticks.shape[1] if len(a_ticks) else b_ticks.shape[1]
+    padded_a = np.zeros((t, m))
+    padded_b = np.zeros((t, m))
+    padded_a[: len(a_ticks)] = a_ticks
+    padded_b[: len(b_ticks)] = b_ticks
+    common = min(len(a_ticks), len(b_ticks))
+    total = float(((padded_a[:common] - padded_b[:common]) ** 2).sum())
+    total += float((padded_a[common:] ** 2).sum()) + float((padded_b[common:] ** 2).sum())
+    return math.sqrt(total)
+
+
+def expand_to_ticks(movements: np.ndarray, duration_ms: np.ndarray) -> np.ndarray:
+    """The tick series of a run-length macro (durations must be whole ticks)."""
+    ticks = np.asarray(duration_ms) // TICK_MS
+    if np.any(ticks * TICK_MS != np.asarray(duration_ms)):
+        raise ValueError("durations must be multiples of the tick to expand exactly")
+    return np.repeat(np.asarray(movements, np.float64), ticks, axis=0)
+
+
+# --- dtw ------------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _tick_counts(duration, a0, a1):  # pragma: no cover
+    total = 0
+    for p in range(a0, a1):
+        total += max(1, int(np.rint(duration[p] / TICK_MS)))
+    return total
+
+
+@numba.njit(cache=True)
+def _fill_segments(duration, a0, a1, seg):  # pragma: no cover
+    """seg[t] = the primitive row holding tick t of span a0..a1; returns the tick count."""
+    t = 0
+    for p in range(a0, a1):
+        for _ in range(max(1, int(np.rint(duration[p] / TICK_MS)))):
+            seg[t] = p
+            t += 1
+    return t
+
+
+@numba.njit(cache=True)
+def _dtw_core(am, a_seg, ta, bm, b_seg, tb, window, prev, cur):  # pragma: no cover
+    """DTW over tick series given as row lookups; ``window < 0`` means unconstrained."""
+    n_moves = am.shape[1]
+    w = window
+    if w >= 0:
+        w = max(w, abs(ta - tb))
+    inf = np.inf
+    for jj in range(tb + 1):
+        prev[jj] = inf
+    prev[0] = 0.0
+    for ii in range(1, ta + 1):
+        cur[0] = inf
+        lo, hi = 1, tb
+        if w >= 0:
+            lo = max(1, ii - w)
+            hi = min(tb, ii + w)
+            for jj in range(1, lo):
+                cur[jj] = inf
+        pa = a_seg[ii - 1]
+        for jj in range(lo, hi + 1):
+            pb = b_seg[jj - 1]
+            cost = 0.0
+            for m in range(n_moves):
+                x = np.float64(am[pa, m]) - np.float64(bm[pb, m])
+                cost += x * x
+            best = prev[jj - 1]
+            if prev[jj] < best:
+                best = prev[jj]
+            if cur[jj - 1] < best:
+                best = cur[jj - 1]
+            cur[jj] = cost + best
+        for jj in range(hi + 1, tb + 1):
+            cur[jj] = inf
+        for jj in range(tb + 1):
+            prev[jj] = cur[jj]
+    return math.sqrt(prev[tb])
+
+
+@numba.njit(cache=True)
+def dtw_pair(a_movements, a_duration_ms, b_movements, b_duration_ms, window=-1):  # pragma: no cover
+    """DTW between two run-length macros on their tick series (compiled)."""
+    ta = _tick_counts(a_duration_ms, 0, len(a_duration_ms))
+    tb = _tick_counts(b_duration_ms, 0, len(b_duration_ms))
+    a_seg = np.empty(ta, np.int64)
+    b_seg = np.empty(tb, np.int64)
+    _fill_segments(a_duration_ms, 0, len(a_duration_ms), a_seg)
+    _fill_segments(b_duration_ms, 0, len(b_duration_ms), b_seg)
+    prev = np.empty(tb + 1)
+    cur = np.empty(tb + 1)
+    return _dtw_core(a_movements, a_seg, ta, b_movements, b_seg, tb, window, prev, cur)
+
+
+@numba.njit(cache=True)
+def _dtw_fill_row(movements, duration, start, stop, i, first, window, out):  # pragma: no cover
+    n = len(start)
+    longest = 0
+    for j in range(n):
+        longest = max(longest, _tick_counts(duration, start[j], stop[j]))
+    a_seg = np.empty(longest, np.int64)
+    b_seg = np.empty(longest, np.int64)
+    prev = np.empty(longest + 1)
+    cur = np.empty(longest + 1)
+    ta = _fill_segments(duration, start[i], stop[i], a_seg)
+    for j in range(first, n):
+        tb = _fill_segments(duration, start[j], stop[j], b_seg)
+        out[j] = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur)
+
+
+@register("distance", "dtw")
+class DTW(Distance):
+    """Dynamic time warping on the tick series: tolerant of timing differences."""
+
+    def __init__(self, window_ticks: int | None = None) -> None:
+        """Args:
+        window_ticks: Sakoe-Chiba band half-width in ticks (widened to the length
+            difference when needed); None for unconstrained warping.
+        """
+        if window_ticks is not None and (isinstance(window_ticks, bool) or int(window_ticks) < 0):
+            from macrolab.errors import ConfigError
+
+            raise ConfigError(f"distance.window_ticks must be null or >= 0, got {window_ticks!r}")
+        self.window_ticks = window_ticks
+        self._window = -1 if window_ticks is None else int(window_ticks)
+
+    def pair(self, a_movements, a_duration_ms, b_movements, b_duration_ms) -> float:  # type: ignore[override]
+        return float(
+            dtw_pair(
+                np.ascontiguousarray(a_movements, dtype=np.float32),
+                np.ascontiguousarray(a_duration_ms, dtype=np.int64),
+                np.ascontiguousarray(b_movements, dtype=np.float32),
+                np.ascontiguousarray(b_duration_ms, dtype=np.int64),
+                self._window,
+            )
+        )
+
+    def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
+        _dtw_fill_row(
+            spans.movements,
+            spans.duration_ms,
+            spans.start,
+            spans.stop,
+            int(i),
+            int(first),
+            self._window,
+            out,
+        )

@@ -1,1 +1,203 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""Macro-Action Selectors (registry ``selector``): choose K representatives among candidates.
+
+Protocol: a selector is an object with::
+
+    select(primitives: Primitives, candidates: Candidates, distance: Distance, k: int,
+           rng: numpy.random.Generator) -> int64[k]   # candidate indices, in selection order
+
+Built-ins:
+
+- ``maximin`` (the paper's Eq. 5-7): ``b1 = c1``, the first candidate in generation order;
+  ``b2`` the candidate farthest from ``b1``; then each next ``b_k`` maximises the minimum
+  distance to those already chosen. Ties go to the lowest candidate index. A candidate at
+  distance 0 from a chosen one (a duplicate) is never chosen while a non-duplicate remains;
+  once only duplicates remain, the lowest-index unchosen one is taken (K distinct indices are
+  always returned). A running min-distance array makes it K-1 calls of ``one_to_all``:
+  O(K * N) distance evaluations, no N x N matrix. Deterministic (no rng). It is Gonzalez's
+  farthest-point traversal, so its k-center radius is at most twice the optimum.
+- ``kmedoids``: FasterPAM (the maintained ``kmedoids`` package) on the full dissimilarity
+  matrix, computed by the distance's compiled loops in float32. The matrix needs 4 N^2 bytes:
+  ``max_memory_gib`` (default 24) bounds N (about 80,000 at 24 GiB). Beyond the bound the
+  selector refuses with one line, or, with ``sample: true``, runs on a uniform random sample of
+  the largest N that fits (drawn from ``rng``; the sample size is reported in the library).
+- ``random``: K distinct candidates uniformly at random from ``rng``, as a baseline.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import ConfigError, MacrolabError
+from macrolab.generation.candidates import Candidates
+from macrolab.generation.distances import Distance, Spans
+from macrolab.primitives import Primitives
+from macrolab.registry import register
+
+BYTES_PER_GIB = 1024**3
+
+
+def check_k(k: int, n_candidates: int) -> None:
+    """Refuse ``k`` outside ``1..n_candidates`` with one line."""
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k <= 0:
+        raise ConfigError(f"k must be a whole number > 0, got {k!r}")
+    if k > n_candidates:
+        raise MacrolabError(
+            f"k={k} but there are only {n_candidates} candidates; lower k or raise eps_duration_ms"
+        )
+
+
+def maximin_select(
+    spans: Spans, distance: Distance, k: int, *, progress: bool = False
+) -> np.ndarray:
+    """Eq. 5-7 over ``spans``: the greedy farthest-point selection with a running min array."""
+    n = len(spans)
+    check_k(k, n)
+    chosen = np.empty(k, np.int64)
+    chosen[0] = 0  # Eq. 5: b1 = c1
+    nearest = distance.one_to_all(spans, 0)  # min distance of each candidate to the chosen set
+    taken = np.zeros(n, bool)
+    taken[0] = True
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False)
+    for step in range(1, k):
+        # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
+        score = np.where(taken, -1.0, nearest)
+        best = int(np.argmax(score))  # argmax returns the lowest index among ties
+        chosen[step] = best
+        taken[best] = True
+        if step < k - 1:
+            np.minimum(nearest, distance.one_to_all(spans, best), out=nearest)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return chosen
+
+
+@register("selector", "maximin")
+class Maximin:
+    """The paper's Maximin selection (Eq. 5-7): greedy farthest point from c1."""
+
+    def __init__(self, progress: bool = False) -> None:
+        self.progress = progress
+
+    def select(
+        self,
+        primitives: Primitives,
+        candidates: Candidates,
+        distance: Distance,
+        k: int,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        return maximin_select(
+            Spans.from_candidates(primitives, candidates), distance, k, progress=self.progress
+        )
+
+
+@register("selector", "random")
+class RandomSelector:
+    """K distinct candidates uniformly at random (baseline)."""
+
+    def select(
+        self,
+        primitives: Primitives,
+        candidates: Candidates,
+        distance: Distance,
+        k: int,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        check_k(k, len(candidates))
+        rng = rng if rng is not None else np.random.default_rng(0)
+        return rng.choice(len(candidates), size=k, replace=False).astype(np.int64)
+
+
+def kmedoids_max_n(max_memory_gib: float, bytes_per_entry: int = 4) -> int:
+    """The largest N whose N x N matrix fits ``max_memory_gib`` (plus FasterPAM's O(N) state)."""
+    return int(math.isqrt(int(max_memory_gib * BYTES_PER_GIB / bytes_per_entry)))
+
+
+@register("selector", "kmedoids")
+class KMedoids:
+    """k-medoids (FasterPAM, the kmedoids package) on the distance matrix of the candidates."""
+
+    def __init__(
+        self,
+        max_iter: int = 100,
+        init: str = "random",
+        max_memory_gib: float = 24.0,
+        sample: bool = False,
+        progress: bool = True,
+    ) -> None:
+        """Args:
+        max_iter: FasterPAM's iteration limit.
+        init: FasterPAM's initialisation: "random" (seeded from rng), "build" or "first".
+        max_memory_gib: memory the float32 matrix may take; bounds N.
+        sample: beyond the bound, run on a random sample of the largest N that fits
+            instead of refusing.
+        progress: show a progress bar while the matrix is computed.
+        """
+        if init not in ("random", "build", "first"):
+            raise ConfigError(f"selector.init must be random, build or first, got {init!r}")
+        if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter <= 0:
+            raise ConfigError(f"selector.max_iter must be a whole number > 0, got {max_iter!r}")
+        if not isinstance(max_memory_gib, int | float) or not max_memory_gib > 0:
+            raise ConfigError(f"selector.max_memory_gib must be > 0, got {max_memory_gib!r}")
+        self.max_iter = max_iter
+        self.init = init
+        self.max_memory_gib = float(max_memory_gib)
+        self.sample = bool(sample)
+        self.progress = progress
+        self.last_info: dict[str, Any] = {}
+
+    def select(
+        self,
+        primitives: Primitives,
+        candidates: Candidates,
+        distance: Distance,
+        k: int,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        import time
+
+        import kmedoids
+
+        rng = rng if rng is not None else np.random.default_rng(0)
+        n = len(candidates)
+        check_k(k, n)
+        limit = kmedoids_max_n(self.max_memory_gib)
+        pool = np.arange(n, dtype=np.int64)
+        if n > limit:
+            if not self.sample:
+                raise MacrolabError(
+                    f"kmedoids over {n:,} candidates needs a {n:,} x {n:,} matrix "
+                    f"({4 * n * n / BYTES_PER_GIB:.0f} GiB > max_memory_gib={self.max_memory_gib:g}); "
+                    f"it fits up to N={limit:,}: lower eps_duration_ms, raise "
+                    "selector.max_memory_gib, set selector.sample=true, or use selector=maximin"
+                )
+            pool = np.sort(rng.choice(n, size=limit, replace=False)).astype(np.int64)
+            check_k(k, len(pool))
+        spans = Spans.from_candidates(primitives, candidates.subset(pool))
+        started = time.perf_counter()
+        matrix = distance.matrix(spans, dtype=np.float32, progress=self.progress)
+        matrix_s = time.perf_counter() - started
+        seed = int(rng.integers(0, 2**31 - 1))
+        started = time.perf_counter()
+        result = kmedoids.fasterpam(
+            matrix, k, max_iter=self.max_iter, init=self.init, random_state=seed, n_cpu=1
+        )
+        fasterpam_s = time.perf_counter() - started
+        medoids = np.asarray(result.medoids, dtype=np.int64)
+        self.last_info = {
+            "n": len(pool),
+            "sampled": len(pool) < n,
+            "loss": float(result.loss),
+            "matrix_s": matrix_s,
+            "fasterpam_s": fasterpam_s,
+        }
+        return pool[medoids]

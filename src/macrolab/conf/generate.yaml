@@ -1,0 +1,30 @@
+# macrolab-generate: the Macro-Action Generation Stage (paper 3.2) on a primitive-action CSV.
+#   macrolab-generate input=my_primitives.csv k=40 eps_duration_ms=1500 distance=dtw selector=kmedoids
+defaults:
+  - distance: diff
+  - selector: maximin
+  - _self_
+
+# The primitive-action CSV; null = the bundled example (synthetic human-like driving).
+input: null
+# Where the library and figure go; null = this run's Hydra output folder.
+output: null
+# eps_Macro-Action: how many macros to select.
+k: 40
+# eps_Duration: the longest candidate, in ms (the paper's 2,034 candidates from one race).
+eps_duration_ms: 1500
+seed: 0
+# Library file name and figure file name inside the output folder (figure: null = none).
+library_file: macro_library.json
+figure_file: macros.png
+# How many macros the figure shows (the paper's Fig. 4 shows 16 of 40); null = all.
+figure_max_macros: null
+
+hydra:
+  run:
+    dir: outputs/generate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: outputs/generate-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

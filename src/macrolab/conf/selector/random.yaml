@@ -1,0 +1,2 @@
+# K distinct candidates uniformly at random (from seed): the baseline.
+name: random
