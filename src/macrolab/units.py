@@ -59,3 +59,32 @@ def normalised_to_device(steer: float, accel: float, brake: float) -> tuple[floa
         DEVICE_PEDAL_RELEASED + span * float(accel),
         DEVICE_PEDAL_RELEASED + span * float(brake),
     )
+
+
+#: One unit of the paper's device scale in normalised units, per driving movement: the wheel
+#: reads whole numbers 40..60 (0.1 of the normalised range per unit), the pedals 50..100 (0.02).
+DEVICE_QUANTUM: dict[str, float] = {
+    "steer": 1.0 / DEVICE_STEER_HALF_RANGE,
+    "accel": 1.0 / (DEVICE_PEDAL_FULL - DEVICE_PEDAL_RELEASED),
+    "brake": 1.0 / (DEVICE_PEDAL_FULL - DEVICE_PEDAL_RELEASED),
+}
+
+
+def device_to_normalised_array(device: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`device_to_normalised` over rows ``[steer, accel, brake]`` (float64[..., 3])."""
+    values = np.asarray(device, dtype=np.float64)
+    span = DEVICE_PEDAL_FULL - DEVICE_PEDAL_RELEASED
+    out = np.empty(values.shape, np.float64)
+    out[..., 0] = np.clip((values[..., 0] - DEVICE_STEER_CENTRE) / DEVICE_STEER_HALF_RANGE, -1, 1)
+    out[..., 1:] = np.clip((values[..., 1:] - DEVICE_PEDAL_RELEASED) / span, 0, 1)
+    return out
+
+
+def normalised_to_device_array(movements: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`normalised_to_device` over rows ``[steer, accel, brake]`` (float64[..., 3])."""
+    values = np.asarray(movements, dtype=np.float64)
+    span = DEVICE_PEDAL_FULL - DEVICE_PEDAL_RELEASED
+    out = np.empty(values.shape, np.float64)
+    out[..., 0] = DEVICE_STEER_CENTRE + DEVICE_STEER_HALF_RANGE * values[..., 0]
+    out[..., 1:] = DEVICE_PEDAL_RELEASED + span * values[..., 1:]
+    return out

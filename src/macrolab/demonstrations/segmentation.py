@@ -1,0 +1,278 @@
+"""Segmentation of a tick log into primitive actions (the paper's Eq. 1).
+
+A person holds the wheel and pedals still for a while, then changes them. Segmentation turns
+the per-tick movements of a recording back into those holds: consecutive ticks whose movements
+stay within a tolerance become one primitive action ``[m^1 .. m^M, d]`` whose duration ``d`` is
+their span. Options (config group ``segmentation``, see ``docs/demonstrations.md``):
+
+``quantisation``
+    Round every tick's movements to a grid first: ``device`` (the paper's device scale, whole
+    units: 0.1 of steer, 0.02 of a pedal; the default), ``none``, one step for all movements, or
+    a step per movement name. Recorded values of an analogue device jitter; the device scale is
+    what the paper's driving records show.
+``tolerance``
+    Within one primitive, each movement's largest minus smallest tick value stays <= this
+    (normalised units; one number or one per movement). 0 with quantisation means "a new
+    primitive at every change of the quantised value".
+``min_duration_ms``
+    A primitive shorter than this is absorbed into the neighbour whose movements are closest
+    (that neighbour keeps its movements and gains the duration); 0 keeps every change.
+``max_duration_ms``
+    A primitive longer than this is split into equal whole-tick pieces (``null``: never). Useful
+    because a macro candidate can never contain a primitive longer than eps_Duration.
+
+The movements of a primitive are the mean of its ticks, put back on the quantisation grid;
+durations are whole ticks in ms, and the durations of a race add up to the race's length.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+
+from macrolab.config import to_container
+from macrolab.errors import ConfigError
+from macrolab.primitives import Primitives
+from macrolab.units import DEVICE_QUANTUM, DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
+
+SEGMENTATION_KEYS = ("name", "quantisation", "tolerance", "min_duration_ms", "max_duration_ms")
+
+
+@dataclass(frozen=True)
+class SegmentationOptions:
+    """How a tick log becomes primitives (see the module docstring for each option).
+
+    ``quantisation`` and ``tolerance`` hold one value per movement, in movement order; a
+    quantisation step of 0 means "not quantised".
+    """
+
+    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
+    quantisation: tuple[float, ...] = tuple(DEVICE_QUANTUM[n] for n in DRIVING_MOVEMENTS)
+    tolerance: tuple[float, ...] = (0.0, 0.0, 0.0)
+    min_duration_ms: int = 0
+    max_duration_ms: int | None = None
+
+    @classmethod
+    def from_config(
+        cls,
+        cfg: Mapping[str, Any] | None,
+        movement_names: Sequence[str] = DRIVING_MOVEMENTS,
+    ) -> SegmentationOptions:
+        """Options from a ``segmentation`` config node; wrong keys or values raise ConfigError."""
+        node = to_container(cfg) if cfg is not None else {}
+        unknown = sorted(set(node) - set(SEGMENTATION_KEYS))
+        if unknown:
+            raise ConfigError(
+                f"segmentation: unknown key {unknown[0]!r}; expected one of: "
+                f"{', '.join(k for k in SEGMENTATION_KEYS if k != 'name')}"
+            )
+        names = tuple(movement_names)
+        quantisation = _per_movement(
+            "segmentation.quantisation", node.get("quantisation", "device"), names, device=True
+        )
+        tolerance = _per_movement("segmentation.tolerance", node.get("tolerance", 0.0), names)
+        min_ms = node.get("min_duration_ms", 0)
+        if isinstance(min_ms, bool) or not isinstance(min_ms, int) or min_ms < 0:
+            raise ConfigError(
+                f"segmentation.min_duration_ms must be a whole number of ms >= 0, got {min_ms!r}"
+            )
+        max_ms = node.get("max_duration_ms")
+        if max_ms is not None and (
+            isinstance(max_ms, bool) or not isinstance(max_ms, int) or max_ms <= 0
+        ):
+            raise ConfigError(
+                f"segmentation.max_duration_ms must be null or a whole number of ms > 0, got {max_ms!r}"
+            )
+        if max_ms is not None and max_ms < min_ms:
+            raise ConfigError(
+                f"segmentation.max_duration_ms ({max_ms}) is below min_duration_ms ({min_ms})"
+            )
+        return cls(names, quantisation, tolerance, int(min_ms), max_ms)
+
+
+def _per_movement(
+    key: str, value: Any, names: tuple[str, ...], *, device: bool = False
+) -> tuple[float, ...]:
+    if device and (value is None or value == "none"):
+        return tuple(0.0 for _ in names)
+    if device and value == "device":
+        missing = [n for n in names if n not in DEVICE_QUANTUM]
+        if missing:
+            raise ConfigError(f"{key}: 'device' has no step for movement {missing[0]!r}")
+        return tuple(DEVICE_QUANTUM[n] for n in names)
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(names))
+        if unknown:
+            raise ConfigError(
+                f"{key}: unknown movement {unknown[0]!r}; movements: {', '.join(names)}"
+            )
+        values = [value.get(n, 0.0) for n in names]
+    else:
+        values = [value] * len(names)
+    out = []
+    for name, v in zip(names, values, strict=True):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0:
+            choices = "'device', 'none', " if device else ""
+            raise ConfigError(
+                f"{key}.{name} must be {choices}a number >= 0 (normalised units), got {v!r}"
+            )
+        out.append(float(v))
+    return tuple(out)
+
+
+@numba.njit(cache=True)
+def _run_starts(values: np.ndarray, tolerance: np.ndarray) -> np.ndarray:
+    """Start index of each maximal run of ticks whose per-movement range stays <= tolerance."""
+    n, m = values.shape
+    starts = np.empty(n, np.int64)
+    if n == 0:
+        return starts[:0]
+    count = 1
+    starts[0] = 0
+    low = values[0].copy()
+    high = values[0].copy()
+    for t in range(1, n):
+        breaks = False
+        for j in range(m):
+            v = values[t, j]
+            lo = min(low[j], v)
+            hi = max(high[j], v)
+            if hi - lo > tolerance[j] + 1e-9:
+                breaks = True
+                break
+        if breaks:
+            starts[count] = t
+            count += 1
+            for j in range(m):
+                low[j] = values[t, j]
+                high[j] = values[t, j]
+        else:
+            for j in range(m):
+                low[j] = min(low[j], values[t, j])
+                high[j] = max(high[j], values[t, j])
+    return starts[:count]
+
+
+def quantise(movements: np.ndarray, options: SegmentationOptions) -> np.ndarray:
+    """Movements rounded to the quantisation grid and clipped to their ranges (float64)."""
+    values = np.asarray(movements, np.float64).copy()
+    for j, (name, step) in enumerate(
+        zip(options.movement_names, options.quantisation, strict=True)
+    ):
+        if step > 0:
+            values[:, j] = np.round(values[:, j] / step) * step
+        low, high = MOVEMENT_RANGES.get(name, (-np.inf, np.inf))
+        values[:, j] = np.clip(values[:, j], low, high)
+    return values
+
+
+def segment_ticks(
+    movements: np.ndarray,
+    options: SegmentationOptions | None = None,
+    *,
+    dt_ms: int = TICK_MS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One race's per-tick movements -> (movements float32[n, M], duration_ms int32[n])."""
+    options = options or SegmentationOptions()
+    ticks = np.asarray(movements, np.float64)
+    if ticks.ndim != 2 or ticks.shape[1] != len(options.movement_names):
+        raise ValueError(
+            f"movements has shape {ticks.shape}, expected (T, {len(options.movement_names)})"
+        )
+    if len(ticks) == 0:
+        return np.zeros((0, ticks.shape[1]), np.float32), np.zeros(0, np.int32)
+    values = quantise(ticks, options)
+    tolerance = np.asarray(options.tolerance, np.float64)
+    starts = _run_starts(values, tolerance)
+    lengths = np.diff(np.append(starts, len(values)))
+    means = np.add.reduceat(values, starts, axis=0) / lengths[:, None]
+    run_values = quantise(means, options)
+    run_ticks = lengths.astype(np.int64)
+
+    min_ticks = int(np.ceil(options.min_duration_ms / dt_ms)) if options.min_duration_ms else 0
+    if min_ticks > 1:
+        run_values, run_ticks = _absorb_short(run_values, run_ticks, min_ticks, tolerance)
+    if options.max_duration_ms is not None:
+        max_ticks = max(1, options.max_duration_ms // dt_ms)
+        run_values, run_ticks = _split_long(run_values, run_ticks, max_ticks)
+    return run_values.astype(np.float32), (run_ticks * dt_ms).astype(np.int32)
+
+
+def _absorb_short(
+    values: np.ndarray, ticks: np.ndarray, min_ticks: int, tolerance: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Merge runs shorter than ``min_ticks`` into their closest neighbour, shortest first."""
+    vals = [row for row in values]
+    lens = [int(t) for t in ticks]
+    while len(lens) > 1:
+        short = [i for i, n in enumerate(lens) if n < min_ticks]
+        if not short:
+            break
+        i = min(short, key=lambda k: (lens[k], k))
+        candidates = [j for j in (i - 1, i + 1) if 0 <= j < len(lens)]
+        j = min(candidates, key=lambda k: (float(np.sum((vals[k] - vals[i]) ** 2)), k))
+        lens[j] += lens[i]
+        del vals[i], lens[i]
+        # the runs on either side of the absorbed one now meet (new indices i - 1 and i):
+        # with (near-)equal movements they are one hold
+        k = i - 1
+        if 0 <= k < len(lens) - 1 and np.all(np.abs(vals[k] - vals[k + 1]) <= tolerance + 1e-9):
+            keep = k if lens[k] >= lens[k + 1] else k + 1
+            vals[k] = vals[keep]
+            lens[k] += lens[k + 1]
+            del vals[k + 1], lens[k + 1]
+    return np.asarray(vals, np.float64).reshape(len(lens), -1), np.asarray(lens, np.int64)
+
+
+def _split_long(
+    values: np.ndarray, ticks: np.ndarray, max_ticks: int
+) -> tuple[np.ndarray, np.ndarray]:
+    pieces = np.maximum(1, -(-ticks // max_ticks))
+    if np.all(pieces == 1):
+        return values, ticks
+    out_values = np.repeat(values, pieces, axis=0)
+    out_ticks = np.concatenate(
+        [
+            np.diff(np.round(np.linspace(0, t, p + 1)).astype(np.int64))
+            for t, p in zip(ticks, pieces, strict=True)
+        ]
+    )
+    return out_values, out_ticks
+
+
+def segment_races(
+    races: Sequence[Any],
+    options: SegmentationOptions | None = None,
+) -> Primitives:
+    """Segment every race (``RaceLog`` or float[T, M] movements) into one :class:`Primitives`.
+
+    Race ids are 0..R-1 in the given order.
+    """
+    options = options or SegmentationOptions()
+    all_movements, all_durations, all_races = [], [], []
+    for race_id, race in enumerate(races):
+        movements = getattr(race, "movements", race)
+        dt_ms = int(getattr(race, "dt_ms", TICK_MS))
+        values, durations = segment_ticks(movements, options, dt_ms=dt_ms)
+        all_movements.append(values)
+        all_durations.append(durations)
+        all_races.append(np.full(len(durations), race_id, np.int32))
+    m = len(options.movement_names)
+    return Primitives.from_arrays(
+        np.concatenate(all_movements) if all_movements else np.zeros((0, m), np.float32),
+        np.concatenate(all_durations) if all_durations else np.zeros(0, np.int32),
+        np.concatenate(all_races) if all_races else np.zeros(0, np.int32),
+        movement_names=options.movement_names,
+    )
+
+
+def expand_to_ticks(
+    movements: np.ndarray, duration_ms: np.ndarray, dt_ms: int = TICK_MS
+) -> np.ndarray:
+    """Primitives back to per-tick movements (each held ``duration_ms / dt_ms`` ticks)."""
+    ticks = np.maximum(np.rint(np.asarray(duration_ms) / dt_ms), 1).astype(np.int64)
+    return np.repeat(np.asarray(movements), ticks, axis=0)
