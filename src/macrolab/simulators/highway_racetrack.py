@@ -1,1 +1,531 @@
-"""(being written)"""
+"""highway-env's ``racetrack-v0`` behind macrolab's simulator interface.
+
+The adapter owns a highway-env racetrack (continuous longitudinal + lateral control, no other
+vehicles) and turns it into the same per-tick env as the built-in simulator: the action is the
+movement vector ``[steer, accel, brake]`` held for one 20 ms tick, the observation a flat Box of
+named track-relative features, and ``info`` carries section timing and off-track events.
+
+Mapping of the action (documented in ``docs/simulators_pymunk_highway.md``):
+
+* acceleration [m/s^2] = ``accel * max_accel_mps2 - brake * max_brake_mps2``, limited so braking
+  stops the car rather than reversing it, then mapped linearly onto highway-env's normalised
+  longitudinal action over its ``acceleration_range = (-max_brake_mps2, max_accel_mps2)``, so
+  0 (nothing pressed) is exactly zero acceleration;
+* steering angle [rad] = ``steer * max_steering_rad`` with positive steer = left. highway-env
+  draws its world with y pointing down and a positive steering angle turns right on its
+  screen, so the adapter negates the steering and reports positions in a y-up frame
+  (``y = -y_highway``): in that frame positive steer, positive heading error and positive
+  lateral offset all mean left, as in TORCS and the built-in simulator.
+
+Time: highway-env advances ``1 / policy_frequency`` per ``step()`` in
+``simulation_frequency / policy_frequency`` integration sub-steps. The adapter sets
+``policy_frequency = 50`` so one ``step()`` is exactly one tick, and ``simulation_frequency`` to
+a multiple of 50 (default 50: one integration step of 20 ms per tick).
+
+Track: the distance along the track is measured on the road's centre line (between the outer
+edges of all lanes), built from highway-env's own lane geometry; the lateral offset is measured
+from that centre line. The car is off the track when ``|lateral| > half the road width +
+off_track_margin_m`` (5 m for racetrack-v0's two 5 m lanes). highway-env's own
+``vehicle.on_road`` is not used: racetrack-v0's lanes are up to 0.1 m apart in places, so a car
+driving on the line between them counts as off-road there.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from macrolab.errors import ConfigError
+from macrolab.registry import register
+from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
+
+#: Racetrack envs of highway-env this adapter can drive (they share the lane-graph layout).
+SUPPORTED_ENV_IDS: tuple[str, ...] = (
+    "racetrack-v0",
+    "racetrack-v1",
+    "racetrack-large-v0",
+    "racetrack-large-v1",
+    "racetrack-oval-v0",
+    "racetrack-oval-v1",
+)
+
+POLICY_FREQUENCY_HZ = 1000 // TICK_MS
+
+
+@dataclass(frozen=True)
+class _Edge:
+    """One road piece of the lane graph: its reference lane and centre-line geometry."""
+
+    lane: Any  # highway_env.road.lane.AbstractLane, lane 0 of the edge
+    start_m: float  # distance along the centre line where the edge starts
+    length_m: float  # centre-line length
+    scale: float  # centre-line metres per metre along lane 0
+    centre_offset_m: float  # lateral offset of the centre line from lane 0 (highway frame)
+    half_width_m: float  # half the road width
+    curvature_1pm: float  # centre-line curvature, y-up frame, positive = left turn
+
+
+class RacetrackCentreline:
+    """The road centre line of a highway-env racetrack, built from its lane graph.
+
+    Distances are measured along the centre of the road (the middle between the outer edges of
+    all lanes), in the order the lane graph runs from its first node back to it.
+    """
+
+    def __init__(self, network: Any) -> None:
+        from highway_env.road.lane import CircularLane
+
+        graph = network.graph
+        first = next(iter(graph))
+        edges: list[_Edge] = []
+        node, start_m, seen = first, 0.0, set()
+        while True:
+            if node in seen:
+                raise ConfigError(f"highway racetrack: lane graph revisits node {node!r}")
+            seen.add(node)
+            to = next(iter(graph[node]))
+            lanes = graph[node][to]
+            lane = lanes[0]
+            width = float(lane.width_at(0.0))
+            centre_offset = (len(lanes) - 1) * width / 2.0
+            if isinstance(lane, CircularLane):
+                radius_c = lane.radius - centre_offset * lane.direction
+                scale = radius_c / lane.radius
+                curvature = -lane.direction / radius_c
+            else:
+                scale, curvature = 1.0, 0.0
+            length = float(lane.length) * scale
+            edges.append(
+                _Edge(
+                    lane, start_m, length, scale, centre_offset, len(lanes) * width / 2, curvature
+                )
+            )
+            start_m += length
+            node = to
+            if node == first:
+                break
+        self.edges = edges
+        self.starts = [edge.start_m for edge in edges]
+        self.length_m = start_m
+
+    def edge_at(self, distance_m: float) -> int:
+        """Index of the edge containing ``distance_m`` (wrapped onto one lap)."""
+        d = distance_m % self.length_m
+        return max(0, bisect.bisect_right(self.starts, d) - 1)
+
+    def curvature_at(self, distance_m: float) -> float:
+        """Centre-line curvature [1/m] at a distance along the track (positive = left)."""
+        return self.edges[self.edge_at(distance_m)].curvature_1pm
+
+    def pose_at(self, distance_m: float) -> tuple[np.ndarray, float]:
+        """Centre-line position and heading in highway-env's frame at a distance along it."""
+        edge = self.edges[self.edge_at(distance_m)]
+        along_lane = (distance_m % self.length_m - edge.start_m) / edge.scale
+        position = np.asarray(edge.lane.position(along_lane, edge.centre_offset_m), dtype=float)
+        return position, float(edge.lane.heading_at(along_lane))
+
+    def project(
+        self, position: np.ndarray, heading: float, hint: int
+    ) -> tuple[float, float, float, int]:
+        """(distance along, lateral offset, heading error, edge) in the y-up frame.
+
+        highway-env's own nearest-lane search picks the wrong piece where its lanes overlap at
+        a junction (the last arc of racetrack-v0 ends 1.2 m past the start of the straight),
+        so the car stays on the edge it was on (``hint``) while that edge holds it along its
+        length, and otherwise moves to the neighbour (or, far off the road, any edge) it is
+        nearest to. Lateral offset and heading error are positive to the left.
+        """
+        n = len(self.edges)
+        along_lane, lateral_lane, gap = self._local(hint, position)
+        index = hint
+        if gap > abs(lateral_lane - self.edges[hint].centre_offset_m) or gap > 2 * (
+            self.edges[hint].half_width_m
+        ):
+            candidates = [(hint + 1) % n, (hint - 1) % n]
+            best = min(candidates, key=lambda i: self._local(i, position)[2])
+            if self._local(best, position)[2] > 2 * self.edges[best].half_width_m:
+                best = min(range(n), key=lambda i: self._local(i, position)[2])
+            if self._local(best, position)[2] < gap:
+                index = best
+                along_lane, lateral_lane, _ = self._local(index, position)
+        edge = self.edges[index]
+        along = min(max(along_lane * edge.scale, 0.0), edge.length_m)
+        lateral = -(lateral_lane - edge.centre_offset_m)
+        heading_error = -_wrap_to_pi(heading - edge.lane.heading_at(along_lane))
+        return edge.start_m + along, lateral, heading_error, index
+
+    def _local(self, index: int, position: np.ndarray) -> tuple[float, float, float]:
+        """(along lane 0, lateral from lane 0, distance to the edge's centre-line piece)."""
+        edge = self.edges[index]
+        along_lane, lateral_lane = edge.lane.local_coordinates(position)
+        along = along_lane * edge.scale
+        gap = (
+            abs(lateral_lane - edge.centre_offset_m)
+            + max(along - edge.length_m, 0.0)
+            + max(-along, 0.0)
+        )
+        return float(along_lane), float(lateral_lane), float(gap)
+
+
+def _wrap_to_pi(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class HighwayRacetrackEnv(gym.Env):
+    """highway-env's racetrack driven with ``[steer, accel, brake]`` at one 20 ms tick per step.
+
+    Args:
+        env_id: the highway-env racetrack (one of :data:`SUPPORTED_ENV_IDS`).
+        start_m: where the section starts, metres along the centre line from the lane graph's
+            first node (the start of the long straight in ``racetrack-v0``).
+        end_m: where the section ends; ``None`` runs ``laps`` whole laps from ``start_m``. An
+            ``end_m`` below ``start_m`` crosses the start line.
+        laps: laps to drive when ``end_m`` is ``None``.
+        start_speed_mps: speed at the start (on the centre line, aligned with the track).
+        max_accel_mps2: acceleration at full throttle.
+        max_brake_mps2: deceleration at full brake.
+        max_steering_rad: front-wheel angle at full lock.
+        max_speed_mps: highway-env's speed limit of the car.
+        simulation_frequency_hz: highway-env integration rate, a multiple of 50.
+        dynamical: use highway-env's dynamic bicycle model (tyre slip) instead of kinematics.
+        terminate_off_track: end the episode when the car leaves the road (else only report).
+        off_track_margin_m: how far past the road edge the car's centre may go before it is
+            off the track.
+        max_time_s: truncate an episode after this long.
+        lookahead_m: distances ahead at which the curvature is observed.
+        render_mode: ``"rgb_array"`` or ``"human"``.
+        screen_size_px: side of the square rendering.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": POLICY_FREQUENCY_HZ}
+    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
+    tick_ms: int = TICK_MS
+
+    def __init__(
+        self,
+        env_id: str = "racetrack-v0",
+        start_m: float = 0.0,
+        end_m: float | None = None,
+        laps: int = 1,
+        start_speed_mps: float = 0.0,
+        max_accel_mps2: float = 5.0,
+        max_brake_mps2: float = 5.0,
+        max_steering_rad: float = math.pi / 4,
+        max_speed_mps: float = 40.0,
+        simulation_frequency_hz: int = 50,
+        dynamical: bool = False,
+        terminate_off_track: bool = True,
+        off_track_margin_m: float = 0.0,
+        max_time_s: float = 120.0,
+        lookahead_m: tuple[float, ...] = (10.0, 20.0, 40.0),
+        render_mode: str | None = None,
+        screen_size_px: int = 600,
+    ) -> None:
+        import highway_env  # noqa: F401  (registers the racetrack envs with gymnasium)
+
+        if env_id not in SUPPORTED_ENV_IDS:
+            raise ConfigError(
+                f"simulator.env_id: unknown racetrack {env_id!r}; "
+                f"expected one of: {', '.join(SUPPORTED_ENV_IDS)}"
+            )
+        if simulation_frequency_hz <= 0 or simulation_frequency_hz % POLICY_FREQUENCY_HZ:
+            raise ConfigError(
+                "simulator.simulation_frequency_hz must be a positive multiple of "
+                f"{POLICY_FREQUENCY_HZ} (one step = one {TICK_MS} ms tick), "
+                f"got {simulation_frequency_hz!r}"
+            )
+        for key, value in (
+            ("max_accel_mps2", max_accel_mps2),
+            ("max_brake_mps2", max_brake_mps2),
+            ("max_steering_rad", max_steering_rad),
+            ("max_speed_mps", max_speed_mps),
+            ("max_time_s", max_time_s),
+        ):
+            if not value > 0:
+                raise ConfigError(f"simulator.{key} must be > 0, got {value!r}")
+        if end_m is None and (not isinstance(laps, int) or laps < 1):
+            raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
+        if start_speed_mps < 0 or start_speed_mps > max_speed_mps:
+            raise ConfigError(
+                f"simulator.start_speed_mps must be in [0, max_speed_mps={max_speed_mps}], "
+                f"got {start_speed_mps!r}"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"simulator.render_mode must be one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.env_id = env_id
+        self.max_accel_mps2 = float(max_accel_mps2)
+        self.max_brake_mps2 = float(max_brake_mps2)
+        self.max_steering_rad = float(max_steering_rad)
+        self.max_speed_mps = float(max_speed_mps)
+        self.start_speed_mps = float(start_speed_mps)
+        self.terminate_off_track = bool(terminate_off_track)
+        self.off_track_margin_m = float(off_track_margin_m)
+        self.max_ticks = int(round(max_time_s / TICK_S))
+        self.lookahead_m = tuple(float(d) for d in lookahead_m)
+
+        config = {
+            # Our features replace highway-env's observation; the cheapest type keeps
+            # highway-env from building a pandas frame every tick that nobody reads.
+            "observation": {"type": "AttributesObservation", "attributes": ["time"]},
+            "action": {
+                "type": "ContinuousAction",
+                "longitudinal": True,
+                "lateral": True,
+                "acceleration_range": (-self.max_brake_mps2, self.max_accel_mps2),
+                "steering_range": (-self.max_steering_rad, self.max_steering_rad),
+                "speed_range": (0.0, self.max_speed_mps),
+                "dynamical": bool(dynamical),
+                "clip": True,
+            },
+            "other_vehicles": 0,
+            "policy_frequency": POLICY_FREQUENCY_HZ,
+            "simulation_frequency": int(simulation_frequency_hz),
+            "duration": 1e9,  # the adapter truncates by max_time_s itself
+            "terminate_off_road": False,
+            "show_trajectories": render_mode is not None,
+            "screen_width": int(screen_size_px),
+            "screen_height": int(screen_size_px),
+        }
+        with warnings.catch_warnings():
+            # racetrack-v0 is "out of date" for gymnasium's registry: v1 only changes how
+            # neighbouring vehicles are found, which does not matter without other vehicles.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            self.highway = gym.make(env_id, config=config, render_mode=render_mode).unwrapped
+        self.highway.reset(seed=0)
+        self.centreline = RacetrackCentreline(self.highway.road.network)
+        track_length = self.centreline.length_m
+        if not 0 <= start_m < track_length:
+            raise ConfigError(
+                f"simulator.start_m must be in [0, {track_length:.2f}) m (the track length), "
+                f"got {start_m!r}"
+            )
+        if end_m is not None and not 0 <= end_m <= track_length:
+            raise ConfigError(
+                f"simulator.end_m must be in [0, {track_length:.2f}] m, got {end_m!r}"
+            )
+        self.start_m = float(start_m)
+        self.end_m = None if end_m is None else float(end_m)
+        self.laps = int(laps)
+        if end_m is None:
+            self.section_length_m = laps * track_length
+        else:
+            self.section_length_m = (float(end_m) - float(start_m)) % track_length or track_length
+
+        self.feature_names: tuple[str, ...] = (
+            "progress_m",
+            "lateral_m",
+            "heading_error_rad",
+            "speed_mps",
+            "curvature_1pm",
+            *(f"curvature_ahead_{_label(d)}m_1pm" for d in self.lookahead_m),
+        )
+        inf = np.inf
+        low = [-inf, -inf, -math.pi, 0.0, -inf] + [-inf] * len(self.lookahead_m)
+        high = [inf, inf, math.pi, inf, inf] + [inf] * len(self.lookahead_m)
+        self.observation_space = spaces.Box(
+            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
+        )
+        self.action_space = spaces.Box(
+            np.array([-1.0, 0.0, 0.0], np.float32),
+            np.array([1.0, 1.0, 1.0], np.float32),
+            dtype=np.float32,
+        )
+        self._ticks = 0
+        self._edge = self.centreline.edge_at(self.start_m)
+        self._distance_m = 0.0
+        self._track_m = self.start_m
+        self._lap_times: list[float] = []
+        self._finished = False
+
+    # -- gymnasium API -------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Put the car on the centre line at ``start_m``, aligned, at ``start_speed_mps``."""
+        super().reset(seed=seed)
+        self.highway.reset(seed=int(self.np_random.integers(2**31 - 1)))
+        vehicle = self.highway.vehicle
+        position, heading = self.centreline.pose_at(self.start_m)
+        vehicle.position = position
+        vehicle.heading = heading
+        vehicle.speed = self.start_speed_mps
+        vehicle.on_state_update()
+        self._edge = self.centreline.edge_at(self.start_m)
+        self._ticks = 0
+        self._distance_m = 0.0
+        self._track_m = self.start_m
+        self._lap_times = []
+        self._finished = False
+        observation, info = self._observe(off_track=False, section_time_s=None)
+        if self.render_mode == "human":
+            self.render()
+        return observation, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Hold ``[steer, accel, brake]`` for one tick; reward = metres gained along the track."""
+        steer, accel, brake = np.clip(
+            np.asarray(action, dtype=np.float64).reshape(3),
+            self.action_space.low,
+            self.action_space.high,
+        )
+        vehicle = self.highway.vehicle
+        acceleration = accel * self.max_accel_mps2 - brake * self.max_brake_mps2
+        acceleration = max(acceleration, -vehicle.speed / TICK_S)  # brake to a stop, not reverse
+        longitudinal = (
+            2.0 * (acceleration + self.max_brake_mps2) / (self.max_accel_mps2 + self.max_brake_mps2)
+            - 1.0
+        )
+        self.highway.step(np.array([longitudinal, -steer], dtype=np.float32))
+        self._ticks += 1
+
+        previous_distance = self._distance_m
+        track_m, *_ = self._project()
+        length = self.centreline.length_m
+        delta = (track_m - self._track_m + length / 2) % length - length / 2
+        self._track_m = track_m
+        self._distance_m += delta
+        section_time_s = None
+        laps_done = len(self._lap_times)
+        while self._distance_m >= (laps_done + 1) * length and laps_done < self.laps:
+            crossed = self._crossing_time_s(previous_distance, (laps_done + 1) * length)
+            self._lap_times.append(crossed - sum(self._lap_times))
+            laps_done += 1
+        if self._distance_m >= self.section_length_m:
+            self._finished = True
+            section_time_s = self._crossing_time_s(previous_distance, self.section_length_m)
+        off_track = self._off_track()
+        terminated = self._finished or (off_track and self.terminate_off_track)
+        truncated = not terminated and self._ticks >= self.max_ticks
+        observation, info = self._observe(off_track=off_track, section_time_s=section_time_s)
+        if self.render_mode == "human":
+            self.render()
+        return observation, float(delta), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """highway-env's view of the road, centred on the car (``rgb_array``: H x W x 3)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        if self.highway.viewer is None and self.render_mode == "rgb_array":
+            from highway_env.envs.common.graphics import EnvViewer
+
+            # highway-env switches its viewer off whenever SDL_VIDEODRIVER=dummy, which is
+            # exactly the headless case rgb_array is for; offscreen drawing needs no display.
+            self.highway.viewer = EnvViewer(self.highway)
+            self.highway.viewer.enabled = True
+        return self.highway.render()
+
+    def close(self) -> None:
+        """Close highway-env's viewer."""
+        self.highway.close()
+
+    # -- internals -----------------------------------------------------------------------
+
+    def _crossing_time_s(self, previous_distance: float, target: float) -> float:
+        """Time since the start when ``target`` metres were passed, interpolated in the tick."""
+        gained = self._distance_m - previous_distance
+        fraction = 1.0 if gained <= 0 else (target - previous_distance) / gained
+        return (self._ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
+
+    def _off_track(self) -> bool:
+        """|lateral offset| beyond half the road width plus ``off_track_margin_m``."""
+        _, lateral, _, index = self._project()
+        return abs(lateral) > self.centreline.edges[index].half_width_m + self.off_track_margin_m
+
+    def _project(self) -> tuple[float, float, float, int]:
+        vehicle = self.highway.vehicle
+        projection = self.centreline.project(vehicle.position, vehicle.heading, self._edge)
+        self._edge = projection[3]
+        return projection
+
+    def _observe(
+        self, *, off_track: bool, section_time_s: float | None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        vehicle = self.highway.vehicle
+        track_m, lateral, heading_error, _ = self._project()
+        speed = float(vehicle.speed)
+        curvatures = [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
+        observation = np.array(
+            [
+                self._distance_m,
+                lateral,
+                heading_error,
+                speed,
+                self.centreline.curvature_at(track_m),
+                *curvatures,
+            ],
+            dtype=np.float32,
+        )
+        info = {
+            "progress_m": self._distance_m,
+            "track_position_m": track_m,
+            "finished": self._finished,
+            "off_track": off_track,
+            "section_time_s": section_time_s,
+            "lap_times_s": list(self._lap_times),
+            "time_s": self._ticks * TICK_S,
+            "x": float(vehicle.position[0]),
+            "y": -float(vehicle.position[1]),
+            "heading_rad": -_wrap_to_pi(float(vehicle.heading)),
+            "lateral_m": lateral,
+            "speed_mps": speed,
+        }
+        return observation, info
+
+
+def _label(distance_m: float) -> str:
+    return f"{distance_m:g}".replace(".", "p")
+
+
+@register("simulator", "highway_racetrack")
+def make_highway_racetrack(
+    env_id: str = "racetrack-v0",
+    start_m: float = 0.0,
+    end_m: float | None = None,
+    laps: int = 1,
+    start_speed_mps: float = 0.0,
+    max_accel_mps2: float = 5.0,
+    max_brake_mps2: float = 5.0,
+    max_steering_rad: float = math.pi / 4,
+    max_speed_mps: float = 40.0,
+    simulation_frequency_hz: int = 50,
+    dynamical: bool = False,
+    terminate_off_track: bool = True,
+    off_track_margin_m: float = 0.0,
+    max_time_s: float = 120.0,
+    lookahead_m: tuple[float, ...] | list[float] = (10.0, 20.0, 40.0),
+    render_mode: str | None = None,
+    screen_size_px: int = 600,
+) -> HighwayRacetrackEnv:
+    """highway-env's racetrack-v0 (continuous control, no traffic) behind the driving interface."""
+    return HighwayRacetrackEnv(
+        env_id=env_id,
+        start_m=start_m,
+        end_m=end_m,
+        laps=laps,
+        start_speed_mps=start_speed_mps,
+        max_accel_mps2=max_accel_mps2,
+        max_brake_mps2=max_brake_mps2,
+        max_steering_rad=max_steering_rad,
+        max_speed_mps=max_speed_mps,
+        simulation_frequency_hz=simulation_frequency_hz,
+        dynamical=dynamical,
+        terminate_off_track=terminate_off_track,
+        off_track_margin_m=off_track_margin_m,
+        max_time_s=max_time_s,
+        lookahead_m=tuple(lookahead_m),
+        render_mode=render_mode,
+        screen_size_px=screen_size_px,
+    )
