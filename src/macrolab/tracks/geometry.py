@@ -1,0 +1,529 @@
+"""Track geometry in TORCS's vocabulary: straights (``str``) and arcs (``lft`` / ``rgt``).
+
+A :class:`Track` is a width, an orientation and a chain of :class:`Segment` pieces laid end to
+end from the start line at the origin heading along +x. It answers where a world point is
+relative to the track (:meth:`Track.project`: distance along, lateral offset, heading error,
+curvature now and ahead), samples its centreline and edges for rendering and walls, and hands
+compiled code the same geometry as two float64 arrays (:meth:`Track.arrays`, layout in
+:mod:`macrolab.tracks.kernels`). Every query runs the kernels of that module, so Python callers
+and compiled simulators share one meaning.
+
+Tracks are loaded by :func:`load_track` from a YAML file (``conf/tracks/<name>.yaml``, format in
+``docs/simulators.md``) or a TORCS / Speed Dreams track XML (:mod:`macrolab.tracks.torcs_xml`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import DataFileError
+from macrolab.tracks import kernels
+
+SEGMENT_TYPES: tuple[str, ...] = ("str", "lft", "rgt")
+ORIENTATIONS: tuple[str, ...] = ("anticlockwise", "clockwise")
+
+#: Default closure tolerance: the end of the last piece must meet the start line this closely.
+CLOSURE_TOLERANCE_M = 1.0
+CLOSURE_TOLERANCE_RAD = math.radians(1.0)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of track: a straight of ``length_m`` or an arc of ``radius_m`` and ``arc_rad``.
+
+    ``type`` is TORCS's: ``str`` (straight), ``lft`` (arc turning left, anticlockwise),
+    ``rgt`` (arc turning right). For arcs ``length_m`` is ``radius_m * arc_rad``.
+    """
+
+    name: str
+    type: str
+    length_m: float
+    radius_m: float = 0.0
+    arc_rad: float = 0.0
+
+    @classmethod
+    def straight(cls, name: str, length_m: float) -> Segment:
+        """A straight piece."""
+        return cls(name, "str", float(length_m))
+
+    @classmethod
+    def arc(cls, name: str, direction: str, radius_m: float, arc_rad: float) -> Segment:
+        """An arc turning ``direction`` (``lft`` or ``rgt``)."""
+        return cls(
+            name, direction, float(radius_m) * float(arc_rad), float(radius_m), float(arc_rad)
+        )
+
+    @property
+    def curvature(self) -> float:
+        """Signed curvature (1/m): positive for ``lft``, negative for ``rgt``, 0 for ``str``."""
+        if self.type == "str":
+            return 0.0
+        return (1.0 if self.type == "lft" else -1.0) / self.radius_m
+
+
+@dataclass(frozen=True)
+class Section:
+    """A stretch of track to time, from ``start_m`` to ``end_m`` along it.
+
+    On a closed track ``end_m < start_m`` means the section runs through the start line.
+    """
+
+    name: str
+    start_m: float
+    end_m: float
+
+
+@dataclass(frozen=True)
+class TrackPosition:
+    """Where a point is relative to the track (see :meth:`Track.project`)."""
+
+    s_m: float
+    lateral_m: float
+    segment: int
+    track_heading: float
+    heading_error: float
+    curvature: float
+    curvature_ahead: float
+
+
+@dataclass
+class Track:
+    """A track: width, orientation and a chain of pieces starting at the origin along +x.
+
+    Build one with :func:`load_track`, :func:`track_from_mapping` or directly; check it with
+    :meth:`validate` (loaders do).
+    """
+
+    name: str
+    width_m: float
+    segments: tuple[Segment, ...]
+    closed: bool = True
+    sections: Mapping[str, Section] = field(default_factory=dict)
+    source: str = "<memory>"
+    _table: np.ndarray = field(init=False, repr=False)
+    _info: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.segments = tuple(self.segments)
+        self._table, self._info = _build_arrays(self.segments, self.width_m, self.closed)
+
+    # -- whole-track facts -------------------------------------------------------------
+    @property
+    def length_m(self) -> float:
+        """Centreline length (m)."""
+        return float(self._info[kernels.INFO_LENGTH])
+
+    @property
+    def half_width_m(self) -> float:
+        """Half the width (m): the lateral offset where the track edge is."""
+        return 0.5 * self.width_m
+
+    @property
+    def total_turn_rad(self) -> float:
+        """Net heading change over the whole chain (+2 pi for an anticlockwise loop)."""
+        return float(self._info[kernels.INFO_TOTAL_TURN])
+
+    @property
+    def orientation(self) -> str:
+        """``anticlockwise`` or ``clockwise``, from the net turning."""
+        return "anticlockwise" if self.total_turn_rad >= 0 else "clockwise"
+
+    @property
+    def min_radius_m(self) -> float:
+        """The tightest arc's radius (inf for a track of straights)."""
+        radii = [seg.radius_m for seg in self.segments if seg.type != "str"]
+        return min(radii) if radii else math.inf
+
+    def end_pose(self) -> tuple[float, float, float]:
+        """``(x, y, heading)`` at the end of the last piece (heading unwrapped)."""
+        last = self._table[-1]
+        x, y, _ = kernels._piece_point(
+            self._table, len(self.segments) - 1, last[kernels.SEG_LENGTH]
+        )
+        return (
+            float(x),
+            float(y),
+            float(
+                last[kernels.SEG_HEADING] + last[kernels.SEG_CURVATURE] * last[kernels.SEG_LENGTH]
+            ),
+        )
+
+    def closure_error(self) -> tuple[float, float]:
+        """How far the end misses the start: ``(distance_m, heading_rad)``."""
+        x, y, heading = self.end_pose()
+        return math.hypot(x, y), abs(kernels.wrap_angle(heading))
+
+    def validate(
+        self,
+        *,
+        closure_tolerance_m: float = CLOSURE_TOLERANCE_M,
+        closure_tolerance_rad: float = CLOSURE_TOLERANCE_RAD,
+    ) -> None:
+        """Raise :class:`DataFileError` naming the file and piece if the track is unusable."""
+        if not self.width_m > 0:
+            raise DataFileError(self.source, f"width must be > 0 m, got {self.width_m}")
+        if not self.segments:
+            raise DataFileError(self.source, "the track has no segments")
+        for seg in self.segments:
+            _check_segment(self.source, seg)
+        if self.closed:
+            gap, turn = self.closure_error()
+            if gap > closure_tolerance_m or turn > closure_tolerance_rad:
+                last = self.segments[-1].name
+                raise DataFileError(
+                    self.source,
+                    f"track does not close: the end of the last segment {last!r} is {gap:.3f} m "
+                    f"and {math.degrees(turn):.3f} deg from the start (tolerance "
+                    f"{closure_tolerance_m} m, {math.degrees(closure_tolerance_rad):.3f} deg)",
+                )
+        for section in self.sections.values():
+            self.check_section(section.start_m, section.end_m, where=f"section {section.name!r}")
+
+    def check_section(self, start_m: float, end_m: float, *, where: str = "section") -> float:
+        """The length of the stretch ``start_m`` -> ``end_m``, or a one-line error."""
+        length = self.length_m
+        for key, value in (("start_m", start_m), ("end_m", end_m)):
+            if not (0.0 <= value <= length + 1e-9):
+                raise DataFileError(
+                    self.source,
+                    f"{where}: {key} {value} m runs past the end of the track (0..{length:.2f} m)",
+                )
+        if end_m > start_m:
+            return end_m - start_m
+        if not self.closed:
+            raise DataFileError(
+                self.source,
+                f"{where}: end_m {end_m} m must be after start_m {start_m} m on an open track",
+            )
+        return end_m + length - start_m
+
+    # -- queries ------------------------------------------------------------------------
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(segments, info)`` float64 arrays for compiled code (see :mod:`~macrolab.tracks.kernels`)."""
+        return self._table, self._info
+
+    def segment_at(self, s_m: float) -> Segment:
+        """The piece containing distance ``s_m``."""
+        return self.segments[kernels.segment_index(self._table, self._info, float(s_m))]
+
+    def pose_at(self, s_m: float, lateral_m: float = 0.0) -> tuple[float, float, float]:
+        """World ``(x, y, heading)`` ``lateral_m`` left of the centreline at ``s_m``."""
+        x, y, heading = kernels.pose_at(self._table, self._info, float(s_m), float(lateral_m))
+        return float(x), float(y), float(heading)
+
+    def curvature_at(self, s_m: float) -> float:
+        """Signed curvature at ``s_m`` (1/m, positive bends left)."""
+        return float(kernels.curvature_at(self._table, self._info, float(s_m)))
+
+    def mean_curvature(self, s_from: float, s_to: float) -> float:
+        """Mean signed curvature over ``[s_from, s_to]`` (heading change / distance)."""
+        return float(kernels.mean_curvature(self._table, self._info, float(s_from), float(s_to)))
+
+    def project(
+        self,
+        x: float,
+        y: float,
+        heading: float = 0.0,
+        *,
+        hint: int = -1,
+        lookahead_m: float = 50.0,
+    ) -> TrackPosition:
+        """Where the point ``(x, y)`` (facing ``heading``) is relative to the track.
+
+        ``hint`` is the segment index of the previous projection of a moving point (faster and
+        never jumps to another part of the track nearby); ``-1`` searches the whole track.
+        ``curvature_ahead`` is the mean curvature over the next ``lookahead_m``.
+        """
+        s, lateral, seg = kernels.project(self._table, self._info, float(x), float(y), int(hint))
+        track_heading = kernels.heading_at(self._table, self._info, s)
+        return TrackPosition(
+            s_m=float(s),
+            lateral_m=float(lateral),
+            segment=int(seg),
+            track_heading=float(track_heading),
+            heading_error=float(kernels.wrap_angle(heading - track_heading)),
+            curvature=float(kernels.curvature_at(self._table, self._info, s)),
+            curvature_ahead=float(
+                kernels.mean_curvature(self._table, self._info, s, s + lookahead_m)
+            ),
+        )
+
+    def sample(self, step_m: float = 2.0, lateral_m: float = 0.0) -> np.ndarray:
+        """float64[n, 3] of ``(x, y, heading)`` every ~``step_m`` along a line parallel to the
+        centreline, ``lateral_m`` to its left; includes every piece boundary, and (on a closed
+        track) repeats the start point at the end so the polyline closes.
+        """
+        points = []
+        for row in self._table:
+            count = max(1, math.ceil(row[kernels.SEG_LENGTH] / step_m))
+            for u in np.linspace(0.0, row[kernels.SEG_LENGTH], count, endpoint=False):
+                points.append(row[kernels.SEG_START] + u)
+        points.append(self.length_m)
+        out = np.empty((len(points), 3))
+        for j, s in enumerate(points):
+            s_query = s if s < self.length_m else self.length_m - 1e-9
+            out[j] = kernels.pose_at(self._table, self._info, s_query, float(lateral_m))
+        if self.closed:
+            out[-1] = out[0]
+        return out
+
+    def edges(self, step_m: float = 2.0, margin_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """``(left, right)`` float64[n, 2] polylines of the edges, ``margin_m`` outside them."""
+        offset = self.half_width_m + margin_m
+        left = self.sample(step_m, offset)[:, :2]
+        right = self.sample(step_m, -offset)[:, :2]
+        return left, right
+
+    def section(self, name: str) -> Section:
+        """A named section of this track, or an error listing the known ones."""
+        try:
+            return self.sections[name]
+        except KeyError:
+            known = ", ".join(sorted(self.sections)) or "(none)"
+            raise DataFileError(
+                self.source, f"no section {name!r}; known sections: {known}"
+            ) from None
+
+
+def _build_arrays(
+    segments: Sequence[Segment], width_m: float, closed: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    table = np.zeros((len(segments), kernels.N_SEGMENT_COLUMNS))
+    s = x = y = heading = 0.0
+    for i, seg in enumerate(segments):
+        length = float(seg.length_m)
+        k = seg.curvature if seg.type in SEGMENT_TYPES and seg.radius_m > 0 else 0.0
+        row = table[i]
+        row[kernels.SEG_START] = s
+        row[kernels.SEG_LENGTH] = length
+        row[kernels.SEG_CURVATURE] = k
+        row[kernels.SEG_X] = x
+        row[kernels.SEG_Y] = y
+        row[kernels.SEG_HEADING] = heading
+        if k != 0.0:
+            row[kernels.SEG_CENTRE_X] = x - math.sin(heading) / k
+            row[kernels.SEG_CENTRE_Y] = y + math.cos(heading) / k
+            end_heading = heading + k * length
+            x = row[kernels.SEG_CENTRE_X] + math.sin(end_heading) / k
+            y = row[kernels.SEG_CENTRE_Y] - math.cos(end_heading) / k
+            heading = end_heading
+        else:
+            x += length * math.cos(heading)
+            y += length * math.sin(heading)
+        s += length
+    info = np.zeros(kernels.N_INFO)
+    info[kernels.INFO_LENGTH] = s
+    info[kernels.INFO_HALF_WIDTH] = 0.5 * float(width_m)
+    info[kernels.INFO_CLOSED] = 1.0 if closed else 0.0
+    info[kernels.INFO_TOTAL_TURN] = heading
+    return table, info
+
+
+def _check_segment(source: str, seg: Segment) -> None:
+    where = f"segment {seg.name!r}"
+    if seg.type not in SEGMENT_TYPES:
+        raise DataFileError(
+            source, f"{where}: unknown segment type {seg.type!r}; expected one of: str, lft, rgt"
+        )
+    if seg.type == "str":
+        if not seg.length_m > 0:
+            raise DataFileError(source, f"{where}: length must be > 0 m, got {seg.length_m}")
+        return
+    if not seg.radius_m > 0:
+        raise DataFileError(source, f"{where}: radius must be > 0 m, got {seg.radius_m}")
+    if not seg.arc_rad > 0:
+        raise DataFileError(
+            source, f"{where}: arc must be > 0, got {math.degrees(seg.arc_rad):.4g} deg"
+        )
+    if seg.arc_rad >= 2 * math.pi:
+        raise DataFileError(
+            source, f"{where}: arc must be < 360 deg, got {math.degrees(seg.arc_rad):.4g} deg"
+        )
+
+
+# -- loading ------------------------------------------------------------------------------
+TRACK_PACKAGE = "macrolab.conf"
+TRACK_FOLDER = "tracks"
+
+_YAML_TRACK_KEYS = {
+    "name",
+    "description",
+    "source",
+    "width_m",
+    "orientation",
+    "closed",
+    "closure_tolerance_m",
+    "closure_tolerance_deg",
+    "segments",
+    "sections",
+}
+_YAML_SEGMENT_KEYS = {"name", "type", "length_m", "radius_m", "arc_deg", "arc_rad"}
+
+
+def builtin_track_names() -> list[str]:
+    """Names of the tracks shipped in ``conf/tracks/``."""
+    folder = resources.files(TRACK_PACKAGE) / TRACK_FOLDER
+    return sorted(p.name.rsplit(".", 1)[0] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def resolve_track_path(track: str | Path) -> Path:
+    """A track name (``e_track_5``) or a path to a ``.yaml`` / ``.xml`` file, as a path."""
+    text = str(track)
+    if text.endswith((".yaml", ".yml", ".xml")) or "/" in text or "\\" in text:
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise DataFileError(path, "track file not found")
+        return path
+    candidate = resources.files(TRACK_PACKAGE) / TRACK_FOLDER / f"{text}.yaml"
+    if not candidate.is_file():
+        known = ", ".join(builtin_track_names())
+        raise DataFileError(
+            text, f"unknown track; built-in tracks: {known} (or give a path to a .yaml/.xml file)"
+        )
+    return Path(str(candidate))
+
+
+def load_track(
+    track: str | Path,
+    *,
+    closure_tolerance_m: float | None = None,
+    closure_tolerance_deg: float | None = None,
+) -> Track:
+    """Load and validate a track by built-in name or from a YAML / TORCS XML file.
+
+    The closure tolerances override the file's own (YAML ``closure_tolerance_m`` /
+    ``closure_tolerance_deg``) and the defaults (1 m, 1 deg).
+    """
+    path = resolve_track_path(track)
+    if path.suffix == ".xml":
+        from macrolab.tracks.torcs_xml import read_torcs_xml
+
+        loaded, file_tolerances = read_torcs_xml(path), {}
+    else:
+        loaded, file_tolerances = _read_yaml_track(path)
+    tol_m = (
+        closure_tolerance_m
+        if closure_tolerance_m is not None
+        else file_tolerances.get("m", CLOSURE_TOLERANCE_M)
+    )
+    tol_deg = (
+        closure_tolerance_deg
+        if closure_tolerance_deg is not None
+        else file_tolerances.get("deg", math.degrees(CLOSURE_TOLERANCE_RAD))
+    )
+    loaded.validate(closure_tolerance_m=tol_m, closure_tolerance_rad=math.radians(tol_deg))
+    return loaded
+
+
+def _read_yaml_track(path: Path) -> tuple[Track, dict[str, float]]:
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as error:
+        raise DataFileError(path, f"cannot read track file: {error}") from None
+    except yaml.YAMLError as error:
+        raise DataFileError(path, f"not valid YAML: {' '.join(str(error).split())}") from None
+    if not isinstance(data, Mapping):
+        raise DataFileError(path, "a track file must be a mapping with width_m and segments")
+    track = track_from_mapping(data, source=str(path))
+    tolerances = {}
+    if "closure_tolerance_m" in data:
+        tolerances["m"] = _number(path, "closure_tolerance_m", data["closure_tolerance_m"])
+    if "closure_tolerance_deg" in data:
+        tolerances["deg"] = _number(path, "closure_tolerance_deg", data["closure_tolerance_deg"])
+    return track, tolerances
+
+
+def track_from_mapping(data: Mapping[str, Any], *, source: str = "<memory>") -> Track:
+    """Build a track from the YAML structure (see ``docs/simulators.md``), checking its keys."""
+    for key in data:
+        if key not in _YAML_TRACK_KEYS:
+            raise DataFileError(
+                source,
+                f"unknown key {key!r}; expected one of: {', '.join(sorted(_YAML_TRACK_KEYS))}",
+            )
+    if "width_m" not in data:
+        raise DataFileError(source, "missing key 'width_m' (track width in metres)")
+    raw_segments = data.get("segments")
+    if not isinstance(raw_segments, list) or not raw_segments:
+        raise DataFileError(source, "'segments' must be a non-empty list")
+    segments = [_segment_from_mapping(source, i, raw) for i, raw in enumerate(raw_segments)]
+    closed = data.get("closed", True)
+    if not isinstance(closed, bool):
+        raise DataFileError(source, f"'closed' must be true or false, got {closed!r}")
+    track = Track(
+        name=str(data.get("name", Path(source).stem)),
+        width_m=_number(source, "width_m", data["width_m"]),
+        segments=tuple(segments),
+        closed=closed,
+        source=source,
+    )
+    orientation = data.get("orientation")
+    if orientation is not None:
+        if orientation not in ORIENTATIONS:
+            raise DataFileError(
+                source, f"orientation must be one of {', '.join(ORIENTATIONS)}, got {orientation!r}"
+            )
+        if closed and orientation != track.orientation:
+            raise DataFileError(
+                source,
+                f"orientation says {orientation} but the segments turn {track.orientation} "
+                f"(net {math.degrees(track.total_turn_rad):.1f} deg)",
+            )
+    sections = {}
+    for name, raw in (data.get("sections") or {}).items():
+        if not isinstance(raw, Mapping) or set(raw) != {"start_m", "end_m"}:
+            raise DataFileError(source, f"section {name!r}: expected start_m and end_m")
+        sections[str(name)] = Section(
+            str(name),
+            _number(source, f"sections.{name}.start_m", raw["start_m"]),
+            _number(source, f"sections.{name}.end_m", raw["end_m"]),
+        )
+    track.sections = sections
+    return track
+
+
+def _segment_from_mapping(source: str, index: int, raw: Any) -> Segment:
+    if not isinstance(raw, Mapping):
+        raise DataFileError(source, f"segment #{index + 1}: expected a mapping, got {raw!r}")
+    name = str(raw.get("name", f"#{index + 1}"))
+    where = f"segment {name!r}"
+    for key in raw:
+        if key not in _YAML_SEGMENT_KEYS:
+            raise DataFileError(
+                source,
+                f"{where}: unknown key {key!r}; expected one of: {', '.join(sorted(_YAML_SEGMENT_KEYS))}",
+            )
+    kind = raw.get("type")
+    if kind not in SEGMENT_TYPES:
+        raise DataFileError(
+            source, f"{where}: unknown segment type {kind!r}; expected one of: str, lft, rgt"
+        )
+    if kind == "str":
+        if "length_m" not in raw:
+            raise DataFileError(source, f"{where}: a straight needs length_m")
+        return Segment.straight(name, _number(source, f"{where}: length_m", raw["length_m"]))
+    if "radius_m" not in raw or ("arc_deg" not in raw and "arc_rad" not in raw):
+        raise DataFileError(source, f"{where}: an arc needs radius_m and arc_deg (or arc_rad)")
+    if "arc_deg" in raw and "arc_rad" in raw:
+        raise DataFileError(source, f"{where}: give arc_deg or arc_rad, not both")
+    arc = (
+        math.radians(_number(source, f"{where}: arc_deg", raw["arc_deg"]))
+        if "arc_deg" in raw
+        else _number(source, f"{where}: arc_rad", raw["arc_rad"])
+    )
+    return Segment.arc(name, kind, _number(source, f"{where}: radius_m", raw["radius_m"]), arc)
+
+
+def _number(source: Any, where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise DataFileError(source, f"{where} must be a number, got {value!r}")
+    return float(value)
