@@ -1,1 +1,206 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""State discretisers (registry ``discretiser``): a simulator observation -> a state index.
+
+Tabular learners need a finite state set. A simulator exposes its observation as a flat Box of
+*named* features (``env.feature_names``); a discretiser bins some of them by name and combines
+the bins into one index in ``range(n_states)`` (row-major: the last feature varies fastest).
+
+- ``grid``: bin edges from config, per feature either an explicit list of interior edges
+  (``[-3, -1, 1, 3]`` makes 5 bins) or a uniform spec ``{low, high, bins}`` (values outside
+  ``low..high`` fall into the end bins).
+- ``quantile``: the same grid, but a feature given as a bin count is binned at the quantiles of
+  sample observations (equal-frequency bins), fitted before training on the demonstrator's
+  own driving (``demonstrations: <demo file>``) or on rollouts of the random macro policy.
+
+Both are grids, so both run on the compiled path: :meth:`GridDiscretiser.grid_arrays` hands the
+edges to numba. A value ``v`` falls in bin ``#{edges <= v}`` in both paths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import ConfigError
+from macrolab.registry import register
+
+
+def _check_features(
+    kind: str, features: Mapping[str, Any], feature_names: Sequence[str]
+) -> list[int]:
+    if not features:
+        raise ConfigError(f"discretiser.{kind}: 'features' is empty; name at least one feature")
+    index = []
+    for name in features:
+        if name not in feature_names:
+            raise ConfigError(
+                f"discretiser.{kind}: feature {name!r} is not an observation feature of the "
+                f"simulator; it has: {', '.join(feature_names)}"
+            )
+        index.append(list(feature_names).index(name))
+    return index
+
+
+def parse_edges(kind: str, name: str, spec: Any) -> np.ndarray:
+    """Interior bin edges from a list, or from ``{low, high, bins}`` (uniform)."""
+    where = f"discretiser.{kind}.features.{name}"
+    if isinstance(spec, Mapping):
+        unknown = set(spec) - {"low", "high", "bins"}
+        if unknown or not {"low", "high", "bins"} <= set(spec):
+            raise ConfigError(
+                f"{where}: a uniform spec needs exactly low, high, bins; got {dict(spec)}"
+            )
+        low, high, bins = float(spec["low"]), float(spec["high"]), int(spec["bins"])
+        if bins < 1 or not high > low:
+            raise ConfigError(f"{where}: needs bins >= 1 and high > low, got {dict(spec)}")
+        return np.linspace(low, high, bins + 1)[1:-1].astype(np.float64)
+    if isinstance(spec, Sequence) and not isinstance(spec, str):
+        edges = np.asarray([float(v) for v in spec], dtype=np.float64)
+        if len(edges) and np.any(np.diff(edges) <= 0):
+            raise ConfigError(f"{where}: bin edges must be strictly increasing, got {list(spec)}")
+        return edges
+    raise ConfigError(f"{where}: expected a list of bin edges or {{low, high, bins}}, got {spec!r}")
+
+
+class GridDiscretiser:
+    """A product grid over named observation features.
+
+    Attributes:
+        feature_names: every feature of the simulator's observation, in order.
+        features: the binned feature names, in index order.
+        feature_index: int64[F], their columns in the observation.
+        edges: one float64 array of interior edges per binned feature.
+        n_states: the product of the bin counts.
+    """
+
+    kind = "grid"
+
+    def __init__(self, features: Mapping[str, np.ndarray], feature_names: Sequence[str]) -> None:
+        self.feature_names = tuple(feature_names)
+        self.feature_index = np.asarray(
+            _check_features(self.kind, features, self.feature_names), dtype=np.int64
+        )
+        self.features = tuple(features)
+        self.edges = [np.asarray(features[name], dtype=np.float64) for name in self.features]
+        self._update_strides()
+
+    def _update_strides(self) -> None:
+        bins = np.array([len(e) + 1 for e in self.edges], dtype=np.int64)
+        self.bins = bins
+        self.strides = np.ones(len(bins), dtype=np.int64)
+        for f in range(len(bins) - 2, -1, -1):
+            self.strides[f] = self.strides[f + 1] * bins[f + 1]
+        self.n_states = int(np.prod(bins))
+
+    needs_fit = False
+
+    def __call__(self, observation: np.ndarray) -> int:
+        """The state index of one observation."""
+        state = 0
+        for f, column in enumerate(self.feature_index):
+            state += int(np.count_nonzero(self.edges[f] <= observation[column])) * int(
+                self.strides[f]
+            )
+        return state
+
+    def bin_of(self, state: int) -> dict[str, int]:
+        """The bin of each feature in ``state``."""
+        return {
+            name: int(state // self.strides[f]) % int(self.bins[f])
+            for f, name in enumerate(self.features)
+        }
+
+    def describe(self, state: int) -> dict[str, tuple[float, float]]:
+        """The value range ``[low, high)`` of each feature in ``state`` (inf at the ends)."""
+        out = {}
+        for f, (name, b) in enumerate(self.bin_of(state).items()):
+            edges = np.concatenate(([-np.inf], self.edges[f], [np.inf]))
+            out[name] = (float(edges[b]), float(edges[b + 1]))
+        return out
+
+    def grid_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(feature_index int64[F], edges float64[E], edge_offsets int64[F+1], strides int64[F])."""
+        offsets = np.zeros(len(self.edges) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([len(e) for e in self.edges])
+        flat = np.concatenate(self.edges) if self.edges else np.zeros(0)
+        return self.feature_index, flat.astype(np.float64), offsets, self.strides
+
+    def spec(self) -> dict[str, list[float]]:
+        """The edges as plain lists (written beside the Q-table so states stay readable)."""
+        return {name: self.edges[f].tolist() for f, name in enumerate(self.features)}
+
+
+@register("discretiser", "grid")
+def grid(features: Mapping[str, Any], feature_names: Sequence[str]) -> GridDiscretiser:
+    """Product grid over named observation features, bin edges from config."""
+    return GridDiscretiser(
+        {name: parse_edges("grid", name, spec) for name, spec in features.items()},
+        feature_names,
+    )
+
+
+class QuantileDiscretiser(GridDiscretiser):
+    """A grid whose bins for some features are equal-frequency bins fitted on samples.
+
+    Features given as an int are fitted (that many bins at the sample quantiles); features
+    given as edges or ``{low, high, bins}`` stay fixed, e.g. uniform progress bins along the
+    section with quantile bins of lateral offset and speed.
+    """
+
+    kind = "quantile"
+
+    def __init__(
+        self,
+        features: Mapping[str, Any],
+        feature_names: Sequence[str],
+        demonstrations: str | None,
+        fit_episodes: int,
+    ) -> None:
+        self.fitted_bins: dict[str, int] = {}
+        fixed: dict[str, np.ndarray] = {}
+        for name, spec in features.items():
+            if isinstance(spec, int) and not isinstance(spec, bool):
+                if spec < 1:
+                    raise ConfigError(f"discretiser.quantile.features.{name}: bins must be >= 1")
+                self.fitted_bins[name] = spec
+                fixed[name] = np.zeros(0)
+            else:
+                fixed[name] = parse_edges("quantile", name, spec)
+        super().__init__(fixed, feature_names)
+        self.demonstrations = demonstrations
+        self.fit_episodes = int(fit_episodes)
+        self.needs_fit = bool(self.fitted_bins)
+
+    def fit(self, samples: Mapping[str, np.ndarray]) -> None:
+        """Set the fitted features' edges at the quantiles of ``samples[name]``."""
+        for f, name in enumerate(self.features):
+            if name not in self.fitted_bins:
+                continue
+            values = np.asarray(samples[name], dtype=np.float64)
+            values = values[np.isfinite(values)]
+            if len(values) == 0:
+                raise ConfigError(f"discretiser.quantile: no samples of feature {name!r} to fit on")
+            n = self.fitted_bins[name]
+            qs = np.quantile(values, np.arange(1, n) / n) if n > 1 else np.zeros(0)
+            self.edges[f] = np.unique(qs).astype(np.float64)
+        self.needs_fit = False
+        self._update_strides()
+
+    def load_spec(self, spec: Mapping[str, Sequence[float]]) -> None:
+        """Restore fitted edges (from a checkpoint), so a resumed run bins identically."""
+        for f, name in enumerate(self.features):
+            self.edges[f] = np.asarray(spec[name], dtype=np.float64)
+        self.needs_fit = False
+        self._update_strides()
+
+
+@register("discretiser", "quantile")
+def quantile(
+    features: Mapping[str, Any],
+    feature_names: Sequence[str],
+    demonstrations: str | None = None,
+    fit_episodes: int = 50,
+) -> QuantileDiscretiser:
+    """Grid with equal-frequency bins fitted on the demonstrations (or random-macro rollouts)."""
+    return QuantileDiscretiser(features, feature_names, demonstrations, fit_episodes)

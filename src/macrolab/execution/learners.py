@@ -1,1 +1,301 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""Policy Generator (registry ``learner``): tabular learners over (state, macro).
+
+The agent only ever chooses macros. Each decision is one SMDP step: in state ``s`` it runs macro
+``b`` for ``tau`` ticks, collecting ``R`` (the per-tick rewards discounted inside the macro,
+``R = sum_i gamma^i r_i``; the plain sum when ``gamma = 1``), and lands in ``s'``.
+
+- :class:`MonteCarlo` is the paper's Eq. 8: ``Q(s, b) = average(Returns(s, b))``, Q starting at
+  0, kept as incremental means (a visit count per pair, never a list of returns). Every-visit by
+  default, first-visit as an option. Returns discount by elapsed ticks, ``G_t = R_t +
+  gamma^tau_t G_{t+1}``.
+- :class:`SMDPQLearning` is SMDP Q-learning: ``Q(s, b) += alpha [R + gamma^tau max_b' Q(s', b')
+  - Q(s, b)]``, with no bootstrap from a terminal state (a time-limit truncation still
+  bootstraps).
+
+Both choose epsilon-greedily with a schedule over episodes and break ties among equal Q values
+at random, so that with Q = 0 everywhere the greedy choice is not always macro 0.
+
+Random numbers are drawn only as ``rng.random()`` doubles, in a fixed order (one draw to decide
+exploration when epsilon > 0, one to pick the explored macro or the tie), so the compiled path
+(:mod:`macrolab.execution.compiled`), which passes the same ``numpy.random.Generator`` into numba,
+consumes the identical stream and makes the identical choices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import ConfigError
+from macrolab.registry import register
+
+EPSILON_SCHEDULES = ("constant", "linear", "exponential")
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One macro decision: state, macro, reward over its ticks, ticks elapsed, next state.
+
+    ``reward`` is discounted inside the macro by the learner's gamma (the plain sum when gamma
+    is 1); ``terminal`` is True when the episode terminated (finished or left the track) during
+    the macro, so nothing is bootstrapped from ``next_state``; ``truncated`` when it was cut by
+    the time limit.
+    """
+
+    state: int
+    macro: int
+    reward: float
+    ticks: int
+    next_state: int
+    terminal: bool
+    truncated: bool = False
+
+
+@dataclass(frozen=True)
+class EpsilonSchedule:
+    """Exploration rate per episode: ``start`` -> ``end`` over ``decay_episodes`` episodes.
+
+    ``linear`` interpolates; ``exponential`` decays geometrically from ``start`` to ``end``;
+    ``constant`` stays at ``start``. After ``decay_episodes`` the rate stays at ``end``.
+    """
+
+    start: float
+    end: float
+    decay_episodes: int
+    kind: str = "linear"
+
+    def __post_init__(self) -> None:
+        if self.kind not in EPSILON_SCHEDULES:
+            raise ConfigError(
+                f"learner.epsilon_schedule must be one of {', '.join(EPSILON_SCHEDULES)}, "
+                f"got {self.kind!r}"
+            )
+        for key, value in (("epsilon_start", self.start), ("epsilon_end", self.end)):
+            if not 0.0 <= value <= 1.0:
+                raise ConfigError(f"learner.{key} must be in [0, 1], got {value!r}")
+        if self.decay_episodes < 0:
+            raise ConfigError(
+                f"learner.epsilon_decay_episodes must be >= 0, got {self.decay_episodes!r}"
+            )
+        if self.kind == "exponential" and min(self.start, self.end) <= 0.0:
+            raise ConfigError("learner: an exponential epsilon schedule needs start and end > 0")
+
+    def __call__(self, episode: int) -> float:
+        """Epsilon for 0-based ``episode``."""
+        if self.kind == "constant" or self.decay_episodes == 0:
+            return self.start if self.kind == "constant" else self.end
+        frac = min(episode / self.decay_episodes, 1.0)
+        if self.kind == "linear":
+            return self.start + (self.end - self.start) * frac
+        return self.start * (self.end / self.start) ** frac
+
+    def values(self, first: int, count: int) -> np.ndarray:
+        """float64[count]: epsilon for episodes ``first .. first + count - 1``."""
+        return np.array([self(first + i) for i in range(count)], dtype=np.float64)
+
+
+def choose_macro(q_row: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
+    """Epsilon-greedy over one Q row, random among ties (the compiled path mirrors this)."""
+    n = len(q_row)
+    if epsilon > 0.0 and rng.random() < epsilon:
+        return min(int(rng.random() * n), n - 1)
+    best = q_row.max()
+    ties = np.flatnonzero(q_row == best)
+    if len(ties) == 1:
+        return int(ties[0])
+    return int(ties[min(int(rng.random() * len(ties)), len(ties) - 1)])
+
+
+class TabularLearner:
+    """Q-table over (state, macro) with visit counts; the shared half of every learner.
+
+    Subclasses implement :meth:`observe` (called after every decision, in order) and
+    :meth:`end_episode` (called once with the episode's decisions).
+    """
+
+    #: The name the compiled path dispatches on.
+    kind: str = ""
+
+    def __init__(
+        self,
+        *,
+        n_states: int,
+        n_macros: int,
+        gamma: float,
+        epsilon_start: float,
+        epsilon_end: float,
+        epsilon_decay_episodes: int,
+        epsilon_schedule: str,
+    ) -> None:
+        if not 0.0 < gamma <= 1.0:
+            raise ConfigError(f"learner.gamma must be in (0, 1], got {gamma!r}")
+        if n_states <= 0 or n_macros <= 0:
+            raise ConfigError(
+                f"learner needs n_states and n_macros > 0, got {n_states}, {n_macros}"
+            )
+        self.gamma = float(gamma)
+        self.epsilon = EpsilonSchedule(
+            float(epsilon_start), float(epsilon_end), int(epsilon_decay_episodes), epsilon_schedule
+        )
+        self.q = np.zeros((n_states, n_macros), dtype=np.float64)
+        self.visits = np.zeros((n_states, n_macros), dtype=np.int64)
+
+    @property
+    def n_states(self) -> int:
+        return self.q.shape[0]
+
+    @property
+    def n_macros(self) -> int:
+        return self.q.shape[1]
+
+    def choose(self, state: int, rng: np.random.Generator, epsilon: float) -> int:
+        """The macro to run in ``state``: epsilon-greedy, random among tied Q values."""
+        return choose_macro(self.q[state], epsilon, rng)
+
+    def greedy(self, state: int, rng: np.random.Generator) -> int:
+        """The greedy macro (ties broken at random)."""
+        return choose_macro(self.q[state], 0.0, rng)
+
+    def observe(self, decision: Decision) -> None:
+        """Called after each decision, before the next is chosen."""
+
+    def end_episode(self, decisions: list[Decision]) -> None:
+        """Called once when an episode ends, with all its decisions in order."""
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The arrays a checkpoint must keep to continue learning exactly."""
+        return {"q": self.q.copy(), "visits": self.visits.copy()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+        q, visits = np.asarray(state["q"]), np.asarray(state["visits"])
+        if q.shape != self.q.shape:
+            raise ValueError(f"Q-table shape {q.shape} does not match {self.q.shape}")
+        self.q[...] = q
+        self.visits[...] = visits
+
+    def compiled_parameters(self) -> tuple[int, float, float, bool]:
+        """(kind code, gamma, alpha, first_visit) for the compiled path."""
+        raise NotImplementedError
+
+
+#: Learner kind codes used by the compiled path.
+MONTE_CARLO = 0
+Q_LEARNING = 1
+
+
+@register("learner", "monte_carlo")
+class MonteCarlo(TabularLearner):
+    """Monte Carlo control, the paper's Eq. 8: Q(s, b) = average of the returns after (s, b).
+
+    Args:
+        first_visit: average only the return after the first visit of (s, b) in each episode
+            (default: every visit).
+        gamma: discount per tick; returns discount by the ticks each macro took (gamma^tau).
+            The paper's episodic task is undiscounted (1.0).
+        epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
+    """
+
+    kind = "monte_carlo"
+
+    def __init__(
+        self,
+        *,
+        n_states: int,
+        n_macros: int,
+        first_visit: bool = False,
+        gamma: float = 1.0,
+        epsilon_start: float = 0.2,
+        epsilon_end: float = 0.0,
+        epsilon_decay_episodes: int = 6000,
+        epsilon_schedule: str = "linear",
+    ) -> None:
+        super().__init__(
+            n_states=n_states,
+            n_macros=n_macros,
+            gamma=gamma,
+            epsilon_start=epsilon_start,
+            epsilon_end=epsilon_end,
+            epsilon_decay_episodes=epsilon_decay_episodes,
+            epsilon_schedule=epsilon_schedule,
+        )
+        self.first_visit = bool(first_visit)
+
+    def end_episode(self, decisions: list[Decision]) -> None:
+        """Update Q towards each decision's return, walking the episode backwards."""
+        first = _first_visit_flags(decisions) if self.first_visit else None
+        ret = 0.0
+        for j in range(len(decisions) - 1, -1, -1):
+            d = decisions[j]
+            ret = d.reward + (self.gamma**d.ticks) * ret
+            if first is not None and not first[j]:
+                continue
+            self.visits[d.state, d.macro] += 1
+            self.q[d.state, d.macro] += (ret - self.q[d.state, d.macro]) / self.visits[
+                d.state, d.macro
+            ]
+
+    def compiled_parameters(self) -> tuple[int, float, float, bool]:
+        return MONTE_CARLO, self.gamma, 0.0, self.first_visit
+
+
+def _first_visit_flags(decisions: list[Decision]) -> list[bool]:
+    seen: set[tuple[int, int]] = set()
+    flags = []
+    for d in decisions:
+        pair = (d.state, d.macro)
+        flags.append(pair not in seen)
+        seen.add(pair)
+    return flags
+
+
+@register("learner", "q_learning")
+class SMDPQLearning(TabularLearner):
+    """SMDP Q-learning over macros: Q += alpha [R + gamma^tau max Q(s', .) - Q].
+
+    Args:
+        alpha: step size.
+        gamma: discount per tick; a macro that took tau ticks discounts the next value by
+            gamma^tau, and its own reward R is discounted over its ticks.
+        epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
+    """
+
+    kind = "q_learning"
+
+    def __init__(
+        self,
+        *,
+        n_states: int,
+        n_macros: int,
+        alpha: float = 0.1,
+        gamma: float = 0.999,
+        epsilon_start: float = 0.2,
+        epsilon_end: float = 0.0,
+        epsilon_decay_episodes: int = 6000,
+        epsilon_schedule: str = "linear",
+    ) -> None:
+        super().__init__(
+            n_states=n_states,
+            n_macros=n_macros,
+            gamma=gamma,
+            epsilon_start=epsilon_start,
+            epsilon_end=epsilon_end,
+            epsilon_decay_episodes=epsilon_decay_episodes,
+            epsilon_schedule=epsilon_schedule,
+        )
+        if not 0.0 < alpha <= 1.0:
+            raise ConfigError(f"learner.alpha must be in (0, 1], got {alpha!r}")
+        self.alpha = float(alpha)
+
+    def observe(self, decision: Decision) -> None:
+        d = decision
+        target = d.reward
+        if not d.terminal:
+            target += (self.gamma**d.ticks) * self.q[d.next_state].max()
+        self.visits[d.state, d.macro] += 1
+        self.q[d.state, d.macro] += self.alpha * (target - self.q[d.state, d.macro])
+
+    def compiled_parameters(self) -> tuple[int, float, float, bool]:
+        return Q_LEARNING, self.gamma, self.alpha, False

@@ -1,1 +1,161 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""Reward Collector (registry ``reward``): the per-tick reward the executor sums over a macro.
+
+A reward is an object with ``reset(observation, info)`` at the start of an episode and
+``__call__(observation, action, info, terminated, truncated) -> float`` after every tick. The
+executor sums (discounts) the ticks of one macro into the macro's reward.
+
+The default, ``section_time``, says what the paper's experiment wants, *finish the section as
+fast as possible without leaving the track*::
+
+    r_t = - time_cost_per_s * dt                  every tick (dt = 0.02 s)
+          + progress_per_m * (progress_t - progress_{t-1})
+          - off_track_penalty                     on the tick the car leaves the track
+          + finish_bonus                          on the tick the car crosses the section end
+
+Why this shape:
+
+- Every run that finishes gets ``progress_per_m * L - time_cost_per_s * T + finish_bonus`` for
+  section length ``L`` and time ``T``: the return ranks finished runs exactly by section time.
+- The progress term is potential-based shaping (``Phi = progress_per_m * progress``); for the
+  undiscounted return it telescopes, so it changes no preference between finished runs, but it
+  tells an episode that left the track early from one that left it late, which is what lets
+  learning start when almost nothing finishes yet.
+- With ``off_track_penalty > time_cost_per_s * max_episode_s`` every finished run, however
+  slow, has a higher return than every run that leaves the track (a crash collects at most
+  ``progress_per_m * L - off_track_penalty``): leaving the track is never a shortcut. The
+  training stage checks this and warns when the config breaks it.
+
+``progress`` is the same formula with no time cost: speed is rewarded only through progress per
+tick (a common racing reward); ``time_only`` has no shaping at all: minus the elapsed time and
+the penalty, the paper's running time as the only signal.
+
+Simulators report ``progress_m`` (distance along the track) and, where they have it,
+``distance_m`` (cumulative across laps, never wrapping); ``off_track`` and ``finished`` flags.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import ConfigError
+from macrolab.registry import register
+from macrolab.units import TICK_S
+
+
+class SectionTimeReward:
+    """Time cost per tick, progress term, off-track penalty, finish bonus (see module doc)."""
+
+    def __init__(
+        self,
+        *,
+        time_cost_per_s: float,
+        progress_per_m: float,
+        off_track_penalty: float,
+        finish_bonus: float,
+        tick_s: float = TICK_S,
+    ) -> None:
+        for key, value in (
+            ("time_cost_per_s", time_cost_per_s),
+            ("progress_per_m", progress_per_m),
+            ("off_track_penalty", off_track_penalty),
+        ):
+            if not value >= 0:
+                raise ConfigError(f"reward.{key} must be >= 0, got {value!r}")
+        self.time_cost_per_s = float(time_cost_per_s)
+        self.progress_per_m = float(progress_per_m)
+        self.off_track_penalty = float(off_track_penalty)
+        self.finish_bonus = float(finish_bonus)
+        self.tick_s = float(tick_s)
+        self._last_distance = 0.0
+
+    def reset(self, observation: np.ndarray, info: Mapping[str, Any]) -> None:
+        self._last_distance = _distance(info)
+
+    def __call__(
+        self,
+        observation: np.ndarray,
+        action: np.ndarray,
+        info: Mapping[str, Any],
+        terminated: bool,
+        truncated: bool,
+    ) -> float:
+        distance = _distance(info)
+        reward = -self.time_cost_per_s * self.tick_s + self.progress_per_m * (
+            distance - self._last_distance
+        )
+        self._last_distance = distance
+        if info.get("off_track", False):
+            reward -= self.off_track_penalty
+        if info.get("finished", False):
+            reward += self.finish_bonus
+        return reward
+
+    def compiled_parameters(self) -> np.ndarray:
+        """float64[4]: (time cost per tick, progress per m, off-track penalty, finish bonus).
+
+        The compiled path evaluates the same formula in the same order from these numbers.
+        """
+        return np.array(
+            [
+                self.time_cost_per_s * self.tick_s,
+                self.progress_per_m,
+                self.off_track_penalty,
+                self.finish_bonus,
+            ],
+            dtype=np.float64,
+        )
+
+
+def _distance(info: Mapping[str, Any]) -> float:
+    if "distance_m" in info:
+        return float(info["distance_m"])
+    return float(info["progress_m"])
+
+
+@register("reward", "section_time")
+def section_time(
+    time_cost_per_s: float = 1.0,
+    progress_per_m: float = 0.1,
+    off_track_penalty: float = 100.0,
+    finish_bonus: float = 0.0,
+) -> SectionTimeReward:
+    """Finish the section fast without leaving the track: time cost, progress, off-track penalty."""
+    return SectionTimeReward(
+        time_cost_per_s=time_cost_per_s,
+        progress_per_m=progress_per_m,
+        off_track_penalty=off_track_penalty,
+        finish_bonus=finish_bonus,
+    )
+
+
+@register("reward", "progress")
+def progress(
+    progress_per_m: float = 0.1,
+    off_track_penalty: float = 100.0,
+    finish_bonus: float = 0.0,
+) -> SectionTimeReward:
+    """Progress along the track per tick (speed), minus a penalty for leaving the track."""
+    return SectionTimeReward(
+        time_cost_per_s=0.0,
+        progress_per_m=progress_per_m,
+        off_track_penalty=off_track_penalty,
+        finish_bonus=finish_bonus,
+    )
+
+
+@register("reward", "time_only")
+def time_only(
+    time_cost_per_s: float = 1.0,
+    off_track_penalty: float = 100.0,
+    finish_bonus: float = 0.0,
+) -> SectionTimeReward:
+    """Minus the elapsed time per tick and a penalty for leaving the track; no shaping."""
+    return SectionTimeReward(
+        time_cost_per_s=time_cost_per_s,
+        progress_per_m=0.0,
+        off_track_penalty=off_track_penalty,
+        finish_bonus=finish_bonus,
+    )

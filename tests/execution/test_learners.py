@@ -1,0 +1,112 @@
+"""Learner maths: Eq. 8 Monte Carlo against brute force, first vs every visit, SMDP Q-learning."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from macrolab import registry
+from macrolab.errors import ConfigError
+from macrolab.execution.learners import Decision, EpsilonSchedule, MonteCarlo, SMDPQLearning
+
+
+def brute_force_mc(episodes, n_states, n_macros, gamma, first_visit):
+    """Average of every stored return (or first-visit return), the definition of Eq. 8."""
+    returns = defaultdict(list)
+    for decisions in episodes:
+        g = [0.0] * (len(decisions) + 1)
+        for j in range(len(decisions) - 1, -1, -1):
+            g[j] = decisions[j].reward + gamma ** decisions[j].ticks * g[j + 1]
+        seen = set()
+        for j, d in enumerate(decisions):
+            if first_visit and (d.state, d.macro) in seen:
+                continue
+            seen.add((d.state, d.macro))
+            returns[(d.state, d.macro)].append(g[j])
+    q = np.zeros((n_states, n_macros))
+    for (s, b), values in returns.items():
+        q[s, b] = np.mean(values)
+    return q
+
+
+decision = st.builds(
+    Decision,
+    state=st.integers(0, 2),
+    macro=st.integers(0, 1),
+    reward=st.floats(-10, 10, allow_nan=False),
+    ticks=st.integers(1, 6),
+    next_state=st.integers(0, 2),
+    terminal=st.just(False),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    episodes=st.lists(st.lists(decision, min_size=1, max_size=8), min_size=1, max_size=6),
+    gamma=st.sampled_from([1.0, 0.9]),
+    first_visit=st.booleans(),
+)
+def test_monte_carlo_equals_brute_force_average(episodes, gamma, first_visit):
+    learner = MonteCarlo(n_states=3, n_macros=2, gamma=gamma, first_visit=first_visit)
+    for decisions in episodes:
+        learner.end_episode(decisions)
+    expected = brute_force_mc(episodes, 3, 2, gamma, first_visit)
+    np.testing.assert_allclose(learner.q, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_every_visit_and_first_visit_differ_on_a_revisit():
+    # (0, 1) is visited twice: returns 1 + 2 + 4 = 7 (first) and 4 (second).
+    episode = [Decision(0, 1, 1.0, 1, 2, False), Decision(2, 0, 2.0, 1, 0, False),
+               Decision(0, 1, 4.0, 1, 0, True)]  # fmt: skip
+    every = MonteCarlo(n_states=3, n_macros=2)
+    first = MonteCarlo(n_states=3, n_macros=2, first_visit=True)
+    every.end_episode(episode)
+    first.end_episode(episode)
+    assert every.q[0, 1] == pytest.approx((7.0 + 4.0) / 2)
+    assert first.q[0, 1] == pytest.approx(7.0)
+    assert every.visits[0, 1] == 2 and first.visits[0, 1] == 1
+    # where nothing repeats they agree
+    assert every.q[2, 0] == first.q[2, 0] == pytest.approx(6.0)
+
+
+def test_smdp_q_learning_discounts_by_gamma_to_the_tau():
+    learner = SMDPQLearning(n_states=2, n_macros=2, alpha=0.5, gamma=0.9)
+    learner.q[1] = [1.0, 4.0]
+    learner.q[0, 1] = 1.0
+    learner.observe(Decision(state=0, macro=1, reward=2.0, ticks=3, next_state=1, terminal=False))
+    # target = 2 + 0.9**3 * 4 = 4.916; Q = 1 + 0.5 * (4.916 - 1) = 2.958
+    assert learner.q[0, 1] == pytest.approx(2.958)
+    learner.observe(Decision(0, 1, 2.0, 3, 1, terminal=True))  # no bootstrap after the end
+    assert learner.q[0, 1] == pytest.approx(2.958 + 0.5 * (2.0 - 2.958))
+
+
+def test_random_tie_breaking_spreads_over_macros_when_q_is_zero():
+    learner = MonteCarlo(n_states=1, n_macros=5, epsilon_start=0.0, epsilon_end=0.0)
+    rng = np.random.default_rng(0)
+    picks = {learner.choose(0, rng, 0.0) for _ in range(200)}
+    assert picks == set(range(5))
+    learner.q[0, 3] = 1.0
+    assert {learner.choose(0, rng, 0.0) for _ in range(50)} == {3}
+
+
+def test_epsilon_schedules():
+    linear = EpsilonSchedule(1.0, 0.0, 10, "linear")
+    assert linear(0) == 1.0 and linear(5) == pytest.approx(0.5) and linear(20) == 0.0
+    expo = EpsilonSchedule(1.0, 0.01, 10, "exponential")
+    assert expo(10) == pytest.approx(0.01) and expo(5) == pytest.approx(0.1)
+    assert EpsilonSchedule(0.3, 0.0, 10, "constant")(99) == 0.3
+    with pytest.raises(ConfigError, match="epsilon_schedule"):
+        EpsilonSchedule(1.0, 0.0, 10, "cosine")
+
+
+def test_learners_build_from_config():
+    mc = registry.build(
+        "learner", {"name": "monte_carlo", "first_visit": True}, n_states=4, n_macros=3
+    )
+    assert isinstance(mc, MonteCarlo) and mc.first_visit and mc.q.shape == (4, 3)
+    with pytest.raises(ConfigError, match="alpah"):
+        registry.build("learner", {"name": "q_learning", "alpah": 0.1}, n_states=4, n_macros=3)
