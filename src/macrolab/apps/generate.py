@@ -1,0 +1,233 @@
+"""``macrolab-generate``: the Macro-Action Generation Stage from a primitive-action CSV.
+
+    macrolab-generate                                  # the bundled example, K=40, maximin + diff
+    macrolab-generate input=my_primitives.csv k=40 eps_duration_ms=1500
+    macrolab-generate distance=dtw selector=kmedoids seed=3 output=libraries/run3
+    macrolab-generate -m selector=maximin,kmedoids,random   # a Hydra multirun
+
+Writes the macro library (``macro_library.json``), a Fig. 4 style figure (``macros.png``) into
+the run's output folder and prints a one-screen summary. A bad file or config stops with one
+line before anything is written.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import shutil
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from macrolab.apps.hydra_app import hydra_app
+from macrolab.config import positive_int, positive_number, require_keys, to_container
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
+from macrolab.generation.figures import plot_macros
+from macrolab.generation.primitive_csv import read_primitive_csv
+from macrolab.generation.stage import GenerationResult, check_components, generate_library
+
+#: The primitive CSV used when ``input`` is null: one synthetic human-like race on E-Track 5.
+EXAMPLE_CSV = "data/examples/e_track_5_synthetic_race.csv"
+
+KEYS = {
+    "input",
+    "output",
+    "k",
+    "eps_duration_ms",
+    "seed",
+    "distance",
+    "selector",
+    "library_file",
+    "figure_file",
+    "figure_max_macros",
+}
+
+
+@dataclass(frozen=True)
+class GenerateSettings:
+    """The validated settings of one ``macrolab-generate`` run."""
+
+    input: Path
+    output: Path | None
+    k: int
+    eps_duration_ms: float
+    seed: int
+    distance: dict[str, Any]
+    selector: dict[str, Any]
+    library_file: str
+    figure_file: str | None
+    figure_max_macros: int | None
+
+
+def example_csv() -> Path:
+    """The bundled example primitive CSV (a real file inside the installed package)."""
+    return Path(str(importlib.resources.files("macrolab").joinpath(EXAMPLE_CSV)))
+
+
+def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSettings:
+    """Validate a composed ``generate`` config (keys, ranges, components, input) before work."""
+    values = to_container(cfg)
+    values.pop("hydra", None)
+    require_keys(values, KEYS)
+    k = positive_int(values, "k")
+    eps = positive_number(values, "eps_duration_ms")
+    seed = values.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    for group in ("distance", "selector"):
+        if not isinstance(values.get(group), dict):
+            raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
+    check_components(values["distance"], values["selector"])
+    input_path = example_csv() if values.get("input") is None else Path(str(values["input"]))
+    input_path = input_path.expanduser().absolute()
+    if not input_path.is_file():
+        problem = "is a folder" if input_path.is_dir() else "no such file"
+        raise DataFileError(input_path, f"{problem} (input= expects a primitive-action CSV)")
+    output = values.get("output")
+    library_file = _file_name(values.get("library_file"), "library_file", required=True)
+    figure_file = _file_name(values.get("figure_file"), "figure_file", required=False)
+    max_macros = values.get("figure_max_macros")
+    if max_macros is not None:
+        max_macros = positive_int(values, "figure_max_macros")
+    return GenerateSettings(
+        input=input_path,
+        output=None if output is None else Path(str(output)).expanduser().absolute(),
+        k=k,
+        eps_duration_ms=eps,
+        seed=seed,
+        distance=values["distance"],
+        selector=values["selector"],
+        library_file=library_file,
+        figure_file=figure_file,
+        figure_max_macros=max_macros,
+    )
+
+
+def run(
+    settings: GenerateSettings, output_dir: Path, *, echo: Callable[[str], None] = print
+) -> GenerationResult:
+    """Read, generate, select, write the library and figure, print the summary."""
+    started = time.perf_counter()
+    primitives = read_primitive_csv(settings.input)
+    read_s = time.perf_counter() - started
+    result = generate_library(
+        primitives,
+        k=settings.k,
+        eps_duration_ms=settings.eps_duration_ms,
+        distance=settings.distance,
+        selector=settings.selector,
+        seed=settings.seed,
+        source=str(settings.input),
+    )
+    result.seconds = {"read": read_s, **result.seconds}
+
+    output_dir.mkdir(parents=True, exist_ok=True)
+    library_path = output_dir / settings.library_file
+    started = time.perf_counter()
+    result.library.save(library_path)
+    result.seconds["write"] = time.perf_counter() - started
+    figure_path = None
+    if settings.figure_file is not None:
+        started = time.perf_counter()
+        figure_path = plot_macros(
+            result.library,
+            output_dir / settings.figure_file,
+            max_macros=settings.figure_max_macros,
+            title=(
+                f"{len(result.library)} macros: {settings.selector['name']} over "
+                f"{settings.distance['name']}, {settings.input.name}"
+            ),
+        )
+        result.seconds["figure"] = time.perf_counter() - started
+    echo(summary(settings, primitives_info(result), result, library_path, figure_path))
+    return result
+
+
+def primitives_info(result: GenerationResult) -> dict[str, Any]:
+    metadata = result.library.metadata
+    return {"n": metadata["n_primitives"], "races": metadata["n_races"]}
+
+
+def summary(
+    settings: GenerateSettings,
+    info: Mapping[str, Any],
+    result: GenerationResult,
+    library_path: Path,
+    figure_path: Path | None,
+) -> str:
+    """The one-screen summary printed at the end of a run."""
+    library = result.library
+    durations = [macro.total_ms for macro in library.macros]
+    lengths = [len(macro) for macro in library.macros]
+    distinct = len({(m.movements.tobytes(), m.duration_ms.tobytes()) for m in library.macros})
+    phases = "  ".join(f"{name} {seconds:.3f}s" for name, seconds in result.seconds.items())
+    races = "race" if info["races"] == 1 else "races"
+    lines = [
+        f"macrolab-generate  {settings.input}",
+        f"  primitives  {info['n']:,} in {info['races']} {races} "
+        f"(movements: {', '.join(library.movement_names)})",
+        f"  candidates  {len(result.candidates):,} spans of <= {settings.eps_duration_ms:g} ms",
+        f"  selected    {len(library)} by {settings.selector['name']} over "
+        f"{settings.distance['name']} (seed {settings.seed}); {distinct} distinct; "
+        f"{min(lengths)}-{max(lengths)} primitives, {min(durations)}-{max(durations)} ms",
+        f"  seconds     {phases}",
+        f"  library     {library_path}",
+    ]
+    if figure_path is not None:
+        lines.append(f"  figure      {figure_path}")
+    return "\n".join(lines)
+
+
+@hydra_app("generate")
+def main(cfg: DictConfig) -> None:
+    """Hydra task: validate, then run into ``output`` or the Hydra run folder."""
+    run_dir = _hydra_run_dir()
+    try:
+        settings = settings_from_config(cfg)
+        output_dir = settings.output or run_dir or Path.cwd()
+        run(settings, output_dir)
+    except MacrolabError:
+        _remove_hydra_only_dir(run_dir)
+        raise
+
+
+def _file_name(value: Any, key: str, *, required: bool) -> str | None:
+    if value is None and not required:
+        return None
+    if not isinstance(value, str) or not value or Path(value).name != value:
+        raise ConfigError(f"{key} must be a plain file name, got {value!r}")
+    return value
+
+
+def _hydra_run_dir() -> Path | None:
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return None
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+def _remove_hydra_only_dir(run_dir: Path | None) -> None:
+    """After a user error, remove the run folder if it holds only Hydra's own bookkeeping."""
+    if run_dir is None or not run_dir.is_dir():
+        return
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if HydraConfig.get().mode == RunMode.MULTIRUN:
+        return
+    own = {HydraConfig.get().output_subdir, f"{HydraConfig.get().job.name}.log"}
+    if all(entry.name in own for entry in run_dir.iterdir()):
+        shutil.rmtree(run_dir, ignore_errors=True)
+        # The run folder is outputs/generate/<date>/<time>: drop the date and app folders if
+        # this run left them empty (never outputs/ itself).
+        for parent in (run_dir.parent, run_dir.parent.parent):
+            if parent.is_dir() and parent.name != "outputs" and not any(parent.iterdir()):
+                parent.rmdir()
+
+
+if __name__ == "__main__":
+    main()

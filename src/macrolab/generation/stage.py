@@ -1,0 +1,110 @@
+"""The Macro-Action Generation Stage in one call: primitives in, a macro library out.
+
+``macrolab-generate`` wraps this with files and a summary; the experiment calls it directly for
+the PbD arm. Components come from their config nodes (``{"name": "diff"}``,
+``{"name": "maximin"}``), so plugins work here exactly as on the command line.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from macrolab import __version__, registry
+from macrolab.errors import MacrolabError
+from macrolab.generation.candidates import Candidates, generate_candidates
+from macrolab.generation.library import MacroLibrary
+from macrolab.generation.selectors import check_k
+from macrolab.primitives import Primitives
+
+
+@dataclass
+class GenerationResult:
+    """What the stage produced, and how long each phase took (seconds)."""
+
+    library: MacroLibrary
+    candidates: Candidates
+    indices: np.ndarray
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def check_components(distance: Mapping[str, Any], selector: Mapping[str, Any]) -> None:
+    """Check both config nodes against their components (one line on a bad key or name)."""
+    registry.check_config("distance", distance)
+    registry.check_config("selector", selector)
+
+
+def generate_library(
+    primitives: Primitives,
+    *,
+    k: int,
+    eps_duration_ms: float,
+    distance: Mapping[str, Any],
+    selector: Mapping[str, Any],
+    seed: int = 0,
+    source: str | None = None,
+) -> GenerationResult:
+    """Candidates (Eq. 2), then K of them chosen by ``selector`` over ``distance``.
+
+    Args:
+        primitives: the demonstration's primitive actions.
+        k: eps_Macro-Action, how many macros.
+        eps_duration_ms: eps_Duration, the longest candidate in ms.
+        distance: the distance's config node (``name`` plus parameters).
+        selector: the selector's config node.
+        seed: seeds the selector's ``numpy.random.Generator`` (maximin does not use it).
+        source: recorded in each macro's provenance (e.g. the CSV path).
+    """
+    distance_cfg, selector_cfg = dict(distance), dict(selector)
+    check_components(distance_cfg, selector_cfg)
+    built_distance = registry.build("distance", distance_cfg)
+    built_selector = registry.build("selector", selector_cfg)
+    seconds: dict[str, float] = {}
+
+    started = time.perf_counter()
+    candidates = generate_candidates(primitives, eps_duration_ms)
+    seconds["candidates"] = time.perf_counter() - started
+    if len(candidates) == 0:
+        raise MacrolabError(
+            f"no candidates: every primitive is longer than eps_duration_ms={eps_duration_ms:g}"
+        )
+    check_k(k, len(candidates))
+
+    started = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    indices = np.asarray(
+        built_selector.select(primitives, candidates, built_distance, k, rng), dtype=np.int64
+    )
+    seconds["select"] = time.perf_counter() - started
+
+    metadata: dict[str, Any] = {
+        "generator": f"macrolab {__version__}",
+        "source": source,
+        "k": k,
+        "eps_duration_ms": eps_duration_ms,
+        "seed": seed,
+        "distance": distance_cfg,
+        "selector": selector_cfg,
+        "n_primitives": len(primitives),
+        "n_races": primitives.n_races,
+        "n_candidates": len(candidates),
+    }
+    extra = getattr(built_selector, "last_info", None)
+    if extra:
+        metadata["selector_info"] = {
+            key: value for key, value in extra.items() if not key.endswith("_s")
+        }
+    library = MacroLibrary.from_candidates(
+        primitives,
+        candidates,
+        indices,
+        selector=str(selector_cfg["name"]),
+        distance=str(distance_cfg["name"]),
+        source=source,
+        metadata=metadata,
+    )
+    return GenerationResult(library, candidates, indices, seconds)
