@@ -1,21 +1,48 @@
-"""``macrolab-components``: list every registered component by kind, with its provider."""
+"""``macrolab-components``: list every registered component by kind, with its provider.
+
+Built-in components show ``(macrolab)``; a plugin's show its distribution, version and entry
+point, e.g. ``(macrolab-tslib 0.1.0, entry point tslib = macrolab_tslib.components)``. A plugin
+that failed to load or claimed a taken name is reported as a ``warning:`` line on stderr; the
+listing of everything else goes on.
+
+``--check`` composes every config file of every kind's group (macrolab's own and each installed
+plugin's config package) and checks it against its component's signature, one line per config;
+it exits with status 2 if any does not fit. Plugin authors run it after adding a config file.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import warnings
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 from macrolab import registry
-from macrolab.errors import exit_on_user_error
+from macrolab.errors import USER_ERROR_EXIT_CODE, MacrolabError, exit_on_user_error
 
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> int:
     """Print the registered components, grouped by kind (``--kind`` narrows to one)."""
-    parser = argparse.ArgumentParser(prog="macrolab-components", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="macrolab-components", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--kind", choices=registry.KINDS, help="only this kind")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="compose every config of each kind's group and check it against its component",
+    )
     args = parser.parse_args(argv)
     kinds = [args.kind] if args.kind else list(registry.KINDS)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", registry.PluginWarning)
+        registry.load_plugins()
+    _print_warnings(caught)
+    if args.check:
+        return check_configs(kinds)
     for kind in kinds:
         print(f"{kind}:")
         components = list(registry.registry(kind))
@@ -23,12 +50,96 @@ def main(argv: list[str] | None = None) -> int:
             print("  (none)")
         width = max((len(c.name) for c in components), default=0)
         for component in components:
-            origin = component.provider
-            if component.entry_point:
-                origin += f" [{component.entry_point}]"
             summary = f"  {component.summary}" if component.summary else ""
-            print(f"  {component.name:<{width}}  ({origin}){summary}")
+            print(f"  {component.name:<{width}}  ({origin(component)}){summary}")
     return 0
+
+
+def origin(component: registry.Component) -> str:
+    """Where a component comes from: ``macrolab``, or ``dist version, entry point ...``."""
+    if component.provider == registry.BUILTIN_PROVIDER:
+        return component.provider
+    text = component.provider
+    with contextlib.suppress(PackageNotFoundError, ValueError):
+        text += f" {version(component.provider)}"
+    if component.entry_point:
+        text += f", entry point {component.entry_point}"
+    return text
+
+
+def check_configs(kinds: list[str]) -> int:
+    """Check every config file of ``kinds`` against its component; 0 if all fit, else 2."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from macrolab.config import to_container
+    from macrolab.protocols import CONTEXT_PARAMETERS
+
+    failures = 0
+    GlobalHydra.instance().clear()
+    with (
+        warnings.catch_warnings(record=True) as caught,
+        initialize_config_module(config_module="macrolab.conf", version_base="1.3"),
+    ):
+        warnings.simplefilter("always", registry.PluginWarning)
+        loader = GlobalHydra.instance().config_loader()
+        sources = _plugin_config_sources()
+        for kind in kinds:
+            options = loader.get_group_options(kind)
+            configured = set()
+            for option in options:
+                where = f"{kind}={option}" + sources.get(f"{kind}/{option}", "")
+                try:
+                    node: Any = to_container(compose(overrides=[f"+{kind}={option}"])[kind])
+                    component = registry.check_config(
+                        kind, node, supplied=set(CONTEXT_PARAMETERS.get(kind, ()))
+                    )
+                except MacrolabError as error:
+                    failures += 1
+                    print(f"error  {where}: {' '.join(str(error).split())}")
+                    continue
+                except Exception as error:  # a YAML that Hydra cannot compose
+                    failures += 1
+                    print(f"error  {where}: {type(error).__name__}: {' '.join(str(error).split())}")
+                    continue
+                configured.add(component.name)
+                print(f"ok     {where} -> {component.name} ({origin(component)})")
+            for name in registry.registry(kind).names():
+                if name not in configured:
+                    print(f"note   {kind} {name!r} has no config file {kind}/{name}.yaml")
+    _print_warnings(caught)
+    return USER_ERROR_EXIT_CODE if failures else 0
+
+
+def _plugin_config_sources() -> dict[str, str]:
+    """``kind/option`` -> `` (from pkg://package)`` for config files that plugins ship."""
+    from importlib import resources
+
+    from hydra_plugins.macrolab_searchpath import plugin_config_paths
+
+    sources: dict[str, str] = {}
+    for path in plugin_config_paths(warn=False):
+        root = resources.files(path.package)
+        for kind in registry.KINDS:
+            group = root.joinpath(kind)
+            if not group.is_dir():
+                continue
+            for entry in group.iterdir():
+                if entry.name.endswith(".yaml"):
+                    key = f"{kind}/{entry.name.removesuffix('.yaml')}"
+                    sources.setdefault(key, f" (from {path.search_path})")
+    return sources
+
+
+def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    seen: set[str] = set()
+    for warning in caught:
+        if not issubclass(warning.category, registry.PluginWarning):
+            continue
+        text = " ".join(str(warning.message).split())
+        if text not in seen:
+            seen.add(text)
+            print(f"warning: {text}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,1 @@
+"""Hydra configs of macrolab-tslib: <group>/<name>.yaml, found through macrolab.configs."""

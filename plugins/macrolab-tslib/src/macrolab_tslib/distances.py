@@ -1,0 +1,126 @@
+"""Distance ``tslib_dtw``: dynamic time warping by dtaidistance, a maintained C library.
+
+The built-in ``dtw`` is macrolab's own numba DTW. This one hands the tick series to
+`dtaidistance <https://dtaidistance.readthedocs.io>`_ (``dtw_ndim``, dependent multivariate DTW,
+squared Euclidean local cost, square root of the best path's total: the same definition), and
+adds what that library offers on top:
+
+- ``psi_ticks``: psi-relaxation (Silva et al., 2016): up to ``psi_ticks`` ticks at the start
+  and end of either series may be skipped for free, so two macros that do the same thing but
+  begin or end at a different phase of it are close;
+- ``penalty``: a cost added to every warping step off the diagonal (0 = classic DTW);
+- ``matrix()`` through ``distance_matrix_fast`` (C, optionally OpenMP-parallel), which is what
+  the ``kmedoids`` selector asks for.
+
+Band: ``window_ticks`` lets the path stray up to that many ticks from the diagonal, as in the
+built-in ``dtw`` (it is passed to dtaidistance as ``window_ticks + 1``, its convention). For
+series of unequal length dtaidistance keeps the band around both diagonals of the rectangle,
+where the built-in widens a symmetric band to the length difference, so the two agree exactly
+when unconstrained or when the lengths are equal, and may differ slightly otherwise.
+
+This is the plain-Python route of the distance protocol (:class:`macrolab.protocols.Distance`):
+it subclasses :class:`macrolab.generation.distances.Distance` and implements ``pair`` and
+``fill_row`` (one C call per pair), so every selector can use it. Expanding a span to ticks costs a few
+microseconds against tens for the DTW itself, so spans are expanded as they are needed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from dtaidistance import dtw_ndim
+
+from macrolab.errors import ConfigError
+from macrolab.generation.distances import Distance, Spans
+from macrolab.registry import register
+from macrolab.units import ms_to_ticks
+
+
+def tick_series(movements: np.ndarray, duration_ms: np.ndarray) -> np.ndarray:
+    """float64[T, M]: each primitive's movements repeated for its ticks (at least one each).
+
+    Ticks are ``macrolab.units.ms_to_ticks`` of each duration, the executor's rounding, so the
+    series is what the car would actually be fed.
+    """
+    ticks = np.atleast_1d(ms_to_ticks(np.asarray(duration_ms)))
+    return np.ascontiguousarray(np.repeat(np.asarray(movements, np.float64), ticks, axis=0))
+
+
+@register("distance", "tslib_dtw")
+class TslibDTW(Distance):
+    """DTW on the tick series by dtaidistance (C), with psi-relaxation and a step penalty."""
+
+    def __init__(
+        self,
+        window_ticks: int | None = None,
+        psi_ticks: int = 0,
+        penalty: float = 0.0,
+        parallel: bool = False,
+    ) -> None:
+        """Args:
+        window_ticks: Sakoe-Chiba band half-width in ticks; None for unconstrained warping.
+        psi_ticks: ticks at either end of either series that may be skipped at no cost.
+        penalty: cost added to each non-diagonal warping step.
+        parallel: let ``matrix()`` use dtaidistance's OpenMP threads (all cores).
+        """
+        for key, value in (("window_ticks", window_ticks), ("psi_ticks", psi_ticks)):
+            if value is None and key == "window_ticks":
+                continue
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ConfigError(f"distance.{key} must be a whole number >= 0, got {value!r}")
+        if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not penalty >= 0:
+            raise ConfigError(f"distance.penalty must be a number >= 0, got {penalty!r}")
+        self.window_ticks = window_ticks
+        self.psi_ticks = int(psi_ticks)
+        self.penalty = float(penalty)
+        self.parallel = bool(parallel)
+
+    def options(self) -> dict[str, Any]:
+        """The keyword arguments every dtaidistance call gets."""
+        options: dict[str, Any] = {"use_c": True}
+        if self.window_ticks is not None:
+            options["window"] = self.window_ticks + 1
+        if self.psi_ticks:
+            options["psi"] = self.psi_ticks
+        if self.penalty:
+            options["penalty"] = self.penalty
+        return options
+
+    def pair(
+        self,
+        a_movements: np.ndarray,
+        a_duration_ms: np.ndarray,
+        b_movements: np.ndarray,
+        b_duration_ms: np.ndarray,
+    ) -> float:
+        """DTW between two macros given as run-length arrays."""
+        a = tick_series(a_movements, a_duration_ms)
+        b = tick_series(b_movements, b_duration_ms)
+        return float(dtw_ndim.distance(a, b, **self.options()))
+
+    def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
+        """``out[j]`` = DTW(span i, span j) for ``j >= first``: one C call per pair."""
+        options = self.options()
+        a = self._span_series(spans, int(i))
+        for j in range(first, len(spans)):
+            out[j] = dtw_ndim.distance(a, self._span_series(spans, j), **options)
+
+    def matrix(
+        self, spans: Spans, *, dtype: Any = np.float32, progress: bool = False
+    ) -> np.ndarray:
+        """The symmetric N x N DTW matrix, computed in C by ``distance_matrix_fast``."""
+        series = [self._span_series(spans, j) for j in range(len(spans))]
+        options = self.options()
+        options.pop("use_c")
+        full = dtw_ndim.distance_matrix_fast(
+            series, ndim=spans.movements.shape[1], parallel=self.parallel, **options
+        )
+        full = np.asarray(full)
+        np.fill_diagonal(full, 0.0)  # dtaidistance leaves inf on the diagonal
+        return full.astype(dtype, copy=False)
+
+    @staticmethod
+    def _span_series(spans: Spans, j: int) -> np.ndarray:
+        movements, duration = spans.span(j)
+        return tick_series(movements, duration)
