@@ -42,8 +42,14 @@ def _check_features(
     return index
 
 
-def parse_edges(kind: str, name: str, spec: Any) -> np.ndarray:
-    """Interior bin edges from a list, or from ``{low, high, bins}`` (uniform)."""
+def parse_edges(
+    kind: str, name: str, spec: Any, section_length_m: float | None = None
+) -> np.ndarray:
+    """Interior bin edges from a list, or from ``{low, high, bins}`` (uniform).
+
+    In a uniform spec ``low`` / ``high`` may be ``section``: the simulator's section length
+    (``section_length_m``), so progress bins follow whatever section the simulator drives.
+    """
     where = f"discretiser.{kind}.features.{name}"
     if isinstance(spec, Mapping):
         unknown = set(spec) - {"low", "high", "bins"}
@@ -51,16 +57,29 @@ def parse_edges(kind: str, name: str, spec: Any) -> np.ndarray:
             raise ConfigError(
                 f"{where}: a uniform spec needs exactly low, high, bins; got {dict(spec)}"
             )
-        low, high, bins = float(spec["low"]), float(spec["high"]), int(spec["bins"])
+        low, high = (_bound(where, spec[key], section_length_m) for key in ("low", "high"))
+        bins = int(spec["bins"])
         if bins < 1 or not high > low:
             raise ConfigError(f"{where}: needs bins >= 1 and high > low, got {dict(spec)}")
         return np.linspace(low, high, bins + 1)[1:-1].astype(np.float64)
     if isinstance(spec, Sequence) and not isinstance(spec, str):
-        edges = np.asarray([float(v) for v in spec], dtype=np.float64)
+        edges = np.asarray([_bound(where, v, section_length_m) for v in spec], dtype=np.float64)
         if len(edges) and np.any(np.diff(edges) <= 0):
             raise ConfigError(f"{where}: bin edges must be strictly increasing, got {list(spec)}")
         return edges
     raise ConfigError(f"{where}: expected a list of bin edges or {{low, high, bins}}, got {spec!r}")
+
+
+def _bound(where: str, value: Any, section_length_m: float | None) -> float:
+    if value == "section":
+        if section_length_m is None:
+            raise ConfigError(
+                f"{where}: 'section' needs a simulator with a section length (section_length_m)"
+            )
+        return float(section_length_m)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{where}: expected a number or 'section', got {value!r}")
+    return float(value)
 
 
 class GridDiscretiser:
@@ -132,10 +151,17 @@ class GridDiscretiser:
 
 
 @register("discretiser", "grid")
-def grid(features: Mapping[str, Any], feature_names: Sequence[str]) -> GridDiscretiser:
+def grid(
+    features: Mapping[str, Any],
+    feature_names: Sequence[str],
+    section_length_m: float | None = None,
+) -> GridDiscretiser:
     """Product grid over named observation features, bin edges from config."""
     return GridDiscretiser(
-        {name: parse_edges("grid", name, spec) for name, spec in features.items()},
+        {
+            name: parse_edges("grid", name, spec, section_length_m)
+            for name, spec in features.items()
+        },
         feature_names,
     )
 
@@ -156,6 +182,7 @@ class QuantileDiscretiser(GridDiscretiser):
         feature_names: Sequence[str],
         demonstrations: str | None,
         fit_episodes: int,
+        section_length_m: float | None = None,
     ) -> None:
         self.fitted_bins: dict[str, int] = {}
         fixed: dict[str, np.ndarray] = {}
@@ -166,7 +193,7 @@ class QuantileDiscretiser(GridDiscretiser):
                 self.fitted_bins[name] = spec
                 fixed[name] = np.zeros(0)
             else:
-                fixed[name] = parse_edges("quantile", name, spec)
+                fixed[name] = parse_edges("quantile", name, spec, section_length_m)
         super().__init__(fixed, feature_names)
         self.demonstrations = demonstrations
         self.fit_episodes = int(fit_episodes)
@@ -201,6 +228,9 @@ def quantile(
     feature_names: Sequence[str],
     demonstrations: str | None = None,
     fit_episodes: int = 50,
+    section_length_m: float | None = None,
 ) -> QuantileDiscretiser:
     """Grid with equal-frequency bins fitted on the demonstrations (or random-macro rollouts)."""
-    return QuantileDiscretiser(features, feature_names, demonstrations, fit_episodes)
+    return QuantileDiscretiser(
+        features, feature_names, demonstrations, fit_episodes, section_length_m
+    )

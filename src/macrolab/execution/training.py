@@ -355,9 +355,10 @@ class Setup:
     checkpoint: Checkpoint | None = None
 
 
-def episode_seed(seed: int, episode: int) -> int:
+def episode_seed(seed: int, episode: int, *stream: int) -> int:
     """The simulator reset seed of one training episode (independent of where a run resumed)."""
-    return int(np.random.SeedSequence([seed, episode]).generate_state(1, np.uint32)[0])
+    entropy = [seed, *stream, episode]
+    return int(np.random.SeedSequence(entropy).generate_state(1, np.uint32)[0])
 
 
 def evaluation_rng(seed: int, episodes_done: int) -> np.random.Generator:
@@ -402,7 +403,7 @@ def prepare(
         registry.check_config(
             kind,
             configs[kind],
-            supplied={"feature_names", "n_states", "n_macros"},
+            supplied={"feature_names", "section_length_m", "n_states", "n_macros"},
         )
     library_source = library if isinstance(library, str | Path) else "macro library"
     library = load_library(library)
@@ -417,7 +418,13 @@ def prepare(
             "(the simulator interface the executor needs)"
         )
     macros = pack_for_simulator(library, movement_names, source=library_source)
-    disc = registry.build("discretiser", configs["discretiser"], feature_names=feature_names)
+    section = getattr(base, "section_length_m", None)
+    disc = registry.build(
+        "discretiser",
+        configs["discretiser"],
+        feature_names=feature_names,
+        section_length_m=None if section is None else float(section),
+    )
     rew = registry.build("reward", configs["reward"])
     tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
@@ -518,7 +525,7 @@ def _random_rollout_samples(setup: Setup, episodes: int) -> dict[str, np.ndarray
     k = setup.macros.n_macros
     for e in range(episodes):
         executor.run_episode(
-            lambda _s: min(int(rng.random() * k), k - 1), seed=episode_seed(setup.seed, -1 - e)
+            lambda _s: min(int(rng.random() * k), k - 1), seed=episode_seed(setup.seed, e, 0xF17)
         )
     observations = np.stack(seen)
     names = setup.discretiser.feature_names

@@ -1,0 +1,122 @@
+"""``macrolab-train``: the Macro-Action Execution Stage from a macro library file.
+
+    macrolab-train library=outputs/generate/.../macro_library.json        # 8,000 MC episodes
+    macrolab-train library=pkg://macrolab.conf/macro_libraries/human_table1.yaml seed=2
+    macrolab-train library=lib.json learner=q_learning discretiser=quantile
+    macrolab-train library=lib.json training.resume=outputs/train/.../checkpoint.npz
+    macrolab-train -m library=lib.json seed=0,1,2,3,4                       # a Hydra multirun
+
+Writes ``q_table.npz``, ``curves.csv`` / ``curves.npz``, ``evaluation.json``, ``eval_path.csv``
+and ``checkpoint.npz`` into the run's output folder and prints a summary. Bad input stops with
+one line before any episode runs; Ctrl-C saves a checkpoint and says how to resume.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from macrolab.apps.hydra_app import hydra_app
+from macrolab.config import require_keys, to_container
+from macrolab.errors import ConfigError, DataFileError
+from macrolab.execution.training import TrainingInterrupted, TrainingResult, train
+
+KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
+INTERRUPTED_EXIT_CODE = 130
+
+
+def resolve_library_path(value: Any) -> Path:
+    """A library path from config: ``pkg://package/relative/path`` or a file path."""
+    if value is None or value == "???":
+        raise ConfigError("missing required value 'library' (set it: library=path/to/library.json)")
+    text = str(value)
+    if text.startswith("pkg://"):
+        package, _, relative = text.removeprefix("pkg://").partition("/")
+        try:
+            root = importlib.resources.files(package)
+        except ModuleNotFoundError:
+            raise DataFileError(text, f"no installed package {package!r}") from None
+        return Path(str(root.joinpath(relative)))
+    return Path(text).expanduser().absolute()
+
+
+def run(
+    cfg: DictConfig | Mapping[str, Any],
+    output_dir: str | Path,
+    *,
+    echo: Callable[[str], None] = print,
+) -> TrainingResult:
+    """Validate the composed ``train`` config, train, write results, print a summary."""
+    values = to_container(cfg)
+    values.pop("hydra", None)
+    require_keys(values, KEYS)
+    seed = values.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    for group in ("simulator", "discretiser", "reward", "learner"):
+        if not isinstance(values.get(group), dict):
+            raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
+    library = resolve_library_path(values.get("library"))
+    out = Path(values["output"]) if values.get("output") else Path(output_dir)
+    result = train(
+        simulator=values["simulator"],
+        discretiser=values["discretiser"],
+        reward=values["reward"],
+        learner=values["learner"],
+        training=values.get("training"),
+        library=library,
+        seed=seed,
+        out_dir=out,
+    )
+    echo(summary(result, library))
+    return result
+
+
+def summary(result: TrainingResult, library: Path) -> str:
+    """A one-screen summary of a finished training run."""
+    final = result.final
+    curves = result.curves
+    finished = curves.finished.sum()
+    best = float(curves.section_time_s[curves.finished].min()) if finished else math.nan
+    time_text = f"{final.section_time_s:.3f} s" if final.completed else "did not finish"
+    if not final.completed and final.off_track:
+        time_text += " (left the track)"
+    lines = [
+        f"library      {library} ({result.q.shape[1]} macros)",
+        f"states       {result.q.shape[0]} ({', '.join(result.discretiser.features)})"
+        if hasattr(result.discretiser, "features")
+        else f"states       {result.q.shape[0]}",
+        f"episodes     {result.episodes} on the {result.path_used} path, "
+        f"{result.wall_s:.1f} s, {result.ticks_per_s:,.0f} ticks/s",
+        f"finished     {int(finished)} of {len(curves.ret)} training episodes"
+        + (f", best {best:.3f} s" if finished else ""),
+        f"greedy eval  {time_text}, {final.decisions} decisions",
+    ]
+    lines += [f"wrote        {path}" for path in result.files.values()]
+    return "\n".join(lines)
+
+
+@hydra_app("train")
+def _task(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        run(cfg, HydraConfig.get().runtime.output_dir)
+    except TrainingInterrupted as interrupted:
+        print(str(interrupted), file=sys.stderr, flush=True)
+        raise SystemExit(INTERRUPTED_EXIT_CODE) from None
+
+
+def main() -> None:
+    """Entry point of ``macrolab-train``."""
+    _task()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,9 @@
+# SMDP Q-learning over macros: Q(s,b) += alpha [R + gamma^tau max_b' Q(s',b') - Q(s,b)],
+# R the reward discounted over the macro's tau ticks.
+name: q_learning
+alpha: 0.1
+gamma: 0.999                # per tick (0.999^50 = 0.95 per second)
+epsilon_start: 0.2
+epsilon_end: 0.0
+epsilon_decay_episodes: 6000
+epsilon_schedule: linear    # constant | linear | exponential

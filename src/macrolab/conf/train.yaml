@@ -1,0 +1,27 @@
+# macrolab-train: the Macro-Action Execution Stage (paper 3.3) from a macro library file.
+#   macrolab-train library=outputs/generate/.../macro_library.json
+#   macrolab-train library=pkg://macrolab.conf/macro_libraries/human_table1.yaml learner=q_learning
+#   macrolab-train library=lib.json training.episodes=2000 training.resume=path/to/checkpoint.npz
+defaults:
+  - simulator: track_driving
+  - discretiser: grid
+  - reward: section_time
+  - learner: monte_carlo
+  - training: default
+  - _self_
+
+# The macro library: a file written by macrolab-generate, a hand-written YAML library, or
+# pkg://macrolab.conf/macro_libraries/<name>.yaml for one shipped with macrolab.
+library: ???
+seed: 0
+# Where results go; null = this run's Hydra output folder.
+output: null
+
+hydra:
+  run:
+    dir: outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: outputs/train-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,134 @@
+"""Training on the generic path: callbacks, outputs, checkpoints, resume, Ctrl-C, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from macrolab.errors import ConfigError, DataFileError
+from macrolab.execution.checkpoint import load_checkpoint
+from macrolab.execution.training import TrainingInterrupted, train
+
+from .corridor import Corridor, corridor_library
+
+MACROS = [[(0.5, 100)], [(-0.5, 100)], [(1.0, 60), (0.2, 40)], [(0.0, 200)]]
+DISCRETISER = {"name": "grid", "features": {"position": {"low": 0, "high": 10, "bins": 10}}}
+REWARD = {"name": "section_time", "off_track_penalty": 10.0}
+LEARNER = {"name": "monte_carlo", "epsilon_start": 0.5, "epsilon_end": 0.05,
+           "epsilon_decay_episodes": 40}  # fmt: skip
+
+
+def run(tmp_path, name, *, episodes=60, checkpoint_every=20, resume=None, callbacks=(), **over):
+    training = {"episodes": episodes, "eval_every": 20, "checkpoint_every": checkpoint_every,
+                "max_episode_s": 2.0, "progress": False, "resume": resume}  # fmt: skip
+    return train(
+        simulator=over.pop("env", None) or Corridor(goal=10.0),
+        discretiser=over.pop("discretiser", DISCRETISER),
+        reward=over.pop("reward", REWARD),
+        learner=over.pop("learner", LEARNER),
+        training=training,
+        library=corridor_library(MACROS),
+        seed=over.pop("seed", 7),
+        out_dir=tmp_path / name,
+        callbacks=callbacks,
+    )
+
+
+def assert_same_result(a, b):
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.visits, b.visits)
+    for name in a.curves.FIELDS:
+        np.testing.assert_array_equal(getattr(a.curves, name), getattr(b.curves, name))
+    assert a.final.summary() == b.final.summary()
+    assert [e.summary() for e in a.evaluations] == [e.summary() for e in b.evaluations]
+
+
+def test_training_learns_and_writes_results(tmp_path):
+    seen = []
+    result = run(tmp_path, "a", callbacks=[seen.append])
+    assert [m.episode for m in seen] == list(range(60))
+    assert set(seen[0].as_metrics()) >= {"train/return", "train/off_track"}
+    assert result.path_used == "generic"
+    # the greedy policy reaches the goal (10 m) well inside the 2 s limit
+    assert result.final.completed and result.final.section_time_s < 1.0
+    assert result.curves.finished[-10:].mean() > 0.5
+    assert result.curves.macro_usage.sum() == result.curves.decisions.sum()
+    document = json.loads((tmp_path / "a" / "evaluation.json").read_text())
+    assert document["final"]["completed"] is True
+    assert [e["episode"] for e in document["evaluations"]] == [20, 40, 60]
+    with np.load(tmp_path / "a" / "q_table.npz") as data:
+        np.testing.assert_array_equal(data["q"], result.q)
+    assert (tmp_path / "a" / "curves.csv").read_text().count("\n") == 61
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    whole = run(tmp_path, "whole")
+    run(tmp_path, "first", episodes=30, checkpoint_every=10)
+    checkpoint = tmp_path / "first" / "checkpoint.npz"
+    assert load_checkpoint(checkpoint).episode == 30
+    resumed = run(tmp_path, "resumed", resume=str(checkpoint))
+    assert_same_result(whole, resumed)
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_continues_exactly(tmp_path):
+    whole = run(tmp_path, "whole")
+
+    def interrupt(metrics):
+        if metrics.episode == 24:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted, match="training.resume=") as caught:
+        run(tmp_path, "cut", callbacks=[interrupt])
+    assert load_checkpoint(caught.value.checkpoint).episode == 25
+    resumed = run(tmp_path, "resumed", resume=str(caught.value.checkpoint))
+    assert_same_result(whole, resumed)
+
+
+def test_a_checkpoint_from_another_config_is_refused(tmp_path):
+    run(tmp_path, "first", episodes=20)
+    checkpoint = str(tmp_path / "first" / "checkpoint.npz")
+    other = {**REWARD, "off_track_penalty": 50.0}
+    with pytest.raises(DataFileError, match=r"another configuration \(differs in: reward\)"):
+        run(tmp_path, "second", resume=checkpoint, reward=other)
+    with pytest.raises(DataFileError, match="differs in: seed"):
+        run(tmp_path, "third", resume=checkpoint, seed=8)
+    assert not (tmp_path / "second").exists()
+
+
+def test_bad_input_is_one_line_before_work(tmp_path):
+    bad = {"name": "grid", "features": {"lateral_m": [-1, 1]}}
+    with pytest.raises(ConfigError, match="'lateral_m' is not an observation feature.*position"):
+        run(tmp_path, "x", discretiser=bad)
+    with pytest.raises(DataFileError, match="no such file"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"progress": False}, library=tmp_path / "missing.json", seed=0)  # fmt: skip
+    with pytest.raises(DataFileError, match="no such checkpoint"):
+        run(tmp_path, "y", resume=str(tmp_path / "nope.npz"))
+    with pytest.raises(ConfigError, match="training.path"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"path": "fast"}, library=corridor_library(MACROS), seed=0)  # fmt: skip
+
+
+def test_compiled_path_is_refused_for_a_simulator_it_cannot_compile(tmp_path):
+    with pytest.raises(ConfigError, match="training.path=compiled is not available"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"path": "compiled", "progress": False, "episodes": 2, "max_episode_s": 2.0},
+              library=corridor_library(MACROS), seed=0)  # fmt: skip
+
+
+def test_quantile_discretiser_fits_on_rollouts_and_q_learning_trains(tmp_path):
+    quantile = {"name": "quantile", "features": {"position": 6, "velocity": [-0.1, 0.1]}}
+    q = {"name": "q_learning", "alpha": 0.2, "gamma": 0.99}
+    result = run(tmp_path, "q", discretiser=quantile, learner=q, episodes=40)
+    edges = result.discretiser.edges[0]
+    assert 1 <= len(edges) <= 5 and np.all(np.diff(edges) > 0)
+    assert result.q.shape == (result.discretiser.n_states, len(MACROS))
+    assert np.any(result.q != 0)
+    # a resumed run uses the fitted edges from the checkpoint, not a new fit
+    resumed = run(tmp_path, "q2", discretiser=quantile, learner=q, episodes=40,
+                  resume=str(tmp_path / "q" / "checkpoint.npz"))  # fmt: skip
+    np.testing.assert_array_equal(resumed.discretiser.edges[0], edges)
