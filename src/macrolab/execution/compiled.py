@@ -1,20 +1,355 @@
 """Compiled fast path (numba): executor + learner + built-in simulator, no Python per tick.
 
-(Being written: waits for the built-in simulator's compiled API.)
+:func:`run_episodes` is the generic executor (:mod:`macrolab.execution.executor`), the grid
+discretiser, the ``SectionTimeReward`` formula and both learners (Monte Carlo every/first visit,
+SMDP Q-learning) written as one numba loop over the built-in simulator's compiled step
+(:mod:`macrolab.simulators.track_driving.compiled`). Python runs once per block of episodes
+(progress bar, callbacks, checkpoints, Ctrl-C), never per tick or per decision.
+
+One meaning on both paths: the same ticks per primitive, the same cut at episode end, the same
+per-tick reward in the same floating-point order, the same learner updates, and the same random
+draws: the training ``numpy.random.Generator`` is passed into numba, which draws from the same
+bit generator with the same ``random()`` doubles and advances its state in place. With a
+noise-free simulator the two paths therefore produce identical Q-tables, curves and evaluations
+for the same seed (``tests/execution/test_paths_agree.py``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
+
+import numpy as np
+from numba import njit
+
+from macrolab.execution.discretisers import GridDiscretiser
+from macrolab.execution.learners import MONTE_CARLO, Q_LEARNING, TabularLearner
+from macrolab.execution.rewards import SectionTimeReward
+from macrolab.simulators.track_driving import compiled as sim
+
+#: Episode outcome codes in ``out_status``.
+ENDED_RUNNING = 0  # not used for finished episodes
+ENDED_FINISHED = 1
+ENDED_OFF_TRACK = 2
+ENDED_TRUNCATED = 3
 
 
 def unsupported_reason(setup: Any) -> str | None:
     """Why the compiled path cannot run this setup, or None when it can."""
-    return "the built-in simulator's compiled API is not available yet"
+    base = setup.env.unwrapped
+    if not hasattr(base, "compiled_model"):
+        return f"the simulator {type(base).__name__} has no compiled model (only track_driving has)"
+    if not isinstance(setup.discretiser, GridDiscretiser):
+        return f"the discretiser {type(setup.discretiser).__name__} is not a grid"
+    if not isinstance(setup.reward, SectionTimeReward):
+        return f"the reward {type(setup.reward).__name__} has no compiled form"
+    learner = setup.learner
+    if not isinstance(learner, TabularLearner):
+        return f"the learner {type(learner).__name__} has no compiled form"
+    try:
+        kind = learner.compiled_parameters()[0]
+    except NotImplementedError:
+        return f"the learner {type(learner).__name__} has no compiled form"
+    if kind not in (MONTE_CARLO, Q_LEARNING):
+        return f"the learner kind {kind} is not compiled"
+    model = base.compiled_model()
+    if model.get("noise", False):
+        return "the simulator is configured with noise (the compiled path is noise-free)"
+    if tuple(setup.macros.movement_names) != ("steer", "accel", "brake"):
+        return "the compiled step takes [steer, accel, brake]"
+    return None
+
+
+@njit(cache=True)
+def _state_index(
+    obs: np.ndarray,
+    feature_index: np.ndarray,
+    edges: np.ndarray,
+    edge_offsets: np.ndarray,
+    strides: np.ndarray,
+    round_to_float32: bool,
+) -> int:
+    state = 0
+    for f in range(len(feature_index)):
+        value = obs[feature_index[f]]
+        if round_to_float32:
+            value = np.float64(np.float32(value))
+        b = 0
+        for j in range(edge_offsets[f], edge_offsets[f + 1]):
+            if edges[j] <= value:
+                b += 1
+        state += b * strides[f]
+    return state
+
+
+@njit(cache=True)
+def _choose(q: np.ndarray, state: int, epsilon: float, rng: Any) -> int:
+    """Mirror of :func:`macrolab.execution.learners.choose_macro` (same draws, same order)."""
+    n = q.shape[1]
+    if epsilon > 0.0 and rng.random() < epsilon:
+        return min(int(rng.random() * n), n - 1)
+    best = q[state, 0]
+    for b in range(1, n):
+        if q[state, b] > best:
+            best = q[state, b]
+    ties = 0
+    last = 0
+    for b in range(n):
+        if q[state, b] == best:
+            ties += 1
+            last = b
+    if ties == 1:
+        return last
+    pick = min(int(rng.random() * ties), ties - 1)
+    for b in range(n):
+        if q[state, b] == best:
+            if pick == 0:
+                return b
+            pick -= 1
+    return last
+
+
+@njit(cache=True)
+def _row_max(q: np.ndarray, state: int) -> float:
+    best = q[state, 0]
+    for b in range(1, q.shape[1]):
+        if q[state, b] > best:
+            best = q[state, b]
+    return best
+
+
+@njit(cache=True)
+def run_episodes(
+    first_episode: int,
+    epsilons: np.ndarray,
+    rng: Any,
+    # macros
+    movements: np.ndarray,
+    primitive_ticks: np.ndarray,
+    offsets: np.ndarray,
+    # discretiser
+    feature_index: np.ndarray,
+    edges: np.ndarray,
+    edge_offsets: np.ndarray,
+    strides: np.ndarray,
+    round_to_float32: bool,
+    # reward: time cost per tick, progress per m, off-track penalty, finish bonus
+    reward_parameters: np.ndarray,
+    # learner
+    learner_kind: int,
+    gamma: float,
+    alpha: float,
+    first_visit: bool,
+    q: np.ndarray,
+    visits: np.ndarray,
+    visit_stamp: np.ndarray,
+    # simulator
+    segments: np.ndarray,
+    track_info: np.ndarray,
+    car: np.ndarray,
+    course: np.ndarray,
+    start: np.ndarray,
+    n_features: int,
+    max_ticks: int,
+    # per-episode outputs
+    out_return: np.ndarray,
+    out_section_time: np.ndarray,
+    out_status: np.ndarray,
+    out_decisions: np.ndarray,
+    out_ticks: np.ndarray,
+    out_usage: np.ndarray,
+) -> int:
+    """Train ``len(epsilons)`` episodes in place (Q, visits, rng, outputs); return ticks run."""
+    n_macros = q.shape[1]
+    state_arr = np.zeros(sim.N_STATE)
+    obs = np.zeros(n_features)
+    capacity = max_ticks + 1
+    d_state = np.zeros(capacity, np.int64)
+    d_macro = np.zeros(capacity, np.int64)
+    d_reward = np.zeros(capacity)
+    d_ticks = np.zeros(capacity, np.int64)
+    first_flag = np.zeros(capacity, np.bool_)
+    time_cost = reward_parameters[0]
+    progress_weight = reward_parameters[1]
+    penalty = reward_parameters[2]
+    bonus = reward_parameters[3]
+    total_ticks = 0
+    for i in range(len(epsilons)):
+        epsilon = epsilons[i]
+        sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
+        sim.observe(state_arr, segments, track_info, course, obs)
+        state = _state_index(obs, feature_index, edges, edge_offsets, strides, round_to_float32)
+        last_distance = state_arr[sim.S_PROGRESS]
+        ret = 0.0
+        t = 0
+        n_dec = 0
+        status = sim.RUNNING
+        truncated = False
+        while True:
+            macro = _choose(q, state, epsilon, rng)
+            out_usage[i, macro] += 1
+            macro_reward = 0.0
+            discount = 1.0
+            tau = 0
+            ended = False
+            for p in range(offsets[macro], offsets[macro + 1]):
+                steer = movements[p, 0]
+                accel = movements[p, 1]
+                brake = movements[p, 2]
+                for _ in range(primitive_ticks[p]):
+                    status = sim.step_tick(
+                        state_arr, steer, accel, brake, segments, track_info, car, course
+                    )
+                    distance = state_arr[sim.S_PROGRESS]
+                    r = -time_cost + progress_weight * (distance - last_distance)
+                    last_distance = distance
+                    if state_arr[sim.S_IS_OFF_TRACK] > 0.5:
+                        r -= penalty
+                    if status == sim.FINISHED:
+                        r += bonus
+                    macro_reward += discount * r
+                    discount *= gamma
+                    ret += r
+                    tau += 1
+                    t += 1
+                    terminated = status == sim.FINISHED or status == sim.OFF_TRACK
+                    if status == sim.TIMEOUT or (t >= max_ticks and not terminated):
+                        truncated = True
+                    if terminated or truncated:
+                        ended = True
+                        break
+                if ended:
+                    break
+            sim.observe(state_arr, segments, track_info, course, obs)
+            next_state = _state_index(
+                obs, feature_index, edges, edge_offsets, strides, round_to_float32
+            )
+            terminal = status == sim.FINISHED or status == sim.OFF_TRACK
+            d_state[n_dec] = state
+            d_macro[n_dec] = macro
+            d_reward[n_dec] = macro_reward
+            d_ticks[n_dec] = tau
+            n_dec += 1
+            if learner_kind == 1:  # SMDP Q-learning, online
+                target = macro_reward
+                if not terminal:
+                    target += math.pow(gamma, float(tau)) * _row_max(q, next_state)
+                visits[state, macro] += 1
+                q[state, macro] += alpha * (target - q[state, macro])
+            if ended:
+                break
+            state = next_state
+        if learner_kind == 0:  # Monte Carlo, backwards over the episode
+            stamp = first_episode + i
+            if first_visit:
+                for j in range(n_dec):
+                    s = d_state[j]
+                    b = d_macro[j]
+                    first_flag[j] = visit_stamp[s, b] != stamp
+                    visit_stamp[s, b] = stamp
+            g = 0.0
+            for j in range(n_dec - 1, -1, -1):
+                g = d_reward[j] + math.pow(gamma, float(d_ticks[j])) * g
+                if first_visit and not first_flag[j]:
+                    continue
+                s = d_state[j]
+                b = d_macro[j]
+                visits[s, b] += 1
+                q[s, b] += (g - q[s, b]) / visits[s, b]
+        out_return[i] = ret
+        out_decisions[i] = n_dec
+        out_ticks[i] = t
+        if status == sim.FINISHED:
+            out_status[i] = ENDED_FINISHED
+            out_section_time[i] = state_arr[sim.S_FINISH_TIME]
+        elif status == sim.OFF_TRACK:
+            out_status[i] = ENDED_OFF_TRACK
+            out_section_time[i] = np.nan
+        else:
+            out_status[i] = ENDED_TRUNCATED
+            out_section_time[i] = np.nan
+        total_ticks += t
+    return total_ticks
 
 
 class CompiledRunner:
+    """Runs training episodes in blocks through :func:`run_episodes`."""
+
     name = "compiled"
 
     def __init__(self, setup: Any) -> None:
-        raise NotImplementedError
+        self.setup = setup
+        model = setup.env.unwrapped.compiled_model()
+        self.model = model
+        self.block_episodes = setup.settings.block_episodes
+        self.movements = np.ascontiguousarray(setup.macros.movements, dtype=np.float64)
+        self.ticks = np.ascontiguousarray(setup.macros.ticks, dtype=np.int64)
+        self.offsets = np.ascontiguousarray(setup.macros.offsets, dtype=np.int64)
+        index, edges, edge_offsets, strides = setup.discretiser.grid_arrays()
+        self.grid = (
+            np.ascontiguousarray(index, dtype=np.int64),
+            np.ascontiguousarray(edges, dtype=np.float64),
+            np.ascontiguousarray(edge_offsets, dtype=np.int64),
+            np.ascontiguousarray(strides, dtype=np.int64),
+        )
+        self.reward_parameters = setup.reward.compiled_parameters()
+        kind, gamma, alpha, first_visit = setup.learner.compiled_parameters()
+        self.learner_parameters = (int(kind), float(gamma), float(alpha), bool(first_visit))
+        self.visit_stamp = np.full(setup.learner.q.shape, -1, dtype=np.int64)
+        self.round_to_float32 = bool(model.get("observation_float32", False))
+
+    def run(
+        self, first: int, count: int, epsilons: np.ndarray, rng: np.random.Generator, curves: Any
+    ) -> int:
+        setup, model = self.setup, self.model
+        learner = setup.learner
+        n_macros = setup.macros.n_macros
+        out_return = np.zeros(count)
+        out_time = np.full(count, np.nan)
+        out_status = np.zeros(count, np.int64)
+        out_decisions = np.zeros(count, np.int64)
+        out_ticks = np.zeros(count, np.int64)
+        out_usage = np.zeros((count, n_macros), np.int64)
+        kind, gamma, alpha, first_visit = self.learner_parameters
+        ticks = run_episodes(
+            first,
+            np.ascontiguousarray(epsilons, dtype=np.float64),
+            rng,
+            self.movements,
+            self.ticks,
+            self.offsets,
+            *self.grid,
+            self.round_to_float32,
+            self.reward_parameters,
+            kind,
+            gamma,
+            alpha,
+            first_visit,
+            learner.q,
+            learner.visits,
+            self.visit_stamp,
+            model["segments"],
+            model["track_info"],
+            model["car"],
+            model["course"],
+            model["start"],
+            int(model["n_features"]),
+            int(setup.max_episode_ticks),
+            out_return,
+            out_time,
+            out_status,
+            out_decisions,
+            out_ticks,
+            out_usage,
+        )
+        sl = slice(first, first + count)
+        curves.ret[sl] = out_return
+        curves.section_time_s[sl] = out_time
+        curves.finished[sl] = out_status == ENDED_FINISHED
+        curves.off_track[sl] = out_status == ENDED_OFF_TRACK
+        curves.truncated[sl] = out_status == ENDED_TRUNCATED
+        curves.decisions[sl] = out_decisions
+        curves.ticks[sl] = out_ticks
+        curves.epsilon[sl] = epsilons
+        curves.macro_usage[sl] = out_usage
+        return int(ticks)

@@ -1,0 +1,107 @@
+"""Discretisers (grid, quantile) and the Reward Collector."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from macrolab import registry
+from macrolab.errors import ConfigError
+from macrolab.execution.rewards import SectionTimeReward
+
+NAMES = ("progress_m", "lateral_m", "heading_error_rad", "speed_mps")
+
+
+def grid(features, **context):
+    return registry.build(
+        "discretiser", {"name": "grid", "features": features}, feature_names=NAMES, **context
+    )
+
+
+def test_grid_bins_by_name_row_major():
+    d = grid({"lateral_m": [-1.0, 1.0], "speed_mps": {"low": 0, "high": 30, "bins": 3}})
+    assert d.n_states == 9
+    obs = np.array([0.0, 0.5, 0.0, 25.0])  # lateral bin 1 of 3, speed bin 2 of 3
+    assert d(obs) == 1 * 3 + 2
+    assert d.bin_of(5) == {"lateral_m": 1, "speed_mps": 2}
+    assert d.describe(5) == {"lateral_m": (-1.0, 1.0), "speed_mps": (20.0, np.inf)}
+    # a value exactly on an edge belongs to the bin above it; beyond the ends to the end bins
+    assert d(np.array([0, 1.0, 0, -5.0])) == 2 * 3 + 0
+
+
+def test_grid_section_relative_progress_bins():
+    d = grid({"progress_m": {"low": 0, "high": "section", "bins": 4}}, section_length_m=400.0)
+    np.testing.assert_allclose(d.edges[0], [100, 200, 300])
+    with pytest.raises(ConfigError, match="'section' needs a simulator"):
+        grid({"progress_m": {"low": 0, "high": "section", "bins": 4}})
+
+
+def test_grid_refuses_unknown_feature_and_bad_edges():
+    with pytest.raises(ConfigError, match="'curvature' is not an observation feature.*progress_m"):
+        grid({"curvature": [0.0]})
+    with pytest.raises(ConfigError, match="strictly increasing"):
+        grid({"lateral_m": [1.0, -1.0]})
+    with pytest.raises(ConfigError, match="low, high, bins"):
+        grid({"lateral_m": {"low": 0, "bins": 2}})
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-50, 50, allow_nan=False), min_size=4, max_size=4))
+def test_grid_state_is_in_range_and_matches_searchsorted(values):
+    d = grid({"lateral_m": [-3, -1, 1, 3], "speed_mps": {"low": 0, "high": 40, "bins": 8}})
+    obs = np.array(values)
+    state = d(obs)
+    assert 0 <= state < d.n_states
+    expected = np.searchsorted(d.edges[0], obs[1], side="right") * 8 + np.searchsorted(
+        d.edges[1], obs[3], side="right"
+    )
+    assert state == expected
+
+
+def test_quantile_bins_are_equal_frequency():
+    d = registry.build(
+        "discretiser",
+        {"name": "quantile", "features": {"speed_mps": 4, "lateral_m": [0.0]}},
+        feature_names=NAMES,
+    )
+    assert d.needs_fit
+    rng = np.random.default_rng(0)
+    speeds = rng.uniform(0, 40, 4000)
+    d.fit({"speed_mps": speeds})
+    assert not d.needs_fit and d.n_states == 4 * 2
+    counts = np.bincount(
+        [d(np.array([0, 0.5, 0, s])) for s in speeds], minlength=d.n_states
+    )[1::2]
+    assert counts.min() > 900 and counts.max() < 1100
+
+
+def test_section_time_reward_ranks_finished_runs_by_time():
+    reward = SectionTimeReward(
+        time_cost_per_s=1.0, progress_per_m=0.1, off_track_penalty=100.0, finish_bonus=0.0
+    )
+
+    def episode_return(speed, ticks, finish=True, off=False):
+        reward.reset(None, {"progress_m": 0.0})
+        total = 0.0
+        for t in range(1, ticks + 1):
+            last = t == ticks
+            info = {"progress_m": speed * 0.02 * t, "finished": finish and last,
+                    "off_track": off and last}  # fmt: skip
+            total += reward(None, None, info, last, False)
+        return total
+
+    # the same 100 m in 5 s vs 4 s: the faster run scores 1 s x time cost higher
+    assert episode_return(20, 250) == pytest.approx(10 - 5)
+    assert episode_return(25, 200) == pytest.approx(10 - 4)
+    # leaving the track even at the very end is worse than any finish within the time limit
+    assert episode_return(20, 249, finish=False, off=True) < episode_return(1.67, 3000)
+    np.testing.assert_allclose(reward.compiled_parameters(), [0.02, 0.1, 100.0, 0.0])
+
+
+def test_reward_configs_build():
+    for name in ("section_time", "progress", "time_only"):
+        assert callable(registry.build("reward", {"name": name}))
+    with pytest.raises(ConfigError, match="off_track_penalty must be >= 0"):
+        registry.build("reward", {"name": "section_time", "off_track_penalty": -1})
