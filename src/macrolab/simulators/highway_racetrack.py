@@ -224,7 +224,7 @@ class HighwayRacetrackEnv(gym.Env):
         terminate_off_track: bool = True,
         off_track_margin_m: float = 0.0,
         max_time_s: float = 120.0,
-        lookahead_m: tuple[float, ...] = (10.0, 20.0, 40.0),
+        lookahead_m: tuple[float, ...] = (25.0, 50.0, 100.0),
         render_mode: str | None = None,
         screen_size_px: int = 600,
     ) -> None:
@@ -324,17 +324,20 @@ class HighwayRacetrackEnv(gym.Env):
 
         self.feature_names: tuple[str, ...] = (
             "progress_m",
+            "progress_frac",
             "lateral_m",
+            "lateral_frac",
             "heading_error_rad",
             "speed_mps",
+            "lateral_speed_mps",
+            "yaw_rate_radps",
+            "wheel_angle_rad",
             "curvature_1pm",
             *(f"curvature_ahead_{_label(d)}m_1pm" for d in self.lookahead_m),
         )
-        inf = np.inf
-        low = [-inf, -inf, -math.pi, 0.0, -inf] + [-inf] * len(self.lookahead_m)
-        high = [inf, inf, math.pi, inf, inf] + [inf] * len(self.lookahead_m)
+        n = len(self.feature_names)
         self.observation_space = spaces.Box(
-            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
+            np.full(n, -np.inf, np.float32), np.full(n, np.inf, np.float32), dtype=np.float32
         )
         self.action_space = spaces.Box(
             np.array([-1.0, 0.0, 0.0], np.float32),
@@ -347,6 +350,8 @@ class HighwayRacetrackEnv(gym.Env):
         self._track_m = self.start_m
         self._lap_times: list[float] = []
         self._finished = False
+        self._off_track_events = 0
+        self._was_off_track = False
 
     # -- gymnasium API -------------------------------------------------------------------
 
@@ -368,6 +373,8 @@ class HighwayRacetrackEnv(gym.Env):
         self._track_m = self.start_m
         self._lap_times = []
         self._finished = False
+        self._off_track_events = 0
+        self._was_off_track = False
         observation, info = self._observe(off_track=False, section_time_s=None)
         if self.render_mode == "human":
             self.render()
@@ -382,12 +389,19 @@ class HighwayRacetrackEnv(gym.Env):
         )
         vehicle = self.highway.vehicle
         acceleration = accel * self.max_accel_mps2 - brake * self.max_brake_mps2
-        acceleration = max(acceleration, -vehicle.speed / TICK_S)  # brake to a stop, not reverse
+        # Braking stops the car rather than reversing it, and the speed limit is a hard cap
+        # (highway-env only pulls a car back once it is over its limit).
+        acceleration = min(
+            max(acceleration, -vehicle.speed / TICK_S),
+            max(0.0, (self.max_speed_mps - vehicle.speed) / TICK_S),
+        )
         longitudinal = (
             2.0 * (acceleration + self.max_brake_mps2) / (self.max_accel_mps2 + self.max_brake_mps2)
             - 1.0
         )
         self.highway.step(np.array([longitudinal, -steer], dtype=np.float32))
+        if vehicle.speed < 0.0:  # rounding of the stopping deceleration: a stop is a stop
+            vehicle.speed = 0.0
         self._ticks += 1
 
         previous_distance = self._distance_m
@@ -406,6 +420,9 @@ class HighwayRacetrackEnv(gym.Env):
             self._finished = True
             section_time_s = self._crossing_time_s(previous_distance, self.section_length_m)
         off_track = self._off_track()
+        if off_track and not self._was_off_track:
+            self._off_track_events += 1
+        self._was_off_track = off_track
         terminated = self._finished or (off_track and self.terminate_off_track)
         truncated = not terminated and self._ticks >= self.max_ticks
         observation, info = self._observe(off_track=off_track, section_time_s=section_time_s)
@@ -439,6 +456,22 @@ class HighwayRacetrackEnv(gym.Env):
         fraction = 1.0 if gained <= 0 else (target - previous_distance) / gained
         return (self._ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
 
+    def _body_rates(self) -> tuple[float, float, float]:
+        """(lateral speed, yaw rate, front-wheel angle) in the y-up frame (positive = left).
+
+        highway-env's kinematic model moves the car at its slip angle ``beta`` =
+        atan(tan(steering) / 2) and turns it at ``speed * sin(beta) / (length / 2)``; its
+        dynamic model keeps both as state.
+        """
+        vehicle = self.highway.vehicle
+        steering = float(vehicle.action.get("steering", 0.0)) if vehicle.action else 0.0
+        if hasattr(vehicle, "lateral_speed"):
+            return -float(vehicle.lateral_speed), -float(vehicle.yaw_rate), -steering
+        beta = math.atan(0.5 * math.tan(steering))
+        lateral_speed = float(vehicle.speed) * math.sin(beta)
+        yaw_rate = lateral_speed / (vehicle.LENGTH / 2)
+        return -lateral_speed, -yaw_rate, -steering
+
     def _off_track(self) -> bool:
         """|lateral offset| beyond half the road width plus ``off_track_margin_m``."""
         _, lateral, _, index = self._project()
@@ -457,12 +490,19 @@ class HighwayRacetrackEnv(gym.Env):
         track_m, lateral, heading_error, _ = self._project()
         speed = float(vehicle.speed)
         curvatures = [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
+        lateral_speed, yaw_rate, wheel_angle = self._body_rates()
+        half_width = self.centreline.edges[self._edge].half_width_m
         observation = np.array(
             [
                 self._distance_m,
+                self._distance_m / self.section_length_m,
                 lateral,
+                lateral / half_width,
                 heading_error,
                 speed,
+                lateral_speed,
+                yaw_rate,
+                wheel_angle,
                 self.centreline.curvature_at(track_m),
                 *curvatures,
             ],
@@ -473,6 +513,7 @@ class HighwayRacetrackEnv(gym.Env):
             "track_position_m": track_m,
             "finished": self._finished,
             "off_track": off_track,
+            "off_track_events": self._off_track_events,
             "section_time_s": section_time_s,
             "lap_times_s": list(self._lap_times),
             "time_s": self._ticks * TICK_S,
@@ -505,7 +546,7 @@ def make_highway_racetrack(
     terminate_off_track: bool = True,
     off_track_margin_m: float = 0.0,
     max_time_s: float = 120.0,
-    lookahead_m: tuple[float, ...] | list[float] = (10.0, 20.0, 40.0),
+    lookahead_m: tuple[float, ...] | list[float] = (25.0, 50.0, 100.0),
     render_mode: str | None = None,
     screen_size_px: int = 600,
 ) -> HighwayRacetrackEnv:

@@ -18,6 +18,6 @@ dynamical: false              # true: highway-env's dynamic bicycle model (tyre 
 terminate_off_track: true
 off_track_margin_m: 0.0       # |lateral| > road half-width (5 m) + margin is off the track
 max_time_s: 120.0             # truncate an episode after this long
-lookahead_m: [10.0, 20.0, 40.0]   # curvature observed this far ahead
+lookahead_m: [25.0, 50.0, 100.0]  # curvature observed this far ahead (same names as track_driving)
 render_mode: null             # rgb_array | human
 screen_size_px: 600
