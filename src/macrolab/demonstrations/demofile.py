@@ -340,6 +340,19 @@ def _build(
         del j
 
     expected = metadata["races"]
+    if len(race_ids):
+        jumps = np.flatnonzero(np.diff(race_ids) != 0) + 1
+        previous = np.concatenate(([-1.0], race_ids[jumps - 1]))
+        firsts = np.concatenate(([0], jumps))
+        bad = np.flatnonzero(race_ids[firsts] != previous + 1)
+        if len(bad):
+            i = int(firsts[bad[0]])
+            raise DataFileError(
+                path,
+                f"race {int(race_ids[i])} where race {int(previous[bad[0]] + 1)} was expected "
+                "(races are numbered 0..R-1, one after the other)",
+                row=first_row + i,
+            )
     starts = np.flatnonzero(np.diff(race_ids) != 0) + 1 if len(race_ids) else np.zeros(0, int)
     bounds = (
         np.concatenate(([0], starts, [len(race_ids)])).astype(int)
@@ -362,23 +375,17 @@ def _build(
                 path, f"race {r} starts at t_ms {times[0]:g}, expected 0", row=first_row + lo
             )
         steps = np.diff(times)
-        backwards = np.flatnonzero(steps < 0)
-        if len(backwards):
-            i = lo + int(backwards[0]) + 1
-            raise DataFileError(
-                path,
-                f"time goes backwards: t_ms {t_ms[i]:g} after {t_ms[i - 1]:g}",
-                row=first_row + i,
-            )
         wrong = np.flatnonzero(steps != dt)
         if len(wrong):
             i = lo + int(wrong[0]) + 1
-            raise DataFileError(
-                path,
-                f"tick of {steps[wrong[0]]:g} ms (t_ms {t_ms[i - 1]:g} -> {t_ms[i]:g}), "
-                f"expected dt_ms = {dt}",
-                row=first_row + i,
-            )
+            if steps[wrong[0]] < 0:
+                problem = f"time goes backwards: t_ms {t_ms[i]:g} after {t_ms[i - 1]:g}"
+            else:
+                problem = (
+                    f"tick of {steps[wrong[0]]:g} ms (t_ms {t_ms[i - 1]:g} -> {t_ms[i]:g}), "
+                    f"expected dt_ms = {dt}"
+                )
+            raise DataFileError(path, problem, row=first_row + i)
         if r >= len(expected):
             raise DataFileError(
                 path,

@@ -1,1 +1,256 @@
-"""Built-in components of this kind register here (filled by their stage)."""
+"""Registry ``demonstrator``: who drives the demonstration.
+
+Every demonstrator has one method::
+
+    demonstrate(make_env, *, seed, previous=(), on_race=None, progress=True) -> DemoSet | Primitives
+
+``make_env(laps)`` builds the configured simulator set to drive ``laps`` whole laps per
+episode (one episode = one race). ``previous`` are races already recorded (resuming an
+interrupted collection: only the missing races are driven); ``on_race(races)`` is called with
+every race so far each time one finishes, so the caller can save as it goes. A demonstrator that
+reads existing data returns a :class:`DemoSet` (tick logs) or, for a primitive CSV, the
+:class:`~macrolab.primitives.Primitives` directly.
+
+Built-ins: ``scripted`` (the human-like driver of :mod:`.scripted`), ``keyboard`` (a person, in
+a pygame window, :mod:`.keyboard`), ``file`` (a demo file or a primitive CSV) and ``telemetry``
+(someone else's telemetry CSV, :mod:`.telemetry`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from macrolab.demonstrations.demofile import MAGIC, DemoSet, load_demo
+from macrolab.demonstrations.recording import RaceLog, RecordingWrapper
+from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
+from macrolab.primitives import Primitives
+from macrolab.registry import register
+
+MakeEnv = Callable[[int], gym.Env]
+OnRace = Callable[[list[RaceLog]], None]
+
+
+def _check_count(name: str, value: Any, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"demonstrator.{name} must be a whole number >= {minimum}, got {value!r}")
+    return value
+
+
+def race_seed(seed: int, race: int, attempt: int = 0) -> int:
+    """The seed of one race (and retry), derived from the demonstration's seed."""
+    return int(np.random.SeedSequence([seed, race, attempt]).generate_state(1)[0])
+
+
+@register("demonstrator", "scripted")
+class ScriptedDemonstrator:
+    """A scripted human-like driver: reaction delay, noisy quantised held inputs, skill."""
+
+    def __init__(
+        self,
+        races: int = 10,
+        laps: int = 2,
+        max_attempts: int = 5,
+        max_race_s: float = 600.0,
+        skill: float = 0.8,
+        reaction_ms: float | None = None,
+        hold_median_ms: float | None = None,
+        hold_min_ms: float = 100.0,
+        hold_max_ms: float = 1500.0,
+        steer_noise: float | None = None,
+        pedal_noise: float | None = None,
+        steer_step: float = 0.1,
+        pedal_step: float = 0.1,
+        corner_grip: float | None = None,
+        brake_grip: float | None = None,
+        line_width: float | None = None,
+        edge_margin_m: float = 2.5,
+        lookahead_s: float = 0.9,
+    ) -> None:
+        self.races = _check_count("races", races)
+        self.laps = _check_count("laps", laps)
+        self.max_attempts = _check_count("max_attempts", max_attempts)
+        self.max_ticks = int(max_race_s * 50)
+        self.profile = DriverProfile(
+            skill=skill,
+            reaction_ms=reaction_ms,
+            hold_median_ms=hold_median_ms,
+            hold_min_ms=hold_min_ms,
+            hold_max_ms=hold_max_ms,
+            steer_noise=steer_noise,
+            pedal_noise=pedal_noise,
+            steer_step=steer_step,
+            pedal_step=pedal_step,
+            corner_grip=corner_grip,
+            brake_grip=brake_grip,
+            line_width=line_width,
+            edge_margin_m=edge_margin_m,
+            lookahead_s=lookahead_s,
+        )
+        self.discarded = 0
+
+    def demonstrate(
+        self,
+        make_env: MakeEnv,
+        *,
+        seed: int,
+        previous: Sequence[RaceLog] = (),
+        on_race: OnRace | None = None,
+        progress: bool = True,
+    ) -> DemoSet:
+        env = RecordingWrapper(make_env(self.laps))
+        races = list(previous)[: self.races]
+        bar = tqdm(
+            total=self.races,
+            initial=len(races),
+            desc="scripted races",
+            unit="race",
+            disable=not progress,
+        )
+        try:
+            while len(races) < self.races:
+                races.append(self._drive_race(env, seed, len(races)))
+                bar.update(1)
+                bar.set_postfix(lap_s=" ".join(f"{t:.1f}" for t in races[-1].lap_times_s))
+                if on_race is not None:
+                    on_race(list(races))
+        finally:
+            bar.close()
+            env.close()
+        return DemoSet(races, {"discarded_attempts": self.discarded})
+
+    def _drive_race(self, env: RecordingWrapper, seed: int, race: int) -> RaceLog:
+        for attempt in range(self.max_attempts):
+            rng = np.random.default_rng(race_seed(seed, race, attempt))
+            driver = ScriptedDriver(env, self.profile, rng)
+            _, info = env.reset(seed=race_seed(seed, race, attempt) % (2**31))
+            driver.reset(info)
+            for _ in range(self.max_ticks):
+                _, _, terminated, truncated, info = env.step(driver.act())
+                driver.observe(info)
+                if terminated or truncated:
+                    break
+            else:
+                env.discard_current()
+                self.discarded += 1
+                continue
+            log = env.races.pop()
+            if log.finished and not log.off_track:
+                return log
+            self.discarded += 1
+        raise MacrolabError(
+            f"the scripted driver did not finish race {race} in {self.max_attempts} attempts "
+            f"(off the track or too slow); lower demonstrator.skill or check the simulator"
+        )
+
+
+@register("demonstrator", "keyboard")
+class KeyboardDemonstrator:
+    """A person drives in a pygame window: arrows/WASD or a gamepad (see ``macrolab-record``)."""
+
+    def __init__(
+        self,
+        races: int = 10,
+        laps: int = 2,
+        realtime: bool = True,
+        wait_for_input: bool = True,
+        window_px: Sequence[int] = (1100, 720),
+        pixels_per_m: float = 3.0,
+        feel: Mapping[str, float] | None = None,
+        gamepad: Mapping[str, float] | None = None,
+    ) -> None:
+        from macrolab.demonstrations.keyboard import ControlFeel, GamepadAxes
+
+        self.races = _check_count("races", races)
+        self.laps = _check_count("laps", laps)
+        self.realtime = bool(realtime)
+        self.wait_for_input = bool(wait_for_input)
+        self.window_px = (int(window_px[0]), int(window_px[1]))
+        self.pixels_per_m = float(pixels_per_m)
+        try:
+            self.feel = ControlFeel(**dict(feel or {}))
+            self.axes = GamepadAxes(**dict(gamepad or {}))
+        except TypeError as error:
+            raise ConfigError(f"demonstrator.keyboard: {error}") from None
+
+    def demonstrate(
+        self,
+        make_env: MakeEnv,
+        *,
+        seed: int,
+        previous: Sequence[RaceLog] = (),
+        on_race: OnRace | None = None,
+        progress: bool = True,
+    ) -> DemoSet:
+        from macrolab.demonstrations.keyboard import RecordSession, has_display
+
+        if not has_display():
+            raise MacrolabError(
+                "demonstrator=keyboard needs a display for its window (no DISPLAY is set); "
+                "use demonstrator=scripted for headless runs"
+            )
+        kept = list(previous)[: self.races]
+
+        def saved(races: list[RaceLog]) -> None:
+            if on_race is not None:
+                on_race(kept + races)
+
+        session = RecordSession(
+            make_env(self.laps),
+            races=self.races - len(kept),
+            laps=self.laps,
+            seed=seed + len(kept),
+            feel=self.feel,
+            axes=self.axes,
+            window_px=self.window_px,
+            pixels_per_m=self.pixels_per_m,
+            realtime=self.realtime,
+            wait_for_input=self.wait_for_input,
+            on_race=saved,
+        )
+        races = session.run() if self.races > len(kept) else []
+        return DemoSet(kept + races, {"quit_early": session.quit})
+
+
+@register("demonstrator", "file")
+class FileDemonstrator:
+    """An existing demonstration: a demo file (tick logs) or a primitive-action CSV."""
+
+    def __init__(self, path: str) -> None:
+        if not isinstance(path, str) or not path or path == "???":
+            raise ConfigError("demonstrator.path: give the demo file or primitive CSV to load")
+        self.path = Path(path).expanduser()
+
+    def demonstrate(self, make_env: MakeEnv | None = None, **_: Any) -> DemoSet | Primitives:
+        if not self.path.is_file():
+            raise DataFileError(self.path, "no such demo file or primitive CSV")
+        head = self.path.read_bytes()[:64]
+        if head[:2] == b"\x1f\x8b" or head.lstrip(b"\xef\xbb\xbf").startswith(MAGIC.encode()):
+            return load_demo(self.path)
+        from macrolab.generation.primitive_csv import read_primitive_csv
+
+        return read_primitive_csv(self.path)
+
+
+@register("demonstrator", "telemetry")
+class TelemetryDemonstrator:
+    """Someone else's telemetry CSV (time, steer, throttle, brake), mapped and resampled."""
+
+    def __init__(self, path: str, mapping: Mapping[str, Any]) -> None:
+        from macrolab.demonstrations.telemetry import TelemetryMapping
+
+        if not isinstance(path, str) or not path or path == "???":
+            raise ConfigError("demonstrator.path: give the telemetry CSV to import")
+        self.path = Path(path).expanduser()
+        self.mapping = TelemetryMapping(mapping)
+
+    def demonstrate(self, make_env: MakeEnv | None = None, **_: Any) -> DemoSet:
+        from macrolab.demonstrations.telemetry import import_telemetry
+
+        return import_telemetry(self.path, self.mapping)

@@ -1,0 +1,94 @@
+"""``macrolab-record``: drive demonstrations and turn them into primitive actions.
+
+    macrolab-record                                 # you drive (keyboard arrows/WASD or a gamepad)
+    macrolab-record demonstrator=scripted           # the scripted human-like driver, headless
+    macrolab-record demonstrator=scripted demonstrator.races=3 demonstrator.skill=0.6 seed=4
+    macrolab-record demonstrator=telemetry demonstrator.path=export.csv segmentation=telemetry
+    macrolab-record demonstrator=file demonstrator.path=old/demo.csv.gz segmentation=exact
+
+Writes into the run folder (or ``output=``): ``demo.csv.gz`` (tick logs, saved after every race,
+so quitting mid-race keeps the finished ones), ``primitives.csv`` (``macrolab-generate
+input=...`` reads it), ``demo_race0.png`` (the paper's Fig. 3) and ``demo_summary.png``, and
+prints the lap times, primitives per race, holds and macro-candidate counts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from macrolab.apps.hydra_app import hydra_app
+from macrolab.config import positive_number, require_keys, to_container
+from macrolab.errors import ConfigError
+
+KEYS = {
+    "simulator",
+    "demonstrator",
+    "segmentation",
+    "seed",
+    "output",
+    "resume",
+    "figures",
+    "eps_duration_ms",
+}
+
+
+def run(cfg: DictConfig, run_dir: Path | None) -> Path:
+    """Collect, segment, write files and figures, print the summary; returns the folder."""
+    from macrolab.demonstrations.collect import collect_demonstrations
+    from macrolab.demonstrations.statistics import demo_statistics
+
+    values = to_container(cfg)
+    values.pop("hydra", None)
+    require_keys(values, KEYS)
+    eps = positive_number(values, "eps_duration_ms")
+    seed = values.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    output = values.get("output")
+    out_dir = Path(output) if output else (run_dir or Path.cwd())
+    collected = collect_demonstrations(
+        values["simulator"],
+        values["demonstrator"],
+        values.get("segmentation"),
+        seed,
+        out_dir,
+        resume=bool(values.get("resume", True)),
+    )
+    stats = demo_statistics(collected.primitives, collected.demo, eps_duration_ms=eps)
+    figures = []
+    if values.get("figures", True):
+        import matplotlib.pyplot as plt
+
+        from macrolab.demonstrations.figures import plot_race_traces, plot_summary
+
+        figures.append(out_dir / "demo_race0.png")
+        plt.close(plot_race_traces(collected.primitives, 0, figures[-1]))
+        figures.append(out_dir / "demo_summary.png")
+        plt.close(plot_summary(collected.primitives, stats.lap_times_s, figures[-1]))
+    print(f"demonstration ({values['demonstrator']['name']}, seed {seed}):")
+    if collected.resumed_races:
+        print(f"  resumed: {collected.resumed_races} races were already recorded")
+    for line in stats.lines():
+        print("  " + line)
+    if collected.demo_path is not None:
+        print(f"  demo file    {collected.demo_path}")
+    print(f"  primitives   {collected.primitives_path}")
+    for figure in figures:
+        print(f"  figure       {figure}")
+    print(f"next: macrolab-generate input={collected.primitives_path}")
+    return out_dir
+
+
+@hydra_app("record")
+def main(cfg: DictConfig) -> None:
+    """Hydra task: record into ``output`` or the Hydra run folder."""
+    from hydra.core.hydra_config import HydraConfig
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else None
+    run(cfg, run_dir)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,4 @@
+# An existing demonstration: a demo file (demo.csv / demo.csv.gz, tick logs) or a primitive CSV.
+#   demonstrator=file demonstrator.path=outputs/record/.../demo.csv.gz
+name: file
+path: ???

@@ -1,0 +1,171 @@
+"""The Primitive Action Collector as one call: record (or load), segment, write the files.
+
+This is the entry point the experiment and ``macrolab-record`` use::
+
+    collected = collect_demonstrations(cfg.simulator, cfg.demonstrator, cfg.segmentation,
+                                       seed=cfg.seed, out_dir=run_dir)
+    collected.primitives       # macrolab.primitives.Primitives, race ids 0..R-1
+    collected.demo             # DemoSet: per-tick logs (paths, progress, lateral, speed)
+
+Files in ``out_dir``: ``demo.csv.gz`` (the demo file, saved after every race), and
+``primitives.csv`` (the primitive-action CSV ``macrolab-generate input=...`` reads). Re-running
+with the same configs and seed resumes: races already in ``demo.csv.gz`` are kept and only the
+missing ones are driven (a finished collection is simply reloaded).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from macrolab import registry
+from macrolab.config import to_container
+from macrolab.demonstrations.demofile import DemoSet, load_demo, save_demo
+from macrolab.demonstrations.recording import RaceLog, track_length_of
+from macrolab.demonstrations.segmentation import SegmentationOptions, segment_races
+from macrolab.errors import ConfigError, DataFileError
+from macrolab.generation.primitive_csv import write_primitive_csv
+from macrolab.primitives import Primitives
+from macrolab.units import TICK_MS
+
+DEMO_FILE = "demo.csv.gz"
+PRIMITIVE_FILE = "primitives.csv"
+
+
+@dataclass
+class Collected:
+    """What :func:`collect_demonstrations` produced."""
+
+    demo: DemoSet | None
+    primitives: Primitives
+    demo_path: Path | None
+    primitives_path: Path
+    resumed_races: int = 0
+
+    def section_times(self, start_m: float, end_m: float) -> np.ndarray:
+        """The demonstrator's time on every passage through ``start_m .. end_m`` (seconds)."""
+        if self.demo is None:
+            from macrolab.errors import MacrolabError
+
+            raise MacrolabError("this demonstration has primitives only (no tick logs to time)")
+        return self.demo.section_times(start_m, end_m)
+
+
+def simulator_for_laps(simulator_cfg: Mapping[str, Any], laps: int) -> dict[str, Any]:
+    """The simulator config set to whole laps from the start line, ``laps`` per episode."""
+    node = dict(to_container(simulator_cfg))
+    if "laps" in node:
+        node["laps"] = laps
+    for key, value in (("start_m", 0.0), ("end_m", None), ("section", None)):
+        if key in node:
+            node[key] = value
+    return node
+
+
+def _fingerprint(*parts: Any) -> str:
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def collect_demonstrations(
+    simulator_cfg: Mapping[str, Any],
+    demonstrator_cfg: Mapping[str, Any],
+    segmentation_cfg: Mapping[str, Any] | None,
+    seed: int,
+    out_dir: str | Path,
+    *,
+    progress: bool = True,
+    resume: bool = True,
+) -> Collected:
+    """Record the configured races, segment them into primitives, write the demo and CSV.
+
+    Args:
+        simulator_cfg: the ``simulator`` config node (``name`` plus parameters).
+        demonstrator_cfg: the ``demonstrator`` config node.
+        segmentation_cfg: the ``segmentation`` config node (None: the defaults).
+        seed: the demonstration's seed; same configs and seed give the same files.
+        out_dir: folder for ``demo.csv.gz`` and ``primitives.csv`` (created).
+        progress: show a progress bar while driving.
+        resume: keep races of a matching earlier ``demo.csv.gz`` in ``out_dir``.
+
+    Raises:
+        ConfigError, DataFileError: a bad config or input file, before any work where possible.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    simulator_node = dict(to_container(simulator_cfg))
+    demonstrator_node = dict(to_container(demonstrator_cfg))
+    segmentation_node = dict(to_container(segmentation_cfg)) if segmentation_cfg is not None else {}
+    options = SegmentationOptions.from_config(segmentation_node)
+    demonstrator = registry.build("demonstrator", demonstrator_node)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    demo_path = out / DEMO_FILE
+    fingerprint = _fingerprint(simulator_node, demonstrator_node, seed)
+
+    track_info: dict[str, Any] = {}
+
+    def make_env(laps: int) -> gym.Env:
+        env = registry.build("simulator", simulator_for_laps(simulator_node, laps))
+        track = getattr(env.unwrapped, "track", None)
+        track_info["track"] = getattr(track, "name", simulator_node.get("track"))
+        track_info["track_length_m"] = track_length_of(env)
+        track_info["dt_ms"] = int(getattr(env.unwrapped, "tick_ms", TICK_MS))
+        return env
+
+    def metadata(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        meta = {
+            "simulator": simulator_node,
+            "track": track_info.get("track", simulator_node.get("track")),
+            "track_length_m": track_info.get("track_length_m"),
+            "dt_ms": track_info.get("dt_ms", TICK_MS),
+            "demonstrator": demonstrator_node,
+            "seed": seed,
+            "fingerprint": fingerprint,
+        }
+        meta.update(dict(extra or {}))
+        return meta
+
+    previous: list[RaceLog] = []
+    if resume and demo_path.exists():
+        try:
+            earlier = load_demo(demo_path)
+        except DataFileError:
+            earlier = None  # a damaged leftover: record afresh (it is replaced atomically)
+        if earlier is not None and earlier.metadata.get("fingerprint") == fingerprint:
+            previous = earlier.races
+            track_info.update(
+                {k: earlier.metadata.get(k) for k in ("track", "track_length_m", "dt_ms")}
+            )
+
+    def save_so_far(races: list[RaceLog]) -> None:
+        save_demo(DemoSet(races, metadata()), demo_path)
+
+    result = demonstrator.demonstrate(
+        make_env, seed=seed, previous=previous, on_race=save_so_far, progress=progress
+    )
+    if isinstance(result, Primitives):
+        primitives = result
+        demo = None
+        written_demo = None
+    else:
+        demo = result
+        if demonstrator_node.get("name") in ("file", "telemetry"):
+            meta = {**demo.metadata, "demonstrator": demonstrator_node}
+        else:
+            meta = metadata(demo.metadata)
+        demo = DemoSet(demo.races, meta)
+        if not demo.races:
+            raise DataFileError(demo_path, "the demonstration holds no finished race")
+        written_demo = save_demo(demo, demo_path)
+        primitives = segment_races(demo.races, options)
+    primitives_path = out / PRIMITIVE_FILE
+    write_primitive_csv(primitives_path, primitives)
+    return Collected(demo, primitives, written_demo, primitives_path, resumed_races=len(previous))

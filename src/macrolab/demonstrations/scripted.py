@@ -1,0 +1,298 @@
+"""A scripted human-like driver: demonstrations for headless use and CI.
+
+It drives the way people do, not the way a controller does:
+
+- it *plans* like a driver who knows the track: a racing line that uses part of the width
+  (inside at the apex) and a speed for every metre, from the grip it dares to use in bends and
+  the braking it dares before them;
+- it *perceives late*: it acts on what it saw ``reaction_ms`` ago;
+- it *holds* its inputs: the wheel and the pedals each change only after a hold of about
+  100 ms to 1.5 s (log-normal around ``hold_median_ms``), earlier only when something is
+  urgent (the car heads for the edge, or the wheel is far off);
+- its inputs are *noisy and quantised*: whole steps of the wheel (``steer_step``, the paper's
+  device unit) and of the pedals (``pedal_step``), with noise added before rounding;
+- it uses the accelerator *or* the brake, never both, and alternates between them as the speed
+  drifts above and below what it wants (the paper's Fig. 3);
+- ``skill`` in [0, 1] sets the defaults of all of the above: a more skilled driver reacts
+  sooner, holds shorter, is less noisy, uses more of the grip and of the track width.
+
+Reproducible: every random draw comes from a numpy Generator seeded from the race's seed.
+The simulator must expose its track (``env.unwrapped.track``, a :class:`macrolab.tracks.Track`)
+and, for the steering geometry, its car (``env.unwrapped.car``: ``wheelbase_m``,
+``steer_lock_rad``, ``mu``) or the driver's ``wheelbase_m`` / ``steer_lock_rad`` / ``grip_mu``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from macrolab.errors import ConfigError, MacrolabError
+from macrolab.units import MOVEMENT_RANGES, TICK_MS
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class DriverProfile:
+    """The scripted driver's parameters; ``None`` means "from skill" (see :meth:`resolved`)."""
+
+    skill: float = 0.8
+    reaction_ms: float | None = None
+    hold_median_ms: float | None = None
+    hold_min_ms: float = 100.0
+    hold_max_ms: float = 1500.0
+    steer_noise: float | None = None
+    pedal_noise: float | None = None
+    steer_step: float = 0.1
+    pedal_step: float = 0.1
+    corner_grip: float | None = None
+    brake_grip: float | None = None
+    line_width: float | None = None
+    edge_margin_m: float = 2.5
+    lookahead_s: float = 0.9
+    wheelbase_m: float | None = None
+    steer_lock_rad: float | None = None
+    grip_mu: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.skill <= 1.0:
+            raise ConfigError(f"demonstrator.skill must be in [0, 1], got {self.skill!r}")
+        if not 20 <= self.hold_min_ms <= self.hold_max_ms:
+            raise ConfigError(
+                "demonstrator.hold_min_ms must be >= 20 and <= hold_max_ms, got "
+                f"{self.hold_min_ms!r} and {self.hold_max_ms!r}"
+            )
+        for name in ("steer_step", "pedal_step"):
+            value = getattr(self, name)
+            if not 0 < value <= 1:
+                raise ConfigError(f"demonstrator.{name} must be in (0, 1], got {value!r}")
+        for name in ("corner_grip", "brake_grip", "line_width"):
+            value = getattr(self, name)
+            if value is not None and not 0 < value <= 1.0:
+                raise ConfigError(f"demonstrator.{name} must be in (0, 1], got {value!r}")
+
+    def resolved(self) -> DriverProfile:
+        """The profile with every ``None`` replaced by its skill-dependent default."""
+        s = self.skill
+
+        def pick(value: float | None, default: float) -> float:
+            return default if value is None else value
+
+        return DriverProfile(
+            skill=s,
+            reaction_ms=pick(self.reaction_ms, 260.0 - 120.0 * s),
+            hold_median_ms=pick(self.hold_median_ms, 420.0 - 180.0 * s),
+            hold_min_ms=self.hold_min_ms,
+            hold_max_ms=self.hold_max_ms,
+            steer_noise=pick(self.steer_noise, 0.02 + 0.06 * (1 - s)),
+            pedal_noise=pick(self.pedal_noise, 0.04 + 0.12 * (1 - s)),
+            steer_step=self.steer_step,
+            pedal_step=self.pedal_step,
+            corner_grip=pick(self.corner_grip, 0.74 + 0.16 * s),
+            brake_grip=pick(self.brake_grip, 0.55 + 0.25 * s),
+            line_width=pick(self.line_width, 0.45 + 0.35 * s),
+            edge_margin_m=self.edge_margin_m,
+            lookahead_s=self.lookahead_s,
+            wheelbase_m=self.wheelbase_m,
+            steer_lock_rad=self.steer_lock_rad,
+            grip_mu=self.grip_mu,
+        )
+
+
+class TrackPlan:
+    """What the driver knows about the track: a racing line and a target speed per metre."""
+
+    def __init__(self, track: Any, profile: DriverProfile, mu: float, step_m: float = 1.0) -> None:
+        self.track = track
+        self.length_m = float(track.length_m)
+        n = max(8, int(math.ceil(self.length_m / step_m)))
+        self.step_m = self.length_m / n
+        s = np.arange(n) * self.step_m
+        curvature = np.array([track.curvature_at(v) for v in s])
+        # inside of the bend at its apex: the line follows the curvature smoothed over ~80 m
+        window = max(1, int(round(40.0 / self.step_m)))
+        kernel = np.hanning(2 * window + 1)
+        kernel /= kernel.sum()
+        padded = np.concatenate((curvature[-window:], curvature, curvature[:window]))
+        smooth = np.convolve(padded, kernel, mode="valid")
+        peak = max(float(np.max(np.abs(smooth))), 1e-9)
+        usable = max(0.0, track.half_width_m - profile.edge_margin_m)
+        self.lateral = profile.line_width * usable * np.clip(smooth / peak, -1.0, 1.0)
+        points = np.array(
+            [track.pose_at(v, lat)[:2] for v, lat in zip(s, self.lateral, strict=True)]
+        )
+        self.points = points
+        # curvature of the line itself, from its headings
+        delta = np.roll(points, -1, axis=0) - points
+        heading = np.arctan2(delta[:, 1], delta[:, 0])
+        seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
+        turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
+        line_curvature = turn / seg
+        line_curvature = np.convolve(
+            np.concatenate((line_curvature[-5:], line_curvature, line_curvature[:5])),
+            np.ones(11) / 11,
+            mode="valid",
+        )
+        corner_a = profile.corner_grip * mu * GRAVITY
+        brake_a = profile.brake_grip * mu * GRAVITY
+        v = np.minimum(np.sqrt(corner_a / np.maximum(np.abs(line_curvature), 1e-6)), 90.0)
+        for _ in range(3):  # braking before each bend, around the closed loop
+            for i in range(n - 1, -1, -1):
+                ahead = v[(i + 1) % n]
+                v[i] = min(v[i], math.sqrt(ahead * ahead + 2.0 * brake_a * self.step_m))
+        self.speed = v
+
+    def index(self, s_m: float) -> int:
+        return int(s_m % self.length_m / self.step_m) % len(self.speed)
+
+    def target_speed(self, s_m: float) -> float:
+        return float(self.speed[self.index(s_m)])
+
+    def line_point(self, s_m: float) -> np.ndarray:
+        return self.points[self.index(s_m)]
+
+    def line_lateral(self, s_m: float) -> float:
+        return float(self.lateral[self.index(s_m)])
+
+
+class ScriptedDriver:
+    """One driver: call :meth:`reset` at the start of a race, then :meth:`act` every tick."""
+
+    def __init__(self, env: Any, profile: DriverProfile, rng: np.random.Generator) -> None:
+        base = env.unwrapped
+        self.track = getattr(base, "track", None)
+        if self.track is None:
+            raise MacrolabError(
+                "the scripted demonstrator needs a simulator that exposes its track "
+                "(env.unwrapped.track); this one does not"
+            )
+        car = getattr(base, "car", None)
+        p = profile.resolved()
+        self.wheelbase = p.wheelbase_m or getattr(car, "wheelbase_m", None) or 2.6
+        self.steer_lock = p.steer_lock_rad or getattr(car, "steer_lock_rad", None) or 0.366
+        self.mu = p.grip_mu or getattr(car, "mu", None) or 1.0
+        self.profile = p
+        self.rng = rng
+        self.plan = TrackPlan(self.track, p, self.mu)
+        self.dt_ms = int(getattr(base, "tick_ms", TICK_MS))
+        self.delay_ticks = max(0, int(round(p.reaction_ms / self.dt_ms)))
+        self.reset({})
+
+    def reset(self, info: dict[str, Any]) -> None:
+        self.percepts: deque[dict[str, float]] = deque(maxlen=self.delay_ticks + 1)
+        self.time_ms = 0.0
+        self.steer = 0.0
+        self.accel = 0.0
+        self.brake = 0.0
+        self.next_steer_ms = 0.0
+        self.next_pedal_ms = 0.0
+        self.last_steer_change_ms = -1e9
+        self.last_pedal_change_ms = -1e9
+        self.segment_hint = -1
+        self._last_xy: tuple[float, float] | None = None
+        self._heading = 0.0
+        if info:
+            self.observe(info)
+
+    def observe(self, info: dict[str, Any]) -> None:
+        """Take in the state reached after a tick (perceived ``reaction_ms`` later)."""
+        x, y = float(info["x"]), float(info["y"])
+        if "heading_rad" in info:
+            heading = float(info["heading_rad"])
+        elif (
+            self._last_xy is not None
+            and math.hypot(x - self._last_xy[0], y - self._last_xy[1]) > 1e-3
+        ):
+            heading = math.atan2(y - self._last_xy[1], x - self._last_xy[0])
+        else:
+            heading = self._heading
+        self._heading = heading
+        self._last_xy = (x, y)
+        position = self.track.project(x, y, heading, hint=self.segment_hint)
+        self.segment_hint = position.segment
+        self.percepts.append(
+            {
+                "x": x,
+                "y": y,
+                "heading": heading,
+                "speed": float(info.get("speed_mps", 0.0)),
+                "s": position.s_m,
+                "lateral": position.lateral_m,
+                "heading_error": position.heading_error,
+            }
+        )
+
+    def _hold_ms(self) -> float:
+        p = self.profile
+        draw = p.hold_median_ms * math.exp(0.55 * self.rng.standard_normal())
+        return float(np.clip(draw, p.hold_min_ms, p.hold_max_ms))
+
+    def act(self) -> np.ndarray:
+        """The movements for the next tick ``[steer, accel, brake]``."""
+        p = self.profile
+        seen = self.percepts[0]
+        now = self.time_ms
+        speed = seen["speed"]
+
+        # steering: pure pursuit of the racing line, from a late view of the car
+        lookahead = float(np.clip(p.lookahead_s * speed, 9.0, 40.0))
+        target = self.plan.line_point(seen["s"] + lookahead)
+        angle = math.atan2(target[1] - seen["y"], target[0] - seen["x"]) - seen["heading"]
+        angle = math.atan2(math.sin(angle), math.cos(angle))
+        distance = max(math.hypot(target[1] - seen["y"], target[0] - seen["x"]), 1.0)
+        wheel = math.atan(2.0 * self.wheelbase * math.sin(angle) / distance)
+        wanted_steer = float(np.clip(wheel / self.steer_lock, -1.0, 1.0))
+
+        # danger: heading for the edge within half a second
+        edge = self.track.half_width_m - 0.5 * p.edge_margin_m
+        drift = speed * math.sin(seen["heading_error"]) * 0.5
+        danger = abs(seen["lateral"] + drift) > edge
+        off_line = abs(wanted_steer - self.steer) > 0.25
+
+        since_steer = now - self.last_steer_change_ms
+        if now >= self.next_steer_ms or ((danger or off_line) and since_steer >= p.hold_min_ms):
+            noisy = wanted_steer + p.steer_noise * self.rng.standard_normal()
+            new = _quantise(noisy, p.steer_step, MOVEMENT_RANGES["steer"])
+            if new != self.steer:
+                self.steer = new
+                self.last_steer_change_ms = now
+            self.next_steer_ms = now + self._hold_ms()
+
+        # pedals: the speed wanted a little ahead (where the car will be when the foot acts)
+        ahead = seen["s"] + speed * (p.reaction_ms / 1000.0 + 0.3)
+        wanted_speed = self.plan.target_speed(ahead)
+        error = wanted_speed - speed
+        since_pedal = now - self.last_pedal_change_ms
+        urgent = error < -4.0 and self.brake == 0.0 or danger and self.accel > 0.3
+        if now >= self.next_pedal_ms or (urgent and since_pedal >= p.hold_min_ms):
+            noise = p.pedal_noise * self.rng.standard_normal()
+            if danger and error < 2.0:
+                accel, brake = 0.0, 0.0
+            elif error > 1.0:
+                accel, brake = min(1.0, 0.45 + 0.18 * error + noise), 0.0
+            elif error < -1.5:
+                accel, brake = 0.0, min(1.0, 0.2 - 0.12 * error + noise)
+            else:
+                accel, brake = max(0.0, 0.25 + 0.1 * error + noise), 0.0
+            accel = _quantise(accel, p.pedal_step, MOVEMENT_RANGES["accel"])
+            brake = _quantise(brake, p.pedal_step, MOVEMENT_RANGES["brake"])
+            if accel > 0 and brake > 0:
+                brake = 0.0
+            if (accel, brake) != (self.accel, self.brake):
+                self.accel, self.brake = accel, brake
+                self.last_pedal_change_ms = now
+            self.next_pedal_ms = now + self._hold_ms()
+
+        self.time_ms += self.dt_ms
+        return np.array([self.steer, self.accel, self.brake], np.float32)
+
+
+def _quantise(value: float, step: float, bounds: tuple[float, float]) -> float:
+    value = float(np.clip(value, *bounds))
+    q = round(round(value / step) * step, 10)
+    return float(np.clip(q, *bounds)) + 0.0
