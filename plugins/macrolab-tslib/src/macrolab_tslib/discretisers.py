@@ -6,9 +6,10 @@ where the driving actually is: k-means over the standardised features of sample 
 (the demonstrator's own driving, or random-macro rollouts, exactly as the built-in ``quantile``
 discretiser is fitted), then each observation maps to its nearest centroid.
 
-It follows the discretiser protocol (:class:`macrolab.protocols.Discretiser`): ``n_states``,
-``__call__(observation) -> int``, and the fitting hooks ``needs_fit``, ``demonstrations``,
-``fit_episodes``, ``fit(samples)``, ``spec()``, ``load_spec(spec)``. It has no
+It follows the discretiser protocol (:class:`macrolab.protocols.FittedDiscretiser`):
+``n_states``, ``__call__(observation) -> int``, and the fitting hooks ``needs_fit``,
+``demonstrations``, ``fit_episodes``, ``features``, ``fitted_bins``, ``fit(samples)``,
+``spec()``, ``load_spec(spec)``. It has no
 ``grid_arrays()``, so training runs it on the generic (Python) executor path.
 
 Reproducible: k-means++ seeding and Lloyd iterations draw from ``numpy.random.default_rng(seed)``.
@@ -20,10 +21,9 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.cluster.vq import kmeans2
-
 from macrolab.errors import ConfigError
 from macrolab.registry import register
+from scipy.cluster.vq import kmeans2
 
 
 class KMeansDiscretiser:
@@ -76,6 +76,11 @@ class KMeansDiscretiser:
         self.centroids: np.ndarray | None = None
         self.mean = np.zeros(len(self.features))
         self.std = np.ones(len(self.features))
+
+    @property
+    def fitted_bins(self) -> dict[str, int]:
+        """The features fitted on samples (training loads these from a demonstration file)."""
+        return {name: self.n_states for name in self.features}
 
     @property
     def needs_fit(self) -> bool:

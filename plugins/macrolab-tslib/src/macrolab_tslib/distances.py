@@ -20,17 +20,18 @@ when unconstrained or when the lengths are equal, and may differ slightly otherw
 
 This is the plain-Python route of the distance protocol (:class:`macrolab.protocols.Distance`):
 it subclasses :class:`macrolab.generation.distances.Distance` and implements ``pair`` and
-``fill_row`` (one C call per pair), so every selector can use it. Expanding a span to ticks costs a few
-microseconds against tens for the DTW itself, so spans are expanded as they are needed.
+``fill_row`` in Python, each row being two calls into dtaidistance's C block loop over the
+candidates' tick series (expanded once per set of candidates and kept), so Maximin's K rows
+cost about what the built-in numba ``dtw`` costs.
 """
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import numpy as np
 from dtaidistance import dtw_ndim
-
 from macrolab.errors import ConfigError
 from macrolab.generation.distances import Distance, Spans
 from macrolab.registry import register
@@ -75,6 +76,7 @@ class TslibDTW(Distance):
         self.psi_ticks = int(psi_ticks)
         self.penalty = float(penalty)
         self.parallel = bool(parallel)
+        self._cache: tuple[weakref.ref, weakref.ref, list[np.ndarray]] | None = None
 
     def options(self) -> dict[str, Any]:
         """The keyword arguments every dtaidistance call gets."""
@@ -100,27 +102,68 @@ class TslibDTW(Distance):
         return float(dtw_ndim.distance(a, b, **self.options()))
 
     def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
-        """``out[j]`` = DTW(span i, span j) for ``j >= first``: one C call per pair."""
-        options = self.options()
-        a = self._span_series(spans, int(i))
-        for j in range(first, len(spans)):
-            out[j] = dtw_ndim.distance(a, self._span_series(spans, j), **options)
+        """``out[j]`` = DTW(span i, span j) for ``j >= first``, in two C calls.
+
+        dtaidistance computes blocks of the upper triangle only, so the part left of the
+        diagonal (``first <= j < i``) is read as the column block ``d(j, i)`` (DTW is
+        symmetric) and the rest as the row block ``d(i, j)``, ``j > i``.
+        """
+        n = len(spans)
+        i, first = int(i), int(first)
+        series = self._series_of(spans)
+        if first < i:
+            out[first:i] = self._block(series, (first, i), (i, i + 1), spans)
+        if first <= i:
+            out[i] = 0.0
+        lo = max(first, i + 1)
+        if lo < n:
+            out[lo:n] = self._block(series, (i, i + 1), (lo, n), spans)
 
     def matrix(
         self, spans: Spans, *, dtype: Any = np.float32, progress: bool = False
     ) -> np.ndarray:
         """The symmetric N x N DTW matrix, computed in C by ``distance_matrix_fast``."""
-        series = [self._span_series(spans, j) for j in range(len(spans))]
-        options = self.options()
-        options.pop("use_c")
-        full = dtw_ndim.distance_matrix_fast(
-            series, ndim=spans.movements.shape[1], parallel=self.parallel, **options
+        full = np.asarray(
+            dtw_ndim.distance_matrix_fast(
+                self._series_of(spans),
+                ndim=spans.movements.shape[1],
+                parallel=self.parallel,
+                **self._matrix_options(),
+            )
         )
-        full = np.asarray(full)
         np.fill_diagonal(full, 0.0)  # dtaidistance leaves inf on the diagonal
         return full.astype(dtype, copy=False)
 
-    @staticmethod
-    def _span_series(spans: Spans, j: int) -> np.ndarray:
-        movements, duration = spans.span(j)
-        return tick_series(movements, duration)
+    def _matrix_options(self) -> dict[str, Any]:
+        options = self.options()
+        options.pop("use_c")
+        return options
+
+    def _block(
+        self,
+        series: list[np.ndarray],
+        rows: tuple[int, int],
+        columns: tuple[int, int],
+        spans: Spans,
+    ) -> np.ndarray:
+        values = dtw_ndim.distance_matrix_fast(
+            series,
+            ndim=spans.movements.shape[1],
+            block=(rows, columns),
+            compact=True,
+            parallel=self.parallel,
+            **self._matrix_options(),
+        )
+        return np.asarray(values, dtype=np.float64)
+
+    def _series_of(self, spans: Spans) -> list[np.ndarray]:
+        """The tick series of every span, expanded once per ``spans`` object and kept.
+
+        Memory: every candidate's ticks, float64 (about 1 kB per 1.5 s driving candidate).
+        """
+        cached = self._cache
+        if cached is not None and cached[0]() is spans.start and cached[1]() is spans.movements:
+            return cached[2]
+        series = [tick_series(*spans.span(j)) for j in range(len(spans))]
+        self._cache = (weakref.ref(spans.start), weakref.ref(spans.movements), series)
+        return series

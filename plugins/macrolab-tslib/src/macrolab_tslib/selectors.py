@@ -25,7 +25,6 @@ candidates, distance, k, rng) -> int64[k]`` in selection order.
 from __future__ import annotations
 
 import numpy as np
-
 from macrolab.errors import ConfigError
 from macrolab.generation.candidates import Candidates
 from macrolab.generation.distances import Distance, Spans
@@ -63,7 +62,7 @@ def farthest_first(spans: Spans, distance: Distance, k: int, seed: int) -> np.nd
 class MedoidKCenter:
     """Farthest-first (k-center) selection seeded at a sample medoid instead of c1."""
 
-    def __init__(self, sample_size: int = 64) -> None:
+    def __init__(self, sample_size: int = 32) -> None:
         """Args:
         sample_size: candidates drawn to locate the medoid; more is closer to the exact
             medoid and costs one distance row each.
@@ -93,5 +92,5 @@ class MedoidKCenter:
             rng = rng if rng is not None else np.random.default_rng(0)
             sample = np.sort(rng.choice(n, size=self.sample_size, replace=False))
         seed = sample_medoid(spans, distance, sample)
-        self.last_info = {"seed": seed, "sample_size": len(sample)}
+        self.last_info = {"medoid": seed, "sample_size": len(sample)}
         return farthest_first(spans, distance, k, seed)
