@@ -222,11 +222,12 @@ def _remove_hydra_only_dir(run_dir: Path | None) -> None:
     own = {HydraConfig.get().output_subdir, f"{HydraConfig.get().job.name}.log"}
     if all(entry.name in own for entry in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
-        # The run folder is outputs/generate/<date>/<time>: drop the date and app folders if
-        # this run left them empty (never outputs/ itself).
-        for parent in (run_dir.parent, run_dir.parent.parent):
-            if parent.is_dir() and parent.name != "outputs" and not any(parent.iterdir()):
-                parent.rmdir()
+        # Drop the folders above it that this run left empty, up to the working directory.
+        cwd = Path.cwd().resolve()
+        for parent in run_dir.resolve().parents:
+            if parent == cwd or cwd not in parent.parents or any(parent.iterdir()):
+                break
+            parent.rmdir()
 
 
 if __name__ == "__main__":

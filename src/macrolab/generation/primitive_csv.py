@@ -59,6 +59,8 @@ def read_primitive_csv(
     rows, header, line_numbers = _read_rows(path)
     names = tuple(movement_names)
     columns = _column_indices(path, header, names)
+    if not rows:
+        raise DataFileError(path, "has a header but no primitive rows")
 
     n = len(rows)
     width = len(header)
@@ -166,8 +168,6 @@ def _read_rows(path: Path) -> tuple[list[list[str]], list[str], list[int]]:
         raise DataFileError(
             path, "is empty; expected a header naming race, the movements and duration_ms"
         )
-    if not rows:
-        raise DataFileError(path, "has a header but no primitive rows")
     return rows, header, line_numbers
 
 

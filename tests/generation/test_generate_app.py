@@ -1,0 +1,187 @@
+"""macrolab-generate as a user calls it: composed configs, the command line, an installed wheel."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_module
+
+from macrolab.apps.generate import example_csv, run, settings_from_config
+from macrolab.errors import ConfigError, DataFileError, MacrolabError, UnknownComponentError
+from macrolab.generation.library import MacroLibrary
+from macrolab.generation.primitive_csv import read_primitive_csv
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def composed(*overrides: str):
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+        return compose(config_name="generate", overrides=list(overrides))
+
+
+def test_defaults_compose_to_the_paper_setting():
+    cfg = composed()
+    assert cfg.k == 40 and cfg.eps_duration_ms == 1500 and cfg.seed == 0
+    assert cfg.distance.name == "diff" and cfg.selector.name == "maximin"
+    settings = settings_from_config(cfg)
+    assert settings.input == example_csv() and settings.input.is_file()
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ("k=12",),
+        ("k=8", "eps_duration_ms=900", "distance=dtw", "selector=kmedoids", "seed=3"),
+        ("k=5", "selector=random", "seed=1", "figure_file=null"),
+    ],
+    ids=["maximin-diff", "kmedoids-dtw", "random-nofigure"],
+)
+def test_composed_run_writes_library_and_figure(tmp_path, overrides, capsys):
+    cfg = composed(*overrides, f"output={tmp_path}")
+    settings = settings_from_config(cfg)
+    result = run(settings, settings.output)
+    library = MacroLibrary.load(tmp_path / "macro_library.json")
+    assert len(library) == cfg.k == len(result.indices)
+    assert library.metadata["selector"]["name"] == cfg.selector.name
+    assert library.metadata["eps_duration_ms"] == cfg.eps_duration_ms
+    assert all(m.total_ms <= cfg.eps_duration_ms for m in library.macros)
+    assert (tmp_path / "macros.png").exists() == (cfg.figure_file is not None)
+    out = capsys.readouterr().out
+    assert "candidates" in out and f"selected    {cfg.k} by {cfg.selector.name}" in out
+
+
+def test_same_config_and_seed_same_library(tmp_path):
+    texts = []
+    for name in ("a", "b"):
+        cfg = composed(
+            "k=6", "selector=kmedoids", "seed=7", f"output={tmp_path / name}", "figure_file=null"
+        )
+        settings = settings_from_config(cfg)
+        run(settings, settings.output, echo=lambda _: None)
+        texts.append((tmp_path / name / "macro_library.json").read_text())
+    assert texts[0] == texts[1]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "error", "message"),
+    [
+        (("k=0",), ConfigError, "k must be a whole number > 0"),
+        (("eps_duration_ms=-5",), ConfigError, "eps_duration_ms must be a number > 0"),
+        (("+eps_duraton_ms=100",), ConfigError, "unknown key 'eps_duraton_ms'"),
+        (("+selector.max_iters=3", "selector=kmedoids"), ConfigError, "unknown key 'max_iters'"),
+        (("distance.window_ticks=-1", "distance=dtw"), ConfigError, "window_ticks"),
+        (("input=/nonexistent/p.csv",), DataFileError, "no such file"),
+        (("seed=-1",), ConfigError, "seed must be"),
+    ],
+)
+def test_config_errors_stop_before_work(overrides, error, message):
+    cfg = composed(*overrides)
+    with pytest.raises(error, match=message):
+        settings = settings_from_config(cfg)
+        # components that validate on construction (dtw's window) are built in the stage
+        from macrolab.generation.stage import generate_library
+
+        generate_library(
+            read_primitive_csv(settings.input),
+            k=1,
+            eps_duration_ms=100,
+            distance=settings.distance,
+            selector=settings.selector,
+        )
+
+
+def test_unknown_component_name_in_a_user_config():
+    from macrolab.generation.stage import check_components
+
+    with pytest.raises(UnknownComponentError, match="known distance names: .*diff.*dtw"):
+        check_components({"name": "euclid"}, {"name": "maximin"})
+
+
+def test_k_beyond_candidates_writes_nothing(tmp_path):
+    cfg = composed("k=100000", f"output={tmp_path / 'out'}")
+    settings = settings_from_config(cfg)
+    with pytest.raises(MacrolabError, match="only .* candidates"):
+        run(settings, settings.output)
+    assert not (tmp_path / "out").exists()
+
+
+def cli(args, cwd, env=None):
+    return subprocess.run(
+        [sys.executable, "-m", "macrolab.apps.generate", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+
+
+def test_command_line_from_another_directory(tmp_path):
+    done = cli(["k=10", "figure_max_macros=4"], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (run_dir,) = list((tmp_path / "outputs" / "generate").glob("*/*"))
+    assert (run_dir / "macro_library.json").is_file() and (run_dir / "macros.png").is_file()
+    assert (run_dir / ".hydra" / "config.yaml").is_file()
+    assert "selected    10 by maximin over diff" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["input=bad.csv"], "bad.csv, row 3: steer is 'abc', expected a number"),
+        (["k=0"], "k must be a whole number > 0, got 0"),
+        (["+kk=1"], "unknown key 'kk'"),
+    ],
+)
+def test_command_line_user_error_is_one_line_and_writes_nothing(tmp_path, args, message):
+    (tmp_path / "bad.csv").write_text(
+        "race,steer,accel,brake,duration_ms\n0,0,0,0,100\n0,abc,0,0,100\n"
+    )
+    done = cli(args, cwd=tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], done.stderr
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+@pytest.mark.slow
+def test_installed_wheel_runs_from_another_directory(tmp_path):
+    """A non-editable install (wheel into a plain folder) finds its configs and example data."""
+    wheel_dir, site, work = tmp_path / "wheel", tmp_path / "site", tmp_path / "work"
+    work.mkdir()
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run(
+        [*pip, "wheel", "--no-deps", "-w", str(wheel_dir), str(REPO)],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    (wheel,) = wheel_dir.glob("macrolab-*.whl")
+    subprocess.run(
+        [*pip, "install", "--no-deps", "--target", str(site), str(wheel)],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    where = subprocess.run(
+        [sys.executable, "-c", "import macrolab; print(macrolab.__file__)"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert Path(where.stdout.strip()).is_relative_to(site)
+    done = cli(["k=6", "selector=kmedoids", "output=lib"], cwd=work, env=env)
+    assert done.returncode == 0, done.stderr
+    library = json.loads((work / "lib" / "macro_library.json").read_text())
+    assert len(library["macros"]) == 6
+    assert str(site) in library["metadata"]["source"]  # the example shipped inside the wheel
+    assert (work / "lib" / "macros.png").is_file()
