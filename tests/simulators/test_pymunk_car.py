@@ -1,0 +1,221 @@
+"""pymunk: a rigid-body car with tyre forces on E-Track 5 whose edges are walls."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from hydra import compose, initialize_config_module
+
+from macrolab import registry
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
+from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv, make_pymunk_car
+from macrolab.units import DRIVING_MOVEMENTS, TICK_S
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
+
+FULL_THROTTLE = np.array([0.0, 1.0, 0.0], np.float32)
+COAST = np.array([0.0, 0.0, 0.0], np.float32)
+
+
+def _features(env: PymunkCarEnv, observation: np.ndarray) -> dict[str, float]:
+    return dict(zip(env.feature_names, observation.tolist(), strict=True))
+
+
+def _follow_centre(env: PymunkCarEnv, observation: np.ndarray, target_mps: float) -> np.ndarray:
+    """Curvature feed-forward plus heading / lateral feedback, bang-bang speed control."""
+    f = _features(env, observation)
+    wheelbase = env.cg_to_front_m + env.cg_to_rear_m
+    feed_forward = math.atan(wheelbase * f["curvature_1pm"]) / env.max_steer_rad
+    steer = feed_forward - 0.05 * f["lateral_m"] - 1.0 * f["heading_error_rad"]
+    accel = 1.0 if f["speed_mps"] < target_mps else 0.0
+    return np.array([np.clip(steer, -1, 1), accel, 0.0], np.float32)
+
+
+@pytest.fixture(scope="module")
+def env() -> PymunkCarEnv:
+    return make_pymunk_car()
+
+
+def test_passes_gymnasium_check_env_and_exposes_the_interface():
+    env = make_pymunk_car(render_mode="rgb_array", screen_size_px=200)
+    check_env(env, skip_render_check=False)
+    assert env.movement_names == DRIVING_MOVEMENTS
+    assert env.tick_ms == 20
+    assert env.observation_space.shape == (len(env.feature_names),)
+    assert env.feature_names == (
+        "progress_m",
+        "progress_frac",
+        "lateral_m",
+        "lateral_frac",
+        "heading_error_rad",
+        "speed_mps",
+        "lateral_speed_mps",
+        "yaw_rate_radps",
+        "wheel_angle_rad",
+        "curvature_1pm",
+        "curvature_ahead_25m_1pm",
+        "curvature_ahead_50m_1pm",
+        "curvature_ahead_100m_1pm",
+    )
+    assert env.track.length_m == pytest.approx(1621.73, abs=0.01)
+    env.close()
+
+
+def test_same_seed_same_episode_whatever_ran_before():
+    def run(env: PymunkCarEnv, seed: int, ticks: int) -> tuple[np.ndarray, dict]:
+        observation, _ = env.reset(seed=seed)
+        observations = [observation]
+        for tick in range(ticks):
+            steer = 0.05 * math.sin(tick / 25.0)
+            observation, _, terminated, truncated, info = env.step(
+                np.array([steer, 1.0, 0.0], np.float32)
+            )
+            observations.append(observation)
+            if terminated or truncated:
+                break
+        return np.array(observations), info
+
+    first = make_pymunk_car(terminate_off_track=False)
+    second = make_pymunk_car(terminate_off_track=False)
+    run(second, 5, 500)  # an episode with wall hits first must not change the next one
+    a, info_a = run(first, 0, 450)
+    b, info_b = run(second, 0, 450)
+    assert info_a["off_track_events"] >= 1  # the compared run includes wall contacts
+    np.testing.assert_array_equal(a, b)
+    assert info_a == info_b
+
+
+def test_full_throttle_on_the_straight_reaches_the_speed_the_parameters_predict(env):
+    env.reset(seed=0)
+    for _ in range(150):
+        observation, _, terminated, _, info = env.step(FULL_THROTTLE)
+        assert not terminated
+    # Oracle: the documented longitudinal model, integrated as pymunk does (v += F / m dt).
+    v, dt, m = 0.0, TICK_S / env.substeps, env.mass_kg
+    for _ in range(150 * env.substeps):
+        drive = min(env.max_drive_force_n, env.engine_power_w / max(v, 1.0))
+        rolling = min(env.rolling_resistance * m * GRAVITY_MPS2, m * v / dt) if v > 0 else 0.0
+        v += (drive - env.drag_factor * v * v - rolling) / m * dt
+    assert info["speed_mps"] == pytest.approx(v, rel=1e-9)
+    assert v > 20.0  # 3 s at full throttle
+    f = _features(env, observation)
+    assert f["lateral_m"] == pytest.approx(0.0, abs=1e-9)
+    assert f["heading_error_rad"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_braking_stops_the_car_without_reversing(env):
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(FULL_THROTTLE)
+    for _ in range(150):
+        _, _, _, _, info = env.step(np.array([0.0, 0.0, 1.0], np.float32))
+        assert info["forward_speed_mps"] >= -1e-9
+    assert info["speed_mps"] < 1e-6
+
+
+def test_hitting_a_wall_ends_the_episode_and_costs_speed():
+    env = make_pymunk_car(start_speed_mps=30.0)
+    env.reset(seed=0)
+    speeds = []
+    for _ in range(500):  # straight on into the outside wall of the first left bend
+        _, _, terminated, _, info = env.step(COAST)
+        speeds.append(info["speed_mps"])
+        if terminated:
+            break
+    assert terminated and info["off_track"] and not info["finished"]
+    assert info["lateral_m"] < -env.track.half_width_m + env.width_m  # at the right-hand wall
+    # Coasting loses ~0.01 m/s per tick to drag; the impact takes far more.
+    assert speeds[-2] - speeds[-1] > 1.0
+
+
+def test_a_wall_is_reported_and_physical_when_it_does_not_end_the_episode():
+    env = make_pymunk_car(start_speed_mps=30.0, terminate_off_track=False)
+    env.reset(seed=0)
+    hits, max_lateral = 0, 0.0
+    for _ in range(400):
+        _, _, terminated, _, info = env.step(np.array([-0.3, 0.0, 0.0], np.float32))
+        assert not terminated
+        hits += info["off_track"]
+        max_lateral = max(max_lateral, abs(info["lateral_m"]))
+    assert hits >= 1 and info["off_track_events"] >= hits
+    assert max_lateral < env.track.half_width_m  # the wall holds the car on the track
+    assert info["speed_mps"] < 20.0  # scraping along the wall scrubs speed
+
+
+def test_a_bend_too_fast_slides_wide_and_slower_does_not():
+    def first_bend(target_mps: float) -> dict:
+        env = make_pymunk_car(start_speed_mps=target_mps, end_m=480.0)
+        observation, _ = env.reset(seed=0)
+        for _ in range(2000):
+            observation, _, terminated, truncated, info = env.step(
+                _follow_centre(env, observation, target_mps)
+            )
+            if terminated or truncated:
+                return info
+        raise AssertionError("episode did not end")
+
+    slow = first_bend(28.0)
+    assert slow["finished"] and not slow["off_track"]
+    fast = first_bend(40.0)  # sqrt(mu g R) = 34 m/s on the R100 of t1
+    assert fast["off_track"] and not fast["finished"]
+    assert fast["lateral_m"] < 0  # wide: the outside of a left bend is to the right
+
+
+def test_section_time_is_reported_when_the_section_is_finished():
+    env = make_pymunk_car(start_m=10.0, end_m=60.0, start_speed_mps=25.0)
+    env.reset(seed=0)
+    for _ in range(1000):
+        _, _, terminated, truncated, info = env.step(COAST)
+        if terminated or truncated:
+            break
+        assert info["section_time_s"] is None
+    assert info["finished"] and terminated
+    # 50 m coasting from 25 m/s: drag and rolling resistance make it a little over 2 s.
+    assert 50.0 / 25.0 < info["section_time_s"] < 50.0 / 24.0
+
+
+def test_named_section_and_hydra_config():
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+        cfg = compose(overrides=["+simulator=pymunk", "simulator.section=t1_to_t3"])
+    env = registry.build("simulator", cfg.simulator)
+    assert isinstance(env, PymunkCarEnv)
+    section = env.track.section("t1_to_t3")
+    assert env.start_m == section.start_m
+    assert env.section_length_m == pytest.approx(section.end_m - section.start_m)
+    _, info = env.reset(seed=0)
+    x, y, _ = env.track.pose_at(section.start_m)
+    assert (info["x"], info["y"]) == pytest.approx((x, y))
+
+
+def test_render_rgb_array_draws_track_and_car():
+    env = make_pymunk_car(render_mode="rgb_array", screen_size_px=300)
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(FULL_THROTTLE)
+    image = env.render()
+    assert image.shape == (300, 300, 3) and image.dtype == np.uint8
+    red = (image[..., 0] > 200) & (image[..., 1] < 60) & (image[..., 2] < 60)
+    assert red.any()  # the car
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 4
+
+
+@pytest.mark.parametrize(
+    ("overrides", "error", "message"),
+    [
+        ({"track": "no_such_track"}, DataFileError, "unknown track"),
+        ({"section": "nowhere"}, DataFileError, "no section 'nowhere'"),
+        ({"cg_to_front_m": 3.0}, ConfigError, "simulator.cg_to_front_m"),
+        ({"substeps": 0}, ConfigError, "simulator.substeps"),
+        ({"mu": -1.0}, ConfigError, "simulator.mu"),
+        ({"start_m": 5000.0}, ConfigError, "simulator.start_m"),
+        ({"end_m": 5000.0}, ConfigError, "end_m"),
+    ],
+)
+def test_bad_config_is_one_clear_error(overrides, error, message):
+    with pytest.raises(error, match=message) as caught:
+        make_pymunk_car(**overrides)
+    assert isinstance(caught.value, MacrolabError)
+    assert "\n" not in str(caught.value)
