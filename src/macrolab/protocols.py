@@ -36,8 +36,8 @@ if TYPE_CHECKING:
     from macrolab.primitives import Primitives
 
 #: Values the program (not the user's config) passes to a component's factory, by kind. A
-#: factory receives one only if its signature names it; a config key of the same name would be
-#: overwritten, so do not use these names for config parameters.
+#: factory receives one only if its signature names it; a config key of the same name is refused
+#: with one line, so do not use these names for config parameters of that kind.
 CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
     "simulator": frozenset(),
     "demonstrator": frozenset(),
@@ -83,9 +83,15 @@ class Simulator(Protocol):
     - ``terminated`` when finished (or off track, if the simulator ends episodes there);
       ``truncated`` on its own time limit.
 
-    Compiled-path hook: training runs numba end to end only for the built-in simulator
-    (``training.path=auto`` falls back to the generic path for any other, with the same
-    semantics); a plugin simulator needs nothing more.
+    Compiled-path hook: training runs numba end to end (``training.path=auto``) only when the
+    simulator has ``compiled_model()`` (a dict of arrays for the built-in bicycle model's
+    compiled step, :mod:`macrolab.simulators.track_driving.compiled`; only ``track_driving``
+    has one, and it must be noise-free), the discretiser is a ``GridDiscretiser``, the reward a
+    ``SectionTimeReward``, the learner a ``TabularLearner`` of a compiled kind, and the
+    movements are exactly ``steer, accel, brake`` (see
+    ``macrolab.execution.compiled.unsupported_reason``). Anything else runs the generic
+    executor, with the same semantics, one ``step`` per tick: a plugin simulator needs
+    nothing beyond this protocol.
     """
 
     movement_names: tuple[str, ...]
@@ -108,14 +114,34 @@ class Simulator(Protocol):
 
 @runtime_checkable
 class Demonstrator(Protocol):
-    """Drives the simulator like a person, producing the tick logs of the demonstration.
+    """Drives the simulator like a person (or reads what one drove): the demonstration.
 
-    Built from ``conf/demonstrator/<name>.yaml``; the Primitive Action Collector
-    (``macrolab.demonstrations``) runs it race after race and segments what it recorded into
-    primitives. See ``docs/demonstrations.md`` for the tick-log contract.
+    Built from ``conf/demonstrator/<name>.yaml`` with no context, then called once by the
+    Primitive Action Collector (:func:`macrolab.demonstrations.collect.collect_demonstrations`)::
+
+        demonstrate(make_env, *, seed, previous=(), on_race=None, progress=True)
+            -> DemoSet | Primitives
+
+    ``make_env(laps)`` builds the configured simulator driving ``laps`` whole laps per episode
+    (one episode = one race); wrap it in
+    :class:`~macrolab.demonstrations.recording.RecordingWrapper` to log ticks. ``seed`` makes
+    the demonstration reproducible (derive per-race seeds from it). ``previous`` holds races
+    already recorded by an interrupted run: drive only the missing ones. Call
+    ``on_race(races_so_far)`` after each race so the caller saves as it goes. Return a
+    :class:`~macrolab.demonstrations.demofile.DemoSet` (tick logs, segmented into primitives
+    by the collector) or, for a source that already holds primitives, a
+    :class:`~macrolab.primitives.Primitives`. Show progress with tqdm when ``progress``.
     """
 
-    def demonstrate(self, *args: Any, **kwargs: Any) -> Any: ...
+    def demonstrate(
+        self,
+        make_env: Callable[[int], Any],
+        *,
+        seed: int,
+        previous: Any = (),
+        on_race: Callable[[list[Any]], None] | None = None,
+        progress: bool = True,
+    ) -> Any: ...
 
 
 # --- distance -------------------------------------------------------------------------------
@@ -208,8 +234,9 @@ class Discretiser(Protocol):
     Optional: ``describe(state) -> dict`` (a readable state for reports) and ``spec() -> dict``
     (plain JSON-able values written beside the Q-table and into checkpoints).
 
-    Compiled-path hook: subclass :class:`macrolab.execution.discretisers.GridDiscretiser` (a
-    product grid over named features, ``grid_arrays()``); any other discretiser runs on the
+    Compiled-path hook: be an instance of
+    :class:`macrolab.execution.discretisers.GridDiscretiser` (a product grid over named
+    features; the compiled loop reads ``grid_arrays()``); any other discretiser runs on the
     generic path.
     """
 
@@ -257,9 +284,10 @@ class Reward(Protocol):
     -> float`` after every tick, from the observation and the simulator's ``info`` (see
     :class:`Simulator`); the simulator's own reward is not used.
 
-    Compiled-path hook: ``compiled_parameters() -> float64[4]`` (time cost per tick,
-    progress per m, off-track penalty, finish bonus) for rewards of the built-in
-    ``SectionTimeReward`` form; anything else runs on the generic path. Optional attributes
+    Compiled-path hook: be an instance of :class:`macrolab.execution.rewards.SectionTimeReward`,
+    whose ``compiled_parameters() -> float64[4]`` (time cost per tick, progress per m,
+    off-track penalty, finish bonus) the compiled loop evaluates; anything else runs on the
+    generic path. Optional attributes
     ``time_cost_per_s`` and ``off_track_penalty`` let training warn when a crash can pay.
     """
 

@@ -186,6 +186,12 @@ def build(kind: str, config: Mapping[str, Any], **context: Any) -> Any:
     if accepted is not None:
         context = {key: value for key, value in context.items() if key in accepted}
         check_parameters(f"{kind}.{name}", component.factory, params, supplied=set(context))
+    clash = sorted(set(params) & set(context))
+    if clash:
+        raise ConfigError(
+            f"{kind}.{name}: key {clash[0]!r} is supplied by macrolab at build time and cannot "
+            "be set in the config"
+        )
     return component.factory(**params, **context)
 
 
