@@ -152,9 +152,20 @@ class Distance:
                 bar.update(min(256, i + 1 - bar.n))
         if bar is not None:
             bar.close()
-        upper = np.triu_indices(n, 1)
-        result[upper[1], upper[0]] = result[upper]
+        _mirror_upper_triangle(result)
         return result
+
+
+@numba.njit(cache=True)
+def _mirror_upper_triangle(matrix):  # pragma: no cover - compiled
+    """Copy the upper triangle onto the lower, in cache-sized blocks (no index arrays)."""
+    n = matrix.shape[0]
+    block = 64
+    for i0 in range(0, n, block):
+        for j0 in range(i0, n, block):
+            for i in range(i0, min(i0 + block, n)):
+                for j in range(max(j0, i + 1), min(j0 + block, n)):
+                    matrix[j, i] = matrix[i, j]
 
 
 def _progress(total: int, label: str, enabled: bool) -> Any:

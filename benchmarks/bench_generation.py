@@ -1,0 +1,188 @@
+"""Benchmarks of the Macro-Action Generation Stage, with baselines measured in the same run.
+
+    .venv/bin/python benchmarks/bench_generation.py                 # default run, ~1-2 minutes
+    .venv/bin/python benchmarks/bench_generation.py --kmedoids-sweep  # largest N in 60 s (long)
+
+1. Paper scale: one race (~600 primitives, ~2,000 candidates), K = 40, maximin + diff.
+2. 200,000 candidates (~100 races), K = 40, maximin + diff, against the obvious vectorised
+   NumPy approach (every candidate expanded to ticks and zero-padded into one matrix, one
+   broadcast per selection step); the two selections are asserted identical.
+3. k-medoids: our compiled float32 distance matrix beside the kmedoids package's FasterPAM on
+   it, for growing N; with --kmedoids-sweep, N grows until matrix + FasterPAM exceed 60 s.
+
+Numba compilation is excluded (everything is warmed up first). Single thread throughout.
+Data: synthetic human-like driving (macrolab.generation.synthetic), deterministic seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import kmedoids  # noqa: E402
+import numpy as np  # noqa: E402
+
+from macrolab.generation.candidates import Candidates, generate_candidates  # noqa: E402
+from macrolab.generation.distances import DTW, Diff, Spans  # noqa: E402
+from macrolab.generation.selectors import maximin_select  # noqa: E402
+from macrolab.generation.synthetic import synthetic_driving_primitives  # noqa: E402
+from macrolab.primitives import Primitives  # noqa: E402
+from macrolab.units import TICK_MS  # noqa: E402
+
+K = 40
+EPS_MS = 1500
+
+
+def timed(func, repeats: int = 1) -> tuple[float, object]:
+    """Median wall time of ``repeats`` calls (s), and the last result."""
+    times = []
+    result = None
+    for _ in range(repeats):
+        started = time.perf_counter()
+        result = func()
+        times.append(time.perf_counter() - started)
+    return statistics.median(times), result
+
+
+def naive_tick_matrix(primitives: Primitives, candidates: Candidates) -> np.ndarray:
+    """Every candidate expanded to ticks and zero-padded: float64[N, T_max * M]."""
+    ticks = primitives.duration_ms.astype(np.int64) // TICK_MS
+    cumulative = np.concatenate(([0], np.cumsum(ticks)))
+    n_ticks = cumulative[candidates.stop] - cumulative[candidates.start]
+    t_max = int(n_ticks.max())
+    m = primitives.movements.shape[1]
+    series = np.repeat(primitives.movements.astype(np.float64), ticks, axis=0)
+    out = np.zeros((len(candidates), t_max, m))
+    # position of each tick inside its candidate, laid out candidate by candidate
+    rows = np.repeat(np.arange(len(candidates)), n_ticks)
+    offsets = np.arange(int(n_ticks.sum())) - np.repeat(np.cumsum(n_ticks) - n_ticks, n_ticks)
+    source = np.repeat(cumulative[candidates.start], n_ticks) + offsets
+    out[rows, offsets] = series[source]
+    return out.reshape(len(candidates), t_max * m)
+
+
+def naive_maximin(matrix: np.ndarray, k: int) -> np.ndarray:
+    """Eq. 5-7 with one broadcast per step over the padded tick matrix."""
+    chosen = [0]
+    nearest = np.sqrt(((matrix - matrix[0]) ** 2).sum(axis=1))
+    taken = np.zeros(len(matrix), bool)
+    taken[0] = True
+    for _ in range(1, k):
+        best = int(np.argmax(np.where(taken, -1.0, nearest)))
+        chosen.append(best)
+        taken[best] = True
+        np.minimum(nearest, np.sqrt(((matrix - matrix[best]) ** 2).sum(axis=1)), out=nearest)
+    return np.array(chosen)
+
+
+def paper_scale() -> None:
+    primitives = synthetic_driving_primitives(n_races=1, seed=2)
+    candidates = generate_candidates(primitives, EPS_MS)
+    spans = Spans.from_candidates(primitives, candidates)
+    diff, dtw = Diff(), DTW()
+    maximin_select(spans, diff, K)  # warm-up (compile or load the numba cache)
+    maximin_select(spans, dtw, 3)
+    gen_s, _ = timed(lambda: generate_candidates(primitives, EPS_MS), 20)
+    ours_s, chosen = timed(lambda: maximin_select(spans, diff, K), 20)
+    dtw_s, _ = timed(lambda: maximin_select(spans, dtw, K), 1)
+    matrix = naive_tick_matrix(primitives, candidates)
+    naive_s, naive = timed(lambda: naive_maximin(matrix, K), 3)
+    assert np.array_equal(chosen, naive), "naive and run-length maximin disagree"
+    print("1. paper scale: one race")
+    print(f"   primitives {len(primitives):,}, candidates {len(candidates):,}, K={K}")
+    print(f"   candidates (Eq. 2)             {gen_s * 1e3:8.2f} ms")
+    print(f"   maximin + diff (run-length)    {ours_s * 1e3:8.2f} ms   (target < 20 ms)")
+    print(
+        f"   maximin + diff, naive NumPy    {naive_s * 1e3:8.2f} ms   "
+        f"ratio {naive_s / ours_s:5.1f}x  (identical selection)"
+    )
+    print(f"   maximin + dtw                  {dtw_s * 1e3:8.2f} ms")
+
+
+def large_scale(n_candidates: int) -> None:
+    n_races = 100
+    primitives = synthetic_driving_primitives(n_races=n_races, seed=0)
+    candidates = generate_candidates(primitives, EPS_MS)
+    candidates = candidates.subset(np.arange(min(n_candidates, len(candidates))))
+    spans = Spans.from_candidates(primitives, candidates)
+    diff = Diff()
+    maximin_select(spans, diff, 2)  # warm-up
+    ours_s, chosen = timed(lambda: maximin_select(spans, diff, K), 3)
+    build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
+    naive_s, naive = timed(lambda: naive_maximin(matrix, K), 1)
+    identical = np.array_equal(chosen, naive)
+    print(f"2. {len(candidates):,} candidates from {n_races} races, K={K}, one core")
+    print(f"   maximin + diff (run-length)    {ours_s:8.3f} s    (target < 1.5 s)")
+    print(
+        f"   naive NumPy: tick matrix {matrix.shape[0]:,} x {matrix.shape[1]} "
+        f"({matrix.nbytes / 2**20:,.0f} MiB) built in {build_s:.2f} s, selection {naive_s:.2f} s"
+    )
+    print(
+        f"   ratio: {naive_s / ours_s:5.1f}x on selection alone, "
+        f"{(naive_s + build_s) / ours_s:5.1f}x with the matrix build  (target >= 10x)"
+    )
+    print(f"   identical selection: {identical}")
+    if not identical:
+        raise SystemExit("selections differ")
+
+
+def kmedoids_scale(sizes: list[int], budget_s: float | None) -> None:
+    primitives = synthetic_driving_primitives(n_races=100, seed=0)
+    all_candidates = generate_candidates(primitives, EPS_MS)
+    diff = Diff()
+    warm = Spans.from_candidates(primitives, all_candidates.subset(np.arange(50)))
+    diff.matrix(warm)
+    print("3. k-medoids (FasterPAM, kmedoids package, n_cpu=1), K=40, diff, float32 matrix")
+    print("        N   matrix (ours)   FasterPAM   total    matrix MiB")
+    largest = None
+    for n in sizes:
+        spans = Spans.from_candidates(primitives, all_candidates.subset(np.arange(n)))
+        matrix_s, matrix = timed(lambda spans=spans: diff.matrix(spans, dtype=np.float32), 1)
+        pam_s, _ = timed(
+            lambda matrix=matrix: kmedoids.fasterpam(
+                matrix, K, max_iter=100, init="random", random_state=0, n_cpu=1
+            ),
+            1,
+        )
+        total = matrix_s + pam_s
+        print(
+            f"   {n:6,}   {matrix_s:10.2f} s   {pam_s:8.2f} s  {total:6.1f} s"
+            f"   {matrix.nbytes / 2**20:10,.0f}"
+        )
+        del matrix
+        if budget_s is not None:
+            if total > budget_s:
+                break
+            largest = n
+    if budget_s is not None:
+        print(f"   largest N finishing in {budget_s:g} s: {largest:,}" if largest else "   none")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--candidates", type=int, default=200_000, help="large-scale N")
+    parser.add_argument(
+        "--kmedoids-sizes", type=int, nargs="+", default=[2_000, 5_000, 10_000], help="N values"
+    )
+    parser.add_argument(
+        "--kmedoids-sweep",
+        action="store_true",
+        help="grow N (10k steps from 10k) until matrix + FasterPAM exceed 60 s",
+    )
+    args = parser.parse_args(argv)
+    paper_scale()
+    large_scale(args.candidates)
+    if args.kmedoids_sweep:
+        kmedoids_scale(list(range(10_000, 80_001, 5_000)), 60.0)
+    else:
+        kmedoids_scale(args.kmedoids_sizes, None)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
