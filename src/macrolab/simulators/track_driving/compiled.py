@@ -251,6 +251,16 @@ def _tyre_force(slip: float, capacity: float, b: float, c: float, e: float) -> f
 
 
 @njit(cache=True)
+def _friction_circle(fx: float, fy: float, grip: float) -> tuple:
+    """Scale the tyre force ``(fx, fy)`` back onto the circle of radius ``grip`` if outside."""
+    demand = math.sqrt(fx * fx + fy * fy)
+    if demand <= grip or demand == 0.0:
+        return fx, fy
+    scale = grip / demand
+    return fx * scale, fy * scale
+
+
+@njit(cache=True)
 def _integrate(
     state: np.ndarray, steer: float, accel: float, brake: float, car: np.ndarray, on_grass: bool
 ) -> None:
@@ -295,23 +305,22 @@ def _integrate(
         load_rear = max(mass * GRAVITY * lf / wheelbase + transfer, 0.0)
         grip_front = mu * load_front
         grip_rear = mu * car[CAR_REAR_GRIP_RATIO] * load_rear
-        # longitudinal tyre forces; near standstill the resisting ones fade out (no reverse)
-        moving = min(max(vx / 0.5, -1.0), 1.0)
+        # longitudinal tyre forces; resisting ones act only while rolling forward (no reverse)
+        moving = 1.0 if vx > 0.0 else 0.0
         drive = accel * min(car[CAR_MAX_DRIVE_FORCE], car[CAR_POWER] / max(vx, 1.0))
         drive -= (1.0 - accel) * car[CAR_ENGINE_BRAKE_FORCE] * moving
         braking = brake * car[CAR_MAX_BRAKE_FORCE] * moving
         fx_front = -braking * car[CAR_BRAKE_FRONT_SHARE]
         fx_rear = drive - braking * (1.0 - car[CAR_BRAKE_FRONT_SHARE])
-        fx_front = min(max(fx_front, -grip_front), grip_front)  # locked wheels slide
-        fx_rear = min(max(fx_rear, -grip_rear), grip_rear)  # wheelspin
-        # lateral forces within what the friction circle leaves
+        # lateral forces from the slip angles, then each axle's friction circle: a demand
+        # beyond the grip (locking, wheelspin, too much slip) is scaled back onto the circle
         speed_x = max(vx, 1.0)
         slip_front = math.atan2(vy + lf * yaw_rate, speed_x) - delta
         slip_rear = math.atan2(vy - lr * yaw_rate, speed_x)
-        cap_front = math.sqrt(max(grip_front * grip_front - fx_front * fx_front, 0.0))
-        cap_rear = math.sqrt(max(grip_rear * grip_rear - fx_rear * fx_rear, 0.0))
-        fy_front = _tyre_force(slip_front, cap_front, b, c, e)
-        fy_rear = _tyre_force(slip_rear, cap_rear, b, c, e)
+        fy_front = _tyre_force(slip_front, grip_front, b, c, e)
+        fy_rear = _tyre_force(slip_rear, grip_rear, b, c, e)
+        fx_front, fy_front = _friction_circle(fx_front, fy_front, grip_front)
+        fx_rear, fy_rear = _friction_circle(fx_rear, fy_rear, grip_rear)
         # body-frame equations of motion
         speed = math.sqrt(vx * vx + vy * vy)
         force_x = fx_rear + fx_front * cos_d - fy_front * sin_d - drag * speed * vx

@@ -18,12 +18,13 @@ from gymnasium import spaces
 
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.simulators.track_driving import compiled
-from macrolab.simulators.track_driving.car import CarParameters
+from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
 from macrolab.tracks import Track, load_track
 from macrolab.units import DRIVING_MOVEMENTS, TICK_MS
 
 RENDER_FPS = 1000 // TICK_MS
 TRAIL_POINTS = 5000
+MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
 
 
 class TrackDrivingEnv(gym.Env):
@@ -173,24 +174,29 @@ class TrackDrivingEnv(gym.Env):
         self._reset_state(0.0, 0.0, 0.0)
 
     def _feature_bounds(self, lookahead: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
-        inf = np.inf
+        """Finite bounds no episode can leave: how far and fast the car can go in max_time_s."""
+        top = 1.5 * top_speed_mps(self.car)
+        reach = top * self.max_time_s + abs(self.start_lateral_m) + self.section_length_m
         k = 1.0 / self.track.min_radius_m if math.isfinite(self.track.min_radius_m) else 0.0
         k = k * (1 + 1e-6)
         angle = math.pi * (1 + 1e-6)
         lock = self.car.steer_lock_rad * (1 + 1e-6)
         bounds = {
+            "progress_m": (-reach, reach),
+            "progress_frac": (-reach / self.section_length_m, reach / self.section_length_m),
+            "lateral_m": (-reach, reach),
+            "lateral_frac": (-reach / self.track.half_width_m, reach / self.track.half_width_m),
             "heading_error_rad": (-angle, angle),
-            "speed_mps": (0.0, inf),
+            "speed_mps": (0.0, top),
+            "lateral_speed_mps": (-top, top),
+            "yaw_rate_radps": (-MAX_YAW_RATE, MAX_YAW_RATE),
             "wheel_angle_rad": (-lock, lock),
             "curvature_1pm": (-k, k),
         }
-        low = np.full(len(self.feature_names), -inf, np.float32)
-        high = np.full(len(self.feature_names), inf, np.float32)
+        low = np.empty(len(self.feature_names), np.float32)
+        high = np.empty(len(self.feature_names), np.float32)
         for i, name in enumerate(self.feature_names):
-            if name in bounds:
-                low[i], high[i] = bounds[name]
-            elif name.startswith("curvature_ahead_"):
-                low[i], high[i] = -k, k
+            low[i], high[i] = bounds.get(name, (-k, k))  # the rest: curvature ahead
         return low, high
 
     # -- gymnasium API -------------------------------------------------------------------
@@ -297,8 +303,8 @@ class TrackDrivingEnv(gym.Env):
         features = self._features
         if self.observation_noise is not None:
             features = features + self.np_random.normal(0.0, self.observation_noise)
-            features = np.clip(features, self.observation_space.low, self.observation_space.high)
-        return features.astype(np.float32)
+        features = features.astype(np.float32)
+        return np.clip(features, self.observation_space.low, self.observation_space.high)
 
     def _info_dict(self) -> dict[str, Any]:
         state = self.state
