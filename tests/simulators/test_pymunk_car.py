@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_module
 
 from macrolab import registry
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
-from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv, make_pymunk_car
+from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv
 from macrolab.units import DRIVING_MOVEMENTS, TICK_S
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
@@ -27,8 +27,7 @@ def _features(env: PymunkCarEnv, observation: np.ndarray) -> dict[str, float]:
 def _follow_centre(env: PymunkCarEnv, observation: np.ndarray, target_mps: float) -> np.ndarray:
     """Curvature feed-forward plus heading / lateral feedback, bang-bang speed control."""
     f = _features(env, observation)
-    wheelbase = env.cg_to_front_m + env.cg_to_rear_m
-    feed_forward = math.atan(wheelbase * f["curvature_1pm"]) / env.max_steer_rad
+    feed_forward = math.atan(env.car.wheelbase_m * f["curvature_1pm"]) / env.car.steer_lock_rad
     steer = feed_forward - 0.05 * f["lateral_m"] - 1.0 * f["heading_error_rad"]
     accel = 1.0 if f["speed_mps"] < target_mps else 0.0
     return np.array([np.clip(steer, -1, 1), accel, 0.0], np.float32)
@@ -36,11 +35,11 @@ def _follow_centre(env: PymunkCarEnv, observation: np.ndarray, target_mps: float
 
 @pytest.fixture(scope="module")
 def env() -> PymunkCarEnv:
-    return make_pymunk_car()
+    return PymunkCarEnv()
 
 
 def test_passes_gymnasium_check_env_and_exposes_the_interface():
-    env = make_pymunk_car(render_mode="rgb_array", screen_size_px=200)
+    env = PymunkCarEnv(render_mode="rgb_array", render_size_px=200)
     check_env(env, skip_render_check=False)
     assert env.movement_names == DRIVING_MOVEMENTS
     assert env.tick_ms == 20
@@ -78,8 +77,8 @@ def test_same_seed_same_episode_whatever_ran_before():
                 break
         return np.array(observations), info
 
-    first = make_pymunk_car(terminate_off_track=False)
-    second = make_pymunk_car(terminate_off_track=False)
+    first = PymunkCarEnv(terminate_off_track=False)
+    second = PymunkCarEnv(terminate_off_track=False)
     run(second, 5, 500)  # an episode with wall hits first must not change the next one
     a, info_a = run(first, 0, 450)
     b, info_b = run(second, 0, 450)
@@ -94,11 +93,13 @@ def test_full_throttle_on_the_straight_reaches_the_speed_the_parameters_predict(
         observation, _, terminated, _, info = env.step(FULL_THROTTLE)
         assert not terminated
     # Oracle: the documented longitudinal model, integrated as pymunk does (v += F / m dt).
-    v, dt, m = 0.0, TICK_S / env.substeps, env.mass_kg
-    for _ in range(150 * env.substeps):
-        drive = min(env.max_drive_force_n, env.engine_power_w / max(v, 1.0))
-        rolling = min(env.rolling_resistance * m * GRAVITY_MPS2, m * v / dt) if v > 0 else 0.0
-        v += (drive - env.drag_factor * v * v - rolling) / m * dt
+    car = env.car
+    v, dt, m = 0.0, TICK_S / car.substeps, car.mass_kg
+    drag = 0.5 * car.air_density_kgpm3 * car.drag_area_m2
+    for _ in range(150 * car.substeps):
+        drive = min(car.max_drive_force_n, car.power_w / max(v, 1.0))
+        rolling = min(car.rolling_coefficient * m * GRAVITY_MPS2, m * v / dt) if v > 0 else 0.0
+        v += (drive - drag * v * v - rolling) / m * dt
     assert info["speed_mps"] == pytest.approx(v, rel=1e-9)
     assert v > 20.0  # 3 s at full throttle
     f = _features(env, observation)
@@ -117,7 +118,7 @@ def test_braking_stops_the_car_without_reversing(env):
 
 
 def test_hitting_a_wall_ends_the_episode_and_costs_speed():
-    env = make_pymunk_car(start_speed_mps=30.0)
+    env = PymunkCarEnv(start_speed_mps=30.0)
     env.reset(seed=0)
     speeds = []
     for _ in range(500):  # straight on into the outside wall of the first left bend
@@ -126,13 +127,13 @@ def test_hitting_a_wall_ends_the_episode_and_costs_speed():
         if terminated:
             break
     assert terminated and info["off_track"] and not info["finished"]
-    assert info["lateral_m"] < -env.track.half_width_m + env.width_m  # at the right-hand wall
-    # Coasting loses ~0.01 m/s per tick to drag; the impact takes far more.
+    assert info["lateral_m"] < -env.track.half_width_m + env.car.width_m  # at the right wall
+    # Coasting loses ~0.03 m/s per tick to drag and engine braking; the impact far more.
     assert speeds[-2] - speeds[-1] > 1.0
 
 
 def test_a_wall_is_reported_and_physical_when_it_does_not_end_the_episode():
-    env = make_pymunk_car(start_speed_mps=30.0, terminate_off_track=False)
+    env = PymunkCarEnv(start_speed_mps=30.0, terminate_off_track=False)
     env.reset(seed=0)
     hits, max_lateral = 0, 0.0
     for _ in range(400):
@@ -147,7 +148,7 @@ def test_a_wall_is_reported_and_physical_when_it_does_not_end_the_episode():
 
 def test_a_bend_too_fast_slides_wide_and_slower_does_not():
     def first_bend(target_mps: float) -> dict:
-        env = make_pymunk_car(start_speed_mps=target_mps, end_m=480.0)
+        env = PymunkCarEnv(start_speed_mps=target_mps, end_m=480.0)
         observation, _ = env.reset(seed=0)
         for _ in range(2000):
             observation, _, terminated, truncated, info = env.step(
@@ -165,7 +166,7 @@ def test_a_bend_too_fast_slides_wide_and_slower_does_not():
 
 
 def test_section_time_is_reported_when_the_section_is_finished():
-    env = make_pymunk_car(start_m=10.0, end_m=60.0, start_speed_mps=25.0)
+    env = PymunkCarEnv(start_m=10.0, end_m=60.0, start_speed_mps=25.0)
     env.reset(seed=0)
     for _ in range(1000):
         _, _, terminated, truncated, info = env.step(COAST)
@@ -173,8 +174,9 @@ def test_section_time_is_reported_when_the_section_is_finished():
             break
         assert info["section_time_s"] is None
     assert info["finished"] and terminated
-    # 50 m coasting from 25 m/s: drag and rolling resistance make it a little over 2 s.
-    assert 50.0 / 25.0 < info["section_time_s"] < 50.0 / 24.0
+    # 50 m coasting from 25 m/s against engine braking, drag and rolling resistance (1.28 m/s^2
+    # at 25 m/s): 25 t - 1.28 t^2 / 2 = 50 gives t = 2.12 s.
+    assert info["section_time_s"] == pytest.approx(2.117, abs=0.01)
 
 
 def test_named_section_and_hydra_config():
@@ -191,7 +193,7 @@ def test_named_section_and_hydra_config():
 
 
 def test_render_rgb_array_draws_track_and_car():
-    env = make_pymunk_car(render_mode="rgb_array", screen_size_px=300)
+    env = PymunkCarEnv(render_mode="rgb_array", render_size_px=300)
     env.reset(seed=0)
     for _ in range(100):
         env.step(FULL_THROTTLE)
@@ -207,15 +209,51 @@ def test_render_rgb_array_draws_track_and_car():
     [
         ({"track": "no_such_track"}, DataFileError, "unknown track"),
         ({"section": "nowhere"}, DataFileError, "no section 'nowhere'"),
-        ({"cg_to_front_m": 3.0}, ConfigError, "simulator.cg_to_front_m"),
-        ({"substeps": 0}, ConfigError, "simulator.substeps"),
-        ({"mu": -1.0}, ConfigError, "simulator.mu"),
-        ({"start_m": 5000.0}, ConfigError, "simulator.start_m"),
-        ({"end_m": 5000.0}, ConfigError, "end_m"),
+        ({"car": {"tyre_b": 10.0}}, ConfigError, "simulator.car: unknown key 'tyre_b'"),
+        ({"car": {"substeps": 0}}, ConfigError, "simulator.car.substeps"),
+        ({"car": {"mu": -1.0}}, ConfigError, "simulator.car.mu"),
+        ({"car": {"drive_front_share": 2.0}}, ConfigError, "simulator.car.drive_front_share"),
+        ({"start_m": 5000.0}, DataFileError, "start_m"),
+        ({"end_m": 5000.0}, DataFileError, "end_m"),
+        ({"start_lateral_m": 12.0}, ConfigError, "simulator.start_lateral_m"),
+        ({"lookahead_m": [50.0, 25.0]}, ConfigError, "simulator.lookahead_m"),
+        ({"action_noise_std": {"throttle": 0.1}}, ConfigError, "action_noise_std"),
     ],
 )
 def test_bad_config_is_one_clear_error(overrides, error, message):
     with pytest.raises(error, match=message) as caught:
-        make_pymunk_car(**overrides)
+        PymunkCarEnv(**overrides)
     assert isinstance(caught.value, MacrolabError)
     assert "\n" not in str(caught.value)
+
+
+def test_a_lap_is_timed_and_closes_on_the_start_line():
+    env = PymunkCarEnv(laps=1)
+    observation, _ = env.reset(seed=0)
+    for _ in range(10_000):
+        observation, _, terminated, truncated, info = env.step(
+            _follow_centre(env, observation, 28.0)
+        )
+        if terminated or truncated:
+            break
+    assert info["finished"] and info["off_track_events"] == 0
+    assert info["lap_times_s"] == [pytest.approx(info["section_time_s"])]
+    assert info["track_position_m"] < 1.0  # just past the start line
+    assert 1621.73 / 28.0 < info["section_time_s"] < 1621.73 / 25.0
+
+
+def test_configured_noise_is_reproducible_by_seed():
+    def run(seed: int) -> np.ndarray:
+        env = PymunkCarEnv(
+            start_speed_mps=20.0,
+            action_noise_std={"steer": 0.05},
+            start_noise_std={"lateral_m": 0.5},
+        )
+        observation, _ = env.reset(seed=seed)
+        observations = [observation]
+        for _ in range(50):
+            observations.append(env.step(COAST)[0])
+        return np.array(observations)
+
+    np.testing.assert_array_equal(run(1), run(1))
+    assert not np.array_equal(run(1), run(2))
