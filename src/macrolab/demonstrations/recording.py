@@ -21,8 +21,10 @@ import numpy as np
 
 from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
 
-#: State columns logged per tick, in file order. ``distance_m`` is the distance driven along the
-#: track since the start line, across laps (progress unwrapped), the axis section times use.
+#: State columns logged per tick, in file order. ``progress_m`` is the simulator's own progress
+#: (for the built-in simulator: metres driven since the episode's start); ``distance_m`` is the
+#: position along the track from its start line, unwrapped across laps (``lap * length + s``),
+#: the axis section times use.
 STATE_FIELDS: tuple[str, ...] = (
     "x",
     "y",
@@ -227,12 +229,15 @@ class RecordingWrapper(gym.Wrapper):
             if name in info:
                 state[name] = float(info[name])
         if "progress_m" in info:
-            progress = float(info["progress_m"])
-            state["progress_m"] = progress
-            if "distance_m" in info:
-                state["distance_m"] = float(info["distance_m"])
-            else:
-                state["distance_m"] = self._unwrap(progress)
+            state["progress_m"] = float(info["progress_m"])
+        # distance from the start line across laps: the lap position unwrapped (simulators that
+        # report progress from a section start give the lap position as track_position_m)
+        if "distance_m" in info:
+            state["distance_m"] = float(info["distance_m"])
+        elif "track_position_m" in info:
+            state["distance_m"] = self._unwrap(float(info["track_position_m"]))
+        elif "progress_m" in info:
+            state["distance_m"] = self._unwrap(float(info["progress_m"]))
         return state
 
     def _unwrap(self, progress: float) -> float:

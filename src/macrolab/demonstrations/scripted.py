@@ -48,7 +48,8 @@ class DriverProfile:
     hold_max_ms: float = 1500.0
     steer_noise: float | None = None
     pedal_noise: float | None = None
-    steer_step: float = 0.1
+    speed_noise_mps: float | None = None
+    steer_step: float = 0.02
     pedal_step: float = 0.1
     corner_grip: float | None = None
     brake_grip: float | None = None
@@ -89,11 +90,12 @@ class DriverProfile:
             hold_median_ms=pick(self.hold_median_ms, 420.0 - 180.0 * s),
             hold_min_ms=self.hold_min_ms,
             hold_max_ms=self.hold_max_ms,
-            steer_noise=pick(self.steer_noise, 0.02 + 0.06 * (1 - s)),
+            steer_noise=pick(self.steer_noise, 0.008 + 0.02 * (1 - s)),
             pedal_noise=pick(self.pedal_noise, 0.04 + 0.12 * (1 - s)),
+            speed_noise_mps=pick(self.speed_noise_mps, 0.6 + 1.5 * (1 - s)),
             steer_step=self.steer_step,
             pedal_step=self.pedal_step,
-            corner_grip=pick(self.corner_grip, 0.74 + 0.16 * s),
+            corner_grip=pick(self.corner_grip, 0.70 + 0.15 * s),
             brake_grip=pick(self.brake_grip, 0.55 + 0.25 * s),
             line_width=pick(self.line_width, 0.45 + 0.35 * s),
             edge_margin_m=self.edge_margin_m,
@@ -115,7 +117,7 @@ class TrackPlan:
         s = np.arange(n) * self.step_m
         curvature = np.array([track.curvature_at(v) for v in s])
         # inside of the bend at its apex: the line follows the curvature smoothed over ~80 m
-        window = max(1, int(round(40.0 / self.step_m)))
+        window = max(1, int(round(60.0 / self.step_m)))
         kernel = np.hanning(2 * window + 1)
         kernel /= kernel.sum()
         padded = np.concatenate((curvature[-window:], curvature, curvature[:window]))
@@ -133,25 +135,40 @@ class TrackPlan:
         seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
         turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
         line_curvature = turn / seg
+        half = max(1, int(round(10.0 / self.step_m)))
         line_curvature = np.convolve(
-            np.concatenate((line_curvature[-5:], line_curvature, line_curvature[:5])),
-            np.ones(11) / 11,
+            np.concatenate((line_curvature[-half:], line_curvature, line_curvature[:half])),
+            np.ones(2 * half + 1) / (2 * half + 1),
             mode="valid",
         )
+        # the tightest curvature within +-10 m, so the speed never rises at a bend's entry
+        tightest = np.abs(line_curvature)
+        padded = np.concatenate((tightest[-half:], tightest, tightest[:half]))
+        tightest = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
         corner_a = profile.corner_grip * mu * GRAVITY
         brake_a = profile.brake_grip * mu * GRAVITY
-        v = np.minimum(np.sqrt(corner_a / np.maximum(np.abs(line_curvature), 1e-6)), 90.0)
+        v = np.minimum(np.sqrt(corner_a / np.maximum(tightest, 1e-6)), 90.0)
         for _ in range(3):  # braking before each bend, around the closed loop
             for i in range(n - 1, -1, -1):
                 ahead = v[(i + 1) % n]
                 v[i] = min(v[i], math.sqrt(ahead * ahead + 2.0 * brake_a * self.step_m))
         self.speed = v
+        self.curvature = line_curvature
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
 
     def target_speed(self, s_m: float) -> float:
         return float(self.speed[self.index(s_m)])
+
+    def slowest_speed(self, from_m: float, to_m: float) -> float:
+        i, j = self.index(from_m), self.index(to_m)
+        if j >= i:
+            return float(self.speed[i : j + 1].min())
+        return float(min(self.speed[i:].min(), self.speed[: j + 1].min()))
+
+    def curvature_at(self, s_m: float) -> float:
+        return float(self.curvature[self.index(s_m)])
 
     def line_point(self, s_m: float) -> np.ndarray:
         return self.points[self.index(s_m)]
@@ -227,6 +244,38 @@ class ScriptedDriver:
             }
         )
 
+    def _predicted(self) -> dict[str, float]:
+        """Where the driver thinks the car is now: its late view, carried forward by the
+        reaction time at the speed and turning rate it saw (people anticipate; imperfectly)."""
+        seen = self.percepts[0]
+        if len(self.percepts) < 2 or self.delay_ticks == 0:
+            return {**seen, "yaw_rate": 0.0}
+        later = self.percepts[1]
+        dt = self.dt_ms / 1000.0
+        yaw_rate = (
+            math.atan2(
+                math.sin(later["heading"] - seen["heading"]),
+                math.cos(later["heading"] - seen["heading"]),
+            )
+            / dt
+        )
+        horizon = len(self.percepts) * dt
+        heading = seen["heading"] + yaw_rate * horizon
+        mid = seen["heading"] + 0.5 * yaw_rate * horizon
+        travel = seen["speed"] * horizon
+        x = seen["x"] + travel * math.cos(mid)
+        y = seen["y"] + travel * math.sin(mid)
+        return {
+            **seen,
+            "x": x,
+            "y": y,
+            "heading": heading,
+            "s": seen["s"] + travel * math.cos(seen["heading_error"]),
+            "lateral": seen["lateral"] + travel * math.sin(seen["heading_error"]),
+            "heading_error": seen["heading_error"] + yaw_rate * horizon,
+            "yaw_rate": yaw_rate,
+        }
+
     def _hold_ms(self) -> float:
         p = self.profile
         draw = p.hold_median_ms * math.exp(0.55 * self.rng.standard_normal())
@@ -235,7 +284,7 @@ class ScriptedDriver:
     def act(self) -> np.ndarray:
         """The movements for the next tick ``[steer, accel, brake]``."""
         p = self.profile
-        seen = self.percepts[0]
+        seen = self._predicted()
         now = self.time_ms
         speed = seen["speed"]
 
@@ -252,7 +301,12 @@ class ScriptedDriver:
         edge = self.track.half_width_m - 0.5 * p.edge_margin_m
         drift = speed * math.sin(seen["heading_error"]) * 0.5
         danger = abs(seen["lateral"] + drift) > edge
-        off_line = abs(wanted_steer - self.steer) > 0.25
+        # the rear stepping out: the car turns faster than the wheel asks for
+        expected_yaw = speed * math.tan(self.steer * self.steer_lock) / self.wheelbase
+        sliding = speed > 8.0 and abs(seen["yaw_rate"] - expected_yaw) > 0.12
+        danger = danger or sliding
+        # how far off the wheel may be before the driver corrects early: less at speed
+        off_line = abs(wanted_steer - self.steer) > 0.02 + 0.5 / (5.0 + speed)
 
         since_steer = now - self.last_steer_change_ms
         if now >= self.next_steer_ms or ((danger or off_line) and since_steer >= p.hold_min_ms):
@@ -264,19 +318,31 @@ class ScriptedDriver:
             self.next_steer_ms = now + self._hold_ms()
 
         # pedals: the speed wanted a little ahead (where the car will be when the foot acts)
-        ahead = seen["s"] + speed * (p.reaction_ms / 1000.0 + 0.3)
-        wanted_speed = self.plan.target_speed(ahead)
+        # the slowest speed wanted over the next second (where the car will be when the foot acts)
+        wanted_speed = self.plan.slowest_speed(seen["s"], seen["s"] + speed * 1.0 + 5.0)
         error = wanted_speed - speed
         since_pedal = now - self.last_pedal_change_ms
-        urgent = error < -4.0 and self.brake == 0.0 or danger and self.accel > 0.3
+        urgent = (error < -4.0 and self.brake == 0.0) or (
+            danger and (self.accel > 0.3 or self.brake > 0)
+        )
         if now >= self.next_pedal_ms or (urgent and since_pedal >= p.hold_min_ms):
             noise = p.pedal_noise * self.rng.standard_normal()
-            if danger and error < 2.0:
+            # people misjudge their speed a little at every decision
+            error += p.speed_noise_mps * self.rng.standard_normal()
+            # in a bend the tyres' grip is mostly used sideways: gentler pedals, or the car spins
+            # and never brake hard with the wheel turned
+            bend = abs(self.plan.curvature_at(seen["s"])) > 1.0 / 400.0
+            turned = abs(self.steer)
+            accel_max = min(0.5 if bend else 1.0, max(0.3, 1.0 - 3.0 * turned))
+            brake_max = min(0.15 if bend else 0.6, max(0.1, 0.6 - 5.0 * turned))
+            if sliding:
+                accel, brake = 0.2, 0.0
+            elif danger and error < 2.0:
                 accel, brake = 0.0, 0.0
             elif error > 1.0:
-                accel, brake = min(1.0, 0.45 + 0.18 * error + noise), 0.0
+                accel, brake = min(accel_max, 0.45 + 0.18 * error + noise), 0.0
             elif error < -1.5:
-                accel, brake = 0.0, min(1.0, 0.2 - 0.12 * error + noise)
+                accel, brake = 0.0, min(brake_max, 0.3 - 0.15 * error + noise)
             else:
                 accel, brake = max(0.0, 0.25 + 0.1 * error + noise), 0.0
             accel = _quantise(accel, p.pedal_step, MOVEMENT_RANGES["accel"])
