@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_module
 
 from macrolab import registry
 from macrolab.errors import ConfigError
-from macrolab.simulators.highway_racetrack import HighwayRacetrackEnv, make_highway_racetrack
+from macrolab.simulators.highway_racetrack import HighwayRacetrackEnv
 from macrolab.units import DRIVING_MOVEMENTS, TICK_S
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
@@ -42,7 +42,7 @@ def highway_wheelbase() -> float:
 
 
 def test_passes_gymnasium_check_env_and_exposes_the_interface():
-    env = make_highway_racetrack(render_mode="rgb_array")
+    env = HighwayRacetrackEnv(render_mode="rgb_array")
     check_env(env, skip_render_check=False)
     assert env.movement_names == DRIVING_MOVEMENTS
     assert env.tick_ms == 20
@@ -66,7 +66,7 @@ def test_passes_gymnasium_check_env_and_exposes_the_interface():
 
 
 def test_one_step_is_one_tick_of_highway_time():
-    env = make_highway_racetrack(simulation_frequency_hz=100)
+    env = HighwayRacetrackEnv(simulation_frequency_hz=100)
     env.reset(seed=0)
     for _ in range(10):
         _, _, _, _, info = env.step(COAST)
@@ -89,8 +89,8 @@ def test_same_seed_same_episode():
                 break
         return np.array(observations), infos
 
-    first = make_highway_racetrack(terminate_off_track=False)
-    second = make_highway_racetrack(terminate_off_track=False)
+    first = HighwayRacetrackEnv(terminate_off_track=False)
+    second = HighwayRacetrackEnv(terminate_off_track=False)
     run(second, 3)  # a different episode first must not change the next one
     a, info_a = run(first, 11)
     b, info_b = run(second, 11)
@@ -99,7 +99,7 @@ def test_same_seed_same_episode():
 
 
 def test_full_throttle_on_the_straight_gains_speed_as_the_parameters_predict():
-    env = make_highway_racetrack(max_accel_mps2=4.0)
+    env = HighwayRacetrackEnv(max_accel_mps2=4.0)
     env.reset(seed=0)
     for _ in range(100):
         observation, _, terminated, _, info = env.step(FULL_THROTTLE)
@@ -112,7 +112,7 @@ def test_full_throttle_on_the_straight_gains_speed_as_the_parameters_predict():
 
 
 def test_speed_is_capped_and_braking_stops_without_reversing():
-    env = make_highway_racetrack(start_speed_mps=3.0, max_speed_mps=10.0)
+    env = HighwayRacetrackEnv(start_speed_mps=3.0, max_speed_mps=10.0)
     env.reset(seed=0)
     for _ in range(40):  # 5 m/s^2 stops 3 m/s in 30 ticks
         _, _, _, _, info = env.step(np.array([0.0, 0.0, 1.0], np.float32))
@@ -126,7 +126,7 @@ def test_speed_is_capped_and_braking_stops_without_reversing():
 
 
 def test_positive_steer_turns_left():
-    env = make_highway_racetrack(start_speed_mps=10.0)
+    env = HighwayRacetrackEnv(start_speed_mps=10.0)
     env.reset(seed=0)
     for _ in range(20):
         observation, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0], np.float32))
@@ -139,7 +139,7 @@ def test_positive_steer_turns_left():
 
 
 def test_section_time_is_reported_when_the_section_is_finished():
-    env = make_highway_racetrack(start_m=5.0, end_m=45.0, start_speed_mps=10.0)
+    env = HighwayRacetrackEnv(start_m=5.0, end_m=45.0, start_speed_mps=10.0)
     env.reset(seed=0)
     for _ in range(1000):
         _, _, terminated, truncated, info = env.step(COAST)
@@ -151,7 +151,7 @@ def test_section_time_is_reported_when_the_section_is_finished():
 
 
 def test_a_lap_with_a_line_follower_closes_and_times_the_lap():
-    env = make_highway_racetrack(laps=1)
+    env = HighwayRacetrackEnv(laps=1)
     observation, _ = env.reset(seed=0)
     for _ in range(5000):
         observation, _, terminated, truncated, info = env.step(
@@ -168,7 +168,7 @@ def test_a_lap_with_a_line_follower_closes_and_times_the_lap():
 
 
 def test_leaving_the_road_ends_or_is_reported():
-    ending = make_highway_racetrack(start_speed_mps=10.0)
+    ending = HighwayRacetrackEnv(start_speed_mps=10.0)
     ending.reset(seed=0)
     for _ in range(200):
         _, _, terminated, _, info = ending.step(np.array([1.0, 0.0, 0.0], np.float32))
@@ -176,7 +176,7 @@ def test_leaving_the_road_ends_or_is_reported():
             break
     assert terminated and info["off_track"] and abs(info["lateral_m"]) > 5.0
 
-    reporting = make_highway_racetrack(start_speed_mps=10.0, terminate_off_track=False)
+    reporting = HighwayRacetrackEnv(start_speed_mps=10.0, terminate_off_track=False)
     reporting.reset(seed=0)
     events = []
     for _ in range(100):
@@ -187,7 +187,7 @@ def test_leaving_the_road_ends_or_is_reported():
 
 
 def test_render_rgb_array_draws_the_road():
-    env = make_highway_racetrack(render_mode="rgb_array", screen_size_px=200)
+    env = HighwayRacetrackEnv(render_mode="rgb_array", render_size_px=200)
     env.reset(seed=0)
     for _ in range(5):
         env.step(FULL_THROTTLE)
@@ -218,4 +218,28 @@ def test_built_from_hydra_config_by_name():
 )
 def test_bad_config_is_one_clear_error(overrides, message):
     with pytest.raises(ConfigError, match=message):
-        make_highway_racetrack(**overrides)
+        HighwayRacetrackEnv(**overrides)
+
+
+def test_start_offset_is_to_the_left_and_noise_is_reproducible_by_seed():
+    env = HighwayRacetrackEnv(start_m=10.0, start_lateral_m=2.0)
+    observation, info = env.reset(seed=0)
+    assert info["lateral_m"] == pytest.approx(2.0)
+    assert info["y"] == pytest.approx(-2.5 + 2.0)  # the straight's centre line is at y = -2.5
+    assert _features(env, observation)["lateral_frac"] == pytest.approx(2.0 / 5.0)
+
+    def run(seed: int) -> np.ndarray:
+        noisy = HighwayRacetrackEnv(
+            start_speed_mps=8.0,
+            action_noise_std={"steer": 0.05},
+            start_noise_std={"lateral_m": 0.3},
+            observation_noise_std={"speed_mps": 0.1},
+        )
+        observation, _ = noisy.reset(seed=seed)
+        observations = [observation]
+        for _ in range(50):
+            observations.append(noisy.step(COAST)[0])
+        return np.array(observations)
+
+    np.testing.assert_array_equal(run(1), run(1))
+    assert not np.array_equal(run(1), run(2))

@@ -35,6 +35,7 @@ from __future__ import annotations
 import bisect
 import math
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,8 +43,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from macrolab.errors import ConfigError
+from macrolab.errors import ConfigError, MacrolabError
 from macrolab.registry import register
+from macrolab.simulators.track_driving.compiled import (
+    DEFAULT_LOOKAHEAD_M,
+    STATUS_NAMES,
+    feature_names,
+)
 from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
 
 #: Racetrack envs of highway-env this adapter can drive (they share the lane-graph layout).
@@ -124,12 +130,13 @@ class RacetrackCentreline:
         """Centre-line curvature [1/m] at a distance along the track (positive = left)."""
         return self.edges[self.edge_at(distance_m)].curvature_1pm
 
-    def pose_at(self, distance_m: float) -> tuple[np.ndarray, float]:
-        """Centre-line position and heading in highway-env's frame at a distance along it."""
+    def pose_at(self, distance_m: float, lateral_m: float = 0.0) -> tuple[np.ndarray, float]:
+        """Position and track heading, in highway-env's frame, ``lateral_m`` left of the centre
+        line at a distance along it (highway-env's lateral axis points right)."""
         edge = self.edges[self.edge_at(distance_m)]
         along_lane = (distance_m % self.length_m - edge.start_m) / edge.scale
-        position = np.asarray(edge.lane.position(along_lane, edge.centre_offset_m), dtype=float)
-        return position, float(edge.lane.heading_at(along_lane))
+        position = edge.lane.position(along_lane, edge.centre_offset_m - lateral_m)
+        return np.asarray(position, dtype=float), float(edge.lane.heading_at(along_lane))
 
     def project(
         self, position: np.ndarray, heading: float, hint: int
@@ -179,29 +186,41 @@ def _wrap_to_pi(angle: float) -> float:
 
 
 class HighwayRacetrackEnv(gym.Env):
-    """highway-env's racetrack driven with ``[steer, accel, brake]`` at one 20 ms tick per step.
+    """highway-env's racetrack driven with ``[steer, accel, brake]``, one 20 ms tick per step.
+
+    Observation: the built-in simulator's named features
+    (:func:`~macrolab.simulators.track_driving.compiled.feature_names`), measured on the road's
+    centre line. Reward: metres gained along the track in the tick. An episode ends when the
+    section is driven (``terminated``, ``info["finished"]``), when the car leaves the road if
+    ``terminate_off_track`` (``terminated``, ``info["off_track"]``), or after ``max_time_s``
+    (``truncated``).
 
     Args:
         env_id: the highway-env racetrack (one of :data:`SUPPORTED_ENV_IDS`).
-        start_m: where the section starts, metres along the centre line from the lane graph's
+        start_m: where the episode starts, metres along the centre line from the lane graph's
             first node (the start of the long straight in ``racetrack-v0``).
-        end_m: where the section ends; ``None`` runs ``laps`` whole laps from ``start_m``. An
-            ``end_m`` below ``start_m`` crosses the start line.
-        laps: laps to drive when ``end_m`` is ``None``.
-        start_speed_mps: speed at the start (on the centre line, aligned with the track).
-        max_accel_mps2: acceleration at full throttle.
-        max_brake_mps2: deceleration at full brake.
-        max_steering_rad: front-wheel angle at full lock.
-        max_speed_mps: highway-env's speed limit of the car.
-        simulation_frequency_hz: highway-env integration rate, a multiple of 50.
-        dynamical: use highway-env's dynamic bicycle model (tyre slip) instead of kinematics.
-        terminate_off_track: end the episode when the car leaves the road (else only report).
+        end_m: where it ends; ``None`` drives ``laps`` whole laps from ``start_m``. An
+            ``end_m`` below ``start_m`` runs through the start line.
+        laps: whole laps to drive when ``end_m`` is ``None``.
+        start_speed_mps: speed at the start, aligned with the track.
+        start_lateral_m: lateral offset at the start (positive left).
         off_track_margin_m: how far past the road edge the car's centre may go before it is
             off the track.
-        max_time_s: truncate an episode after this long.
-        lookahead_m: distances ahead at which the curvature is observed.
+        terminate_off_track: end the episode when the car leaves the road (else drive on).
+        max_time_s: truncate after this long; ``None``: 30 s + 1 s per 5 m of section.
+        lookahead_m: distances ahead for the ``curvature_ahead_<d>m_1pm`` features.
+        action_noise_std: Gaussian noise added to each movement every tick, by name.
+        observation_noise_std: Gaussian noise added to features, by feature name.
+        start_noise_std: Gaussian noise on the start: ``lateral_m``, ``speed_mps``,
+            ``heading_rad``.
+        max_accel_mps2: acceleration at full throttle.
+        max_brake_mps2: deceleration at full brake.
+        max_steering_rad: front-wheel angle at full steer.
+        max_speed_mps: the car's speed limit (highway-env's ``Vehicle.MAX_SPEED`` is 40).
+        simulation_frequency_hz: highway-env's integration rate, a multiple of 50.
+        dynamical: highway-env's dynamic bicycle model (tyre slip) instead of its kinematic one.
         render_mode: ``"rgb_array"`` or ``"human"``.
-        screen_size_px: side of the square rendering.
+        render_size_px: side of the square rendering.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": POLICY_FREQUENCY_HZ}
@@ -215,18 +234,22 @@ class HighwayRacetrackEnv(gym.Env):
         end_m: float | None = None,
         laps: int = 1,
         start_speed_mps: float = 0.0,
+        start_lateral_m: float = 0.0,
+        off_track_margin_m: float = 0.0,
+        terminate_off_track: bool = True,
+        max_time_s: float | None = None,
+        lookahead_m: Sequence[float] = DEFAULT_LOOKAHEAD_M,
+        action_noise_std: Mapping[str, float] | None = None,
+        observation_noise_std: Mapping[str, float] | None = None,
+        start_noise_std: Mapping[str, float] | None = None,
         max_accel_mps2: float = 5.0,
         max_brake_mps2: float = 5.0,
         max_steering_rad: float = math.pi / 4,
         max_speed_mps: float = 40.0,
         simulation_frequency_hz: int = 50,
         dynamical: bool = False,
-        terminate_off_track: bool = True,
-        off_track_margin_m: float = 0.0,
-        max_time_s: float = 120.0,
-        lookahead_m: tuple[float, ...] = (25.0, 50.0, 100.0),
         render_mode: str | None = None,
-        screen_size_px: int = 600,
+        render_size_px: int = 600,
     ) -> None:
         import highway_env  # noqa: F401  (registers the racetrack envs with gymnasium)
 
@@ -235,7 +258,12 @@ class HighwayRacetrackEnv(gym.Env):
                 f"simulator.env_id: unknown racetrack {env_id!r}; "
                 f"expected one of: {', '.join(SUPPORTED_ENV_IDS)}"
             )
-        if simulation_frequency_hz <= 0 or simulation_frequency_hz % POLICY_FREQUENCY_HZ:
+        if (
+            isinstance(simulation_frequency_hz, bool)
+            or not isinstance(simulation_frequency_hz, int)
+            or simulation_frequency_hz <= 0
+            or simulation_frequency_hz % POLICY_FREQUENCY_HZ
+        ):
             raise ConfigError(
                 "simulator.simulation_frequency_hz must be a positive multiple of "
                 f"{POLICY_FREQUENCY_HZ} (one step = one {TICK_MS} ms tick), "
@@ -246,21 +274,25 @@ class HighwayRacetrackEnv(gym.Env):
             ("max_brake_mps2", max_brake_mps2),
             ("max_steering_rad", max_steering_rad),
             ("max_speed_mps", max_speed_mps),
-            ("max_time_s", max_time_s),
         ):
-            if not value > 0:
-                raise ConfigError(f"simulator.{key} must be > 0, got {value!r}")
-        if end_m is None and (not isinstance(laps, int) or laps < 1):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise ConfigError(f"simulator.{key} must be a number > 0, got {value!r}")
+        if end_m is None and (isinstance(laps, bool) or not isinstance(laps, int) or laps < 1):
             raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
-        if start_speed_mps < 0 or start_speed_mps > max_speed_mps:
+        if not 0 <= start_speed_mps <= max_speed_mps:
             raise ConfigError(
                 f"simulator.start_speed_mps must be in [0, max_speed_mps={max_speed_mps}], "
                 f"got {start_speed_mps!r}"
             )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
-                f"simulator.render_mode must be one of {self.metadata['render_modes']}, "
+                f"simulator.render_mode must be one of {self.metadata['render_modes']} or null, "
                 f"got {render_mode!r}"
+            )
+        lookahead = tuple(float(d) for d in lookahead_m)
+        if any(not d > 0 for d in lookahead) or list(lookahead) != sorted(lookahead):
+            raise ConfigError(
+                f"simulator.lookahead_m must be increasing distances > 0, got {list(lookahead)}"
             )
         self.render_mode = render_mode
         self.env_id = env_id
@@ -269,10 +301,10 @@ class HighwayRacetrackEnv(gym.Env):
         self.max_steering_rad = float(max_steering_rad)
         self.max_speed_mps = float(max_speed_mps)
         self.start_speed_mps = float(start_speed_mps)
+        self.start_lateral_m = float(start_lateral_m)
         self.terminate_off_track = bool(terminate_off_track)
         self.off_track_margin_m = float(off_track_margin_m)
-        self.max_ticks = int(round(max_time_s / TICK_S))
-        self.lookahead_m = tuple(float(d) for d in lookahead_m)
+        self.lookahead_m = lookahead
 
         config = {
             # Our features replace highway-env's observation; the cheapest type keeps
@@ -294,8 +326,8 @@ class HighwayRacetrackEnv(gym.Env):
             "duration": 1e9,  # the adapter truncates by max_time_s itself
             "terminate_off_road": False,
             "show_trajectories": render_mode is not None,
-            "screen_width": int(screen_size_px),
-            "screen_height": int(screen_size_px),
+            "screen_width": int(render_size_px),
+            "screen_height": int(render_size_px),
         }
         with warnings.catch_warnings():
             # racetrack-v0 is "out of date" for gymnasium's registry: v1 only changes how
@@ -314,6 +346,12 @@ class HighwayRacetrackEnv(gym.Env):
             raise ConfigError(
                 f"simulator.end_m must be in [0, {track_length:.2f}] m, got {end_m!r}"
             )
+        half_width = self.centreline.edges[self.centreline.edge_at(start_m)].half_width_m
+        if not abs(start_lateral_m) < half_width:
+            raise ConfigError(
+                f"simulator.start_lateral_m must be on the road (|lateral| < {half_width} m), "
+                f"got {start_lateral_m!r}"
+            )
         self.start_m = float(start_m)
         self.end_m = None if end_m is None else float(end_m)
         self.laps = int(laps)
@@ -321,71 +359,103 @@ class HighwayRacetrackEnv(gym.Env):
             self.section_length_m = laps * track_length
         else:
             self.section_length_m = (float(end_m) - float(start_m)) % track_length or track_length
+        if max_time_s is None:
+            max_time_s = 30.0 + self.section_length_m / 5.0
+        if (
+            isinstance(max_time_s, bool)
+            or not isinstance(max_time_s, int | float)
+            or not max_time_s > 0
+        ):
+            raise ConfigError(f"simulator.max_time_s must be > 0, got {max_time_s!r}")
+        self.max_time_s = float(max_time_s)
+        self.max_ticks = int(round(self.max_time_s / TICK_S))
 
-        self.feature_names: tuple[str, ...] = (
-            "progress_m",
-            "progress_frac",
-            "lateral_m",
-            "lateral_frac",
-            "heading_error_rad",
-            "speed_mps",
-            "lateral_speed_mps",
-            "yaw_rate_radps",
-            "wheel_angle_rad",
-            "curvature_1pm",
-            *(f"curvature_ahead_{_label(d)}m_1pm" for d in self.lookahead_m),
+        self.feature_names: tuple[str, ...] = feature_names(lookahead)
+        self.action_noise = _noise_vector(
+            "simulator.action_noise_std", action_noise_std, self.movement_names
         )
-        n = len(self.feature_names)
-        self.observation_space = spaces.Box(
-            np.full(n, -np.inf, np.float32), np.full(n, np.inf, np.float32), dtype=np.float32
+        self.observation_noise = _noise_vector(
+            "simulator.observation_noise_std", observation_noise_std, self.feature_names
+        )
+        self.start_noise = _noise_vector(
+            "simulator.start_noise_std", start_noise_std, ("lateral_m", "speed_mps", "heading_rad")
         )
         self.action_space = spaces.Box(
             np.array([-1.0, 0.0, 0.0], np.float32),
             np.array([1.0, 1.0, 1.0], np.float32),
             dtype=np.float32,
         )
+        low, high = self._feature_bounds()
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._clear_clocks()
+
+    def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        inf = np.inf
+        k = max(abs(edge.curvature_1pm) for edge in self.centreline.edges) * (1 + 1e-6)
+        angle = math.pi * (1 + 1e-6)
+        lock = self.max_steering_rad * (1 + 1e-6)
+        bounds = {
+            "heading_error_rad": (-angle, angle),
+            "speed_mps": (0.0, inf),
+            "wheel_angle_rad": (-lock, lock),
+            "curvature_1pm": (-k, k),
+        }
+        low = np.full(len(self.feature_names), -inf, np.float32)
+        high = np.full(len(self.feature_names), inf, np.float32)
+        for i, name in enumerate(self.feature_names):
+            if name in bounds:
+                low[i], high[i] = bounds[name]
+            elif name.startswith("curvature_ahead_"):
+                low[i], high[i] = -k, k
+        return low, high
+
+    def _clear_clocks(self) -> None:
         self._ticks = 0
         self._edge = self.centreline.edge_at(self.start_m)
-        self._distance_m = 0.0
+        self._progress_m = 0.0
         self._track_m = self.start_m
         self._lap_times: list[float] = []
-        self._finished = False
+        self._lap_start_s = 0.0
+        self._section_time_s: float | None = None
+        self._status = 0
+        self._off_track = False
         self._off_track_events = 0
-        self._was_off_track = False
 
     # -- gymnasium API -------------------------------------------------------------------
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car on the centre line at ``start_m``, aligned, at ``start_speed_mps``."""
+        """Put the car at the section start (plus the configured start noise)."""
         super().reset(seed=seed)
         self.highway.reset(seed=int(self.np_random.integers(2**31 - 1)))
+        lateral = speed = heading_noise = 0.0
+        if self.start_noise is not None:
+            lateral, speed, heading_noise = self.np_random.normal(0.0, self.start_noise)
         vehicle = self.highway.vehicle
-        position, heading = self.centreline.pose_at(self.start_m)
+        position, heading = self.centreline.pose_at(self.start_m, self.start_lateral_m + lateral)
         vehicle.position = position
-        vehicle.heading = heading
-        vehicle.speed = self.start_speed_mps
+        vehicle.heading = heading - heading_noise  # highway-env's headings turn the other way
+        vehicle.speed = min(max(self.start_speed_mps + speed, 0.0), self.max_speed_mps)
         vehicle.on_state_update()
-        self._edge = self.centreline.edge_at(self.start_m)
-        self._ticks = 0
-        self._distance_m = 0.0
-        self._track_m = self.start_m
-        self._lap_times = []
-        self._finished = False
-        self._off_track_events = 0
-        self._was_off_track = False
-        observation, info = self._observe(off_track=False, section_time_s=None)
+        self._clear_clocks()
+        self._project()
+        observation, info = self._observe()
         if self.render_mode == "human":
             self.render()
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Hold ``[steer, accel, brake]`` for one tick; reward = metres gained along the track."""
-        steer, accel, brake = np.clip(
-            np.asarray(action, dtype=np.float64).reshape(3),
-            self.action_space.low,
-            self.action_space.high,
+        """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
+        movement = np.asarray(action, dtype=np.float64).reshape(-1)
+        if movement.shape != (3,) or not np.all(np.isfinite(movement)):
+            raise MacrolabError(
+                f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
+            )
+        if self.action_noise is not None:
+            movement = movement + self.np_random.normal(0.0, self.action_noise)
+        steer, accel, brake = (
+            float(m) for m in np.clip(movement, self.action_space.low, self.action_space.high)
         )
         vehicle = self.highway.vehicle
         acceleration = accel * self.max_accel_mps2 - brake * self.max_brake_mps2
@@ -404,31 +474,34 @@ class HighwayRacetrackEnv(gym.Env):
             vehicle.speed = 0.0
         self._ticks += 1
 
-        previous_distance = self._distance_m
-        track_m, *_ = self._project()
+        before = self._progress_m
+        track_m = self._project()
         length = self.centreline.length_m
-        delta = (track_m - self._track_m + length / 2) % length - length / 2
+        self._progress_m += (track_m - self._track_m + length / 2) % length - length / 2
         self._track_m = track_m
-        self._distance_m += delta
-        section_time_s = None
         laps_done = len(self._lap_times)
-        while self._distance_m >= (laps_done + 1) * length and laps_done < self.laps:
-            crossed = self._crossing_time_s(previous_distance, (laps_done + 1) * length)
-            self._lap_times.append(crossed - sum(self._lap_times))
+        while laps_done < self.laps and self._progress_m >= (laps_done + 1) * length:
+            crossed = self._crossing_time_s(before, (laps_done + 1) * length)
+            self._lap_times.append(crossed - self._lap_start_s)
+            self._lap_start_s = crossed
             laps_done += 1
-        if self._distance_m >= self.section_length_m:
-            self._finished = True
-            section_time_s = self._crossing_time_s(previous_distance, self.section_length_m)
-        off_track = self._off_track()
-        if off_track and not self._was_off_track:
+        was_off = self._off_track
+        self._off_track = abs(self._lateral) > self._half_width() + self.off_track_margin_m
+        if self._off_track and not was_off:
             self._off_track_events += 1
-        self._was_off_track = off_track
-        terminated = self._finished or (off_track and self.terminate_off_track)
-        truncated = not terminated and self._ticks >= self.max_ticks
-        observation, info = self._observe(off_track=off_track, section_time_s=section_time_s)
+        status = 0
+        if self._progress_m >= self.section_length_m:
+            status = 1
+            self._section_time_s = self._crossing_time_s(before, self.section_length_m)
+        elif self._off_track and self.terminate_off_track:
+            status = 2
+        elif self._ticks >= self.max_ticks:
+            status = 3
+        self._status = status
+        observation, info = self._observe()
         if self.render_mode == "human":
             self.render()
-        return observation, float(delta), terminated, truncated, info
+        return observation, self._progress_m - before, status in (1, 2), status == 3, info
 
     def render(self) -> np.ndarray | None:
         """highway-env's view of the road, centred on the car (``rgb_array``: H x W x 3)."""
@@ -450,10 +523,21 @@ class HighwayRacetrackEnv(gym.Env):
 
     # -- internals -----------------------------------------------------------------------
 
-    def _crossing_time_s(self, previous_distance: float, target: float) -> float:
-        """Time since the start when ``target`` metres were passed, interpolated in the tick."""
-        gained = self._distance_m - previous_distance
-        fraction = 1.0 if gained <= 0 else (target - previous_distance) / gained
+    def _project(self) -> float:
+        """Project the car on the centre line; keeps lateral offset and heading error."""
+        vehicle = self.highway.vehicle
+        track_m, self._lateral, self._heading_error, self._edge = self.centreline.project(
+            vehicle.position, vehicle.heading, self._edge
+        )
+        return track_m
+
+    def _half_width(self) -> float:
+        return self.centreline.edges[self._edge].half_width_m
+
+    def _crossing_time_s(self, before_m: float, target_m: float) -> float:
+        """When progress passed ``target_m`` in the last tick, interpolated inside it (s)."""
+        gained = self._progress_m - before_m
+        fraction = 1.0 if gained <= 0 else (target_m - before_m) / gained
         return (self._ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
 
     def _body_rates(self) -> tuple[float, float, float]:
@@ -472,101 +556,65 @@ class HighwayRacetrackEnv(gym.Env):
         yaw_rate = lateral_speed / (vehicle.LENGTH / 2)
         return -lateral_speed, -yaw_rate, -steering
 
-    def _off_track(self) -> bool:
-        """|lateral offset| beyond half the road width plus ``off_track_margin_m``."""
-        _, lateral, _, index = self._project()
-        return abs(lateral) > self.centreline.edges[index].half_width_m + self.off_track_margin_m
-
-    def _project(self) -> tuple[float, float, float, int]:
+    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
         vehicle = self.highway.vehicle
-        projection = self.centreline.project(vehicle.position, vehicle.heading, self._edge)
-        self._edge = projection[3]
-        return projection
-
-    def _observe(
-        self, *, off_track: bool, section_time_s: float | None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        vehicle = self.highway.vehicle
-        track_m, lateral, heading_error, _ = self._project()
+        track_m = self._track_m
         speed = float(vehicle.speed)
-        curvatures = [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
         lateral_speed, yaw_rate, wheel_angle = self._body_rates()
-        half_width = self.centreline.edges[self._edge].half_width_m
-        observation = np.array(
-            [
-                self._distance_m,
-                self._distance_m / self.section_length_m,
-                lateral,
-                lateral / half_width,
-                heading_error,
-                speed,
-                lateral_speed,
-                yaw_rate,
-                wheel_angle,
-                self.centreline.curvature_at(track_m),
-                *curvatures,
-            ],
-            dtype=np.float32,
-        )
+        values = [
+            self._progress_m,
+            self._progress_m / self.section_length_m,
+            self._lateral,
+            self._lateral / self._half_width(),
+            self._heading_error,
+            speed,
+            lateral_speed,
+            yaw_rate,
+            wheel_angle,
+            self.centreline.curvature_at(track_m),
+        ]
+        values += [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
+        observation = np.array(values, dtype=np.float64)
+        if self.observation_noise is not None:
+            observation = observation + self.np_random.normal(0.0, self.observation_noise)
+            observation = np.clip(
+                observation, self.observation_space.low, self.observation_space.high
+            )
+        heading = -_wrap_to_pi(float(vehicle.heading))
         info = {
-            "progress_m": self._distance_m,
+            "progress_m": self._progress_m,
             "track_position_m": track_m,
-            "finished": self._finished,
-            "off_track": off_track,
+            "finished": self._status == 1,
+            "off_track": self._off_track,
             "off_track_events": self._off_track_events,
-            "section_time_s": section_time_s,
+            "section_time_s": self._section_time_s if self._status == 1 else None,
             "lap_times_s": list(self._lap_times),
             "time_s": self._ticks * TICK_S,
+            "status": STATUS_NAMES[self._status],
             "x": float(vehicle.position[0]),
             "y": -float(vehicle.position[1]),
-            "heading_rad": -_wrap_to_pi(float(vehicle.heading)),
-            "lateral_m": lateral,
+            "heading": heading,
+            "heading_rad": heading,
+            "lateral_m": self._lateral,
             "speed_mps": speed,
         }
-        return observation, info
+        return observation.astype(np.float32), info
 
 
-def _label(distance_m: float) -> str:
-    return f"{distance_m:g}".replace(".", "p")
+def _noise_vector(
+    where: str, stds: Mapping[str, float] | None, names: Sequence[str]
+) -> np.ndarray | None:
+    """Per-name standard deviations as a vector in ``names`` order (None when all zero)."""
+    if not stds:
+        return None
+    vector = np.zeros(len(names))
+    for key, value in dict(stds).items():
+        if key not in names:
+            raise ConfigError(f"{where}: unknown name {key!r}; expected one of: {', '.join(names)}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
+        vector[list(names).index(key)] = float(value)
+    return vector if vector.any() else None
 
 
-@register("simulator", "highway_racetrack")
-def make_highway_racetrack(
-    env_id: str = "racetrack-v0",
-    start_m: float = 0.0,
-    end_m: float | None = None,
-    laps: int = 1,
-    start_speed_mps: float = 0.0,
-    max_accel_mps2: float = 5.0,
-    max_brake_mps2: float = 5.0,
-    max_steering_rad: float = math.pi / 4,
-    max_speed_mps: float = 40.0,
-    simulation_frequency_hz: int = 50,
-    dynamical: bool = False,
-    terminate_off_track: bool = True,
-    off_track_margin_m: float = 0.0,
-    max_time_s: float = 120.0,
-    lookahead_m: tuple[float, ...] | list[float] = (25.0, 50.0, 100.0),
-    render_mode: str | None = None,
-    screen_size_px: int = 600,
-) -> HighwayRacetrackEnv:
-    """highway-env's racetrack-v0 (continuous control, no traffic) behind the driving interface."""
-    return HighwayRacetrackEnv(
-        env_id=env_id,
-        start_m=start_m,
-        end_m=end_m,
-        laps=laps,
-        start_speed_mps=start_speed_mps,
-        max_accel_mps2=max_accel_mps2,
-        max_brake_mps2=max_brake_mps2,
-        max_steering_rad=max_steering_rad,
-        max_speed_mps=max_speed_mps,
-        simulation_frequency_hz=simulation_frequency_hz,
-        dynamical=dynamical,
-        terminate_off_track=terminate_off_track,
-        off_track_margin_m=off_track_margin_m,
-        max_time_s=max_time_s,
-        lookahead_m=tuple(lookahead_m),
-        render_mode=render_mode,
-        screen_size_px=screen_size_px,
-    )
+register("simulator", "highway_racetrack")(HighwayRacetrackEnv)

@@ -47,7 +47,11 @@ from gymnasium import spaces
 
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.registry import register
-from macrolab.simulators.track_driving.compiled import DEFAULT_LOOKAHEAD_M, feature_names
+from macrolab.simulators.track_driving.compiled import (
+    DEFAULT_LOOKAHEAD_M,
+    STATUS_NAMES,
+    feature_names,
+)
 from macrolab.tracks import Track, kernels, load_track
 from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
 
@@ -60,7 +64,6 @@ LOW_SPEED_MPS = 1.0
 WALL_STEP_M = 2.0
 WALL_RADIUS_M = 0.1
 TRAIL_POINTS = 5000
-STATUS_NAMES = ("running", "finished", "off_track", "timeout")
 
 
 @dataclass(frozen=True)
