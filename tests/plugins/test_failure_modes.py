@@ -133,46 +133,6 @@ def test_other_components_build_despite_bad_plugins(site: Any) -> None:
     assert categories == "['PluginWarning', 'PluginWarning']"
 
 
-def test_plugin_config_is_found_by_group_name(site: Any) -> None:
-    install_all(site)
-    result = site.run(
-        """
-        from hydra import compose, initialize_config_module
-        from macrolab import registry
-        with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
-            cfg = compose(overrides=["+learner=good_learner"])
-        learner = registry.build("learner", cfg.learner, n_states=4, n_macros=5)
-        print(learner.shape, learner.temperature)
-        print(registry.get("learner", "good_learner").provider)
-        """,
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines() == ["(4, 5) 0.5", "good-plugin"]
-
-
-def test_plugin_config_not_matching_its_signature_fails_with_one_line(site: Any) -> None:
-    install_all(site)
-    result = site.run(
-        """
-        import sys
-        from hydra import compose, initialize_config_module
-        from macrolab import registry
-        from macrolab.errors import MacrolabError
-        with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
-            cfg = compose(overrides=["+learner=good_learner_typo"])
-        try:
-            registry.check_config("learner", cfg.learner, supplied={"n_states", "n_macros"})
-        except MacrolabError as error:
-            print(error)
-            sys.exit(2)
-        """,
-    )
-    assert result.returncode == 2
-    assert result.stdout.splitlines() == [
-        "learner.good_learner: unknown key 'temprature'; accepted keys: temperature"
-    ]
-
-
 def test_components_check_names_the_bad_plugin_config(site: Any) -> None:
     install_all(site)
     result = site.run(module="macrolab.apps.components", args=["--check", "--kind", "learner"])

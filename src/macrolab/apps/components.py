@@ -112,23 +112,43 @@ def check_configs(kinds: list[str]) -> int:
 
 
 def _plugin_config_sources() -> dict[str, str]:
-    """``kind/option`` -> `` (from pkg://package)`` for config files that plugins ship."""
-    from importlib import resources
+    """``kind/option`` -> `` (from pkg://package)`` for config files that plugins ship.
 
+    A plugin file that an earlier search-path entry (macrolab's own configs, or a plugin
+    sorted before it) already provides is never used: it is reported as a warning.
+    """
     from hydra_plugins.macrolab_searchpath import plugin_config_paths
 
-    sources: dict[str, str] = {}
+    sources = dict.fromkeys(_config_files("macrolab.conf"), "")
     for path in plugin_config_paths(warn=False):
-        root = resources.files(path.package)
-        for kind in registry.KINDS:
-            group = root.joinpath(kind)
-            if not group.is_dir():
+        for key in _config_files(path.package):
+            if key in sources:
+                owner = sources[key].removeprefix(" (from ").removesuffix(")") or "macrolab"
+                print(
+                    f"warning: plugin {path.distribution!r} ships {key}.yaml, but {owner} "
+                    f"provides it first, so {path.search_path}'s is never used: rename it",
+                    file=sys.stderr,
+                )
                 continue
-            for entry in group.iterdir():
-                if entry.name.endswith(".yaml"):
-                    key = f"{kind}/{entry.name.removesuffix('.yaml')}"
-                    sources.setdefault(key, f" (from {path.search_path})")
+            sources[key] = f" (from {path.search_path})"
     return sources
+
+
+def _config_files(package: str) -> list[str]:
+    """``kind/option`` for each ``<kind>/<option>.yaml`` in a config package."""
+    from importlib import resources
+
+    root = resources.files(package)
+    found = []
+    for kind in registry.KINDS:
+        group = root.joinpath(kind)
+        if group.is_dir():
+            found += [
+                f"{kind}/{entry.name.removesuffix('.yaml')}"
+                for entry in group.iterdir()
+                if entry.name.endswith(".yaml")
+            ]
+    return sorted(found)
 
 
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
