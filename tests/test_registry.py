@@ -94,3 +94,49 @@ def test_components_command_rejects_unknown_kind() -> None:
         text=True,
     )
     assert result.returncode != 0 and "invalid choice" in result.stderr
+
+
+def test_check_config_checks_without_building() -> None:
+    built: list[int] = []
+
+    @registry.register("learner", "_test_checked")
+    def make(*, n_states: int, n_macros: int, rate: float = 0.1) -> None:
+        built.append(1)
+
+    component = registry.check_config(
+        "learner", {"name": "_test_checked", "rate": 0.5}, supplied={"n_states", "n_macros"}
+    )
+    assert component.name == "_test_checked" and not built
+    with pytest.raises(
+        ConfigError, match="learner._test_checked: unknown key 'rat'; accepted keys: rate"
+    ):
+        registry.check_config(
+            "learner", {"name": "_test_checked", "rat": 0.5}, supplied={"n_states", "n_macros"}
+        )
+    with pytest.raises(ConfigError, match="missing required key 'n_states'"):
+        registry.check_config("learner", {"name": "_test_checked"})
+    with pytest.raises(ConfigError, match="learner: missing 'name'"):
+        registry.check_config("learner", {"rate": 0.5})
+
+
+def test_config_key_colliding_with_context_is_refused() -> None:
+    @registry.register("discretiser", "_test_collide")
+    def make(feature_names: tuple[str, ...] = (), n_states: int = 4) -> int:
+        return n_states
+
+    assert registry.build("discretiser", {"name": "_test_collide", "n_states": 7}) == 7
+    with pytest.raises(ConfigError, match="key 'n_states' is supplied by macrolab at build time"):
+        registry.build("discretiser", {"name": "_test_collide", "n_states": 7}, n_states=3)
+
+
+def test_provider_is_the_defining_module_for_builtins() -> None:
+    # Built-ins stay attributed to macrolab even when imported while a plugin is loading.
+    assert registry.get("learner", "monte_carlo").provider == "macrolab"
+    assert registry.get("learner", "monte_carlo").entry_point is None
+    with registry.provider("some-plugin", "x = y"):
+
+        @registry.register("learner", "_test_in_context")
+        def make() -> None:
+            """Defined outside macrolab, inside a plugin's loading."""
+
+    assert registry.get("learner", "_test_in_context").provider == "some-plugin"
