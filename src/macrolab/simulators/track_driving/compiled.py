@@ -253,10 +253,10 @@ def _tyre_force(slip: float, capacity: float, b: float, c: float, e: float) -> f
 @njit(cache=True)
 def _friction_circle(fx: float, fy: float, grip: float) -> tuple:
     """Scale the tyre force ``(fx, fy)`` back onto the circle of radius ``grip`` if outside."""
-    demand = math.sqrt(fx * fx + fy * fy)
-    if demand <= grip or demand == 0.0:
+    demand_squared = fx * fx + fy * fy
+    if demand_squared <= grip * grip or demand_squared == 0.0:
         return fx, fy
-    scale = grip / demand
+    scale = grip / math.sqrt(demand_squared)
     return fx * scale, fy * scale
 
 
@@ -295,10 +295,13 @@ def _integrate(
     delta = state[S_WHEEL_ANGLE]
     long_accel = state[S_LONG_ACCEL]
 
+    cos_d = math.cos(delta)
+    sin_d = math.sin(delta)
     for _ in range(substeps):
-        delta += min(max(target_angle - delta, -max_turn), max_turn)
-        cos_d = math.cos(delta)
-        sin_d = math.sin(delta)
+        if delta != target_angle:
+            delta += min(max(target_angle - delta, -max_turn), max_turn)
+            cos_d = math.cos(delta)
+            sin_d = math.sin(delta)
         # axle loads with longitudinal load transfer
         transfer = mass * long_accel * height / wheelbase
         load_front = max(mass * GRAVITY * lr / wheelbase - transfer, 0.0)
@@ -315,8 +318,8 @@ def _integrate(
         # lateral forces from the slip angles, then each axle's friction circle: a demand
         # beyond the grip (locking, wheelspin, too much slip) is scaled back onto the circle
         speed_x = max(vx, 1.0)
-        slip_front = math.atan2(vy + lf * yaw_rate, speed_x) - delta
-        slip_rear = math.atan2(vy - lr * yaw_rate, speed_x)
+        slip_front = math.atan((vy + lf * yaw_rate) / speed_x) - delta
+        slip_rear = math.atan((vy - lr * yaw_rate) / speed_x)
         fy_front = _tyre_force(slip_front, grip_front, b, c, e)
         fy_rear = _tyre_force(slip_rear, grip_rear, b, c, e)
         fx_front, fy_front = _friction_circle(fx_front, fy_front, grip_front)
@@ -333,9 +336,9 @@ def _integrate(
         yaw_rate += moment / inertia * dt
         if vx < 0.0:  # no reverse gear: the car stops rather than rolling back
             vx = 0.0
-        speed = math.sqrt(vx * vx + vy * vy)
-        if speed < blend_speed:  # blend into the kinematic bicycle at low speed
-            weight = speed / blend_speed
+        speed_squared = vx * vx + vy * vy
+        if speed_squared < blend_speed * blend_speed:  # blend into the kinematic bicycle
+            weight = math.sqrt(speed_squared) / blend_speed
             kinematic_yaw = vx * math.tan(delta) / wheelbase
             yaw_rate = weight * yaw_rate + (1.0 - weight) * kinematic_yaw
             vy = weight * vy + (1.0 - weight) * kinematic_yaw * lr
