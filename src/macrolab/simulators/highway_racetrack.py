@@ -152,16 +152,16 @@ class RacetrackCentreline:
         n = len(self.edges)
         along_lane, lateral_lane, gap = self._local(hint, position)
         index = hint
-        if gap > abs(lateral_lane - self.edges[hint].centre_offset_m) or gap > 2 * (
-            self.edges[hint].half_width_m
-        ):
-            candidates = [(hint + 1) % n, (hint - 1) % n]
-            best = min(candidates, key=lambda i: self._local(i, position)[2])
-            if self._local(best, position)[2] > 2 * self.edges[best].half_width_m:
-                best = min(range(n), key=lambda i: self._local(i, position)[2])
-            if self._local(best, position)[2] < gap:
+        edge = self.edges[hint]
+        if gap > abs(lateral_lane - edge.centre_offset_m) or gap > 2 * edge.half_width_m:
+            local = {i: self._local(i, position) for i in ((hint + 1) % n, (hint - 1) % n)}
+            best = min(local, key=lambda i: local[i][2])
+            if local[best][2] > 2 * self.edges[best].half_width_m:
+                local = {i: self._local(i, position) for i in range(n)}
+                best = min(local, key=lambda i: local[i][2])
+            if local[best][2] < gap:
                 index = best
-                along_lane, lateral_lane, _ = self._local(index, position)
+                along_lane, lateral_lane, _ = local[best]
         edge = self.edges[index]
         along = min(max(along_lane * edge.scale, 0.0), edge.length_m)
         lateral = -(lateral_lane - edge.centre_offset_m)
