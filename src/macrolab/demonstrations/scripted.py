@@ -87,7 +87,7 @@ class DriverProfile:
         return DriverProfile(
             skill=s,
             reaction_ms=pick(self.reaction_ms, 260.0 - 120.0 * s),
-            hold_median_ms=pick(self.hold_median_ms, 420.0 - 180.0 * s),
+            hold_median_ms=pick(self.hold_median_ms, 520.0 - 180.0 * s),
             hold_min_ms=self.hold_min_ms,
             hold_max_ms=self.hold_max_ms,
             steer_noise=pick(self.steer_noise, 0.008 + 0.02 * (1 - s)),
