@@ -243,3 +243,19 @@ def test_start_offset_is_to_the_left_and_noise_is_reproducible_by_seed():
 
     np.testing.assert_array_equal(run(1), run(1))
     assert not np.array_equal(run(1), run(2))
+
+
+def test_a_section_through_the_start_line():
+    env = HighwayRacetrackEnv(start_m=340.0, end_m=30.0, start_speed_mps=10.0)
+    length = env.centreline.length_m
+    assert env.section_length_m == pytest.approx(length - 340.0 + 30.0)
+    observation, _ = env.reset(seed=0)
+    for _ in range(2000):
+        observation, _, terminated, truncated, info = env.step(
+            _follow_centre(env, observation, target_mps=10.0)
+        )
+        if terminated or truncated:
+            break
+    assert info["finished"] and not info["off_track"]
+    assert info["track_position_m"] == pytest.approx(30.0, abs=1.0)
+    assert info["section_time_s"] == pytest.approx(env.section_length_m / 10.0, rel=0.05)

@@ -181,9 +181,18 @@ def test_section_time_is_reported_when_the_section_is_finished():
 
 def test_named_section_and_hydra_config():
     with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
-        cfg = compose(overrides=["+simulator=pymunk", "simulator.section=t1_to_t3"])
+        cfg = compose(
+            overrides=[
+                "+simulator=pymunk",
+                "simulator.section=t1_to_t3",
+                "simulator.car.mu=1.0",
+                "+simulator.action_noise_std.steer=0.01",  # a new key: + (Hydra struct mode)
+            ]
+        )
     env = registry.build("simulator", cfg.simulator)
     assert isinstance(env, PymunkCarEnv)
+    assert env.car.mu == 1.0 and env.car.mass_kg == 1150.0
+    assert env.action_noise is not None
     section = env.track.section("t1_to_t3")
     assert env.start_m == section.start_m
     assert env.section_length_m == pytest.approx(section.end_m - section.start_m)
