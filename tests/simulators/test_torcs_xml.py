@@ -92,3 +92,10 @@ def test_not_a_track_file(tmp_path: Path) -> None:
     path.write_text("<params><section")
     with pytest.raises(DataFileError, match="car.xml: not valid XML"):
         load_track(path)
+
+
+def test_speed_dreams_track_segments_section(tmp_path: Path) -> None:
+    """Speed Dreams names the list "Track Segments" rather than TORCS's "segments"."""
+    path = _xml(tmp_path)
+    path.write_text(path.read_text().replace('name="segments"', 'name="Track Segments"'))
+    assert load_track(path).length_m == pytest.approx(200 + 2 * math.pi * 30)

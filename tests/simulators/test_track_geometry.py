@@ -201,3 +201,31 @@ def test_open_track_sections_and_projection_clamp() -> None:
     assert E_TRACK_5.check_section(1600, 21.73) == pytest.approx(43.46, abs=0.01)
     where = track.project(-5.0, 1.0)
     assert where.s_m == 0.0 and where.lateral_m == pytest.approx(1.0)
+
+
+@st.composite
+def open_tracks(draw) -> Track:
+    """Random open chains of straights and arcs (they may cross themselves)."""
+    pieces = []
+    for i in range(draw(st.integers(1, 8))):
+        kind = draw(st.sampled_from(["str", "lft", "rgt"]))
+        if kind == "str":
+            pieces.append(Segment.straight(f"p{i}", draw(st.floats(1.0, 300.0))))
+        else:
+            radius = draw(st.floats(30.0, 400.0))
+            pieces.append(Segment.arc(f"p{i}", kind, radius, draw(st.floats(0.05, 3.0))))
+    return Track("random", 20.0, tuple(pieces), closed=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(track=open_tracks(), where=st.floats(0.0, 1.0), lateral=st.floats(-9.9, 9.9))
+def test_projection_round_trip_on_random_tracks(track: Track, where: float, lateral: float) -> None:
+    """From the piece a moving car was last on, projection recovers (s, lateral) exactly."""
+    track.validate()
+    s = where * track.length_m
+    x, y, heading = track.pose_at(s, lateral)
+    hint = track.segments.index(track.segment_at(max(s - 1.0, 0.0)))
+    found = track.project(x, y, heading, hint=hint)
+    assert found.s_m == pytest.approx(s, abs=1e-6)
+    assert found.lateral_m == pytest.approx(lateral, abs=1e-6)
+    assert found.heading_error == pytest.approx(0.0, abs=1e-6)
