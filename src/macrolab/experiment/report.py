@@ -100,6 +100,42 @@ def load_runs(
     return records
 
 
+def latest_multirun(uri: str, experiment: str) -> str | None:
+    """The ``multirun`` tag of the most recently started finished run, if any."""
+    mlflow_client = tracking.client(uri)
+    found = mlflow_client.get_experiment_by_name(experiment)
+    if found is None:
+        return None
+    runs = mlflow_client.search_runs(
+        [found.experiment_id],
+        filter_string="attributes.status = 'FINISHED'",
+        max_results=1,
+        order_by=["attributes.start_time DESC"],
+    )
+    return runs[0].data.tags.get(tracking.MULTIRUN_TAG) if runs else None
+
+
+def load_curves(
+    uri: str,
+    records: Sequence[RunRecord],
+    metric: str = tracking.TRAIN_SECTION_TIME,
+    group_by: Sequence[str] = ("arm",),
+) -> dict[str, list[np.ndarray]]:
+    """Per-episode curves by group: one float64 array per run, NaN where nothing was logged."""
+    mlflow_client = tracking.client(uri)
+    curves: dict[str, list[np.ndarray]] = {}
+    for record in records:
+        history = mlflow_client.get_metric_history(record.run_id, metric)
+        if not history:
+            continue
+        steps = np.array([m.step for m in history], dtype=np.int64)
+        values = np.array([m.value for m in history], dtype=np.float64)
+        curve = np.full(int(steps.max()), np.nan)
+        curve[steps - 1] = values  # step = episode, counted from 1
+        curves.setdefault(_group_name(record, group_by), []).append(curve)
+    return curves
+
+
 @dataclass(frozen=True)
 class Interval:
     """A sample mean with its two-sided 95% Student-t interval."""

@@ -1,0 +1,84 @@
+"""``macrolab-report``: the comparison table (and figure) from an experiment's MLflow runs.
+
+Reads the runs with ``MlflowClient.search_runs``; by default the latest multirun of the
+experiment, grouped by ``arm``. See ``conf/report.yaml`` for the options.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from macrolab.apps.hydra_app import hydra_app
+from macrolab.config import require_keys, to_container
+from macrolab.errors import ConfigError, MacrolabError
+
+REPORT_KEYS = (
+    "paths",
+    "tracking",
+    "multirun",
+    "filter",
+    "group_by",
+    "baseline",
+    "treatment",
+    "output_dir",
+    "curves",
+)
+
+
+def run_report(cfg: DictConfig) -> str:
+    """Print and write the report for the configured experiment; return the table text."""
+    from macrolab.experiment import report as reporting
+
+    settings = to_container(cfg)
+    require_keys(settings, REPORT_KEYS)
+    tracking = settings["tracking"]
+    if not tracking.get("enabled", True) or not tracking.get("uri"):
+        raise ConfigError("tracking is disabled (tracking=none): there are no runs to report")
+    uri, experiment = tracking["uri"], tracking["experiment"]
+    group_by = settings["group_by"]
+    if isinstance(group_by, str):
+        group_by = [group_by]
+    multirun = settings["multirun"]
+    if multirun == "latest":
+        multirun = reporting.latest_multirun(uri, experiment)
+    elif multirun in ("all", None, ""):
+        multirun = None
+    records = reporting.load_runs(
+        uri, experiment, multirun=multirun, filter_string=settings["filter"] or ""
+    )
+    if not records:
+        where = f" of multirun {multirun}" if multirun else ""
+        raise MacrolabError(f"no finished runs{where} in experiment {experiment!r} at {uri}")
+    built = reporting.build_report(
+        records,
+        experiment=experiment if not multirun else f"{experiment} ({multirun})",
+        group_by=group_by,
+        baseline=settings["baseline"],
+        treatment=settings["treatment"],
+    )
+    text = reporting.format_report(built)
+    print(text, flush=True)
+    out = Path(settings["output_dir"])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.txt").write_text(text + "\n")
+    (out / "report.json").write_text(
+        json.dumps(reporting.report_dict(built), indent=2, default=str)
+    )
+    curves = reporting.load_curves(uri, records, group_by=group_by) if settings["curves"] else None
+    figure = reporting.comparison_figure(built, curves)
+    figure.savefig(out / "comparison.png", dpi=120)
+    print(f"(figure and table written to {out})", flush=True)
+    return text
+
+
+@hydra_app("report")
+def main(cfg: DictConfig) -> None:
+    """Entry point of ``macrolab-report``."""
+    run_report(cfg)
+
+
+if __name__ == "__main__":
+    main()

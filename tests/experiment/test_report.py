@@ -1,0 +1,113 @@
+"""Report statistics, on hand-made runs and on runs read back from a real MLflow store."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from macrolab.experiment import report, tracking
+from macrolab.experiment.report import Interval, RunRecord, build_report, format_report
+from macrolab.experiment.tracking import JobTracker
+
+
+def _record(arm, seed, time_s, completed=1.0, lateral=1.0, zigzag=0.5, demo=15.0):
+    return RunRecord(
+        run_id=f"{arm}{seed}",
+        run_name="",
+        status="FINISHED",
+        tags={"arm": arm, "seed": str(seed)},
+        params={"k": "40"},
+        metrics={
+            tracking.EVAL_SECTION_TIME: time_s,
+            tracking.EVAL_COMPLETED: completed,
+            tracking.EVAL_LATERAL_DEV: lateral,
+            tracking.EVAL_ZIGZAG: zigzag,
+            tracking.DEMO_SECTION_TIME: demo,
+        },
+    )
+
+
+def test_interval_matches_scipy():
+    data = [13.1, 13.9, 14.2, 13.5, 13.7]
+    got = Interval.of(data)
+    low, high = stats.t.interval(0.95, len(data) - 1, loc=np.mean(data), scale=stats.sem(data))
+    assert got.n == 5 and math.isclose(got.mean, np.mean(data))
+    assert math.isclose(got.low, low) and math.isclose(got.high, high)
+    assert Interval.of([]).n == 0 and Interval.of([1.0]).text() == "1.000"
+
+
+def test_pbd_faster_is_significant_and_uncompleted_runs_are_excluded_from_time():
+    human = [_record("human", s, t) for s, t in enumerate([16.0, 16.4, 15.8, 16.2, 16.1])]
+    human.append(_record("human", 5, 99.0, completed=0.0))
+    pbd = [_record("pbd", s, t) for s, t in enumerate([13.6, 13.4, 13.9, 13.5, 13.7])]
+    built = build_report(human + pbd, experiment="paper")
+    by_arm = {g.group: g for g in built.groups}
+    assert by_arm["human"].runs == 6 and by_arm["human"].section_time_s.n == 5
+    assert math.isclose(by_arm["human"].completion_rate, 5 / 6)
+    c = built.comparison
+    assert c is not None and c.significant
+    expected = 100 * (
+        np.mean([16.0, 16.4, 15.8, 16.2, 16.1]) - np.mean([13.6, 13.4, 13.9, 13.5, 13.7])
+    )
+    assert math.isclose(c.improvement_pct, expected / np.mean([16.0, 16.4, 15.8, 16.2, 16.1]))
+    assert c.welch_p == pytest.approx(
+        stats.ttest_ind(
+            [13.6, 13.4, 13.9, 13.5, 13.7], [16.0, 16.4, 15.8, 16.2, 16.1], equal_var=False
+        ).pvalue
+    )
+    assert c.vs_demonstrator_pct > 0
+    text = format_report(built)
+    for needed in (
+        "human",
+        "pbd",
+        "16.032",
+        "13.545",
+        "significant",
+        "demonstrator",
+        "Mann-Whitney",
+    ):
+        assert needed in text
+
+
+def test_no_difference_is_not_significant():
+    rng = np.random.default_rng(0)
+    runs = [_record(arm, s, 15 + rng.normal(0, 0.5)) for arm in ("human", "pbd") for s in range(3)]
+    runs[0] = _record("human", 0, 15.0)
+    c = build_report(runs).comparison
+    assert c is not None and not (
+        c.welch_p < 0.05 and c.mannwhitney_p < 0.05 and c.improvement_pct > 5
+    )
+
+
+def test_report_reads_runs_back_from_mlflow(tmp_path, mlflow_uri):
+    uri = mlflow_uri
+    for multirun in ("/sweep/a", "/sweep/b"):
+        for arm, base in (("human", 16.0), ("pbd", 13.5)):
+            for seed in range(2):
+                with JobTracker(
+                    uri, "exp", tags={"arm": arm, "seed": seed, "multirun": multirun}
+                ) as t:
+                    t.log_metrics(
+                        {
+                            tracking.EVAL_SECTION_TIME: base + 0.1 * seed,
+                            tracking.EVAL_COMPLETED: 1.0,
+                            tracking.DEMO_SECTION_TIME: 15.0,
+                        }
+                    )
+                    t.log_series(tracking.TRAIN_SECTION_TIME, [20.0, 19.0, 18.0], first_step=1)
+    assert report.latest_multirun(uri, "exp") == "/sweep/b"
+    records = report.load_runs(uri, "exp", multirun="/sweep/b")
+    assert len(records) == 4
+    built = build_report(records, experiment="exp")
+    assert [g.group for g in built.groups] == ["human", "pbd"]
+    assert built.comparison is not None and built.comparison.improvement_pct > 10
+    curves = report.load_curves(uri, records)
+    assert set(curves) == {"human", "pbd"} and np.array_equal(curves["pbd"][0], [20.0, 19.0, 18.0])
+    figure = report.comparison_figure(built, curves)
+    figure.savefig(tmp_path / "comparison.png")
+    assert (tmp_path / "comparison.png").stat().st_size > 1000
+    with pytest.raises(Exception, match="no MLflow experiment 'nope'"):
+        report.load_runs(uri, "nope")
