@@ -71,9 +71,7 @@ def test_quantile_bins_are_equal_frequency():
     speeds = rng.uniform(0, 40, 4000)
     d.fit({"speed_mps": speeds})
     assert not d.needs_fit and d.n_states == 4 * 2
-    counts = np.bincount(
-        [d(np.array([0, 0.5, 0, s])) for s in speeds], minlength=d.n_states
-    )[1::2]
+    counts = np.bincount([d(np.array([0, 0.5, 0, s])) for s in speeds], minlength=d.n_states)[1::2]
     assert counts.min() > 900 and counts.max() < 1100
 
 

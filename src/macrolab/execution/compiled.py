@@ -34,11 +34,36 @@ ENDED_OFF_TRACK = 2
 ENDED_TRUNCATED = 3
 
 
+def simulator_model(env: Any) -> dict[str, Any]:
+    """The built-in simulator's arrays and start pose, as the compiled loop needs them."""
+    base = env.unwrapped
+    segments, track_info, car, course = base.compiled_arrays()
+    return {
+        "segments": segments,
+        "track_info": track_info,
+        "car": car,
+        "course": course,
+        # reset(lateral_m, speed_mps, heading_offset_rad), as the Env's noise-free reset
+        "start": np.array(
+            [base.start_lateral_m, max(base.start_speed_mps, 0.0), 0.0], dtype=np.float64
+        ),
+        "n_features": len(base.feature_names),
+        # the Env rounds observations to float32 and clips them to its observation space
+        "observation_low": np.asarray(base.observation_space.low, dtype=np.float64),
+        "observation_high": np.asarray(base.observation_space.high, dtype=np.float64),
+    }
+
+
 def unsupported_reason(setup: Any) -> str | None:
     """Why the compiled path cannot run this setup, or None when it can."""
+    from macrolab.simulators.track_driving.env import TrackDrivingEnv
+
     base = setup.env.unwrapped
-    if not hasattr(base, "compiled_model"):
+    if not isinstance(base, TrackDrivingEnv):
         return f"the simulator {type(base).__name__} has no compiled model (only track_driving has)"
+    for kind in ("start_noise", "action_noise", "observation_noise"):
+        if getattr(base, kind, None) is not None:
+            return f"the simulator is configured with {kind.replace('_', ' ')} (the compiled path is noise-free)"
     if not isinstance(setup.discretiser, GridDiscretiser):
         return f"the discretiser {type(setup.discretiser).__name__} is not a grid"
     if not isinstance(setup.reward, SectionTimeReward):
@@ -47,14 +72,11 @@ def unsupported_reason(setup: Any) -> str | None:
     if not isinstance(learner, TabularLearner):
         return f"the learner {type(learner).__name__} has no compiled form"
     try:
-        kind = learner.compiled_parameters()[0]
+        kind_code = learner.compiled_parameters()[0]
     except NotImplementedError:
         return f"the learner {type(learner).__name__} has no compiled form"
-    if kind not in (MONTE_CARLO, Q_LEARNING):
-        return f"the learner kind {kind} is not compiled"
-    model = base.compiled_model()
-    if model.get("noise", False):
-        return "the simulator is configured with noise (the compiled path is noise-free)"
+    if kind_code not in (MONTE_CARLO, Q_LEARNING):
+        return f"the learner kind {kind_code} is not compiled"
     if tuple(setup.macros.movement_names) != ("steer", "accel", "brake"):
         return "the compiled step takes [steer, accel, brake]"
     return None
@@ -67,13 +89,15 @@ def _state_index(
     edges: np.ndarray,
     edge_offsets: np.ndarray,
     strides: np.ndarray,
-    round_to_float32: bool,
+    obs_low: np.ndarray,
+    obs_high: np.ndarray,
 ) -> int:
+    """The grid state of a float64 observation, rounded and clipped as the Env reports it."""
     state = 0
     for f in range(len(feature_index)):
-        value = obs[feature_index[f]]
-        if round_to_float32:
-            value = np.float64(np.float32(value))
+        column = feature_index[f]
+        value = np.float64(np.float32(obs[column]))
+        value = min(max(value, obs_low[column]), obs_high[column])
         b = 0
         for j in range(edge_offsets[f], edge_offsets[f + 1]):
             if edges[j] <= value:
@@ -132,7 +156,8 @@ def run_episodes(
     edges: np.ndarray,
     edge_offsets: np.ndarray,
     strides: np.ndarray,
-    round_to_float32: bool,
+    obs_low: np.ndarray,
+    obs_high: np.ndarray,
     # reward: time cost per tick, progress per m, off-track penalty, finish bonus
     reward_parameters: np.ndarray,
     # learner
@@ -173,12 +198,14 @@ def run_episodes(
     progress_weight = reward_parameters[1]
     penalty = reward_parameters[2]
     bonus = reward_parameters[3]
+    unfinished = reward_parameters[4]
+    section_length = course[sim.C_SECTION_LENGTH]
     total_ticks = 0
     for i in range(len(epsilons)):
         epsilon = epsilons[i]
         sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
         sim.observe(state_arr, segments, track_info, course, obs)
-        state = _state_index(obs, feature_index, edges, edge_offsets, strides, round_to_float32)
+        state = _state_index(obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high)
         last_distance = state_arr[sim.S_PROGRESS]
         ret = 0.0
         t = 0
@@ -200,6 +227,10 @@ def run_episodes(
                     status = sim.step_tick(
                         state_arr, steer, accel, brake, segments, track_info, car, course
                     )
+                    t += 1
+                    terminated = status == sim.FINISHED or status == sim.OFF_TRACK
+                    if status == sim.TIMEOUT or (t >= max_ticks and not terminated):
+                        truncated = True
                     distance = state_arr[sim.S_PROGRESS]
                     r = -time_cost + progress_weight * (distance - last_distance)
                     last_distance = distance
@@ -207,14 +238,12 @@ def run_episodes(
                         r -= penalty
                     if status == sim.FINISHED:
                         r += bonus
+                    elif (terminated or truncated) and unfinished > 0.0:
+                        r -= unfinished * (section_length - distance)
                     macro_reward += discount * r
                     discount *= gamma
                     ret += r
                     tau += 1
-                    t += 1
-                    terminated = status == sim.FINISHED or status == sim.OFF_TRACK
-                    if status == sim.TIMEOUT or (t >= max_ticks and not terminated):
-                        truncated = True
                     if terminated or truncated:
                         ended = True
                         break
@@ -222,7 +251,7 @@ def run_episodes(
                     break
             sim.observe(state_arr, segments, track_info, course, obs)
             next_state = _state_index(
-                obs, feature_index, edges, edge_offsets, strides, round_to_float32
+                obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high
             )
             terminal = status == sim.FINISHED or status == sim.OFF_TRACK
             d_state[n_dec] = state
@@ -255,7 +284,10 @@ def run_episodes(
                 s = d_state[j]
                 b = d_macro[j]
                 visits[s, b] += 1
-                q[s, b] += (g - q[s, b]) / visits[s, b]
+                if alpha > 0.0:  # constant step size (recency-weighted average)
+                    q[s, b] += alpha * (g - q[s, b])
+                else:  # Eq. 8: the plain average of every return so far
+                    q[s, b] += (g - q[s, b]) / visits[s, b]
         out_return[i] = ret
         out_decisions[i] = n_dec
         out_ticks[i] = t
@@ -279,7 +311,7 @@ class CompiledRunner:
 
     def __init__(self, setup: Any) -> None:
         self.setup = setup
-        model = setup.env.unwrapped.compiled_model()
+        model = simulator_model(setup.env)
         self.model = model
         self.block_episodes = setup.settings.block_episodes
         self.movements = np.ascontiguousarray(setup.macros.movements, dtype=np.float64)
@@ -296,7 +328,6 @@ class CompiledRunner:
         kind, gamma, alpha, first_visit = setup.learner.compiled_parameters()
         self.learner_parameters = (int(kind), float(gamma), float(alpha), bool(first_visit))
         self.visit_stamp = np.full(setup.learner.q.shape, -1, dtype=np.int64)
-        self.round_to_float32 = bool(model.get("observation_float32", False))
 
     def run(
         self, first: int, count: int, epsilons: np.ndarray, rng: np.random.Generator, curves: Any
@@ -319,7 +350,8 @@ class CompiledRunner:
             self.ticks,
             self.offsets,
             *self.grid,
-            self.round_to_float32,
+            model["observation_low"],
+            model["observation_high"],
             self.reward_parameters,
             kind,
             gamma,

@@ -181,14 +181,14 @@ class MacroExecutor:
                 action = self._actions[p]
                 for _ in range(int(movements_ticks[p])):
                     observation, _, terminated, truncated, info = env.step(action)
+                    t += 1
+                    if limit is not None and t >= limit and not terminated:
+                        truncated = True
                     r = float(reward(observation, action, info, terminated, truncated))
                     macro_reward += discount * r
                     discount *= self.gamma
                     ret += r
                     tau += 1
-                    t += 1
-                    if limit is not None and t >= limit and not terminated:
-                        truncated = True
                     if path is not None:
                         self._record(path, t, info, action)
                     if terminated or truncated:

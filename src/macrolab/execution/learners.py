@@ -193,6 +193,9 @@ class MonteCarlo(TabularLearner):
     Args:
         first_visit: average only the return after the first visit of (s, b) in each episode
             (default: every visit).
+        step_size: None (default) keeps Q the plain average of all returns, Eq. 8; a number in
+            (0, 1] makes it a recency-weighted average (constant-alpha Monte Carlo), which
+            forgets the returns of early, exploratory policies.
         gamma: discount per tick; returns discount by the ticks each macro took (gamma^tau).
             The paper's episodic task is undiscounted (1.0).
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
@@ -206,6 +209,7 @@ class MonteCarlo(TabularLearner):
         n_states: int,
         n_macros: int,
         first_visit: bool = False,
+        step_size: float | None = None,
         gamma: float = 1.0,
         epsilon_start: float = 0.2,
         epsilon_end: float = 0.0,
@@ -222,6 +226,9 @@ class MonteCarlo(TabularLearner):
             epsilon_schedule=epsilon_schedule,
         )
         self.first_visit = bool(first_visit)
+        if step_size is not None and not 0.0 < step_size <= 1.0:
+            raise ConfigError(f"learner.step_size must be null or in (0, 1], got {step_size!r}")
+        self.step_size = None if step_size is None else float(step_size)
 
     def end_episode(self, decisions: list[Decision]) -> None:
         """Update Q towards each decision's return, walking the episode backwards."""
@@ -233,12 +240,15 @@ class MonteCarlo(TabularLearner):
             if first is not None and not first[j]:
                 continue
             self.visits[d.state, d.macro] += 1
-            self.q[d.state, d.macro] += (ret - self.q[d.state, d.macro]) / self.visits[
-                d.state, d.macro
-            ]
+            if self.step_size is not None:
+                self.q[d.state, d.macro] += self.step_size * (ret - self.q[d.state, d.macro])
+            else:
+                self.q[d.state, d.macro] += (ret - self.q[d.state, d.macro]) / self.visits[
+                    d.state, d.macro
+                ]
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
-        return MONTE_CARLO, self.gamma, 0.0, self.first_visit
+        return MONTE_CARLO, self.gamma, self.step_size or 0.0, self.first_visit
 
 
 def _first_visit_flags(decisions: list[Decision]) -> list[bool]:

@@ -55,12 +55,15 @@ class SectionTimeReward:
         progress_per_m: float,
         off_track_penalty: float,
         finish_bonus: float,
+        unfinished_per_m: float = 0.0,
+        section_length_m: float | None = None,
         tick_s: float = TICK_S,
     ) -> None:
         for key, value in (
             ("time_cost_per_s", time_cost_per_s),
             ("progress_per_m", progress_per_m),
             ("off_track_penalty", off_track_penalty),
+            ("unfinished_per_m", unfinished_per_m),
         ):
             if not value >= 0:
                 raise ConfigError(f"reward.{key} must be >= 0, got {value!r}")
@@ -68,6 +71,12 @@ class SectionTimeReward:
         self.progress_per_m = float(progress_per_m)
         self.off_track_penalty = float(off_track_penalty)
         self.finish_bonus = float(finish_bonus)
+        self.unfinished_per_m = float(unfinished_per_m)
+        if self.unfinished_per_m > 0 and section_length_m is None:
+            raise ConfigError(
+                "reward.unfinished_per_m needs a simulator with a section length (section_length_m)"
+            )
+        self.section_length_m = float(section_length_m or 0.0)
         self.tick_s = float(tick_s)
         self._last_distance = 0.0
 
@@ -91,10 +100,13 @@ class SectionTimeReward:
             reward -= self.off_track_penalty
         if info.get("finished", False):
             reward += self.finish_bonus
+        elif (terminated or truncated) and self.unfinished_per_m > 0:
+            reward -= self.unfinished_per_m * (self.section_length_m - distance)
         return reward
 
     def compiled_parameters(self) -> np.ndarray:
-        """float64[4]: (time cost per tick, progress per m, off-track penalty, finish bonus).
+        """float64[5]: time cost per tick, progress per m, off-track penalty, finish bonus,
+        penalty per metre short of the finish at an unfinished end.
 
         The compiled path evaluates the same formula in the same order from these numbers.
         """
@@ -104,6 +116,7 @@ class SectionTimeReward:
                 self.progress_per_m,
                 self.off_track_penalty,
                 self.finish_bonus,
+                self.unfinished_per_m,
             ],
             dtype=np.float64,
         )
@@ -121,6 +134,8 @@ def section_time(
     progress_per_m: float = 0.1,
     off_track_penalty: float = 100.0,
     finish_bonus: float = 0.0,
+    unfinished_per_m: float = 0.0,
+    section_length_m: float | None = None,
 ) -> SectionTimeReward:
     """Finish the section fast without leaving the track: time cost, progress, off-track penalty."""
     return SectionTimeReward(
@@ -128,6 +143,8 @@ def section_time(
         progress_per_m=progress_per_m,
         off_track_penalty=off_track_penalty,
         finish_bonus=finish_bonus,
+        unfinished_per_m=unfinished_per_m,
+        section_length_m=section_length_m,
     )
 
 
@@ -151,6 +168,8 @@ def time_only(
     time_cost_per_s: float = 1.0,
     off_track_penalty: float = 100.0,
     finish_bonus: float = 0.0,
+    unfinished_per_m: float = 0.0,
+    section_length_m: float | None = None,
 ) -> SectionTimeReward:
     """Minus the elapsed time per tick and a penalty for leaving the track; no shaping."""
     return SectionTimeReward(
@@ -158,4 +177,6 @@ def time_only(
         progress_per_m=0.0,
         off_track_penalty=off_track_penalty,
         finish_bonus=finish_bonus,
+        unfinished_per_m=unfinished_per_m,
+        section_length_m=section_length_m,
     )

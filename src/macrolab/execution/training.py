@@ -425,7 +425,11 @@ def prepare(
         feature_names=feature_names,
         section_length_m=None if section is None else float(section),
     )
-    rew = registry.build("reward", configs["reward"])
+    rew = registry.build(
+        "reward",
+        configs["reward"],
+        section_length_m=None if section is None else float(section),
+    )
     tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
     _warn_if_crash_pays(rew, settings.max_episode_s)

@@ -1,0 +1,110 @@
+"""The compiled path and the generic path: one meaning, the same result for the same seed.
+
+Both draw exploration and tie-breaking from the same ``numpy.random.Generator`` in the same
+order, step the same compiled car and compute the same per-tick reward in the same order, so on
+the noise-free built-in simulator they must agree exactly: Q-table, visit counts, every curve
+and every greedy evaluation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from macrolab.generation.library import Macro, MacroLibrary
+
+SIMULATOR = {"name": "track_driving", "start_m": 0.0, "end_m": 180.0, "max_time_s": 30.0}
+DISCRETISER = {
+    "name": "grid",
+    "features": {
+        "progress_frac": {"low": 0.0, "high": 1.0, "bins": 6},
+        "lateral_m": [-3.0, 3.0],
+        "speed_mps": [10.0, 20.0],
+    },
+}
+REWARD = {"name": "section_time", "progress_per_m": 1.0, "off_track_penalty": 10.0}
+
+
+def driving_library() -> MacroLibrary:
+    """Six plain macros: full throttle straight, gentle left/right, brake, coast, a mix."""
+    rows = [
+        [([0.0, 1.0, 0.0], 600)],
+        [([0.08, 0.8, 0.0], 400), ([0.04, 0.8, 0.0], 300)],
+        [([-0.08, 0.8, 0.0], 400)],
+        [([0.0, 0.0, 0.8], 300)],
+        [([0.03, 0.0, 0.0], 500)],
+        [([0.15, 0.5, 0.0], 200), ([0.0, 1.0, 0.0], 400), ([-0.05, 0.0, 0.3], 200)],
+    ]
+    macros = [
+        Macro(np.array([m for m, _ in macro], np.float32), np.array([d for _, d in macro]))
+        for macro in rows
+    ]
+    return MacroLibrary(("steer", "accel", "brake"), macros)
+
+
+def both_paths(tmp_path, learner, episodes=24):
+    from macrolab.execution.training import train
+
+    results = {}
+    for path in ("generic", "compiled"):
+        results[path] = train(
+            simulator=SIMULATOR,
+            discretiser=DISCRETISER,
+            reward=REWARD,
+            learner=learner,
+            training={
+                "episodes": episodes,
+                "eval_every": 12,
+                "checkpoint_every": 12,
+                "max_episode_s": 30.0,
+                "path": path,
+                "progress": False,
+                "block_episodes": 5,
+            },  # fmt: skip
+            library=driving_library(),
+            seed=11,
+            out_dir=tmp_path / path,
+        )
+    return results["generic"], results["compiled"]
+
+
+@pytest.mark.parametrize(
+    "learner",
+    [
+        {
+            "name": "monte_carlo",
+            "epsilon_start": 0.5,
+            "epsilon_end": 0.1,
+            "epsilon_decay_episodes": 20,
+        },
+        {"name": "monte_carlo", "first_visit": True, "gamma": 0.999, "epsilon_start": 0.3},
+        {"name": "q_learning", "alpha": 0.3, "gamma": 0.998, "epsilon_start": 0.3},
+    ],
+    ids=["mc-every-visit", "mc-first-visit", "smdp-q"],
+)
+def test_compiled_and_generic_paths_agree_exactly(tmp_path, learner):
+    generic, compiled = both_paths(tmp_path, learner)
+    assert (generic.path_used, compiled.path_used) == ("generic", "compiled")
+    assert generic.curves.ticks.sum() > 1000  # real driving happened
+    assert generic.curves.decisions.min() >= 1
+    np.testing.assert_array_equal(generic.q, compiled.q)
+    np.testing.assert_array_equal(generic.visits, compiled.visits)
+    for name in generic.curves.FIELDS:
+        np.testing.assert_array_equal(
+            getattr(generic.curves, name), getattr(compiled.curves, name), err_msg=name
+        )
+    assert [e.summary() for e in generic.evaluations] == [e.summary() for e in compiled.evaluations]
+
+
+def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):
+    from macrolab.execution.training import train
+
+    result = train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
+                   learner={"name": "monte_carlo"}, training={"episodes": 3, "progress": False},
+                   library=driving_library(), seed=0)  # fmt: skip
+    assert result.path_used == "compiled"
+    noisy = {**SIMULATOR, "action_noise_std": {"steer": 0.01}}
+    result = train(simulator=noisy, discretiser=DISCRETISER, reward=REWARD,
+                   learner={"name": "monte_carlo"}, training={"episodes": 2, "progress": False},
+                   library=driving_library(), seed=0)  # fmt: skip
+    assert result.path_used == "generic"
