@@ -117,8 +117,10 @@ def main() -> None:
     finished = compiled.curves.finished
     print(f"compiled   {args.episodes:,} episodes, {ticks:,} ticks in {compiled.wall_s:.2f} s: "
           f"{compiled.ticks_per_s:,.0f} ticks/s")  # fmt: skip
+    final = compiled.final
+    greedy = f"{final.section_time_s:.3f} s" if final.completed else "did not finish"
     print(f"           finished {finished[-1000:].mean():.0%} of the last 1,000 episodes; "
-          f"greedy eval {'%.3f s' % compiled.final.section_time_s if compiled.final.completed else 'did not finish'}")  # fmt: skip
+          f"greedy eval {greedy}")  # fmt: skip
     print(f"generic    {args.generic_episodes:,} episodes, {int(generic.curves.ticks.sum()):,} "
           f"ticks in {generic.wall_s:.2f} s: {generic.ticks_per_s:,.0f} ticks/s")  # fmt: skip
     print(

@@ -185,7 +185,6 @@ def run_episodes(
     out_usage: np.ndarray,
 ) -> int:
     """Train ``len(epsilons)`` episodes in place (Q, visits, rng, outputs); return ticks run."""
-    n_macros = q.shape[1]
     state_arr = np.zeros(sim.N_STATE)
     obs = np.zeros(n_features)
     capacity = max_ticks + 1
