@@ -456,14 +456,29 @@ def track_from_mapping(data: Mapping[str, Any], *, source: str = "<memory>") -> 
     if not isinstance(raw_segments, list) or not raw_segments:
         raise DataFileError(source, "'segments' must be a non-empty list")
     segments = [_segment_from_mapping(source, i, raw) for i, raw in enumerate(raw_segments)]
+    for segment in segments:
+        _check_segment(source, segment)
     closed = data.get("closed", True)
     if not isinstance(closed, bool):
         raise DataFileError(source, f"'closed' must be true or false, got {closed!r}")
+    sections = {}
+    raw_sections = data.get("sections") or {}
+    if not isinstance(raw_sections, Mapping):
+        raise DataFileError(source, "'sections' must map names to {start_m, end_m}")
+    for name, raw in raw_sections.items():
+        if not isinstance(raw, Mapping) or set(raw) != {"start_m", "end_m"}:
+            raise DataFileError(source, f"section {name!r}: expected start_m and end_m")
+        sections[str(name)] = Section(
+            str(name),
+            _number(source, f"sections.{name}.start_m", raw["start_m"]),
+            _number(source, f"sections.{name}.end_m", raw["end_m"]),
+        )
     track = Track(
         name=str(data.get("name", Path(source).stem)),
         width_m=_number(source, "width_m", data["width_m"]),
         segments=tuple(segments),
         closed=closed,
+        sections=sections,
         source=source,
     )
     orientation = data.get("orientation")
@@ -478,16 +493,6 @@ def track_from_mapping(data: Mapping[str, Any], *, source: str = "<memory>") -> 
                 f"orientation says {orientation} but the segments turn {track.orientation} "
                 f"(net {math.degrees(track.total_turn_rad):.1f} deg)",
             )
-    sections = {}
-    for name, raw in (data.get("sections") or {}).items():
-        if not isinstance(raw, Mapping) or set(raw) != {"start_m", "end_m"}:
-            raise DataFileError(source, f"section {name!r}: expected start_m and end_m")
-        sections[str(name)] = Section(
-            str(name),
-            _number(source, f"sections.{name}.start_m", raw["start_m"]),
-            _number(source, f"sections.{name}.end_m", raw["end_m"]),
-        )
-    track.sections = sections
     return track
 
 

@@ -38,8 +38,8 @@ class TrackDrivingEnv(gym.Env):
     (``truncated``).
 
     Args:
-        track: a built-in track name (``conf/tracks/<name>.yaml``) or a path to a track YAML or
-            TORCS XML file.
+        track: a built-in track name (``conf/tracks/<name>.yaml``), a path to a track YAML or
+            TORCS XML file, or a :class:`~macrolab.tracks.Track`.
         section: a named section of the track (its ``sections:``); overrides start_m / end_m.
         start_m: where the episode starts, metres along the track from the start line.
         end_m: where it ends; ``None`` drives ``laps`` whole laps from ``start_m``. On a closed
@@ -68,7 +68,7 @@ class TrackDrivingEnv(gym.Env):
 
     def __init__(
         self,
-        track: str = "e_track_5",
+        track: str | Track = "e_track_5",
         section: str | None = None,
         start_m: float = 0.0,
         end_m: float | None = None,
