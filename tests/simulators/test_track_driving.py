@@ -175,14 +175,15 @@ def test_full_lock_at_speed_is_violent_and_small_steering_is_smooth() -> None:
 
 
 def test_lap_and_section_timing() -> None:
-    env = TrackDrivingEnv(laps=1, start_speed_mps=25.0)
+    env = TrackDrivingEnv(laps=2, start_speed_mps=25.0)
     info = drive(env, lambda s: 25.0)
     assert info["finished"] and info["status"] == "finished"
-    assert len(info["lap_times_s"]) == 1
-    assert info["section_time_s"] == pytest.approx(info["lap_times_s"][0])
+    assert len(info["lap_times_s"]) == 2
+    assert info["section_time_s"] == pytest.approx(sum(info["lap_times_s"]))
     # interpolated inside the last tick, close to distance / speed
-    assert info["section_time_s"] == pytest.approx(1621.73 / 25.0, rel=0.03)
+    assert info["lap_times_s"][1] == pytest.approx(1621.73 / 25.0, rel=0.03)
     assert info["section_time_s"] <= info["time_s"] < info["section_time_s"] + 0.02
+    assert info["section_time_s"] * 50 != pytest.approx(round(info["section_time_s"] * 50))
 
 
 def test_a_section_through_the_start_line_and_a_named_section() -> None:
@@ -269,6 +270,15 @@ def test_render_rgb_array_draws_track_car_and_trail() -> None:
     red = (frame[..., 0] > 200) & (frame[..., 1] < 60) & (frame[..., 2] < 60)
     orange = (frame[..., 0] > 240) & (abs(frame[..., 1].astype(int) - 120) < 10)
     assert red.sum() > 3 and orange.sum() > 10
+    env.close()
+
+
+def test_human_window_opens_headless() -> None:
+    env = TrackDrivingEnv(start_speed_mps=20.0, render_mode="human", render_size_px=120)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.array([0.0, 1.0, 0.0], np.float32))
+    assert env.render() is None
     env.close()
 
 
