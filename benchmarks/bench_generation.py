@@ -11,6 +11,7 @@
    it, for growing N; with --kmedoids-sweep, N grows until matrix + FasterPAM exceed 60 s.
 
 Numba compilation is excluded (everything is warmed up first). Single thread throughout.
+Times are the best of several runs where a run is short (paper scale: 20; 200k: 3).
 Data: synthetic human-like driving (macrolab.generation.synthetic), deterministic seeds.
 """
 
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 import time
 
@@ -39,14 +39,17 @@ EPS_MS = 1500
 
 
 def timed(func, repeats: int = 1) -> tuple[float, object]:
-    """Median wall time of ``repeats`` calls (s), and the last result."""
+    """Best wall time of ``repeats`` calls (s), and the last result.
+
+    The minimum, as ``timeit`` advises: on a shared machine the other runs measure the load.
+    """
     times = []
     result = None
     for _ in range(repeats):
         started = time.perf_counter()
         result = func()
         times.append(time.perf_counter() - started)
-    return statistics.median(times), result
+    return min(times), result
 
 
 def naive_tick_matrix(primitives: Primitives, candidates: Candidates) -> np.ndarray:

@@ -220,3 +220,16 @@ def test_distances_are_registered_and_built_from_config():
     assert isinstance(registry.build("distance", {"name": "diff"}), Diff)
     built = registry.build("distance", {"name": "dtw", "window_ticks": 4})
     assert isinstance(built, DTW) and built.window_ticks == 4
+
+
+@pytest.mark.parametrize(
+    "distance", [Diff(), DTW(), DTW(window_ticks=2)], ids=["diff", "dtw", "dtw-w2"]
+)
+def test_early_abandoning_update_equals_the_plain_minimum(distance, rng):
+    primitives = random_primitives(rng, 120, n_races=2, max_ticks=25)
+    spans = Spans.from_candidates(primitives, generate_candidates(primitives, 700))
+    nearest = distance.one_to_all(spans, 0)
+    for i in rng.integers(0, len(spans), 6):
+        expected = np.minimum(nearest, distance.one_to_all(spans, int(i)))
+        distance.update_nearest(spans, int(i), nearest)
+        np.testing.assert_array_equal(nearest, expected)

@@ -28,6 +28,7 @@ Candidates reach a distance as :class:`Spans`: the shared run-length arrays
          b_movements: float32[n_b, M], b_duration_ms: int64[n_b]) -> float
     one_to_all(spans: Spans, i: int) -> float64[N]      # distance from span i to every span
     matrix(spans: Spans, *, dtype=np.float32, progress=False) -> ndarray[N, N]  # symmetric
+    update_nearest(spans: Spans, i: int, nearest: float64[N]) -> None  # optional, see below
 
 Subclass :class:`Distance` and provide just one of:
 
@@ -35,7 +36,11 @@ Subclass :class:`Distance` and provide just one of:
   then runs ``one_to_all`` and ``matrix`` as compiled loops over the spans (fast), or
 - ``pair``: a plain Python method (works everywhere, one Python call per pair: slow at scale).
 
-and override ``fill_row(spans, i, first, out)`` (distances from span ``i`` to spans
+``update_nearest`` is Maximin's step, ``nearest = min(nearest, one_to_all(spans, i))`` in place;
+the base class does exactly that; ``diff`` fuses it into one compiled loop, and ``dtw`` adds
+early abandoning (a candidate's warping stops once its cost certainly exceeds ``nearest[j]``),
+with results identical to the plain minimum.
+Override ``fill_row(spans, i, first, out)`` (distances from span ``i`` to spans
 ``first..N-1`` into ``out[first:]``) with your own compiled loop only if you want the last bit of
 speed, as ``diff`` and ``dtw`` do. Register with ``@register("distance", "<name>")`` and ship
 ``conf/distance/<name>.yaml`` (``name: <name>`` plus the constructor's parameters).
@@ -137,6 +142,14 @@ class Distance:
         self.fill_row(spans, int(i), 0, out)
         return out
 
+    def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None:
+        """``nearest = minimum(nearest, one_to_all(spans, i))`` in place (Maximin's step).
+
+        Compiled distances may skip a candidate as soon as its distance is certainly above
+        ``nearest[j]`` (early abandoning); the result must equal the plain minimum exactly.
+        """
+        np.minimum(nearest, self.one_to_all(spans, i), out=nearest)
+
     def matrix(
         self, spans: Spans, *, dtype: Any = np.float32, progress: bool = False
     ) -> np.ndarray:
@@ -192,8 +205,11 @@ def _generic_fill_row(kernel, movements, duration, start, stop, i, first, out): 
 
 
 @numba.njit(cache=True, inline="always")
-def _diff_core(am, ad, a0, a1, bm, bd, b0, b1):  # pragma: no cover - compiled
-    """Squared Eq. 4 in ms-weighted units: sum over the merged breakpoints of dt * |a - b|^2."""
+def _diff_core(am, ad, a0, a1, bm, bd, b0, b1, limit):  # pragma: no cover - compiled
+    """Squared Eq. 4 in ms-weighted units: sum over the merged breakpoints of dt * |a - b|^2.
+
+    Stops early, returning a value > ``limit``, once the (only growing) sum exceeds it.
+    """
     n_moves = am.shape[1]
     total = 0.0
     i, j = a0, b0
@@ -206,6 +222,8 @@ def _diff_core(am, ad, a0, a1, bm, bd, b0, b1):  # pragma: no cover - compiled
             x = np.float64(am[i, m]) - np.float64(bm[j, m])
             s += x * x
         total += dt * s
+        if total > limit:
+            return total
         left_a -= dt
         left_b -= dt
         if left_a == 0:
@@ -223,6 +241,8 @@ def _diff_core(am, ad, a0, a1, bm, bd, b0, b1):  # pragma: no cover - compiled
             x = np.float64(am[i, m])
             s += x * x
         total += left_a * s
+        if total > limit:
+            return total
         i += 1
         if i < a1:
             left_a = ad[i]
@@ -232,6 +252,8 @@ def _diff_core(am, ad, a0, a1, bm, bd, b0, b1):  # pragma: no cover - compiled
             x = np.float64(bm[j, m])
             s += x * x
         total += left_b * s
+        if total > limit:
+            return total
         j += 1
         if j < b1:
             left_b = bd[j]
@@ -243,7 +265,7 @@ def diff_pair(a_movements, a_duration_ms, b_movements, b_duration_ms):  # pragma
     """Eq. 4 between two run-length macros, in tick units (compiled)."""
     total = _diff_core(
         a_movements, a_duration_ms, 0, len(a_duration_ms),
-        b_movements, b_duration_ms, 0, len(b_duration_ms),
+        b_movements, b_duration_ms, 0, len(b_duration_ms), np.inf,
     )  # fmt: skip
     return math.sqrt(total / TICK_MS)
 
@@ -252,8 +274,30 @@ def diff_pair(a_movements, a_duration_ms, b_movements, b_duration_ms):  # pragma
 def _diff_fill_row(movements, duration, start, stop, i, first, out):  # pragma: no cover
     a0, a1 = start[i], stop[i]
     for j in range(first, len(start)):
-        total = _diff_core(movements, duration, a0, a1, movements, duration, start[j], stop[j])
+        total = _diff_core(
+            movements, duration, a0, a1, movements, duration, start[j], stop[j], np.inf
+        )
         out[j] = math.sqrt(total / TICK_MS)
+
+
+# Early abandoning compares squared sums against the bound widened by this factor, so a
+# candidate is skipped only when its distance is certainly above its current nearest distance:
+# the result is identical to the unbounded computation.
+_ABANDON_SLACK = 1.0 + 1e-9
+
+
+@numba.njit(cache=True)
+def _diff_update_nearest(movements, duration, start, stop, i, nearest):  # pragma: no cover
+    # Fused with the minimum, no early abandoning: Diff's merge is so short that a bound check
+    # in its loop costs more than it saves (measured: 2-3x slower at 200,000 candidates).
+    a0, a1 = start[i], stop[i]
+    for j in range(len(start)):
+        total = _diff_core(
+            movements, duration, a0, a1, movements, duration, start[j], stop[j], np.inf
+        )
+        d = math.sqrt(total / TICK_MS)
+        if d < nearest[j]:
+            nearest[j] = d
 
 
 @register("distance", "diff")
@@ -265,6 +309,11 @@ class Diff(Distance):
     def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
         _diff_fill_row(
             spans.movements, spans.duration_ms, spans.start, spans.stop, int(i), int(first), out
+        )
+
+    def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None:
+        _diff_update_nearest(
+            spans.movements, spans.duration_ms, spans.start, spans.stop, int(i), nearest
         )
 
 
@@ -313,8 +362,11 @@ def _fill_segments(duration, a0, a1, seg):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _dtw_core(am, a_seg, ta, bm, b_seg, tb, window, prev, cur):  # pragma: no cover
-    """DTW over tick series given as row lookups; ``window < 0`` means unconstrained."""
+def _dtw_core(am, a_seg, ta, bm, b_seg, tb, window, prev, cur, limit):  # pragma: no cover
+    """DTW over tick series given as row lookups; ``window < 0`` means unconstrained.
+
+    Returns inf as soon as every path's cost so far exceeds ``limit`` (squared units).
+    """
     n_moves = am.shape[1]
     w = window
     if w >= 0:
@@ -346,8 +398,13 @@ def _dtw_core(am, a_seg, ta, bm, b_seg, tb, window, prev, cur):  # pragma: no co
             cur[jj] = cost + best
         for jj in range(hi + 1, tb + 1):
             cur[jj] = inf
+        row_min = inf
         for jj in range(tb + 1):
             prev[jj] = cur[jj]
+            if cur[jj] < row_min:
+                row_min = cur[jj]
+        if row_min > limit:
+            return inf
     return math.sqrt(prev[tb])
 
 
@@ -362,7 +419,7 @@ def dtw_pair(a_movements, a_duration_ms, b_movements, b_duration_ms, window=-1):
     _fill_segments(b_duration_ms, 0, len(b_duration_ms), b_seg)
     prev = np.empty(tb + 1)
     cur = np.empty(tb + 1)
-    return _dtw_core(a_movements, a_seg, ta, b_movements, b_seg, tb, window, prev, cur)
+    return _dtw_core(a_movements, a_seg, ta, b_movements, b_seg, tb, window, prev, cur, np.inf)
 
 
 @numba.njit(cache=True)
@@ -378,7 +435,29 @@ def _dtw_fill_row(movements, duration, start, stop, i, first, window, out):  # p
     ta = _fill_segments(duration, start[i], stop[i], a_seg)
     for j in range(first, n):
         tb = _fill_segments(duration, start[j], stop[j], b_seg)
-        out[j] = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur)
+        out[j] = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur, np.inf)
+
+
+@numba.njit(cache=True)
+def _dtw_update_nearest(movements, duration, start, stop, i, window, nearest):  # pragma: no cover
+    n = len(start)
+    longest = 0
+    for j in range(n):
+        longest = max(longest, _tick_counts(duration, start[j], stop[j]))
+    a_seg = np.empty(longest, np.int64)
+    b_seg = np.empty(longest, np.int64)
+    prev = np.empty(longest + 1)
+    cur = np.empty(longest + 1)
+    ta = _fill_segments(duration, start[i], stop[i], a_seg)
+    for j in range(n):
+        bound = nearest[j]
+        if bound == 0.0:
+            continue
+        tb = _fill_segments(duration, start[j], stop[j], b_seg)
+        limit = bound * bound * _ABANDON_SLACK
+        d = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur, limit)
+        if d < bound:
+            nearest[j] = d
 
 
 @register("distance", "dtw")
@@ -418,4 +497,15 @@ class DTW(Distance):
             int(first),
             self._window,
             out,
+        )
+
+    def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None:
+        _dtw_update_nearest(
+            spans.movements,
+            spans.duration_ms,
+            spans.start,
+            spans.stop,
+            int(i),
+            self._window,
+            nearest,
         )

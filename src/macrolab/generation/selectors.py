@@ -60,6 +60,7 @@ def maximin_select(
     nearest = distance.one_to_all(spans, 0)  # min distance of each candidate to the chosen set
     taken = np.zeros(n, bool)
     taken[0] = True
+    update = getattr(distance, "update_nearest", None) or _plain_update(distance)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -72,12 +73,21 @@ def maximin_select(
         chosen[step] = best
         taken[best] = True
         if step < k - 1:
-            np.minimum(nearest, distance.one_to_all(spans, best), out=nearest)
+            update(spans, best, nearest)
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
     return chosen
+
+
+def _plain_update(distance: Distance):
+    """Maximin's step for a distance that offers only ``one_to_all``."""
+
+    def update(spans: Spans, i: int, nearest: np.ndarray) -> None:
+        np.minimum(nearest, distance.one_to_all(spans, i), out=nearest)
+
+    return update
 
 
 @register("selector", "maximin")
