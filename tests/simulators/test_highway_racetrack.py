@@ -259,3 +259,17 @@ def test_a_section_through_the_start_line():
     assert info["finished"] and not info["off_track"]
     assert info["track_position_m"] == pytest.approx(30.0, abs=1.0)
     assert info["section_time_s"] == pytest.approx(env.section_length_m / 10.0, rel=0.05)
+
+
+@pytest.mark.parametrize("env_id", ["racetrack-large-v0", "racetrack-oval-v0"])
+def test_the_other_racetracks_are_followed_for_a_whole_lap(env_id):
+    env = HighwayRacetrackEnv(env_id=env_id)
+    observation, _ = env.reset(seed=0)
+    for _ in range(10_000):
+        observation, _, terminated, truncated, info = env.step(
+            _follow_centre(env, observation, target_mps=12.0)
+        )
+        if terminated or truncated:
+            break
+    assert info["finished"] and info["off_track_events"] == 0
+    assert info["track_position_m"] < 2.0  # back at the start line
