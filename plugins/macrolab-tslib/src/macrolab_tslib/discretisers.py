@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 from macrolab.errors import ConfigError
 from macrolab.registry import register
-from scipy.cluster.vq import kmeans2
 
 
 class KMeansDiscretiser:
@@ -111,6 +110,8 @@ class KMeansDiscretiser:
         std = points.std(axis=0)
         self.std = np.where(std > 0, std, 1.0)
         scaled = (points - self.mean) / self.std
+        from scipy.cluster.vq import kmeans2  # imported here: scipy.cluster costs ~0.4 s
+
         centroids, _ = kmeans2(
             scaled,
             self.n_states,
