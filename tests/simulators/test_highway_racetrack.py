@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from hydra import compose, initialize_config_module
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.errors import ConfigError
@@ -273,3 +275,26 @@ def test_the_other_racetracks_are_followed_for_a_whole_lap(env_id):
             break
     assert info["finished"] and info["off_track_events"] == 0
     assert info["track_position_m"] < 2.0  # back at the start line
+
+
+@pytest.fixture(scope="module")
+def centreline():
+    return HighwayRacetrackEnv().centreline
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    s=st.floats(0.0, 364.0, allow_nan=False),
+    lateral=st.floats(-4.9, 4.9, allow_nan=False),
+    heading_offset=st.floats(-1.0, 1.0, allow_nan=False),
+)
+def test_centre_line_projection_round_trips(centreline, s, lateral, heading_offset):
+    position, heading = centreline.pose_at(s, lateral)
+    hint = centreline.edge_at(s)
+    # highway-env's headings turn clockwise in the y-up frame: its +offset is our -offset.
+    s_back, lateral_back, heading_error, _ = centreline.project(
+        position, heading - heading_offset, hint
+    )
+    assert s_back == pytest.approx(s, abs=1e-6)
+    assert lateral_back == pytest.approx(lateral, abs=1e-6)
+    assert heading_error == pytest.approx(heading_offset, abs=1e-9)

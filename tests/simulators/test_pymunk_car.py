@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from hydra import compose, initialize_config_module
+from hypothesis import given
+from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
-from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv
+from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv, _friction_circle
 from macrolab.units import DRIVING_MOVEMENTS, TICK_S
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
@@ -266,3 +268,19 @@ def test_configured_noise_is_reproducible_by_seed():
 
     np.testing.assert_array_equal(run(1), run(1))
     assert not np.array_equal(run(1), run(2))
+
+
+@given(
+    fx=st.floats(-5e4, 5e4, allow_nan=False),
+    fy=st.floats(-5e4, 5e4, allow_nan=False),
+    limit=st.floats(1.0, 2e4, allow_nan=False),
+)
+def test_friction_circle_caps_the_force_and_keeps_its_direction(fx, fy, limit):
+    gx, gy = _friction_circle(fx, fy, limit)
+    assert math.hypot(gx, gy) <= limit * (1 + 1e-12) or (gx, gy) == (fx, fy)
+    if math.hypot(fx, fy) <= limit:
+        assert (gx, gy) == (fx, fy)
+    else:
+        assert math.hypot(gx, gy) == pytest.approx(limit)
+        assert gx * fy == pytest.approx(gy * fx, abs=1e-6 * limit * limit)  # same direction
+        assert gx * fx >= 0 and gy * fy >= 0
