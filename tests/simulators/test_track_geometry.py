@@ -229,3 +229,21 @@ def test_projection_round_trip_on_random_tracks(track: Track, where: float, late
     assert found.s_m == pytest.approx(s, abs=1e-6)
     assert found.lateral_m == pytest.approx(lateral, abs=1e-6)
     assert found.heading_error == pytest.approx(0.0, abs=1e-6)
+
+
+def test_track_inspection_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from macrolab.tracks.__main__ import main
+
+    png = tmp_path / "map.png"
+    main(["e_track_5", "--png", str(png), "--size", "200"])
+    out = capsys.readouterr().out
+    assert "length 1621.73 m, width 20 m, anticlockwise, closed" in out
+    assert "t2-1         rgt     331.26" in out
+    assert png.stat().st_size > 1000
+    with pytest.raises(SystemExit) as stopped:
+        main([str(tmp_path / "missing.yaml")])
+    assert stopped.value.code == 2
+    assert (
+        capsys.readouterr().err.strip()
+        == f"error: {tmp_path / 'missing.yaml'}: track file not found"
+    )

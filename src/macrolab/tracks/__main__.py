@@ -1,0 +1,60 @@
+"""Check and inspect a track: ``python -m macrolab.tracks e_track_5`` or a .yaml / TORCS .xml.
+
+Prints the track's length, width, orientation, closure and segments (one line each); with
+``--png out.png`` also draws its map. A bad track file gets one line naming file and segment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+
+from macrolab.errors import exit_on_user_error
+from macrolab.tracks.geometry import load_track
+
+
+@exit_on_user_error
+def main(argv: list[str] | None = None) -> None:
+    """Entry point."""
+    parser = argparse.ArgumentParser(prog="python -m macrolab.tracks", description=__doc__)
+    parser.add_argument("track", help="built-in track name or path to a .yaml / .xml file")
+    parser.add_argument("--png", help="write the track map to this PNG file")
+    parser.add_argument("--size", type=int, default=600, help="PNG side in pixels")
+    args = parser.parse_args(argv)
+
+    track = load_track(args.track)
+    gap_m, turn_rad = track.closure_error()
+    print(f"{track.name}  ({track.source})")
+    print(
+        f"  length {track.length_m:.2f} m, width {track.width_m:g} m, {track.orientation}, "
+        f"{'closed' if track.closed else 'open'}; closure gap {gap_m:.3g} m, "
+        f"{math.degrees(turn_rad):.3g} deg"
+    )
+    print(
+        f"  {'segment':<12} {'type':<4} {'start m':>9} {'length m':>9} {'radius m':>9} {'arc deg':>8}"
+    )
+    s = 0.0
+    for seg in track.segments:
+        radius = f"{seg.radius_m:9.2f}" if seg.type != "str" else f"{'':>9}"
+        arc = f"{math.degrees(seg.arc_rad):8.2f}" if seg.type != "str" else f"{'':>8}"
+        print(f"  {seg.name:<12} {seg.type:<4} {s:9.2f} {seg.length_m:9.2f} {radius} {arc}")
+        s += seg.length_m
+    for section in track.sections.values():
+        print(f"  section {section.name}: {section.start_m:g} m -> {section.end_m:g} m")
+    if args.png:
+        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        import pygame
+
+        from macrolab.simulators.track_driving.rendering import TrackRenderer
+
+        renderer = TrackRenderer(track, args.size)
+        x, y, heading = track.pose_at(0.0)
+        frame = renderer.draw(x, y, heading, [], track.name)
+        pygame.image.save(frame, args.png)
+        print(f"  map written to {args.png}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
