@@ -14,7 +14,6 @@ from hydra import compose, initialize_config_module
 from macrolab.apps.generate import example_csv, run, settings_from_config
 from macrolab.errors import ConfigError, DataFileError, MacrolabError, UnknownComponentError
 from macrolab.generation.library import MacroLibrary
-from macrolab.generation.primitive_csv import read_primitive_csv
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -77,22 +76,14 @@ def test_same_config_and_seed_same_library(tmp_path):
         (("distance.window_ticks=-1", "distance=dtw"), ConfigError, "window_ticks"),
         (("input=/nonexistent/p.csv",), DataFileError, "no such file"),
         (("seed=-1",), ConfigError, "seed must be"),
+        (("distance=dtw", "distance.window_ticks=abc"), ConfigError, "window_ticks"),
+        (("selector=kmedoids", "selector.init=foo"), ConfigError, "selector.init"),
     ],
 )
 def test_config_errors_stop_before_work(overrides, error, message):
     cfg = composed(*overrides)
     with pytest.raises(error, match=message):
-        settings = settings_from_config(cfg)
-        # components that validate on construction (dtw's window) are built in the stage
-        from macrolab.generation.stage import generate_library
-
-        generate_library(
-            read_primitive_csv(settings.input),
-            k=1,
-            eps_duration_ms=100,
-            distance=settings.distance,
-            selector=settings.selector,
-        )
+        settings_from_config(cfg)
 
 
 def test_unknown_component_name_in_a_user_config():

@@ -22,6 +22,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
+from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import positive_int, positive_number, require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
@@ -81,6 +82,9 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         if not isinstance(values.get(group), dict):
             raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
     check_components(values["distance"], values["selector"])
+    # Constructing checks the values too (e.g. dtw's window_ticks); it is cheap.
+    registry.build("distance", values["distance"])
+    registry.build("selector", values["selector"])
     input_path = example_csv() if values.get("input") is None else Path(str(values["input"]))
     input_path = input_path.expanduser().absolute()
     if not input_path.is_file():

@@ -186,7 +186,7 @@ def _progress(total: int, label: str, enabled: bool) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit="row", leave=False)
+    return tqdm(total=total, desc=label, unit="row", leave=False, delay=2.0)
 
 
 @numba.njit
@@ -469,10 +469,14 @@ class DTW(Distance):
         window_ticks: Sakoe-Chiba band half-width in ticks (widened to the length
             difference when needed); None for unconstrained warping.
         """
-        if window_ticks is not None and (isinstance(window_ticks, bool) or int(window_ticks) < 0):
+        if window_ticks is not None and (
+            isinstance(window_ticks, bool) or not isinstance(window_ticks, int) or window_ticks < 0
+        ):
             from macrolab.errors import ConfigError
 
-            raise ConfigError(f"distance.window_ticks must be null or >= 0, got {window_ticks!r}")
+            raise ConfigError(
+                f"distance.window_ticks must be null or a whole number >= 0, got {window_ticks!r}"
+            )
         self.window_ticks = window_ticks
         self._window = -1 if window_ticks is None else int(window_ticks)
 

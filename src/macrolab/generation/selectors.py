@@ -65,7 +65,7 @@ def maximin_select(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False)
+        bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False, delay=2.0)
     for step in range(1, k):
         # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
         score = np.where(taken, -1.0, nearest)
@@ -94,7 +94,7 @@ def _plain_update(distance: Distance):
 class Maximin:
     """The paper's Maximin selection (Eq. 5-7): greedy farthest point from c1."""
 
-    def __init__(self, progress: bool = False) -> None:
+    def __init__(self, progress: bool = True) -> None:
         self.progress = progress
 
     def select(

@@ -1,3 +1,3 @@
 # The paper's Maximin selection (Eq. 5-7): b1 = the first candidate, then greedy farthest point.
 name: maximin
-progress: false
+progress: true   # a progress bar when selection takes longer than 2 s
