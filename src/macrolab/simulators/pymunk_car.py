@@ -12,8 +12,9 @@ sub-step, a dynamic bicycle model on a rigid body:
 * brake force ``brake * max_brake_force_n`` split by ``brake_front_share``; brakes, engine
   braking and rolling resistance together never more than stop the car (no reverse gear);
 * a friction circle per axle: an axle's combined longitudinal and lateral force is scaled down
-  to ``mu * axle load`` (times ``rear_grip_ratio`` at the rear), so braking in a bend costs
-  cornering grip and a bend taken too fast slides the car wide;
+  to ``mu * axle load`` (times ``rear_grip_ratio`` at the rear), with longitudinal load
+  transfer (``cg_height_m``), so braking in a bend costs cornering grip and a bend taken too
+  fast slides the car wide;
 * aerodynamic drag ``0.5 * rho * CdA * v^2``, rolling resistance ``c_rr * m * g``;
 * a steering-rate limit (TORCS: 360 deg/s).
 
@@ -79,6 +80,8 @@ class PymunkCarParameters:
         mass_kg: total mass.
         yaw_inertia_kgm2: moment of inertia about the vertical axis.
         cg_to_front_m, cg_to_rear_m: centre of mass to the front and rear axle.
+        cg_height_m: height of the centre of mass: accelerating moves load (and grip) to the
+            rear axle, braking to the front (0: no load transfer).
         length_m, width_m: the chassis box (what hits the walls).
         mu: tyre-road friction: an axle's friction circle has radius ``mu * axle load``.
         rear_grip_ratio: rear grip relative to the front; above 1 the front gives up first, so
@@ -102,6 +105,7 @@ class PymunkCarParameters:
     yaw_inertia_kgm2: float = 1800.0
     cg_to_front_m: float = 1.25
     cg_to_rear_m: float = 1.35
+    cg_height_m: float = 0.35
     length_m: float = 4.6
     width_m: float = 1.95
     mu: float = 1.2
@@ -123,6 +127,7 @@ class PymunkCarParameters:
 
     def __post_init__(self) -> None:
         may_be_zero = (
+            "cg_height_m",
             "engine_brake_force_n",
             "rolling_coefficient",
             "drag_area_m2",
@@ -162,12 +167,13 @@ class PymunkCarParameters:
         """Front-to-rear axle distance."""
         return self.cg_to_front_m + self.cg_to_rear_m
 
-    def axle_loads_n(self) -> tuple[float, float]:
-        """Static (front, rear) axle loads."""
+    def axle_loads_n(self, long_accel_mps2: float = 0.0) -> tuple[float, float]:
+        """(front, rear) axle loads, with the load transfer of a longitudinal acceleration."""
         weight = self.mass_kg * GRAVITY_MPS2
+        transfer = self.mass_kg * long_accel_mps2 * self.cg_height_m / self.wheelbase_m
         return (
-            weight * self.cg_to_rear_m / self.wheelbase_m,
-            weight * self.cg_to_front_m / self.wheelbase_m,
+            max(weight * self.cg_to_rear_m / self.wheelbase_m - transfer, 0.0),
+            max(weight * self.cg_to_front_m / self.wheelbase_m + transfer, 0.0),
         )
 
     def as_dict(self) -> dict[str, float]:
@@ -312,7 +318,6 @@ class PymunkCarEnv(gym.Env):
         c = self.car
         self.substep_s = TICK_S / int(c.substeps)
         front_load, rear_load = c.axle_loads_n()
-        self.grip_n = (c.mu * front_load, c.mu * c.rear_grip_ratio * rear_load)
         self.axle_mass_kg = (front_load / GRAVITY_MPS2, rear_load / GRAVITY_MPS2)
         self.drag_factor = 0.5 * c.air_density_kgpm3 * c.drag_area_m2
         self.rolling_force_n = c.rolling_coefficient * c.mass_kg * GRAVITY_MPS2
@@ -497,6 +502,7 @@ class PymunkCarEnv(gym.Env):
         self._wall_hit = False
         self._wall_contacts = 0
         self._wheel_angle = 0.0
+        self._long_accel = 0.0
         self._trail.clear()
         if self.render_mode is not None:
             self._trail.append((x, y))
@@ -536,14 +542,27 @@ class PymunkCarEnv(gym.Env):
         stop = c.mass_kg * abs(u) / dt
         share = min(1.0, stop / resisting) if resisting > 0.0 else 0.0
         direction = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
-        brake_front = direction * share * brake_force * c.brake_front_share
-        brake_rear = direction * share * (brake_force * (1.0 - c.brake_front_share) + engine_brake)
+        # Engine braking acts through the driven wheels, shared as the drive is.
+        brake_front = (
+            direction
+            * share
+            * (brake_force * c.brake_front_share + engine_brake * c.drive_front_share)
+        )
+        brake_rear = (
+            direction
+            * share
+            * (
+                brake_force * (1.0 - c.brake_front_share)
+                + engine_brake * (1.0 - c.drive_front_share)
+            )
+        )
         fx_front = drive * c.drive_front_share - brake_front
         fx_rear = drive * (1.0 - c.drive_front_share) - brake_rear
         fy_front = self._lateral_force(0, u_front_wheel, v_front_wheel)
         fy_rear = self._lateral_force(1, u, v_rear)
-        fx_front, fy_front = _friction_circle(fx_front, fy_front, self.grip_n[0])
-        fx_rear, fy_rear = _friction_circle(fx_rear, fy_rear, self.grip_n[1])
+        front_load, rear_load = c.axle_loads_n(self._long_accel)
+        fx_front, fy_front = _friction_circle(fx_front, fy_front, c.mu * front_load)
+        fx_rear, fy_rear = _friction_circle(fx_rear, fy_rear, c.mu * c.rear_grip_ratio * rear_load)
 
         # Wheel frame -> body frame, resistances, then body frame -> world frame.
         front_x = cos_d * fx_front - sin_d * fy_front
@@ -551,6 +570,7 @@ class PymunkCarEnv(gym.Env):
         drag = self.drag_factor * speed
         fx = front_x + fx_rear - drag * u - direction * share * self.rolling_force_n
         fy = front_y + fy_rear - drag * v
+        self._long_accel = fx / c.mass_kg  # the load transfer of the next sub-step
         body.force = (cos_h * fx - sin_h * fy, sin_h * fx + cos_h * fy)
         body.torque = c.cg_to_front_m * front_y - c.cg_to_rear_m * fy_rear
 

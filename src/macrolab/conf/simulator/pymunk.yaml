@@ -27,6 +27,7 @@ car:                          # track_driving's TORCS car1-trb1-like car, with a
   yaw_inertia_kgm2: 1800.0
   cg_to_front_m: 1.25
   cg_to_rear_m: 1.35
+  cg_height_m: 0.35           # longitudinal load transfer (0: none)
   length_m: 4.6               # the chassis box that hits the walls
   width_m: 1.95
   mu: 1.2                     # R100 at sqrt(mu g R) = 34 m/s
