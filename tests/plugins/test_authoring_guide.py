@@ -42,19 +42,29 @@ def install_guide_plugin(site: Any) -> None:
 def test_the_guides_plugin_passes_its_own_tests_and_the_config_check(site: Any) -> None:
     install_guide_plugin(site)
     tests = site.path.parent / "guide_tests"
+    # One interpreter for both (start-up dominates): the guide's tests, then the config check.
     result = site.run(
-        module="pytest",
-        args=[str(tests), "-q", "-p", "no:cacheprovider", "--rootdir", str(tests)],
+        f"""
+        import sys
+        import pytest
+        from macrolab.apps import components
+        status = pytest.main([{str(tests)!r}, "-q", "-p", "no:cacheprovider", "--rootdir", {str(tests)!r}])
+        print("PYTEST-STATUS", int(status), flush=True)
+        try:
+            components.main(["--check", "--kind", "distance"])
+        except SystemExit as exit:
+            print("CHECK-STATUS", exit.code)
+        else:
+            print("CHECK-STATUS", 0)
+        """
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "4 passed" in result.stdout
-
-    check = site.run(module="macrolab.apps.components", args=["--check", "--kind", "distance"])
-    assert check.returncode == 0, check.stdout + check.stderr
+    assert "4 passed" in result.stdout and "PYTEST-STATUS 0" in result.stdout, result.stdout
+    assert "CHECK-STATUS 0" in result.stdout, result.stdout + result.stderr
     assert any(
         line.startswith(
             "ok     distance=weighted_diff (from pkg://macrolab_weighted.conf) -> weighted_diff "
             "(macrolab-weighted 0.1.0, entry point weighted = macrolab_weighted.distances)"
         )
-        for line in check.stdout.splitlines()
-    ), check.stdout
+        for line in result.stdout.splitlines()
+    ), result.stdout
