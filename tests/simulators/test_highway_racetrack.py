@@ -298,3 +298,22 @@ def test_centre_line_projection_round_trips(centreline, s, lateral, heading_offs
     assert s_back == pytest.approx(s, abs=1e-6)
     assert lateral_back == pytest.approx(lateral, abs=1e-6)
     assert heading_error == pytest.approx(heading_offset, abs=1e-9)
+
+
+def test_all_three_simulators_share_one_interface():
+    """``simulator=<name>`` switches by config only: same actions, feature names, info keys."""
+    envs = {
+        name: registry.build("simulator", {"name": name, "start_speed_mps": 10.0})
+        for name in ("track_driving", "pymunk", "highway_racetrack")
+    }
+    reference = envs["track_driving"]
+    _, reference_info = reference.reset(seed=0)
+    for name, env in envs.items():
+        assert env.feature_names == reference.feature_names, name
+        assert env.movement_names == reference.movement_names == DRIVING_MOVEMENTS
+        assert env.tick_ms == 20
+        assert env.action_space == reference.action_space
+        _, info = env.reset(seed=0)
+        _, _, _, _, info = env.step(FULL_THROTTLE)
+        assert set(reference_info) <= set(info), name
+        assert info["speed_mps"] > 10.0 and info["progress_m"] > 0.19, name
