@@ -326,14 +326,32 @@ def _load_entry_point(entry_point: EntryPoint) -> None:
         for kind in KINDS:
             for name in set(_registry(kind)._components) - before[kind]:
                 del _registry(kind)._components[name]
-        warnings.warn(
+        filename, lineno = _failing_line(error)
+        warnings.warn_explicit(
             f"plugin {provider!r} (entry point {label!r}) failed to load and is skipped: "
-            f"{type(error).__name__}: {error}",
+            f"{type(error).__name__}: {' '.join(str(error).split())}",
             PluginWarning,
-            stacklevel=2,
+            filename,
+            lineno,
         )
     finally:
         _current_provider = previous
+
+
+def _failing_line(error: BaseException) -> tuple[str, int]:
+    """Where a plugin failed: the innermost traceback frame outside the import machinery.
+
+    The warning then points at the plugin's own line (Python prints it beneath), which is
+    what its author needs to see.
+    """
+    filename, lineno = __file__, 0
+    frame = error.__traceback__
+    while frame is not None:
+        name = frame.tb_frame.f_code.co_filename
+        if not name.startswith("<") and "importlib" not in name and name != __file__:
+            filename, lineno = name, frame.tb_lineno
+        frame = frame.tb_next
+    return filename, lineno
 
 
 @contextlib.contextmanager

@@ -124,10 +124,14 @@ def test_other_components_build_despite_bad_plugins(site: Any) -> None:
         print(type(real).__module__, type(real).__name__)
         print(good.shape, good.temperature)
         print(sorted(str(w.category.__name__) for w in caught))
+        broken = next(w for w in caught if "broken-plugin" in str(w.message))
+        print(broken.filename.replace("\\\\", "/").split("/site/")[-1], broken.lineno)
         """,
     )
     assert result.returncode == 0, result.stderr
-    real, good, categories = result.stdout.splitlines()
+    real, good, categories, where = result.stdout.splitlines()
+    # The warning points at the plugin's own failing line, not at macrolab's loader.
+    assert where == "broken_plugin/components.py 9"
     assert real == "macrolab.execution.learners MonteCarlo"
     assert good == "(3, 2) 2.0"
     assert categories == "['PluginWarning', 'PluginWarning']"
