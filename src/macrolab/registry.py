@@ -10,13 +10,18 @@ It is registered under a kind and a name::
 
 and selected from config by that name: ``conf/distance/manhattan.yaml`` holds ``name: manhattan``
 plus the parameters, and :func:`build` checks those parameters against the callable's signature
-before anything runs.
+before anything runs (:func:`check_config` does the same check without building, so an app can
+validate every component before any work). What each kind must provide is written down in
+:mod:`macrolab.protocols`.
 
 Third-party packages add components through the entry-point group ``macrolab.plugins``
 (:data:`ENTRY_POINT_GROUP`): each entry point names a module, imported once (its ``@register``
 decorators run), or a zero-argument callable, called once. A plugin that fails to import or
-claims a name already taken is reported with a warning naming the plugin and its entry point;
-every other component keeps working.
+claims a name already taken is reported with a :class:`PluginWarning` naming the plugin and its
+entry point (pointing at the plugin's failing line); what a failing plugin registered is taken
+out again, and every other component keeps working. Built-in names always win. A plugin's config
+files reach Hydra through the entry-point group ``macrolab.configs`` and the search-path plugin
+:mod:`hydra_plugins.macrolab_searchpath` (see ``docs/plugins.md``).
 """
 
 from __future__ import annotations
