@@ -108,3 +108,17 @@ def test_tick_series_uses_the_executor_rounding() -> None:
 def test_bad_parameters_fail_with_one_line(params: dict, key: str) -> None:
     with pytest.raises(ConfigError, match=f"distance.{key} must be"):
         registry.build("distance", {"name": "tslib_dtw", **params})
+
+
+def test_matrix_in_blocks_with_progress(primitives, candidates, monkeypatch) -> None:
+    import macrolab_tslib.distances as module
+
+    spans = Spans.from_candidates(primitives, candidates.subset(np.arange(50)))
+    distance = TslibDTW(psi_ticks=1)
+    whole = distance.matrix(spans, dtype=np.float64)
+    monkeypatch.setattr(module, "MATRIX_BLOCK_ROWS", 7)  # 8 blocks, the last one short
+    blocked = distance.matrix(spans, dtype=np.float32, progress=True)
+    assert blocked.dtype == np.float32
+    np.testing.assert_allclose(blocked, whole, rtol=1e-6)
+    np.testing.assert_allclose(whole, whole.T)
+    assert np.all(np.diag(whole) == 0)

@@ -37,6 +37,9 @@ from macrolab.generation.distances import Distance, Spans
 from macrolab.registry import register
 from macrolab.units import ms_to_ticks
 
+#: Rows of the distance matrix per call into dtaidistance (progress granularity).
+MATRIX_BLOCK_ROWS = 256
+
 
 def tick_series(movements: np.ndarray, duration_ms: np.ndarray) -> np.ndarray:
     """float64[T, M]: each primitive's movements repeated for its ticks (at least one each).
@@ -122,17 +125,34 @@ class TslibDTW(Distance):
     def matrix(
         self, spans: Spans, *, dtype: Any = np.float32, progress: bool = False
     ) -> np.ndarray:
-        """The symmetric N x N DTW matrix, computed in C by ``distance_matrix_fast``."""
-        full = np.asarray(
-            dtw_ndim.distance_matrix_fast(
-                self._series_of(spans),
-                ndim=spans.movements.shape[1],
-                parallel=self.parallel,
-                **self._matrix_options(),
-            )
-        )
-        np.fill_diagonal(full, 0.0)  # dtaidistance leaves inf on the diagonal
-        return full.astype(dtype, copy=False)
+        """The symmetric N x N DTW matrix, in C by ``distance_matrix_fast``.
+
+        Computed in blocks of :data:`MATRIX_BLOCK_ROWS` rows of the upper triangle (so a
+        progress bar can move and the compact buffers stay small), then mirrored.
+        """
+        n = len(spans)
+        series = self._series_of(spans)
+        result = np.zeros((n, n), dtype=dtype)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, desc="tslib_dtw matrix", unit="row", leave=False)
+        for r0 in range(0, n, MATRIX_BLOCK_ROWS):
+            r1 = min(n, r0 + MATRIX_BLOCK_ROWS)
+            values = self._block(series, (r0, r1), (r0, n), spans)
+            offset = 0
+            for i in range(r0, r1):  # row-major over the block's upper triangle
+                width = n - i - 1
+                result[i, i + 1 :] = values[offset : offset + width]
+                offset += width
+            if bar is not None:
+                bar.update(r1 - r0)
+        if bar is not None:
+            bar.close()
+        upper = np.triu_indices(n, 1)
+        result[upper[1], upper[0]] = result[upper]
+        return result
 
     def _matrix_options(self) -> dict[str, Any]:
         options = self.options()
