@@ -50,7 +50,11 @@ def test_configs_compose_by_group_name() -> None:
         "penalty": 0.0,
         "parallel": False,
     }
-    assert to_container(cfg.selector) == {"name": "medoid_kcenter", "sample_size": 8}
+    assert to_container(cfg.selector) == {
+        "name": "medoid_kcenter",
+        "sample_size": 8,
+        "progress": False,
+    }
     assert train.discretiser.name == "kmeans_vq" and train.discretiser.n_states == 9
     for kind, node in (("distance", cfg.distance), ("selector", cfg.selector)):
         registry.check_config(kind, to_container(node))

@@ -23,7 +23,9 @@ def diff():
 
 
 def test_follows_the_selector_protocol(primitives, candidates) -> None:
-    selection = check_selector(MedoidKCenter(sample_size=16), primitives, candidates, diff(), 12)
+    selection = check_selector(
+        MedoidKCenter(sample_size=16, progress=True), primitives, candidates, diff(), 12
+    )
     assert len(selection) == 12
     check_selector(
         MedoidKCenter(),

@@ -24,6 +24,8 @@ candidates, distance, k, rng) -> int64[k]`` in selection order.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from macrolab.errors import ConfigError
 from macrolab.generation.candidates import Candidates
@@ -33,15 +35,19 @@ from macrolab.primitives import Primitives
 from macrolab.registry import register
 
 
-def sample_medoid(spans: Spans, distance: Distance, sample: np.ndarray) -> int:
+def sample_medoid(spans: Spans, distance: Distance, sample: np.ndarray, bar: Any = None) -> int:
     """The span with the smallest total distance to the spans in ``sample`` (lowest on ties)."""
     total = np.zeros(len(spans), np.float64)
     for j in sample:
         total += distance.one_to_all(spans, int(j))
+        if bar is not None:
+            bar.update(1)
     return int(np.argmin(total))
 
 
-def farthest_first(spans: Spans, distance: Distance, k: int, seed: int) -> np.ndarray:
+def farthest_first(
+    spans: Spans, distance: Distance, k: int, seed: int, bar: Any = None
+) -> np.ndarray:
     """Gonzalez's farthest-first traversal from ``seed``: int64[k] span indices."""
     n = len(spans)
     chosen = np.empty(k, np.int64)
@@ -55,6 +61,8 @@ def farthest_first(spans: Spans, distance: Distance, k: int, seed: int) -> np.nd
         taken[best] = True
         if step < k - 1:
             np.minimum(nearest, distance.one_to_all(spans, best), out=nearest)
+        if bar is not None:
+            bar.update(1)
     return chosen
 
 
@@ -62,16 +70,18 @@ def farthest_first(spans: Spans, distance: Distance, k: int, seed: int) -> np.nd
 class MedoidKCenter:
     """Farthest-first (k-center) selection seeded at a sample medoid instead of c1."""
 
-    def __init__(self, sample_size: int = 32) -> None:
+    def __init__(self, sample_size: int = 32, progress: bool = False) -> None:
         """Args:
         sample_size: candidates drawn to locate the medoid; more is closer to the exact
             medoid and costs one distance row each.
+        progress: show a progress bar over the distance rows.
         """
         if isinstance(sample_size, bool) or not isinstance(sample_size, int) or sample_size < 1:
             raise ConfigError(
                 f"selector.sample_size must be a whole number >= 1, got {sample_size!r}"
             )
         self.sample_size = sample_size
+        self.progress = bool(progress)
         self.last_info: dict[str, int] = {}
 
     def select(
@@ -91,6 +101,16 @@ class MedoidKCenter:
         else:
             rng = rng if rng is not None else np.random.default_rng(0)
             sample = np.sort(rng.choice(n, size=self.sample_size, replace=False))
-        seed = sample_medoid(spans, distance, sample)
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(sample) + k - 1, desc="medoid_kcenter", unit="row", leave=False)
+        try:
+            seed = sample_medoid(spans, distance, sample, bar)
+            chosen = farthest_first(spans, distance, k, seed, bar)
+        finally:
+            if bar is not None:
+                bar.close()
         self.last_info = {"medoid": seed, "sample_size": len(sample)}
-        return farthest_first(spans, distance, k, seed)
+        return chosen
