@@ -134,3 +134,15 @@ def test_a_violation_is_reported_plainly(generation_inputs) -> None:
         protocols.ProtocolViolation, match=r"pair\(0,\d+\)=.* disagrees with one_to_all"
     ):
         protocols.check_distance(HalfOverridden(), primitives, candidates)
+
+
+def test_every_shipped_config_fits_its_component(capsys) -> None:
+    from macrolab.apps import components
+
+    assert components.main(["--check"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert not [line for line in lines if line.startswith("error")]
+    checked = {line.split()[1].split("=")[0] for line in lines if line.startswith("ok")}
+    assert checked >= {"simulator", "demonstrator", "distance", "selector", "discretiser"}
+    # A config with a required value (???) fits, and says what the user must add.
+    assert any(line.endswith("needs demonstrator.path=...") for line in lines)

@@ -71,8 +71,8 @@ def check_configs(kinds: list[str]) -> int:
     """Check every config file of ``kinds`` against its component; 0 if all fit, else 2."""
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
 
-    from macrolab.config import to_container
     from macrolab.protocols import CONTEXT_PARAMETERS
 
     failures = 0
@@ -90,7 +90,10 @@ def check_configs(kinds: list[str]) -> int:
             for option in options:
                 where = f"{kind}={option}" + sources.get(f"{kind}/{option}", "")
                 try:
-                    node: Any = to_container(compose(overrides=[f"+{kind}={option}"])[kind])
+                    composed = compose(overrides=[f"+{kind}={option}"])[kind]
+                    # A required value (???) is the user's to give on the command line.
+                    required = sorted(OmegaConf.missing_keys(composed))
+                    node: Any = OmegaConf.to_container(composed, resolve=True)
                     component = registry.check_config(
                         kind, node, supplied=set(CONTEXT_PARAMETERS.get(kind, ()))
                     )
@@ -103,7 +106,8 @@ def check_configs(kinds: list[str]) -> int:
                     print(f"error  {where}: {type(error).__name__}: {' '.join(str(error).split())}")
                     continue
                 configured.add(component.name)
-                print(f"ok     {where} -> {component.name} ({origin(component)})")
+                needs = f"; needs {', '.join(f'{key}=...' for key in required)}" if required else ""
+                print(f"ok     {where} -> {component.name} ({origin(component)}){needs}")
             for name in registry.registry(kind).names():
                 if name not in configured:
                     print(f"note   {kind} {name!r} has no config file {kind}/{name}.yaml")
