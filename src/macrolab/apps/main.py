@@ -1,0 +1,38 @@
+"""``macrolab``: the main job (the paper's comparison, one job per arm x seed).
+
+By default a Hydra multirun over ``macros=human_table1,pbd`` x 3 seeds on the joblib launcher;
+``experiment=paper`` is the full experiment. See ``conf/config.yaml`` and ``docs/experiment.md``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from omegaconf import DictConfig
+
+from macrolab.apps.hydra_app import hydra_app
+
+# Jobs run side by side (joblib workers inherit this): one numba thread each, so workers x
+# threads never oversubscribe the cores. Set before numba is imported anywhere.
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+
+@hydra_app("config")
+def main(cfg: DictConfig) -> dict[str, float]:
+    """Run one job and return its metrics (Hydra keeps them in the job's return value)."""
+    from macrolab.experiment.pipeline import run_job
+
+    result = run_job(cfg)
+    time_s = result.metrics.get("eval/section_time_s")
+    shown = f"{time_s:.3f} s" if time_s is not None else "did not finish"
+    print(
+        f"[{result.arm} seed {result.seed}] eval section time {shown}; "
+        f"demonstrator {result.metrics.get('demo/section_time_s', float('nan')):.3f} s; "
+        f"{result.seconds.get('total', 0.0):.0f} s ({result.out_dir})",
+        flush=True,
+    )
+    return result.metrics
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+# macrolab: the main job. Sung & Cho's comparison end to end, per job:
+#   demonstrate (scripted driver) -> generate macros (PbD arm) -> train -> evaluate -> MLflow.
+#
+# `macrolab` with these defaults is a quick but faithful version of `experiment=paper`: both arms
+# (human-defined and PbD macros) x 3 seeds as one Hydra multirun on the joblib launcher, fewer
+# learning episodes; it ends by printing the report (macrolab-report). Examples:
+#   macrolab                                          # the quickstart comparison (< 5 min)
+#   macrolab experiment=paper                         # the paper: 2 arms x 5 seeds x 8,000 episodes
+#   macrolab macros=pbd seed=3 hydra.mode=RUN         # one job, no sweep
+#   macrolab experiment=paper sweep=k                 # eps_Macro-Action sweep (conf/sweep/)
+#   macrolab macros=file macros.path=my_library.json macros.arm=mine
+defaults:
+  - paths: default
+  - tracking: sqlite
+  - simulator: track_driving
+  - demonstrator: scripted
+  - segmentation: default
+  - distance: diff
+  - selector: maximin
+  - discretiser: grid
+  - reward: section_time
+  - learner: monte_carlo
+  - training: default
+  - macros: pbd
+  - _self_
+  - experiment: null
+  - sweep: null
+  - override hydra/launcher: joblib
+
+description: "Quickstart: human-defined vs PbD macros on E-Track 5 (quick version of experiment=paper)"
+
+# The training run's seed (learning and evaluation draws; the selector's generator).
+seed: 0
+# The demonstration's seed: one demonstration for every job, as one person drove for the paper.
+demo_seed: 0
+# eps_Macro-Action: how many macros the PbD arm selects (the paper: 40).
+k: 40
+# eps_Duration: the longest macro candidate in ms.
+eps_duration_ms: 1500
+# The arm this job belongs to (a tag in MLflow): human | pbd | whatever macros.arm says.
+arm: ${macros.arm}
+
+# The section: from the start line (standing start, as a TORCS race) to 390 m, through s1 and
+# the whole first left turn t1 into the right turn t2; the scripted demonstrator drives it in
+# about 15 s, like the paper's 15 s section (docs/experiment.md).
+simulator:
+  start_m: 0.0
+  end_m: 390.0
+  start_speed_mps: 0.0
+
+training:
+  episodes: 2000
+  eval_every: 500
+  checkpoint_every: 1000
+  progress: false
+
+evaluation:
+  # Steering reversals count sign changes of the wheel beyond +-this (normalised; 0.05 = half a
+  # unit of the paper's 40..60 device scale).
+  zigzag_deadband: 0.05
+  # Fig. 6 zooms to the section (false: the whole track).
+  fig6_zoom: true
+
+hydra:
+  mode: MULTIRUN
+  job:
+    chdir: false
+    env_set:
+      # numba threads x joblib workers must not oversubscribe the cores (the callback also
+      # caps NUMBA_NUM_THREADS by the number of parallel jobs).
+      OMP_NUM_THREADS: "1"
+  run:
+    dir: ${paths.outputs_dir}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: ${paths.outputs_dir}/multirun/${tracking.experiment}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${arm}_seed${seed}
+  sweeper:
+    params:
+      macros: human_table1,pbd
+      seed: 0,1,2
+  launcher:
+    n_jobs: 2
+    # loky workers are reused processes: fine, a job keeps no global state.
+    backend: loky
+    prefer: processes
+  callbacks:
+    macrolab_tracking:
+      _target_: macrolab.experiment.callbacks.TrackingCallback
+      report: true
+      group_by: [arm]

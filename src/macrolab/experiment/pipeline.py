@@ -1,0 +1,600 @@
+"""One job of the paper's experiment: demonstrate -> generate -> train -> evaluate -> track.
+
+:func:`run_job` takes the composed config of the main app (``conf/config.yaml``) and
+
+1. records the demonstrations (the scripted driver, 10 races x 2 laps by default) and segments
+   them into primitives, once per demonstration config: the result is cached under
+   ``paths.cache_dir`` (keyed by the config's hash, built under a file lock), so the jobs of a
+   multirun share one demonstration, as the paper's two arms share one person's driving;
+2. measures the demonstrator's own time on the section (``demo/section_time_s``);
+3. builds the arm's macro library: ``macros=pbd`` generates it from the primitives (candidates
+   up to ``eps_duration_ms``, ``k`` macros by ``selector`` over ``distance``), ``macros=
+   human_table1`` or ``macros=file`` loads a library file;
+4. trains the agent on the section (``learner``, ``discretiser``, ``reward``, ``training``);
+5. evaluates the greedy policy: section time, completion, lateral deviation from the
+   demonstrator's path, steering reversals per second;
+6. logs everything to one MLflow run (tags, flattened config, per-episode metrics, artifacts and
+   the paper's Fig. 4, 5 and 6 for this run).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import logging
+import math
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from macrolab import registry
+from macrolab.config import positive_int, require_keys, to_container
+from macrolab.errors import ConfigError
+from macrolab.experiment import tracking as tr
+
+log = logging.getLogger(__name__)
+
+#: Top-level keys of the main config (anything else is a misspelling).
+TOP_LEVEL_KEYS = (
+    "paths",
+    "tracking",
+    "simulator",
+    "demonstrator",
+    "segmentation",
+    "distance",
+    "selector",
+    "discretiser",
+    "reward",
+    "learner",
+    "training",
+    "macros",
+    "seed",
+    "demo_seed",
+    "k",
+    "eps_duration_ms",
+    "arm",
+    "evaluation",
+    "description",
+)
+MACROS_KEYS = ("arm", "source", "path", "k", "eps_duration_ms", "movement_scale")
+MOVEMENT_SCALES = ("none", "demonstrated_range", "demonstrated_std")
+EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom")
+#: Parameters the stages pass to components themselves (not set in config).
+_CONTEXT_KEYS = {"feature_names", "section_length_m", "n_states", "n_macros", "rng", "env"}
+
+
+@dataclass
+class JobResult:
+    """What one job measured (also logged to MLflow)."""
+
+    arm: str
+    seed: int
+    metrics: dict[str, float]
+    run_id: str | None
+    out_dir: Path
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+# -- small helpers ---------------------------------------------------------------------------
+def resolve_path(path: str) -> Path:
+    """A file path, with ``pkg://package/relative`` resolved inside an installed package."""
+    if path.startswith("pkg://"):
+        package, _, relative = path[len("pkg://") :].partition("/")
+        return Path(str(resources.files(package).joinpath(relative)))
+    return Path(path).expanduser()
+
+
+def fingerprint(*parts: Any) -> str:
+    """A short stable hash of plain config values."""
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@contextlib.contextmanager
+def file_lock(path: Path) -> Iterator[None]:
+    """An exclusive lock on ``path`` (created), held for the block; other processes wait."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+class _NoTracker:
+    """Stands in for :class:`~macrolab.experiment.tracking.JobTracker` with tracking=none."""
+
+    run_id = None
+
+    def __enter__(self) -> _NoTracker:
+        return self
+
+    def __exit__(self, *args: Any) -> None:
+        return None
+
+    def __getattr__(self, name: str) -> Any:
+        return lambda *args, **kwargs: None
+
+
+# -- the stages ------------------------------------------------------------------------------
+def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bool = True) -> Any:
+    """The demonstration of this config, recorded once and cached (see the module doc)."""
+    from macrolab.demonstrations.collect import collect_demonstrations, simulator_for_laps
+
+    demonstrator = settings["demonstrator"]
+    laps = int(demonstrator.get("laps", 1) or 1)
+    key = fingerprint(
+        simulator_for_laps(settings["simulator"], laps),
+        demonstrator,
+        settings["segmentation"],
+        settings["demo_seed"],
+    )
+    folder = cache_dir / "demonstrations" / key
+    with file_lock(cache_dir / "demonstrations" / f"{key}.lock"):
+        return collect_demonstrations(
+            settings["simulator"],
+            demonstrator,
+            settings["segmentation"],
+            seed=int(settings["demo_seed"]),
+            out_dir=folder,
+            progress=progress,
+        )
+
+
+@dataclass(frozen=True)
+class SectionReference:
+    """The demonstrator on the training section: its times and its path."""
+
+    times_s: np.ndarray
+    flying_times_s: np.ndarray
+    standing_start: bool
+    progress_m: np.ndarray  # grid along the section (1 m)
+    lateral_m: np.ndarray  # the demonstrator's mean lateral offset on the grid
+    paths: list[dict[str, np.ndarray]]  # x, y, progress_m, lateral_m, steer per passage
+    zigzag_per_s: float
+
+
+def section_reference(collected: Any, env: Any, *, zigzag_deadband: float) -> SectionReference:
+    """Cut the demonstrator's passages through the training section out of its races.
+
+    If the episode starts from rest at the start line (TORCS's race start), only each race's
+    first passage is comparable (a standing start); otherwise every passage is used.
+    """
+    base = env.unwrapped
+    start_m = float(getattr(base, "start_m", 0.0))
+    length = float(base.section_length_m)
+    track_length = float(base.track.length_m)
+    standing = start_m == 0.0 and float(getattr(base, "start_speed_mps", 0.0)) == 0.0
+    passages: list[dict[str, np.ndarray]] = []
+    times, flying = [], []
+    for race in collected.demo.races:
+        distance = race.distance_m
+        t = race.state_times_s()[1:]
+        lap = 0
+        while True:
+            entry = lap * track_length + start_m
+            lap += 1
+            if entry + length > distance[-1]:
+                break
+            if entry < distance[0] - 1e-6 and not (lap == 1 and standing):
+                continue
+            inside = (distance >= entry) & (distance <= entry + length)
+            if inside.sum() < 2:
+                continue
+            t_in = float(np.interp(entry, distance, t)) if entry >= distance[0] else 0.0
+            t_out = float(np.interp(entry + length, distance, t))
+            is_first = lap == 1
+            (times if (is_first or not standing) else flying).append(t_out - t_in)
+            if is_first or not standing:
+                passages.append(
+                    {
+                        "x": race.x[inside],
+                        "y": race.y[inside],
+                        "progress_m": distance[inside] - entry,
+                        "lateral_m": race.lateral_m[inside],
+                        "steer": race.movements[inside, list(race.movement_names).index("steer")],
+                        "time_s": t[inside] - t_in,
+                    }
+                )
+    grid = np.arange(0.0, length + 1e-9, 1.0)
+    lateral = (
+        np.mean([np.interp(grid, p["progress_m"], p["lateral_m"]) for p in passages], axis=0)
+        if passages
+        else np.full(len(grid), np.nan)
+    )
+    zig = [zigzag_per_s(p["steer"], p["time_s"], zigzag_deadband) for p in passages]
+    return SectionReference(
+        times_s=np.asarray(times),
+        flying_times_s=np.asarray(flying),
+        standing_start=standing,
+        progress_m=grid,
+        lateral_m=lateral,
+        paths=passages,
+        zigzag_per_s=float(np.mean(zig)) if zig else math.nan,
+    )
+
+
+def zigzag_per_s(steer: np.ndarray, time_s: np.ndarray, deadband: float) -> float:
+    """Steering reversals per second: sign changes of the wheel outside ``+-deadband``."""
+    steer = np.asarray(steer, dtype=np.float64)
+    if len(steer) < 2:
+        return math.nan
+    signs = np.sign(steer[np.abs(steer) > deadband])
+    reversals = int(np.count_nonzero(np.diff(signs) != 0)) if len(signs) > 1 else 0
+    duration = float(time_s[-1] - time_s[0]) if len(time_s) > 1 else 0.0
+    return reversals / duration if duration > 0 else math.nan
+
+
+def lateral_deviation_m(path: Mapping[str, np.ndarray], reference: SectionReference) -> float:
+    """Mean |lateral offset - demonstrator's mean lateral offset| at equal progress (m).
+
+    Over the stretch of the section the agent drove (its progress), 1 m steps.
+    """
+    progress = np.asarray(path.get("progress_m", []), dtype=np.float64)
+    lateral = np.asarray(path.get("lateral_m", []), dtype=np.float64)
+    if len(progress) < 2 or not np.isfinite(reference.lateral_m).any():
+        return math.nan
+    reach = float(np.nanmax(progress))
+    grid = reference.progress_m[
+        (reference.progress_m >= max(0.0, progress[0])) & (reference.progress_m <= reach)
+    ]
+    if len(grid) == 0:
+        return math.nan
+    order = np.argsort(progress, kind="stable")
+    agent = np.interp(grid, progress[order], lateral[order])
+    demo = np.interp(grid, reference.progress_m, reference.lateral_m)
+    return float(np.mean(np.abs(agent - demo)))
+
+
+def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dict[str, float]]:
+    """The arm's macro library: generated from the demonstrations or loaded from a file."""
+    from macrolab.generation.library import MacroLibrary
+
+    macros = settings["macros"]
+    require_keys(macros, MACROS_KEYS, where="macros")
+    source = macros.get("source")
+    if source == "generate":
+        from macrolab.generation.stage import generate_library
+
+        k = positive_int(macros, "k", where="macros")
+        primitives = collected.primitives
+        scale = movement_scale(primitives, macros.get("movement_scale", "none"))
+        result = generate_library(
+            _scaled(primitives, scale),
+            k=k,
+            eps_duration_ms=float(macros["eps_duration_ms"]),
+            distance=settings["distance"],
+            selector=settings["selector"],
+            seed=int(settings["seed"]),
+            source=str(collected.primitives_path),
+        )
+        # The selection compared scaled movements; the macros keep the demonstrated values.
+        library = MacroLibrary.from_candidates(
+            primitives,
+            result.candidates,
+            result.indices,
+            selector=settings["selector"]["name"],
+            distance=settings["distance"]["name"],
+            source=str(collected.primitives_path),
+            metadata=result.library.metadata,
+        )
+        library.metadata.update(
+            {"arm": macros["arm"], "candidates": len(result.candidates), "k": k,
+             "eps_duration_ms": float(macros["eps_duration_ms"]),
+             "movement_scale": dict(zip(primitives.movement_names, scale.tolist(), strict=True))}
+        )  # fmt: skip
+        return library, {"macros/candidates": float(len(result.candidates))}
+    if source == "file":
+        path = macros.get("path")
+        if not path or path == "???":
+            raise ConfigError("macros.path: give the library file (macros=file macros.path=...)")
+        return MacroLibrary.load(resolve_path(str(path))), {}
+    raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
+
+
+def movement_scale(primitives: Any, how: Any) -> np.ndarray:
+    """Per-movement divisors applied before the distance compares candidates.
+
+    ``none``: the literal normalised units. ``demonstrated_range``: each movement divided by the
+    largest magnitude the demonstration used, so every movement spans [-1, 1] or [0, 1] as on
+    the paper's device, whose full wheel range (40..60) its driver used; without it the
+    demonstrator's small wheel inputs (|steer| <= 0.16 here) are swamped by the pedals and
+    Maximin picks macros that do not steer. ``demonstrated_std``: divided by the standard
+    deviation. A mapping ``{steer: 0.16, ...}`` gives the divisors directly.
+    """
+    names = tuple(primitives.movement_names)
+    values = np.asarray(primitives.movements, dtype=np.float64)
+    if isinstance(how, Mapping):
+        unknown = set(how) - set(names)
+        if unknown:
+            raise ConfigError(
+                f"macros.movement_scale: unknown movements {sorted(unknown)}; movements: {list(names)}"
+            )
+        scale = np.array([float(how.get(name, 1.0)) for name in names])
+    elif how in (None, "none"):
+        scale = np.ones(len(names))
+    elif how == "demonstrated_range":
+        scale = np.abs(values).max(axis=0) if len(values) else np.ones(len(names))
+    elif how == "demonstrated_std":
+        scale = values.std(axis=0) if len(values) else np.ones(len(names))
+    else:
+        raise ConfigError(
+            f"macros.movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping, got {how!r}"
+        )
+    if not np.all(np.isfinite(scale)) or np.any(scale < 0):
+        raise ConfigError(
+            f"macros.movement_scale: divisors must be finite and >= 0, got {scale.tolist()}"
+        )
+    return np.where(scale > 0, scale, 1.0)
+
+
+def _scaled(primitives: Any, scale: np.ndarray) -> Any:
+    if np.all(scale == 1.0):
+        return primitives
+    from macrolab.primitives import Primitives
+
+    return Primitives(
+        primitives.movement_names,
+        (primitives.movements / scale.astype(np.float32)).astype(np.float32),
+        primitives.duration_ms,
+        primitives.race,
+    )
+
+
+def _job_context() -> tuple[str | None, Path | None]:
+    """(multirun id = the sweep folder, this job's folder) when running under Hydra."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return None, None
+    hydra_cfg = HydraConfig.get()
+    out = Path(hydra_cfg.runtime.output_dir)
+    mode = str(hydra_cfg.mode)
+    if mode.endswith("MULTIRUN"):
+        return str(hydra_cfg.sweep.dir), out
+    return None, out
+
+
+def check_settings(settings: Mapping[str, Any]) -> None:
+    """One-line errors for misspelt top-level keys and bad short overrides, before any work."""
+    require_keys(settings, TOP_LEVEL_KEYS)
+    for key in ("seed", "demo_seed"):
+        value = settings.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"{key} must be a whole number >= 0, got {value!r}")
+    positive_int(settings, "k")
+    value = settings.get("eps_duration_ms")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ConfigError(f"eps_duration_ms must be a number > 0, got {value!r}")
+    require_keys(settings.get("evaluation") or {}, EVALUATION_KEYS, where="evaluation")
+
+
+def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
+    """Run one job of the experiment (see the module doc) and return its measurements."""
+    began = time.perf_counter()
+    seconds: dict[str, float] = {}
+    settings = to_container(cfg)
+    settings.pop("hydra", None)
+    check_settings(settings)
+    for kind in registry.KINDS:
+        if isinstance(settings.get(kind), Mapping):
+            registry.check_config(kind, settings[kind], supplied=_CONTEXT_KEYS)
+    multirun, hydra_out = _job_context()
+    out_dir = Path(settings["paths"].get("output_dir") or hydra_out or ".").resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cache_dir = Path(settings["paths"]["cache_dir"]).resolve()
+    evaluation = settings.get("evaluation") or {}
+    deadband = float(evaluation.get("zigzag_deadband", 0.05))
+    arm = str(settings["arm"])
+    seed = int(settings["seed"])
+    pbd = settings["macros"].get("source") == "generate"
+    tags = tr.run_tags(settings, multirun=multirun)
+    if not pbd:  # the selection stage does not apply to a library file
+        tags["selector"] = tags["distance"] = "none"
+    tracking = settings["tracking"]
+    tracker: Any = (
+        tr.JobTracker(
+            tracking["uri"],
+            tracking["experiment"],
+            run_name=f"{arm}-seed{seed}",
+            tags=tags,
+            artifact_root=tracking.get("artifact_root"),
+        )
+        if tracking.get("enabled", True)
+        else _NoTracker()
+    )
+    metrics: dict[str, float] = {}
+    with tracker:
+        tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
+        tracker.log_text(OmegaConf.to_yaml(OmegaConf.create(settings)), "config.yaml")
+        tracker.set_tags({"output_dir": str(out_dir)})
+
+        # 1-2. demonstrations and the demonstrator on the section
+        t0 = time.perf_counter()
+        progress = bool(settings["training"].get("progress", True))
+        collected = demonstrations(settings, cache_dir, progress=progress)
+        env = registry.build("simulator", settings["simulator"])
+        reference = section_reference(collected, env, zigzag_deadband=deadband)
+        seconds["demonstrate"] = time.perf_counter() - t0
+        demo_metrics = {
+            tr.DEMO_SECTION_TIME: float(np.mean(reference.times_s))
+            if len(reference.times_s)
+            else math.nan,
+            "demo/section_time_min_s": float(np.min(reference.times_s))
+            if len(reference.times_s)
+            else math.nan,
+            "demo/section_passages": float(len(reference.times_s)),
+            "demo/zigzag": reference.zigzag_per_s,
+            "demo/primitives": float(len(collected.primitives)),
+            "demo/races": float(collected.primitives.n_races),
+        }
+        if len(reference.flying_times_s):
+            demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
+        metrics.update(demo_metrics)
+        tracker.log_metrics(demo_metrics)
+        tracker.log_text(_path_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv")
+
+        # 3. the arm's macros
+        t0 = time.perf_counter()
+        library, library_metrics = macro_library(settings, collected)
+        seconds["macros"] = time.perf_counter() - t0
+        metrics.update(library_metrics)
+        tracker.log_metrics(library_metrics)
+        library_path = out_dir / "macro_library.json"
+        library.save(library_path)
+        tracker.log_artifact(library_path, "macros")
+        figures = out_dir / "figures"
+        figures.mkdir(exist_ok=True)
+        try:
+            from macrolab.generation.figures import plot_macros
+
+            plot_macros(library, figures / "fig4_macros.png", max_macros=16,
+                        title=f"Fig. 4: 16 of the {len(library)} {arm} macros")  # fmt: skip
+        except Exception as error:  # figures never fail a run
+            log.warning("Fig. 4 not drawn: %s", error)
+
+        # 4. training, every episode logged
+        from macrolab.execution.training import train
+
+        def on_episode(m: Any) -> None:
+            step = int(m.episode) + 1
+            tracker.log_metric(tr.TRAIN_RETURN, m.ret, step)
+            tracker.log_metric(tr.TRAIN_OFF_TRACK, float(m.off_track), step)
+            if m.finished:
+                tracker.log_metric(tr.TRAIN_SECTION_TIME, m.section_time_s, step)
+
+        def on_evaluation(ev: Any) -> None:
+            tracker.log_metric("eval/progress_section_time_s",
+                               ev.section_time_s if ev.completed else math.nan, int(ev.episode))  # fmt: skip
+            tracker.log_metric("eval/progress_completed", float(ev.completed), int(ev.episode))
+
+        t0 = time.perf_counter()
+        result = train(
+            simulator=env,
+            discretiser=settings["discretiser"],
+            reward=settings["reward"],
+            learner=settings["learner"],
+            training=settings["training"],
+            library=library,
+            seed=seed,
+            out_dir=out_dir / "training",
+            callbacks=[on_episode],
+            evaluation_callbacks=[on_evaluation],
+        )
+        seconds["train"] = time.perf_counter() - t0
+        curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
+        finished = np.isfinite(curve)
+
+        # 5. greedy evaluation
+        final = result.final
+        metrics.update(
+            {
+                tr.EVAL_COMPLETED: float(final.completed),
+                tr.EVAL_LATERAL_DEV: lateral_deviation_m(final.path, reference),
+                tr.EVAL_ZIGZAG: zigzag_per_s(
+                    final.path.get("steer", np.zeros(0)),
+                    final.path.get("time_s", np.zeros(0)),
+                    deadband,
+                ),
+                "eval/off_track": float(final.off_track),
+                "eval/decisions": float(final.decisions),
+                "eval/progress_m": float(np.nanmax(final.path["progress_m"]))
+                if len(final.path.get("progress_m", []))
+                else 0.0,
+                "train/best_section_time_s": float(np.min(curve[finished]))
+                if finished.any()
+                else math.nan,
+                "train/completion_rate": float(finished.mean()) if len(curve) else math.nan,
+                "train/last1000_completion_rate": float(finished[-1000:].mean())
+                if len(curve)
+                else math.nan,
+                "train/wall_s": float(result.wall_s),
+                "train/ticks_per_s": float(result.ticks_per_s),
+            }
+        )
+        if final.completed:
+            metrics[tr.EVAL_SECTION_TIME] = float(final.section_time_s)
+        tracker.log_metrics({k: v for k, v in metrics.items() if not k.startswith("demo/")})
+        tracker.set_tags({"training_path": result.path_used})
+        for name, path in result.files.items():
+            if Path(path).exists():
+                tracker.log_artifact(path, "qtable" if name == "q_table" else "training")
+
+        # 6. figures for this run
+        _draw_run_figures(figures, arm, curve, final.path, reference, env, evaluation)
+        tracker.log_artifact(figures, "figures")
+        seconds["total"] = time.perf_counter() - began
+        tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
+        summary = {"arm": arm, "seed": seed, "metrics": metrics, "seconds": seconds}
+        (out_dir / "result.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        tracker.log_artifact(out_dir / "result.json")
+    return JobResult(arm, seed, metrics, tracker.run_id, out_dir, seconds)
+
+
+def _path_csv(path: Mapping[str, np.ndarray]) -> str:
+    columns = list(path)
+    lines = [",".join(columns)]
+    for row in zip(*(np.asarray(path[c]) for c in columns), strict=True):
+        lines.append(",".join(f"{float(v):.6g}" for v in row))
+    return "\n".join(lines) + "\n"
+
+
+def _draw_run_figures(
+    folder: Path,
+    arm: str,
+    curve: np.ndarray,
+    path: Mapping[str, np.ndarray],
+    reference: SectionReference,
+    env: Any,
+    evaluation: Mapping[str, Any],
+) -> None:
+    import matplotlib.pyplot as plt
+
+    from macrolab.experiment.figures import paths_figure, section_time_figure
+
+    demo_time = float(np.mean(reference.times_s)) if len(reference.times_s) else None
+    try:
+        fig = section_time_figure({arm: [curve]}, demonstrator_s=demo_time)
+        fig.savefig(folder / "fig5_section_time.png", dpi=110)
+        plt.close(fig)
+        outline = track_outline(env)
+        paths = {}
+        if reference.paths:
+            paths["demonstrator"] = (reference.paths[0]["x"], reference.paths[0]["y"])
+        if len(path.get("x", [])):
+            paths[arm] = (path["x"], path["y"])
+        fig = paths_figure(outline, paths, section=section_marks(env),
+                           zoom_to_section=bool(evaluation.get("fig6_zoom", True)),
+                           title=f"Fig. 6: greedy path ({arm}) and the demonstrator's")  # fmt: skip
+        fig.savefig(folder / "fig6_paths.png", dpi=110)
+        plt.close(fig)
+    except Exception as error:  # figures never fail a run
+        log.warning("Fig. 5/6 not drawn: %s", error)
+
+
+def track_outline(env: Any) -> dict[str, np.ndarray]:
+    """Centreline and edges of the simulator's track, for Fig. 6."""
+    track = env.unwrapped.track
+    left, right = track.edges(step_m=2.0)
+    return {"centre": track.sample(step_m=2.0)[:, :2], "left": left, "right": right}
+
+
+def section_marks(env: Any) -> dict[str, np.ndarray]:
+    """World points of the section's start and end."""
+    base = env.unwrapped
+    track = base.track
+    start = float(getattr(base, "start_m", 0.0))
+    end = (start + float(base.section_length_m)) % track.length_m
+    return {
+        "start": np.asarray(track.pose_at(start)[:2]),
+        "end": np.asarray(track.pose_at(end)[:2]),
+    }
