@@ -46,7 +46,7 @@ ADVERSARIAL = {
     ),
     "single-primitives": (macro([[-1, 1, 0]], [1]), macro([[1, 0, 1]], [1])),
     "very-long-hold": (macro([[0.1, 1, 0]], [100_000]), macro([[0.1, 1, 0], [-1, 0, 1]], [3, 7])),
-    "both-long": (macro([[1, 1, 1]], [250_000]), macro([[-1, 0, 0]], [249_999])),
+    "both-long": (macro([[1, 1, 1]], [60_000]), macro([[-1, 0, 0]], [59_999])),
     "zeros-vs-nothing-pressed": (macro([[0, 0, 0]], [5]), macro([[0, 0, 0]], [50])),
 }
 

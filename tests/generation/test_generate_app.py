@@ -35,7 +35,7 @@ def test_defaults_compose_to_the_paper_setting():
     "overrides",
     [
         ("k=12",),
-        ("k=8", "eps_duration_ms=900", "distance=dtw", "selector=kmedoids", "seed=3"),
+        ("k=8", "eps_duration_ms=400", "distance=dtw", "selector=kmedoids", "seed=3"),
         ("k=5", "selector=random", "seed=1", "figure_file=null"),
     ],
     ids=["maximin-diff", "kmedoids-dtw", "random-nofigure"],

@@ -26,12 +26,10 @@ from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import positive_int, positive_number, require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
+from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
 from macrolab.generation.primitive_csv import read_primitive_csv
 from macrolab.generation.stage import GenerationResult, check_components, generate_library
-
-#: The primitive CSV used when ``input`` is null: one synthetic human-like race on E-Track 5.
-EXAMPLE_CSV = "data/examples/e_track_5_synthetic_race.csv"
 
 KEYS = {
     "input",
@@ -64,8 +62,8 @@ class GenerateSettings:
 
 
 def example_csv() -> Path:
-    """The bundled example primitive CSV (a real file inside the installed package)."""
-    return Path(str(importlib.resources.files("macrolab").joinpath(EXAMPLE_CSV)))
+    """The bundled example primitive CSV: one scripted race on E-Track 5 (see generation.examples)."""
+    return Path(str(importlib.resources.files("macrolab").joinpath(EXAMPLE_RESOURCE)))
 
 
 def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSettings:
@@ -141,8 +139,8 @@ def run(
             output_dir / settings.figure_file,
             max_macros=settings.figure_max_macros,
             title=(
-                f"{len(result.library)} macros: {settings.selector['name']} over "
-                f"{settings.distance['name']}, {settings.input.name}"
+                f"{settings.selector['name']} over {settings.distance['name']}, "
+                f"{settings.input.name}"
             ),
         )
         result.seconds["figure"] = time.perf_counter() - started

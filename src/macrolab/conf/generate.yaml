@@ -5,7 +5,8 @@ defaults:
   - selector: maximin
   - _self_
 
-# The primitive-action CSV; null = the bundled example (synthetic human-like driving).
+# The primitive-action CSV; null = the bundled example: one race of the scripted driver on
+# the built-in simulator (macrolab/data/examples/e_track_5_scripted_race.csv).
 input: null
 # Where the library and figure go; null = this run's Hydra output folder.
 output: null
