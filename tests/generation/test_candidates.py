@@ -52,8 +52,17 @@ def test_exact_at_the_limit():
     assert len(generate_candidates(primitives, 1499.9)) == 5
 
 
-def test_paper_scale_count_on_the_bundled_example():
+def test_paper_scale_count_on_synthetic_driving():
     primitives = synthetic_driving_primitives(n_races=1, seed=2)
     candidates = generate_candidates(primitives, 1500)
     assert 500 <= len(primitives) <= 700
     assert 1_500 <= len(candidates) <= 2_600  # the paper: 2,034 from one race
+
+
+def test_the_bundled_example_is_one_paper_scale_race():
+    from macrolab.apps.generate import example_csv
+    from macrolab.generation.primitive_csv import read_primitive_csv
+
+    primitives = read_primitive_csv(example_csv())
+    assert primitives.n_races == 1
+    assert 1_500 <= len(generate_candidates(primitives, 1500)) <= 4_000
