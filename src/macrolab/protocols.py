@@ -75,11 +75,14 @@ class Simulator(Protocol):
     - ``reset(seed=...)`` reproducible from the seed; ``step`` the gymnasium 5-tuple. The
       simulator's own reward is ignored (a :class:`Reward` computes it).
     - ``info`` after ``reset`` and every ``step``: :data:`REQUIRED_INFO_KEYS` (``progress_m``:
-      metres along the track from the section start; ``finished``: crossed the section end
-      this tick; ``off_track``: left the track; ``section_time_s``: the interpolated crossing
-      time once finished, else NaN) and, for paths and figures, :data:`PATH_INFO_KEYS` in
-      metres / m/s (y up, lateral offset positive to the left). Optional ``distance_m``
-      (cumulative along the track, never wrapping, preferred by rewards over laps).
+      metres along the track from the section start; ``finished``: the section end has been
+      crossed; ``off_track``: the car is off the track; ``section_time_s``: the interpolated
+      crossing time once finished, else ``None``) and, for paths and figures,
+      :data:`PATH_INFO_KEYS` in metres / m/s (y up, lateral offset positive to the left).
+      Optional: ``distance_m`` (cumulative along the track, never wrapping, preferred by
+      rewards over laps). The built-ins also report ``track_position_m``, ``lap_times_s``,
+      ``time_s``, ``status``, ``heading_rad`` and ``off_track_events`` (see
+      ``docs/simulators.md``).
     - ``terminated`` when finished (or off track, if the simulator ends episodes there);
       ``truncated`` on its own time limit.
 
