@@ -76,6 +76,7 @@ def test_same_config_and_seed_same_library(tmp_path):
         (("distance.window_ticks=-1", "distance=dtw"), ConfigError, "window_ticks"),
         (("input=/nonexistent/p.csv",), DataFileError, "no such file"),
         (("seed=-1",), ConfigError, "seed must be"),
+        (("movement_scale=loud",), ConfigError, "movement_scale must be one of"),
         (("distance=dtw", "distance.window_ticks=abc"), ConfigError, "window_ticks"),
         (("selector=kmedoids", "selector.init=foo"), ConfigError, "selector.init"),
     ],

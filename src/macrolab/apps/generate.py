@@ -29,7 +29,12 @@ from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
 from macrolab.generation.primitive_csv import read_primitive_csv
-from macrolab.generation.stage import GenerationResult, check_components, generate_library
+from macrolab.generation.stage import (
+    MOVEMENT_SCALES,
+    GenerationResult,
+    check_components,
+    generate_library,
+)
 
 KEYS = {
     "input",
@@ -42,6 +47,7 @@ KEYS = {
     "library_file",
     "figure_file",
     "figure_max_macros",
+    "movement_scale",
 }
 
 
@@ -59,6 +65,7 @@ class GenerateSettings:
     library_file: str
     figure_file: str | None
     figure_max_macros: int | None
+    movement_scale: Any = "none"
 
 
 def example_csv() -> Path:
@@ -91,6 +98,12 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
     output = values.get("output")
     library_file = _file_name(values.get("library_file"), "library_file", required=True)
     figure_file = _file_name(values.get("figure_file"), "figure_file", required=False)
+    scale = values.get("movement_scale", "none")
+    if not (scale is None or scale in MOVEMENT_SCALES or isinstance(scale, dict)):
+        raise ConfigError(
+            f"movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping "
+            f"{{movement: divisor}}, got {scale!r}"
+        )
     max_macros = values.get("figure_max_macros")
     if max_macros is not None:
         max_macros = positive_int(values, "figure_max_macros")
@@ -105,6 +118,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         library_file=library_file,
         figure_file=figure_file,
         figure_max_macros=max_macros,
+        movement_scale=scale,
     )
 
 
@@ -123,6 +137,7 @@ def run(
         selector=settings.selector,
         seed=settings.seed,
         source=str(settings.input),
+        movement_scale=settings.movement_scale,
     )
     result.seconds = {"read": read_s, **result.seconds}
 
@@ -139,6 +154,7 @@ def run(
             output_dir / settings.figure_file,
             max_macros=settings.figure_max_macros,
             title=(
+                f"{_shown(len(result.library), settings.figure_max_macros)} macro-actions: "
                 f"{settings.selector['name']} over {settings.distance['name']}, "
                 f"{settings.input.name}"
             ),
@@ -194,6 +210,10 @@ def main(cfg: DictConfig) -> None:
     except MacrolabError:
         _remove_hydra_only_dir(run_dir)
         raise
+
+
+def _shown(k: int, max_macros: int | None) -> str:
+    return f"{max_macros} of {k}" if max_macros is not None and max_macros < k else str(k)
 
 
 def _file_name(value: Any, key: str, *, required: bool) -> str | None:

@@ -25,7 +25,7 @@ def plot_macros(
 ) -> Path:
     """Draw each macro's movements as step traces over time (s) in a grid; write a PNG.
 
-    ``title`` follows "<shown> macro-actions: " in the heading.
+    ``title`` replaces the default heading ("<shown> of <K> macro-actions").
 
     Written atomically (temp file in the same folder, then renamed). Returns the path.
     """
@@ -70,8 +70,7 @@ def plot_macros(
         list(lines.values()), list(lines), loc="upper right", ncols=len(lines), fontsize=8
     )
     shown = f"{len(macros)} of {len(library)}" if len(macros) < len(library) else f"{len(library)}"
-    heading = f"{shown} macro-actions" + (f": {title}" if title else "")
-    figure.suptitle(heading, fontsize=10)
+    figure.suptitle(title or f"{shown} macro-actions", fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
     os.close(fd)

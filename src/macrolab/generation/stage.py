@@ -15,11 +15,60 @@ from typing import Any
 import numpy as np
 
 from macrolab import __version__, registry
-from macrolab.errors import MacrolabError
+from macrolab.errors import ConfigError, MacrolabError
 from macrolab.generation.candidates import Candidates, generate_candidates
 from macrolab.generation.library import MacroLibrary
 from macrolab.generation.selectors import check_k
 from macrolab.primitives import Primitives
+
+#: The named ways of scaling movements before the distance compares candidates.
+MOVEMENT_SCALES = ("none", "demonstrated_range", "demonstrated_std")
+
+
+def movement_divisors(primitives: Primitives, how: str | Mapping[str, float] | None) -> np.ndarray:
+    """Per-movement divisors applied to the movements before the distance compares candidates.
+
+    ``none``: the literal normalised units (the paper). ``demonstrated_range``: each movement
+    divided by the largest magnitude the demonstration used, so each spans its full range as on
+    the paper's device, whose whole wheel range its driver used (a driver whose wheel inputs are
+    small would otherwise have them swamped by the pedals, and Maximin would pick macros that
+    do not steer). ``demonstrated_std``: divided by the standard deviation. A mapping
+    ``{steer: 0.16, ...}`` gives divisors directly (others 1). A zero divisor counts as 1.
+    """
+    names = tuple(primitives.movement_names)
+    values = np.asarray(primitives.movements, dtype=np.float64)
+    if isinstance(how, Mapping):
+        unknown = set(how) - set(names)
+        if unknown:
+            raise ConfigError(
+                f"movement_scale: unknown movements {sorted(unknown)}; movements: {list(names)}"
+            )
+        scale = np.array([float(how.get(name, 1.0)) for name in names])
+    elif how in (None, "none"):
+        scale = np.ones(len(names))
+    elif how == "demonstrated_range":
+        scale = np.abs(values).max(axis=0) if len(values) else np.ones(len(names))
+    elif how == "demonstrated_std":
+        scale = values.std(axis=0) if len(values) else np.ones(len(names))
+    else:
+        raise ConfigError(
+            f"movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping, got {how!r}"
+        )
+    if not np.all(np.isfinite(scale)) or np.any(scale < 0):
+        raise ConfigError(f"movement_scale: divisors must be finite and >= 0, got {scale.tolist()}")
+    return np.where(scale > 0, scale, 1.0)
+
+
+def scaled(primitives: Primitives, scale: np.ndarray) -> Primitives:
+    """``primitives`` with each movement divided by its divisor (the same object if all 1)."""
+    if np.all(scale == 1.0):
+        return primitives
+    return Primitives(
+        primitives.movement_names,
+        (primitives.movements / scale.astype(np.float32)).astype(np.float32),
+        primitives.duration_ms,
+        primitives.race,
+    )
 
 
 @dataclass
@@ -47,6 +96,7 @@ def generate_library(
     selector: Mapping[str, Any],
     seed: int = 0,
     source: str | None = None,
+    movement_scale: str | Mapping[str, float] | None = "none",
 ) -> GenerationResult:
     """Candidates (Eq. 2), then K of them chosen by ``selector`` over ``distance``.
 
@@ -58,11 +108,15 @@ def generate_library(
         selector: the selector's config node.
         seed: seeds the selector's ``numpy.random.Generator`` (maximin does not use it).
         source: recorded in each macro's provenance (e.g. the CSV path).
+        movement_scale: how movements are scaled for the distance only (see
+            :func:`movement_divisors`); the macros keep the demonstrated values.
     """
     distance_cfg, selector_cfg = dict(distance), dict(selector)
     check_components(distance_cfg, selector_cfg)
     built_distance = registry.build("distance", distance_cfg)
     built_selector = registry.build("selector", selector_cfg)
+    divisors = movement_divisors(primitives, movement_scale)
+    compared = scaled(primitives, divisors)
     seconds: dict[str, float] = {}
 
     started = time.perf_counter()
@@ -77,7 +131,7 @@ def generate_library(
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
     indices = np.asarray(
-        built_selector.select(primitives, candidates, built_distance, k, rng), dtype=np.int64
+        built_selector.select(compared, candidates, built_distance, k, rng), dtype=np.int64
     )
     seconds["select"] = time.perf_counter() - started
 
@@ -92,6 +146,7 @@ def generate_library(
         "n_primitives": len(primitives),
         "n_races": primitives.n_races,
         "n_candidates": len(candidates),
+        "movement_scale": dict(zip(primitives.movement_names, divisors.tolist(), strict=True)),
     }
     extra = getattr(built_selector, "last_info", None)
     if extra:

@@ -1,0 +1,67 @@
+"""generate_library: the stage in one call, movement scaling for the distance only."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from macrolab.errors import ConfigError
+from macrolab.generation.candidates import generate_candidates
+from macrolab.generation.distances import Diff, Spans
+from macrolab.generation.selectors import maximin_select
+from macrolab.generation.stage import generate_library, movement_divisors, scaled
+from macrolab.generation.synthetic import synthetic_driving_primitives
+
+DIFF = {"name": "diff"}
+MAXIMIN = {"name": "maximin", "progress": False}
+
+
+@pytest.fixture(scope="module")
+def primitives():
+    return synthetic_driving_primitives(n_races=2, seed=3)
+
+
+def test_stage_equals_the_parts(primitives):
+    result = generate_library(
+        primitives, k=10, eps_duration_ms=1500, distance=DIFF, selector=MAXIMIN
+    )
+    candidates = generate_candidates(primitives, 1500)
+    expected = maximin_select(Spans.from_candidates(primitives, candidates), Diff(), 10)
+    assert result.indices.tolist() == expected.tolist()
+    assert result.library.metadata["n_candidates"] == len(candidates)
+    assert set(result.seconds) == {"candidates", "select"}
+
+
+def test_scaling_changes_the_selection_not_the_macros(primitives):
+    weak_wheel = primitives.__class__(
+        primitives.movement_names,
+        primitives.movements * np.float32([0.1, 1, 1]),
+        primitives.duration_ms,
+        primitives.race,
+    )
+    plain = generate_library(
+        weak_wheel, k=12, eps_duration_ms=1500, distance=DIFF, selector=MAXIMIN
+    )
+    ranged = generate_library(
+        weak_wheel, k=12, eps_duration_ms=1500, distance=DIFF, selector=MAXIMIN,
+        movement_scale="demonstrated_range",
+    )  # fmt: skip
+    divisors = movement_divisors(weak_wheel, "demonstrated_range")
+    np.testing.assert_allclose(divisors, np.abs(weak_wheel.movements).max(axis=0))
+    candidates = generate_candidates(weak_wheel, 1500)
+    expected = maximin_select(
+        Spans.from_candidates(scaled(weak_wheel, divisors), candidates), Diff(), 12
+    )
+    assert ranged.indices.tolist() == expected.tolist() != plain.indices.tolist()
+    for macro in ranged.library.macros:  # the demonstrated values, not the scaled ones
+        p = macro.provenance
+        np.testing.assert_array_equal(macro.movements, weak_wheel.movements[p["start"] : p["stop"]])
+
+
+@pytest.mark.parametrize(
+    ("how", "message"),
+    [("loud", "must be one of"), ({"stear": 2}, "unknown movements"), ({"steer": -1}, ">= 0")],
+)
+def test_bad_movement_scale(primitives, how, message):
+    with pytest.raises(ConfigError, match=message):
+        movement_divisors(primitives, how)
