@@ -17,7 +17,9 @@ from macrolab.demonstrations.segmentation import (
 from macrolab.errors import ConfigError
 from macrolab.units import DEVICE_QUANTUM
 
-EXACT = SegmentationOptions.from_config({"quantisation": "none", "tolerance": 0.0})
+EXACT = SegmentationOptions.from_config(
+    {"quantisation": "none", "tolerance": 0.0, "min_duration_ms": 0}
+)
 
 
 @st.composite
@@ -45,7 +47,9 @@ def test_exact_segmentation_round_trips(ticks):
 @settings(max_examples=60, deadline=None)
 @given(held_ticks(), st.floats(0.0, 0.5))
 def test_every_tick_stays_within_tolerance_of_its_primitive(ticks, tolerance):
-    options = SegmentationOptions.from_config({"quantisation": "none", "tolerance": tolerance})
+    options = SegmentationOptions.from_config(
+        {"quantisation": "none", "tolerance": tolerance, "min_duration_ms": 0}
+    )
     values, durations = segment_ticks(ticks, options)
     expanded = expand_to_ticks(values, durations)
     assert len(expanded) == len(ticks)
@@ -55,7 +59,7 @@ def test_every_tick_stays_within_tolerance_of_its_primitive(ticks, tolerance):
 @settings(max_examples=60, deadline=None)
 @given(held_ticks(), st.sampled_from([40, 100, 200]))
 def test_min_duration_keeps_total_and_bounds_every_primitive(ticks, min_ms):
-    options = SegmentationOptions.from_config({"min_duration_ms": min_ms})
+    options = SegmentationOptions.from_config({"quantisation": "device", "min_duration_ms": min_ms})
     values, durations = segment_ticks(ticks, options)
     assert durations.sum() == 20 * len(ticks)
     if len(ticks) * 20 >= min_ms:
@@ -67,7 +71,7 @@ def test_min_duration_keeps_total_and_bounds_every_primitive(ticks, min_ms):
 @settings(max_examples=40, deadline=None)
 @given(held_ticks(), st.sampled_from([100, 500, 1500]))
 def test_max_duration_splits_long_holds(ticks, max_ms):
-    options = SegmentationOptions.from_config({"max_duration_ms": max_ms})
+    options = SegmentationOptions.from_config({"min_duration_ms": 0, "max_duration_ms": max_ms})
     values, durations = segment_ticks(ticks, options)
     assert durations.max() <= max_ms
     assert durations.sum() == 20 * len(ticks)
@@ -82,14 +86,19 @@ def test_device_quantisation_removes_jitter_of_an_analogue_device():
     ticks = np.repeat(holds, [25, 10, 40], axis=0)
     noisy = ticks + rng.normal(0, 0.002, ticks.shape)
     noisy[:, 1:] = np.abs(noisy[:, 1:])
-    values, durations = segment_ticks(noisy, SegmentationOptions())
-    np.testing.assert_allclose(values, holds, atol=1e-6)
-    assert durations.tolist() == [500, 200, 800]
-    assert SegmentationOptions().quantisation == (
+    device = SegmentationOptions.from_config({"quantisation": "device"})
+    assert device.quantisation == (
         DEVICE_QUANTUM["steer"],
         DEVICE_QUANTUM["accel"],
         DEVICE_QUANTUM["brake"],
     )
+    values, durations = segment_ticks(noisy, device)
+    np.testing.assert_allclose(values, holds, atol=1e-6)
+    assert durations.tolist() == [500, 200, 800]
+    # the default grid (wheel 0.01, pedals 0.02) with the default 60 ms minimum does the same
+    values, durations = segment_ticks(noisy, SegmentationOptions())
+    np.testing.assert_allclose(values, holds, atol=1e-6)
+    assert durations.tolist() == [500, 200, 800]
 
 
 def test_short_blip_is_absorbed_into_the_closer_neighbour_and_neighbours_merge():

@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import positive_number, require_keys, to_container
-from macrolab.errors import ConfigError
+from macrolab.errors import ConfigError, MacrolabError
 
 KEYS = {
     "simulator",
@@ -87,7 +87,28 @@ def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
     run_dir = Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else None
-    run(cfg, run_dir)
+    try:
+        run(cfg, run_dir)
+    except MacrolabError:
+        _remove_hydra_only_dir(run_dir)
+        raise
+
+
+def _remove_hydra_only_dir(run_dir: Path | None) -> None:
+    """After a user error, remove the run folder if it holds only Hydra's own bookkeeping."""
+    import shutil
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if run_dir is None or not run_dir.is_dir() or HydraConfig.get().mode == RunMode.MULTIRUN:
+        return
+    own = {HydraConfig.get().output_subdir, f"{HydraConfig.get().job.name}.log"}
+    if all(entry.name in own for entry in run_dir.iterdir()):
+        shutil.rmtree(run_dir, ignore_errors=True)
+        for parent in (run_dir.parent, run_dir.parent.parent, run_dir.parent.parent.parent):
+            if parent.is_dir() and not any(parent.iterdir()):
+                parent.rmdir()
 
 
 if __name__ == "__main__":

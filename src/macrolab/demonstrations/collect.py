@@ -58,9 +58,14 @@ class Collected:
         return self.demo.section_times(start_m, end_m)
 
 
-def simulator_for_laps(simulator_cfg: Mapping[str, Any], laps: int) -> dict[str, Any]:
-    """The simulator config set to whole laps from the start line, ``laps`` per episode."""
+def simulator_for_laps(simulator_cfg: Mapping[str, Any], laps: int | None) -> dict[str, Any]:
+    """The simulator config set to whole laps from the start line, ``laps`` per episode.
+
+    ``laps=None`` keeps the simulator's own episode (its section, or its laps).
+    """
     node = dict(to_container(simulator_cfg))
+    if laps is None:
+        return node
     if "laps" in node:
         node["laps"] = laps
     for key, value in (("start_m", 0.0), ("end_m", None), ("section", None)):
@@ -112,7 +117,7 @@ def collect_demonstrations(
 
     track_info: dict[str, Any] = {}
 
-    def make_env(laps: int) -> gym.Env:
+    def make_env(laps: int | None) -> gym.Env:
         env = registry.build("simulator", simulator_for_laps(simulator_node, laps))
         track = getattr(env.unwrapped, "track", None)
         track_info["track"] = getattr(track, "name", simulator_node.get("track"))

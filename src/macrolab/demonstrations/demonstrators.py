@@ -4,8 +4,9 @@ Every demonstrator has one method::
 
     demonstrate(make_env, *, seed, previous=(), on_race=None, progress=True) -> DemoSet | Primitives
 
-``make_env(laps)`` builds the configured simulator set to drive ``laps`` whole laps per
-episode (one episode = one race). ``previous`` are races already recorded (resuming an
+``make_env(laps)`` builds the configured simulator set to drive ``laps`` whole laps from the
+start line per episode (one episode = one race); ``laps=None`` keeps the simulator's own
+episode (e.g. its section). ``previous`` are races already recorded (resuming an
 interrupted collection: only the missing races are driven); ``on_race(races)`` is called with
 every race so far each time one finishes, so the caller can save as it goes. A demonstrator that
 reads existing data returns a :class:`DemoSet` (tick logs) or, for a primitive CSV, the
@@ -37,6 +38,10 @@ MakeEnv = Callable[[int], gym.Env]
 OnRace = Callable[[list[RaceLog]], None]
 
 
+def _check_laps(value: Any) -> int | None:
+    return None if value is None else _check_count("laps", value)
+
+
 def _check_count(name: str, value: Any, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ConfigError(f"demonstrator.{name} must be a whole number >= {minimum}, got {value!r}")
@@ -55,7 +60,7 @@ class ScriptedDemonstrator:
     def __init__(
         self,
         races: int = 10,
-        laps: int = 2,
+        laps: int | None = 2,
         max_attempts: int = 5,
         max_race_s: float = 600.0,
         skill: float = 0.8,
@@ -75,7 +80,7 @@ class ScriptedDemonstrator:
         lookahead_s: float = 0.9,
     ) -> None:
         self.races = _check_count("races", races)
-        self.laps = _check_count("laps", laps)
+        self.laps = _check_laps(laps)
         self.max_attempts = _check_count("max_attempts", max_attempts)
         self.max_ticks = int(max_race_s * 50)
         self.profile = DriverProfile(
@@ -159,7 +164,7 @@ class KeyboardDemonstrator:
     def __init__(
         self,
         races: int = 10,
-        laps: int = 2,
+        laps: int | None = 2,
         realtime: bool = True,
         wait_for_input: bool = True,
         window_px: Sequence[int] = (1100, 720),
@@ -170,7 +175,7 @@ class KeyboardDemonstrator:
         from macrolab.demonstrations.keyboard import ControlFeel, GamepadAxes
 
         self.races = _check_count("races", races)
-        self.laps = _check_count("laps", laps)
+        self.laps = _check_laps(laps)
         self.realtime = bool(realtime)
         self.wait_for_input = bool(wait_for_input)
         self.window_px = (int(window_px[0]), int(window_px[1]))

@@ -142,7 +142,7 @@ class RecordSession:
         env: gym.Env,
         *,
         races: int,
-        laps: int = 2,
+        laps: int | None = None,
         seed: int = 0,
         feel: ControlFeel | None = None,
         axes: GamepadAxes | None = None,
@@ -157,7 +157,7 @@ class RecordSession:
         self.pygame = pygame
         self.recorder = env if isinstance(env, RecordingWrapper) else RecordingWrapper(env)
         self.races = races
-        self.laps = laps
+        self.laps = laps or int(getattr(env.unwrapped, "laps", 1))
         self.seed = seed
         self.feel = feel or ControlFeel()
         self.axes = axes or GamepadAxes()
@@ -194,7 +194,7 @@ class RecordSession:
             self.joystick.init()
         self.track = getattr(env.unwrapped, "track", None)
         self._map_cache: Any = None
-        self.hud = _HUD(races=races, laps=laps)
+        self.hud = _HUD(races=races, laps=self.laps)
         self._started = False
         self._info: dict[str, Any] = {}
         self._attempt = 0

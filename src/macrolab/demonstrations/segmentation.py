@@ -6,17 +6,18 @@ stay within a tolerance become one primitive action ``[m^1 .. m^M, d]`` whose du
 their span. Options (config group ``segmentation``, see ``docs/demonstrations.md``):
 
 ``quantisation``
-    Round every tick's movements to a grid first: ``device`` (the paper's device scale, whole
-    units: 0.1 of steer, 0.02 of a pedal; the default), ``none``, one step for all movements, or
-    a step per movement name. Recorded values of an analogue device jitter; the device scale is
-    what the paper's driving records show.
+    Round every tick's movements to a grid first: a step per movement name (the default: wheel
+    0.01 = a tenth of a device unit, pedals 0.02 = one device unit), one step for all movements,
+    ``device`` (whole units of the paper's device scale: wheel 0.1, pedals 0.02) or ``none``.
+    Recorded values of an analogue device jitter; rounding removes what no one meant.
 ``tolerance``
     Within one primitive, each movement's largest minus smallest tick value stays <= this
     (normalised units; one number or one per movement). 0 with quantisation means "a new
     primitive at every change of the quantised value".
 ``min_duration_ms``
     A primitive shorter than this is absorbed into the neighbour whose movements are closest
-    (that neighbour keeps its movements and gains the duration); 0 keeps every change.
+    (that neighbour keeps its movements and gains the duration); 0 keeps every change. Default
+    60 ms (three ticks).
 ``max_duration_ms``
     A primitive longer than this is split into equal whole-tick pieces (``null``: never). Useful
     because a macro candidate can never contain a primitive longer than eps_Duration.
@@ -51,9 +52,9 @@ class SegmentationOptions:
     """
 
     movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
-    quantisation: tuple[float, ...] = tuple(DEVICE_QUANTUM[n] for n in DRIVING_MOVEMENTS)
+    quantisation: tuple[float, ...] = (0.01, 0.02, 0.02)
     tolerance: tuple[float, ...] = (0.0, 0.0, 0.0)
-    min_duration_ms: int = 0
+    min_duration_ms: int = 60
     max_duration_ms: int | None = None
 
     @classmethod
@@ -71,11 +72,16 @@ class SegmentationOptions:
                 f"{', '.join(k for k in SEGMENTATION_KEYS if k != 'name')}"
             )
         names = tuple(movement_names)
+        defaults = cls()
+        default_steps = dict(zip(defaults.movement_names, defaults.quantisation, strict=True))
         quantisation = _per_movement(
-            "segmentation.quantisation", node.get("quantisation", "device"), names, device=True
+            "segmentation.quantisation",
+            node.get("quantisation", {n: default_steps.get(n, 0.0) for n in names}),
+            names,
+            device=True,
         )
         tolerance = _per_movement("segmentation.tolerance", node.get("tolerance", 0.0), names)
-        min_ms = node.get("min_duration_ms", 0)
+        min_ms = node.get("min_duration_ms", defaults.min_duration_ms)
         if isinstance(min_ms, bool) or not isinstance(min_ms, int) or min_ms < 0:
             raise ConfigError(
                 f"segmentation.min_duration_ms must be a whole number of ms >= 0, got {min_ms!r}"

@@ -332,3 +332,79 @@ def _resample_race(
         movement_names=DRIVING_MOVEMENTS,
         dt_ms=dt_ms,
     )
+
+
+def export_telemetry(
+    demo: DemoSet,
+    path: str | Path,
+    mapping: Mapping[str, Any] | TelemetryMapping,
+    *,
+    rate_hz: float = 60.0,
+) -> Path:
+    """Write a demonstration as a telemetry CSV in ``mapping``'s columns and scales.
+
+    The inverse of :func:`import_telemetry` (samples at ``rate_hz`` of the held tick inputs;
+    one ``race_column`` value per race if the mapping has one), for exchanging recordings with
+    other tools and for testing importers. Written atomically.
+    """
+    import io
+    import os
+    import tempfile
+
+    spec = mapping if isinstance(mapping, TelemetryMapping) else TelemetryMapping(mapping)
+    raw_spec = to_container(mapping) if not isinstance(mapping, TelemetryMapping) else None
+    if len(demo.races) > 1 and not spec.race_column:
+        raise ConfigError(
+            "telemetry export: the mapping has no race_column, so write one race per file "
+            f"(this demonstration has {len(demo.races)} races)"
+        )
+    header = spec.columns()
+    out = io.StringIO()
+    out.write(spec.delimiter.join(header) + "\n")
+    for race_id, race in enumerate(demo.races):
+        n = int(np.floor(len(race) * race.dt_ms / 1000.0 * rate_hz))
+        times_ms = np.arange(n) * 1000.0 / rate_hz
+        tick = np.minimum((times_ms // race.dt_ms).astype(int), len(race) - 1)
+        columns: dict[str, np.ndarray] = {spec.time_column: times_ms / spec.time_to_ms}
+        for j, name in enumerate(DRIVING_MOVEMENTS):
+            column, _ = spec.movements[name]
+            columns[column] = _inverse(
+                raw_spec, "movements", name, race.movements[tick, j].astype(np.float64)
+            )
+        for name, (column, _) in spec.states.items():
+            if name in race.states:
+                columns[column] = _inverse(raw_spec, "states", name, race.states[name][tick])
+            else:
+                columns[column] = np.zeros(n)
+        if spec.lap_column:
+            columns[spec.lap_column] = race.lap[tick] if race.lap is not None else np.zeros(n)
+        if spec.race_column:
+            columns[spec.race_column] = np.full(n, race_id)
+        table = np.column_stack([columns[c] for c in header])
+        np.savetxt(out, table, fmt="%.6f", delimiter=spec.delimiter)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as file:
+            file.write(out.getvalue())
+        os.replace(temp, path)
+    except BaseException:
+        Path(temp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _inverse(
+    raw: Mapping[str, Any] | None, group: str, name: str, values: np.ndarray
+) -> np.ndarray:
+    spec = (raw or {}).get(group, {}).get(name, {}) if raw is not None else {}
+    if isinstance(spec, str):
+        spec = {"column": spec}
+    if "from" in spec:
+        a, b = (float(v) for v in spec["from"])
+        low, high = MOVEMENT_RANGES[name]
+        return a + (values - low) * (b - a) / (high - low)
+    scale = float(spec.get("scale", 1.0))
+    offset = float(spec.get("offset", 0.0))
+    return (values - offset) / scale
