@@ -4,9 +4,10 @@ Run: ``python benchmarks/bench_plugins.py`` (about a minute on one core; needs
 ``pip install -e plugins/macrolab-tslib``). Every figure is measured in this run, and each
 ratio is against a baseline measured in the same run:
 
-1. discovery: a fresh interpreter that loads every registry with plugins (entry points
-   scanned and imported) against one that loads the built-ins only; Hydra composing
-   ``generate`` with the search-path plugin against the same composition without it;
+1. discovery: in fresh interpreters, the time to scan the entry points and import the
+   plugins beside the time to import macrolab and every built-in registry; Hydra composing
+   ``generate`` with the search-path plugin against the same composition without it
+   (interleaved, so machine load hits both alike);
 2. ``tslib_dtw`` (dtaidistance, C) against the built-in ``dtw`` (numba): one distance row
    and Maximin K=40 on the bundled example (paper scale, ~2,000 candidates; the selections
    must be identical), and the full N x N matrix for k-medoids on the first 600 candidates.
@@ -35,24 +36,38 @@ def interleaved_s(first, second, repeats: int) -> tuple[float, float]:
     return statistics.median(times[0]), statistics.median(times[1])
 
 
-def fresh_interpreter(code: str):
-    return lambda: subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+PHASES = """
+import json, time
+started = time.perf_counter()
+from macrolab import registry
+for kind in registry.KINDS:
+    registry._load_builtins(kind)
+builtins = time.perf_counter() - started
+started = time.perf_counter()
+registry.load_plugins()  # the entry-point scan and the plugins' own imports
+plugins = time.perf_counter() - started
+print(json.dumps([builtins, plugins, sum(c.provider != "macrolab" for c in registry.all_components())]))
+"""
 
 
 def discovery() -> None:
-    builtins_only, with_plugins = interleaved_s(
-        fresh_interpreter(
-            "from macrolab import registry\n"
-            "for kind in registry.KINDS: registry._load_builtins(kind)\n"
-        ),
-        fresh_interpreter("from macrolab import registry\nregistry.load_plugins()\n"),
-        REPEATS,
-    )
-    print(f"discovery (fresh interpreter, median of {REPEATS}, interleaved)")
-    print(f"  built-in registries only       {builtins_only:7.3f} s")
+    import json
+
+    runs = [
+        json.loads(
+            subprocess.run(
+                [sys.executable, "-c", PHASES], check=True, capture_output=True, text=True
+            ).stdout
+        )
+        for _ in range(REPEATS)
+    ]
+    builtins_s = statistics.median(run[0] for run in runs)
+    plugins_s = statistics.median(run[1] for run in runs)
+    print(f"discovery, in a fresh interpreter (median of {REPEATS})")
+    print(f"  import macrolab + every built-in registry  {builtins_s * 1000:7.1f} ms")
     print(
-        f"  + entry points and plugins     {with_plugins:7.3f} s   "
-        f"(+{with_plugins - builtins_only:.3f} s, x{with_plugins / builtins_only:.2f})"
+        f"  entry points + {runs[0][2]} plugin components        {plugins_s * 1000:7.1f} ms   "
+        f"({plugins_s / builtins_s:.0%} of the built-ins' load)"
     )
 
     from hydra import compose, initialize_config_module
