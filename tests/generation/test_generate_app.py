@@ -54,6 +54,16 @@ def test_composed_run_writes_library_and_figure(tmp_path, overrides, capsys):
     assert "candidates" in out and f"selected    {cfg.k} by {cfg.selector.name}" in out
 
 
+def test_other_movements_from_config(tmp_path, capsys):
+    csv = tmp_path / "jumps.csv"
+    csv.write_text("race,jump,turn,duration_ms\n0,1,2,100\n0,3,1,200\n1,0,0,300\n")
+    cfg = composed(f"input={csv}", "movement_names=[jump,turn]", "k=3", f"output={tmp_path}")
+    settings = settings_from_config(cfg)
+    run(settings, settings.output)
+    library = MacroLibrary.load(tmp_path / "macro_library.json")
+    assert library.movement_names == ("jump", "turn") and len(library) == 3
+
+
 def test_same_config_and_seed_same_library(tmp_path):
     texts = []
     for name in ("a", "b"):

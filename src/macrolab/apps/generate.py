@@ -35,6 +35,7 @@ from macrolab.generation.stage import (
     check_components,
     generate_library,
 )
+from macrolab.units import DRIVING_MOVEMENTS
 
 KEYS = {
     "input",
@@ -48,6 +49,7 @@ KEYS = {
     "figure_file",
     "figure_max_macros",
     "movement_scale",
+    "movement_names",
 }
 
 
@@ -66,6 +68,7 @@ class GenerateSettings:
     figure_file: str | None
     figure_max_macros: int | None
     movement_scale: Any = "none"
+    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
 
 
 def example_csv() -> Path:
@@ -104,6 +107,14 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
             f"movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping "
             f"{{movement: divisor}}, got {scale!r}"
         )
+    names = values.get("movement_names", list(DRIVING_MOVEMENTS))
+    if (
+        not isinstance(names, list)
+        or not names
+        or not all(isinstance(n, str) and n for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise ConfigError(f"movement_names must be a list of distinct column names, got {names!r}")
     max_macros = values.get("figure_max_macros")
     if max_macros is not None:
         max_macros = positive_int(values, "figure_max_macros")
@@ -119,6 +130,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         figure_file=figure_file,
         figure_max_macros=max_macros,
         movement_scale=scale,
+        movement_names=tuple(names),
     )
 
 
@@ -127,7 +139,7 @@ def run(
 ) -> GenerationResult:
     """Read, generate, select, write the library and figure, print the summary."""
     started = time.perf_counter()
-    primitives = read_primitive_csv(settings.input)
+    primitives = read_primitive_csv(settings.input, settings.movement_names)
     read_s = time.perf_counter() - started
     result = generate_library(
         primitives,

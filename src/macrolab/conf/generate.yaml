@@ -8,6 +8,8 @@ defaults:
 # The primitive-action CSV; null = the bundled example: one race of the scripted driver on
 # the built-in simulator (macrolab/data/examples/e_track_5_scripted_race.csv).
 input: null
+# The movement columns of the CSV (another simulator's movements: list them here).
+movement_names: [steer, accel, brake]
 # Where the library and figure go; null = this run's Hydra output folder.
 output: null
 # eps_Macro-Action: how many macros to select.
