@@ -95,7 +95,22 @@ def test_section_time_reward_ranks_finished_runs_by_time():
     assert episode_return(25, 200) == pytest.approx(10 - 4)
     # leaving the track even at the very end is worse than any finish within the time limit
     assert episode_return(20, 249, finish=False, off=True) < episode_return(1.67, 3000)
-    np.testing.assert_allclose(reward.compiled_parameters(), [0.02, 0.1, 100.0, 0.0])
+    np.testing.assert_allclose(reward.compiled_parameters(), [0.02, 0.1, 100.0, 0.0, 0.0])
+
+
+def test_unfinished_term_charges_the_distance_left_on_the_last_tick():
+    reward = registry.build(
+        "reward",
+        {"name": "time_only", "off_track_penalty": 10.0, "unfinished_per_m": 0.5},
+        section_length_m=100.0,
+    )
+    reward.reset(None, {"progress_m": 0.0})
+    running = reward(None, None, {"progress_m": 30.0}, False, False)
+    assert running == pytest.approx(-0.02)
+    crash = reward(None, None, {"progress_m": 40.0, "off_track": True}, True, False)
+    assert crash == pytest.approx(-0.02 - 10.0 - 0.5 * 60.0)
+    with pytest.raises(ConfigError, match="unfinished_per_m needs a simulator"):
+        registry.build("reward", {"name": "time_only", "unfinished_per_m": 0.5})
 
 
 def test_reward_configs_build():

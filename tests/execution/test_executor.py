@@ -23,7 +23,9 @@ def make(goal=100.0, macros=None, **kwargs):
         {"name": "grid", "features": {"position": {"low": 0, "high": 10, "bins": 10}}},
         feature_names=env.feature_names,
     )
-    rew = registry.build("reward", {"name": "section_time"})
+    rew = registry.build(
+        "reward", {"name": "section_time", "time_cost_per_s": 1.0, "progress_per_m": 0.1}
+    )
     return env, MacroExecutor(env, packed, disc, rew, **kwargs)
 
 

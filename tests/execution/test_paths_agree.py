@@ -22,7 +22,7 @@ DISCRETISER = {
         "speed_mps": [10.0, 20.0],
     },
 }
-REWARD = {"name": "section_time", "progress_per_m": 1.0, "off_track_penalty": 10.0}
+REWARD = {"name": "section_time", "progress_per_m": 1.0, "off_track_penalty": 150.0}
 
 
 def driving_library() -> MacroLibrary:

@@ -11,8 +11,9 @@ fast as possible without leaving the track*::
           + progress_per_m * (progress_t - progress_{t-1})
           - off_track_penalty                     on the tick the car leaves the track
           + finish_bonus                          on the tick the car crosses the section end
+          - unfinished_per_m * (L - progress_t)   on the last tick of an unfinished episode
 
-Why this shape:
+with defaults 2 /s, 0.1 /m, 150, 0, 0. Why this shape:
 
 - Every run that finishes gets ``progress_per_m * L - time_cost_per_s * T + finish_bonus`` for
   section length ``L`` and time ``T``: the return ranks finished runs exactly by section time.
@@ -20,17 +21,25 @@ Why this shape:
   undiscounted return it telescopes, so it changes no preference between finished runs, but it
   tells an episode that left the track early from one that left it late, which is what lets
   learning start when almost nothing finishes yet.
+- ``time_cost_per_s / progress_per_m`` is a speed (20 m/s by default): each tick pays the metres
+  gained on a "ghost car" at that speed. Well below what the car can average (the default
+  section is driven at about 28 m/s), so surviving longer pays while learning starts; not so low
+  that time stops mattering: measured on E-Track 5 with 40 macros, a ghost at 10 m/s learnt
+  ~21 s runs, 20 m/s ~16.4 s, and at 30-50 m/s (surviving costs reward, Q = 0 becomes
+  optimistic everywhere) most seeds never finished in 8,000 episodes.
 - With ``off_track_penalty > time_cost_per_s * max_episode_s`` every finished run, however
   slow, has a higher return than every run that leaves the track (a crash collects at most
   ``progress_per_m * L - off_track_penalty``): leaving the track is never a shortcut. The
   training stage checks this and warns when the config breaks it.
 
 ``progress`` is the same formula with no time cost: speed is rewarded only through progress per
-tick (a common racing reward); ``time_only`` has no shaping at all: minus the elapsed time and
-the penalty, the paper's running time as the only signal.
+tick (a common racing reward); ``time_only`` has no shaping: minus the elapsed time and the
+penalty (add ``unfinished_per_m`` so that a crash late is better than a crash early).
 
-Simulators report ``progress_m`` (distance along the track) and, where they have it,
+Simulators report ``progress_m`` (metres from the section start) and, where they have it,
 ``distance_m`` (cumulative across laps, never wrapping); ``off_track`` and ``finished`` flags.
+``unfinished_per_m`` needs the section length, passed by training from the simulator's
+``section_length_m``.
 """
 
 from __future__ import annotations
@@ -130,9 +139,9 @@ def _distance(info: Mapping[str, Any]) -> float:
 
 @register("reward", "section_time")
 def section_time(
-    time_cost_per_s: float = 1.0,
+    time_cost_per_s: float = 2.0,
     progress_per_m: float = 0.1,
-    off_track_penalty: float = 100.0,
+    off_track_penalty: float = 150.0,
     finish_bonus: float = 0.0,
     unfinished_per_m: float = 0.0,
     section_length_m: float | None = None,

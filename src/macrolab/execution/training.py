@@ -494,19 +494,21 @@ def _fit_discretiser(setup: Setup) -> None:
 
 
 def _demonstration_samples(path: str, names: Mapping[str, int]) -> dict[str, np.ndarray]:
-    """Per-tick values of the fitted features from a demonstration file."""
-    from macrolab.demonstrations import demofile  # noqa: PLC0415 (owned by the demo stage)
+    """Per-tick values of the fitted features from a demonstration file (every race, lap)."""
+    from macrolab.demonstrations.demofile import load_demo
 
-    demo = demofile.load_demo(path)
+    demo = load_demo(path)
     samples: dict[str, list[np.ndarray]] = {name: [] for name in names}
     for race in demo.races:
         for name in names:
-            if not hasattr(race, name):
+            if name not in race.states:
+                recorded = ", ".join(sorted(race.states)) or "none"
                 raise ConfigError(
                     f"discretiser.quantile: the demonstration file {path} has no per-tick "
-                    f"{name!r}; fit that feature on rollouts (demonstrations: null)"
+                    f"{name!r} (it records: {recorded}); give {name} fixed edges or fit on "
+                    "rollouts (demonstrations: null)"
                 )
-            samples[name].append(np.asarray(getattr(race, name), dtype=np.float64))
+            samples[name].append(np.asarray(race.states[name], dtype=np.float64))
     return {name: np.concatenate(values) for name, values in samples.items()}
 
 

@@ -1,8 +1,15 @@
 # Finish the section as fast as possible without leaving the track (docs/execution.md):
-# r = -time_cost_per_s * dt + progress_per_m * d(progress) - off_track_penalty [left the track]
-#     + finish_bonus [crossed the end]. A finished run's return is progress_per_m * L - time_cost * T.
+#   r = -time_cost_per_s * dt + progress_per_m * d(progress)      every tick
+#       - off_track_penalty                                        leaving the track
+#       + finish_bonus                                             crossing the end
+#       - unfinished_per_m * (metres short of the end)             an episode ending unfinished
+# A finished run scores progress_per_m * L - time_cost_per_s * T: the return ranks finished runs
+# by section time. time_cost_per_s / progress_per_m (20 m/s here) is the speed of a "ghost car":
+# each tick pays the metres gained on it. off_track_penalty > time_cost_per_s x
+# training.max_episode_s (150 > 2 x 60) makes every finish, however slow, beat every crash.
 name: section_time
-time_cost_per_s: 1.0
+time_cost_per_s: 2.0
 progress_per_m: 0.1
-off_track_penalty: 100.0    # > time_cost_per_s * training.max_episode_s: any finish beats any crash
+off_track_penalty: 150.0
 finish_bonus: 0.0
+unfinished_per_m: 0.0
