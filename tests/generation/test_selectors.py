@@ -148,3 +148,13 @@ def test_selectors_are_registered_and_validate_their_config():
         registry.build("selector", {"name": "kmedoids", "max_iters": 3})
     with pytest.raises(ConfigError, match="init"):
         registry.build("selector", {"name": "kmedoids", "init": "kmeans++"})
+
+
+def test_kmedoids_bound_never_exceeds_the_machines_memory(rng, monkeypatch):
+    import macrolab.generation.selectors as selectors
+
+    monkeypatch.setattr(selectors, "physical_memory_gib", lambda: 40 * 40 * 4 / 0.9 / 1024**3)
+    primitives = random_primitives(rng, 200, max_ticks=10)
+    candidates = generate_candidates(primitives, 400)
+    with pytest.raises(MacrolabError, match="90% of this machine's"):
+        KMedoids(progress=False).select(primitives, candidates, DIFF, 3, rng)

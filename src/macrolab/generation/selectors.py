@@ -17,7 +17,8 @@ Built-ins:
   farthest-point traversal, so its k-center radius is at most twice the optimum.
 - ``kmedoids``: FasterPAM (the maintained ``kmedoids`` package) on the full dissimilarity
   matrix, computed by the distance's compiled loops in float32. The matrix needs 4 N^2 bytes:
-  ``max_memory_gib`` (default 24) bounds N (about 80,000 at 24 GiB). Beyond the bound the
+  ``max_memory_gib`` (default 24), or 90% of the machine's memory if that is less, bounds N
+  (80,264 at 24 GiB). Beyond the bound the
   selector refuses with one line, or, with ``sample: true``, runs on a uniform random sample of
   the largest N that fits (drawn from ``rng``; the sample size is reported in the library).
 - ``random``: K distinct candidates uniformly at random from ``rng``, as a baseline.
@@ -26,6 +27,7 @@ Built-ins:
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -132,6 +134,14 @@ def kmedoids_max_n(max_memory_gib: float, bytes_per_entry: int = 4) -> int:
     return int(math.isqrt(int(max_memory_gib * BYTES_PER_GIB / bytes_per_entry)))
 
 
+def physical_memory_gib() -> float | None:
+    """This machine's physical memory in GiB, where the OS says (None elsewhere)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / BYTES_PER_GIB
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
 @register("selector", "kmedoids")
 class KMedoids:
     """k-medoids (FasterPAM, the kmedoids package) on the distance matrix of the candidates."""
@@ -180,13 +190,18 @@ class KMedoids:
         rng = rng if rng is not None else np.random.default_rng(0)
         n = len(candidates)
         check_k(k, n)
-        limit = kmedoids_max_n(self.max_memory_gib)
+        budget = self.max_memory_gib
+        memory = physical_memory_gib()
+        bound = "max_memory_gib"
+        if memory is not None and 0.9 * memory < budget:
+            budget, bound = 0.9 * memory, f"90% of this machine's {memory:.0f} GiB"
+        limit = kmedoids_max_n(budget)
         pool = np.arange(n, dtype=np.int64)
         if n > limit:
             if not self.sample:
                 raise MacrolabError(
-                    f"kmedoids over {n:,} candidates needs a {n:,} x {n:,} matrix "
-                    f"({4 * n * n / BYTES_PER_GIB:.0f} GiB > max_memory_gib={self.max_memory_gib:g}); "
+                    f"kmedoids over {n:,} candidates needs a {n:,} x {n:,} float32 matrix "
+                    f"({4 * n * n / BYTES_PER_GIB:.1f} GiB > {budget:.1f} GiB, {bound}); "
                     f"it fits up to N={limit:,}: lower eps_duration_ms, raise "
                     "selector.max_memory_gib, set selector.sample=true, or use selector=maximin"
                 )
