@@ -302,7 +302,11 @@ def _load_builtins(kind: str) -> None:
 
 
 def load_plugins(*, force: bool = False) -> None:
-    """Import every plugin entry point once (again with ``force``, e.g. after an install)."""
+    """Import every plugin entry point once (again with ``force``, e.g. after an install).
+
+    Built-ins load first; plugins then in the order of their distribution and entry-point
+    names, so when two plugins claim one name the same one wins on every machine.
+    """
     global _plugins_loaded
     if _plugins_loaded and not force:
         return
@@ -311,13 +315,18 @@ def load_plugins(*, force: bool = False) -> None:
         _packages_distributions.cache_clear()
     for kind in KINDS:
         _load_builtins(kind)
-    for entry_point in entry_points(group=ENTRY_POINT_GROUP):
+    points = entry_points(group=ENTRY_POINT_GROUP)
+    for entry_point in sorted(points, key=lambda ep: (_distribution_name(ep), ep.name)):
         _load_entry_point(entry_point)
+
+
+def _distribution_name(entry_point: EntryPoint) -> str:
+    return entry_point.dist.name if entry_point.dist is not None else entry_point.name
 
 
 def _load_entry_point(entry_point: EntryPoint) -> None:
     global _current_provider
-    provider = entry_point.dist.name if entry_point.dist is not None else entry_point.name
+    provider = _distribution_name(entry_point)
     label = f"{entry_point.name} = {entry_point.value}"
     previous = _current_provider
     _current_provider = (provider, label)

@@ -64,7 +64,24 @@ CLASH_PLUGIN = {
 }
 
 
+def rival(letter: str) -> dict[str, str]:
+    """A plugin that claims the learner name ``contested``, as its rival does."""
+    return {
+        f"{letter}_plugin/__init__.py": f'''
+            from macrolab.registry import register
+
+
+            @register("learner", "contested")
+            class Contested:
+                """The {letter} plugin's contested learner."""
+        '''
+    }
+
+
 def install_all(site: Any) -> None:
+    # Installed z first: the winner must not depend on the order on disk.
+    site.install("zzz-plugin", rival("zzz"), {"macrolab.plugins": {"z": "zzz_plugin"}})
+    site.install("aaa-plugin", rival("aaa"), {"macrolab.plugins": {"a": "aaa_plugin"}})
     site.install(
         "good-plugin",
         GOOD_PLUGIN,
@@ -88,7 +105,7 @@ def test_components_lists_plugins_and_warns_once_per_bad_plugin(site: Any) -> No
     result = site.run(module="macrolab.apps.components", args=["--kind", "learner"])
     assert result.returncode == 0, result.stderr
     warnings = [line for line in result.stderr.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 2, result.stderr
+    assert len(warnings) == 3, result.stderr
     broken = next(line for line in warnings if "broken-plugin" in line)
     assert "entry point 'broken = broken_plugin.components'" in broken
     assert "failed to load and is skipped" in broken
@@ -96,6 +113,8 @@ def test_components_lists_plugins_and_warns_once_per_bad_plugin(site: Any) -> No
     clash = next(line for line in warnings if "clash-plugin" in line)
     assert "entry point 'clash = clash_plugin.setup:register_all'" in clash
     assert "'monte_carlo', already provided by 'macrolab'" in clash
+    rivals = next(line for line in warnings if "zzz-plugin" in line)
+    assert "'contested', already provided by 'aaa-plugin'" in rivals
     assert "Traceback" not in result.stderr
 
     lines = {line.split()[0]: line for line in result.stdout.splitlines()[1:]}
@@ -105,6 +124,7 @@ def test_components_lists_plugins_and_warns_once_per_bad_plugin(site: Any) -> No
     assert "(good-plugin 0.1.0, entry point good = good_plugin.components)" in lines["good_learner"]
     assert "A learner from the good plugin." in lines["good_learner"]
     assert "clash-plugin 0.1.0" in lines["clash_extra"]
+    assert "The aaa plugin's contested learner." in lines["contested"]
     # A plugin that failed half-way leaves nothing behind.
     assert "half_registered" not in result.stdout
 
@@ -134,7 +154,7 @@ def test_other_components_build_despite_bad_plugins(site: Any) -> None:
     assert where == "broken_plugin/components.py 9"
     assert real == "macrolab.execution.learners MonteCarlo"
     assert good == "(3, 2) 2.0"
-    assert categories == "['PluginWarning', 'PluginWarning']"
+    assert categories == "['PluginWarning', 'PluginWarning', 'PluginWarning']"
 
 
 def test_components_check_names_the_bad_plugin_config(site: Any) -> None:
