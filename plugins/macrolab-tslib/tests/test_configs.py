@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hydra import compose, initialize_config_module
 from macrolab import registry
 from macrolab.config import to_container
@@ -137,3 +138,36 @@ def test_macrolab_train_with_the_plugin_discretiser(tmp_path: Path) -> None:
     evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     assert evaluation["n_states"] == 6
     assert evaluation["discretiser"]["features"][0] == "progress_m"
+
+
+@pytest.mark.slow
+def test_main_job_tracks_plugin_components_in_mlflow(tmp_path: Path) -> None:
+    """One job of the paper's comparison with the plugin's distance and selector, into MLflow."""
+    import mlflow
+
+    outputs = tmp_path / "outputs"
+    result = run_app(
+        "macrolab.apps.main",
+        "hydra.mode=RUN",
+        "macros=pbd",
+        "distance=tslib_dtw",
+        "selector=medoid_kcenter",
+        "demonstrator.races=1",
+        "training.episodes=10",
+        "training.eval_every=10",
+        f"paths.outputs_dir={outputs}",
+        "tracking.experiment=plugin-test",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "Computing distances" not in result.stdout + result.stderr  # dtaidistance kept quiet
+    client = mlflow.MlflowClient(f"sqlite:///{outputs / 'mlflow.db'}")
+    experiment = client.get_experiment_by_name("plugin-test")
+    runs = client.search_runs(
+        [experiment.experiment_id], filter_string="tags.distance = 'tslib_dtw'"
+    )
+    assert len(runs) == 1
+    run = runs[0]
+    assert run.data.tags["selector"] == "medoid_kcenter"
+    assert run.data.params["distance.psi_ticks"] == "0"
+    assert run.data.params["selector.sample_size"] == "32"

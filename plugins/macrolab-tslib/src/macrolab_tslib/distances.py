@@ -27,6 +27,7 @@ cost about what the built-in numba ``dtw`` costs.
 
 from __future__ import annotations
 
+import logging
 import weakref
 from typing import Any
 
@@ -39,6 +40,10 @@ from macrolab.units import ms_to_ticks
 
 #: Rows of the distance matrix per call into dtaidistance (progress granularity).
 MATRIX_BLOCK_ROWS = 256
+
+# dtaidistance logs two INFO lines per call ("Computing distances"); under Hydra's logging
+# (root at INFO) that would be two lines per Maximin row in every job's log.
+logging.getLogger("be.kuleuven.dtai.distance").setLevel(logging.WARNING)
 
 
 def tick_series(movements: np.ndarray, duration_ms: np.ndarray) -> np.ndarray:
