@@ -352,112 +352,137 @@ def _tick_counts(duration, a0, a1):  # pragma: no cover
 
 @numba.njit(cache=True)
 def _fill_segments(duration, a0, a1, seg):  # pragma: no cover
-    """seg[t] = the primitive row holding tick t of span a0..a1; returns the tick count."""
+    """seg[t] = the primitive (0-based within the span) holding tick t; returns the tick count."""
     t = 0
     for p in range(a0, a1):
         for _ in range(max(1, int(np.rint(duration[p] / TICK_MS)))):
-            seg[t] = p
+            seg[t] = p - a0
             t += 1
     return t
 
 
 @numba.njit(cache=True)
-def _dtw_core(am, a_seg, ta, bm, b_seg, tb, window, prev, cur, limit):  # pragma: no cover
-    """DTW over tick series given as row lookups; ``window < 0`` means unconstrained.
-
-    Returns inf as soon as every path's cost so far exceeds ``limit`` (squared units).
-    """
+def _segment_costs(am, a0, a1, bm, b0, b1, table):  # pragma: no cover
+    """table[x, y] = |a_x - b_y|^2: every tick pair's local cost, once per primitive pair."""
     n_moves = am.shape[1]
-    w = window
-    if w >= 0:
-        w = max(w, abs(ta - tb))
+    for x in range(a1 - a0):
+        for y in range(b1 - b0):
+            cost = 0.0
+            for m in range(n_moves):
+                d = np.float64(am[a0 + x, m]) - np.float64(bm[b0 + y, m])
+                cost += d * d
+            table[x, y] = cost
+
+
+@numba.njit(cache=True)
+def _dtw_core(table, a_seg, ta, b_seg, tb, window, prev, cur, limit):  # pragma: no cover
+    """DTW over tick series given as primitive lookups into ``table``; ``window < 0``: no band.
+
+    Returns inf as soon as every path's cost so far exceeds ``limit`` (squared units): each
+    path crosses every row, and costs only grow.
+    """
     inf = np.inf
     for jj in range(tb + 1):
         prev[jj] = inf
     prev[0] = 0.0
+    cur[0] = inf
+    if window < 0:  # the common case, kept free of band arithmetic (2-3x faster)
+        for ii in range(1, ta + 1):
+            pa = a_seg[ii - 1]
+            row_min = inf
+            for jj in range(1, tb + 1):
+                best = prev[jj - 1]
+                if prev[jj] < best:
+                    best = prev[jj]
+                if cur[jj - 1] < best:
+                    best = cur[jj - 1]
+                value = table[pa, b_seg[jj - 1]] + best
+                cur[jj] = value
+                if value < row_min:
+                    row_min = value
+            if row_min > limit:
+                return inf
+            for jj in range(1, tb + 1):
+                prev[jj] = cur[jj]
+            prev[0] = inf
+        return math.sqrt(prev[tb])
+    w = max(window, abs(ta - tb))
     for ii in range(1, ta + 1):
-        cur[0] = inf
-        lo, hi = 1, tb
-        if w >= 0:
-            lo = max(1, ii - w)
-            hi = min(tb, ii + w)
-            for jj in range(1, lo):
-                cur[jj] = inf
+        lo = max(1, ii - w)
+        hi = min(tb, ii + w)
+        for jj in range(1, tb + 1):
+            cur[jj] = inf
         pa = a_seg[ii - 1]
+        row_min = inf
         for jj in range(lo, hi + 1):
-            pb = b_seg[jj - 1]
-            cost = 0.0
-            for m in range(n_moves):
-                x = np.float64(am[pa, m]) - np.float64(bm[pb, m])
-                cost += x * x
             best = prev[jj - 1]
             if prev[jj] < best:
                 best = prev[jj]
             if cur[jj - 1] < best:
                 best = cur[jj - 1]
-            cur[jj] = cost + best
-        for jj in range(hi + 1, tb + 1):
-            cur[jj] = inf
-        row_min = inf
-        for jj in range(tb + 1):
-            prev[jj] = cur[jj]
-            if cur[jj] < row_min:
-                row_min = cur[jj]
+            value = table[pa, b_seg[jj - 1]] + best
+            cur[jj] = value
+            if value < row_min:
+                row_min = value
         if row_min > limit:
             return inf
+        for jj in range(1, tb + 1):
+            prev[jj] = cur[jj]
+        prev[0] = inf
     return math.sqrt(prev[tb])
 
 
 @numba.njit(cache=True)
 def dtw_pair(a_movements, a_duration_ms, b_movements, b_duration_ms, window=-1):  # pragma: no cover
     """DTW between two run-length macros on their tick series (compiled)."""
-    ta = _tick_counts(a_duration_ms, 0, len(a_duration_ms))
-    tb = _tick_counts(b_duration_ms, 0, len(b_duration_ms))
+    na, nb = len(a_duration_ms), len(b_duration_ms)
+    ta = _tick_counts(a_duration_ms, 0, na)
+    tb = _tick_counts(b_duration_ms, 0, nb)
     a_seg = np.empty(ta, np.int64)
     b_seg = np.empty(tb, np.int64)
-    _fill_segments(a_duration_ms, 0, len(a_duration_ms), a_seg)
-    _fill_segments(b_duration_ms, 0, len(b_duration_ms), b_seg)
+    _fill_segments(a_duration_ms, 0, na, a_seg)
+    _fill_segments(b_duration_ms, 0, nb, b_seg)
+    table = np.empty((na, nb))
+    _segment_costs(a_movements, 0, na, b_movements, 0, nb, table)
     prev = np.empty(tb + 1)
     cur = np.empty(tb + 1)
-    return _dtw_core(a_movements, a_seg, ta, b_movements, b_seg, tb, window, prev, cur, np.inf)
+    return _dtw_core(table, a_seg, ta, b_seg, tb, window, prev, cur, np.inf)
 
 
 @numba.njit(cache=True)
-def _dtw_fill_row(movements, duration, start, stop, i, first, window, out):  # pragma: no cover
+def _dtw_row(movements, duration, start, stop, i, first, window, out, nearest):  # pragma: no cover
+    """out[j] = dtw(i, j) for j >= first; or, given ``nearest`` (len N), lower it in place."""
     n = len(start)
     longest = 0
+    widest = 0
     for j in range(n):
         longest = max(longest, _tick_counts(duration, start[j], stop[j]))
+        widest = max(widest, stop[j] - start[j])
     a_seg = np.empty(longest, np.int64)
     b_seg = np.empty(longest, np.int64)
     prev = np.empty(longest + 1)
     cur = np.empty(longest + 1)
+    table = np.empty((widest, widest))
+    bounded = len(nearest) == n
     ta = _fill_segments(duration, start[i], stop[i], a_seg)
     for j in range(first, n):
+        limit = np.inf
+        if bounded:
+            bound = nearest[j]
+            if bound == 0.0:
+                continue
+            limit = bound * bound * _ABANDON_SLACK
         tb = _fill_segments(duration, start[j], stop[j], b_seg)
-        out[j] = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur, np.inf)
+        _segment_costs(movements, start[i], stop[i], movements, start[j], stop[j], table)
+        d = _dtw_core(table, a_seg, ta, b_seg, tb, window, prev, cur, limit)
+        if bounded:
+            if d < nearest[j]:
+                nearest[j] = d
+        else:
+            out[j] = d
 
 
-@numba.njit(cache=True)
-def _dtw_update_nearest(movements, duration, start, stop, i, window, nearest):  # pragma: no cover
-    n = len(start)
-    longest = 0
-    for j in range(n):
-        longest = max(longest, _tick_counts(duration, start[j], stop[j]))
-    a_seg = np.empty(longest, np.int64)
-    b_seg = np.empty(longest, np.int64)
-    prev = np.empty(longest + 1)
-    cur = np.empty(longest + 1)
-    ta = _fill_segments(duration, start[i], stop[i], a_seg)
-    for j in range(n):
-        bound = nearest[j]
-        if bound == 0.0:
-            continue
-        tb = _fill_segments(duration, start[j], stop[j], b_seg)
-        limit = bound * bound * _ABANDON_SLACK
-        d = _dtw_core(movements, a_seg, ta, movements, b_seg, tb, window, prev, cur, limit)
-        if d < bound:
-            nearest[j] = d
+_NO_NEAREST = np.zeros(0)
 
 
 @register("distance", "dtw")
@@ -492,7 +517,7 @@ class DTW(Distance):
         )
 
     def fill_row(self, spans: Spans, i: int, first: int, out: np.ndarray) -> None:
-        _dtw_fill_row(
+        _dtw_row(
             spans.movements,
             spans.duration_ms,
             spans.start,
@@ -501,15 +526,18 @@ class DTW(Distance):
             int(first),
             self._window,
             out,
+            _NO_NEAREST,
         )
 
     def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None:
-        _dtw_update_nearest(
+        _dtw_row(
             spans.movements,
             spans.duration_ms,
             spans.start,
             spans.stop,
             int(i),
+            0,
             self._window,
+            nearest,
             nearest,
         )
