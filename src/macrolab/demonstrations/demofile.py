@@ -155,7 +155,7 @@ def save_demo(demo: DemoSet, path: str | Path) -> Path:
             np.savetxt(buffer, np.column_stack(table), fmt=formats, delimiter=",")
     data = buffer.getvalue().encode("utf-8")
     if path.suffix == ".gz":
-        data = gzip.compress(data, mtime=0)
+        data = gzip.compress(data, compresslevel=6, mtime=0)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

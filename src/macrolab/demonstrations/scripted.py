@@ -279,7 +279,7 @@ class ScriptedDriver:
     def _hold_ms(self) -> float:
         p = self.profile
         draw = p.hold_median_ms * math.exp(0.55 * self.rng.standard_normal())
-        return float(np.clip(draw, p.hold_min_ms, p.hold_max_ms))
+        return _clamp(draw, p.hold_min_ms, p.hold_max_ms)
 
     def act(self) -> np.ndarray:
         """The movements for the next tick ``[steer, accel, brake]``."""
@@ -289,13 +289,13 @@ class ScriptedDriver:
         speed = seen["speed"]
 
         # steering: pure pursuit of the racing line, from a late view of the car
-        lookahead = float(np.clip(p.lookahead_s * speed, 9.0, 40.0))
+        lookahead = _clamp(p.lookahead_s * speed, 9.0, 40.0)
         target = self.plan.line_point(seen["s"] + lookahead)
         angle = math.atan2(target[1] - seen["y"], target[0] - seen["x"]) - seen["heading"]
         angle = math.atan2(math.sin(angle), math.cos(angle))
         distance = max(math.hypot(target[1] - seen["y"], target[0] - seen["x"]), 1.0)
         wheel = math.atan(2.0 * self.wheelbase * math.sin(angle) / distance)
-        wanted_steer = float(np.clip(wheel / self.steer_lock, -1.0, 1.0))
+        wanted_steer = _clamp(wheel / self.steer_lock, -1.0, 1.0)
 
         # danger: heading for the edge within half a second
         edge = self.track.half_width_m - 0.5 * p.edge_margin_m
@@ -359,6 +359,10 @@ class ScriptedDriver:
 
 
 def _quantise(value: float, step: float, bounds: tuple[float, float]) -> float:
-    value = float(np.clip(value, *bounds))
+    value = _clamp(value, *bounds)
     q = round(round(value / step) * step, 10)
-    return float(np.clip(q, *bounds)) + 0.0
+    return _clamp(q, *bounds) + 0.0
+
+
+def _clamp(value: float, low: float, high: float) -> float:
+    return float(min(max(value, low), high))

@@ -28,6 +28,7 @@ durations are whole ticks in ms, and the durations of a race add up to the race'
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -211,27 +212,65 @@ def segment_ticks(
 def _absorb_short(
     values: np.ndarray, ticks: np.ndarray, min_ticks: int, tolerance: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Merge runs shorter than ``min_ticks`` into their closest neighbour, shortest first."""
-    vals = [row for row in values]
+    """Merge runs shorter than ``min_ticks`` into their closest neighbour, shortest first.
+
+    A heap of the short runs and a linked list of the live ones: O(n log n).
+    """
+    n = len(ticks)
+    vals = values.tolist()
     lens = [int(t) for t in ticks]
-    while len(lens) > 1:
-        short = [i for i, n in enumerate(lens) if n < min_ticks]
-        if not short:
-            break
-        i = min(short, key=lambda k: (lens[k], k))
-        candidates = [j for j in (i - 1, i + 1) if 0 <= j < len(lens)]
-        j = min(candidates, key=lambda k: (float(np.sum((vals[k] - vals[i]) ** 2)), k))
+    prev = list(range(-1, n - 1))
+    nxt = list(range(1, n + 1))
+    nxt[-1] = -1
+    alive = [True] * n
+    tol = [float(t) + 1e-9 for t in tolerance]
+    heap = [(lens[i], i) for i in range(n) if lens[i] < min_ticks]
+    heapq.heapify(heap)
+    live = n
+
+    def unlink(k: int) -> None:
+        alive[k] = False
+        if prev[k] >= 0:
+            nxt[prev[k]] = nxt[k]
+        if nxt[k] >= 0:
+            prev[nxt[k]] = prev[k]
+
+    while heap and live > 1:
+        length, i = heapq.heappop(heap)
+        if not alive[i] or lens[i] != length:
+            continue
+        p, q = prev[i], nxt[i]
+        here = vals[i]
+        choices = [k for k in (p, q) if k >= 0]
+        j = min(
+            choices,
+            key=lambda k: (sum((a - b) ** 2 for a, b in zip(vals[k], here, strict=True)), k),
+        )
         lens[j] += lens[i]
-        del vals[i], lens[i]
-        # the runs on either side of the absorbed one now meet (new indices i - 1 and i):
-        # with (near-)equal movements they are one hold
-        k = i - 1
-        if 0 <= k < len(lens) - 1 and np.all(np.abs(vals[k] - vals[k + 1]) <= tolerance + 1e-9):
-            keep = k if lens[k] >= lens[k + 1] else k + 1
-            vals[k] = vals[keep]
-            lens[k] += lens[k + 1]
-            del vals[k + 1], lens[k + 1]
-    return np.asarray(vals, np.float64).reshape(len(lens), -1), np.asarray(lens, np.int64)
+        unlink(i)
+        live -= 1
+        grown = [j]
+        # the runs on either side of the absorbed one now meet: with (near-)equal movements
+        # they are one hold
+        if (
+            p >= 0
+            and q >= 0
+            and all(abs(a - b) <= t for a, b, t in zip(vals[p], vals[q], tol, strict=True))
+        ):
+            if lens[q] > lens[p]:
+                vals[p] = vals[q]
+            lens[p] += lens[q]
+            unlink(q)
+            live -= 1
+            grown = [p]
+        for k in grown:
+            if lens[k] < min_ticks:
+                heapq.heappush(heap, (lens[k], k))
+    keep = [k for k in range(n) if alive[k]]
+    return (
+        np.asarray([vals[k] for k in keep], np.float64).reshape(len(keep), -1),
+        np.asarray([lens[k] for k in keep], np.int64),
+    )
 
 
 def _split_long(
