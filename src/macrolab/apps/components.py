@@ -5,6 +5,7 @@ point, e.g. ``(macrolab-tslib 0.1.0, entry point tslib = macrolab_tslib.componen
 that failed to load or claimed a taken name is reported as a ``warning:`` line on stderr; the
 listing of everything else goes on.
 
+``--params`` adds each component's config keys and defaults (from its signature).
 ``--check`` composes every config file of every kind's group (macrolab's own and each installed
 plugin's config package) and checks it against its component's signature, one line per config;
 it exits with status 2 if any does not fit. Plugin authors run it after adding a config file.
@@ -31,6 +32,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--kind", choices=registry.KINDS, help="only this kind")
     parser.add_argument(
+        "--params",
+        action="store_true",
+        help="also list each component's config keys with their defaults",
+    )
+    parser.add_argument(
         "--check",
         action="store_true",
         help="compose every config of each kind's group and check it against its component",
@@ -52,7 +58,38 @@ def main(argv: list[str] | None = None) -> int:
         for component in components:
             summary = f"  {component.summary}" if component.summary else ""
             print(f"  {component.name:<{width}}  ({origin(component)}){summary}")
+            if args.params:
+                for line in parameter_lines(kind, component):
+                    print(f"  {'':<{width}}    {line}")
     return 0
+
+
+def parameter_lines(kind: str, component: registry.Component) -> list[str]:
+    """``key = default`` (or ``key (required)``) per config key of the component's factory.
+
+    Keys macrolab passes at build time (:data:`macrolab.protocols.CONTEXT_PARAMETERS`) are
+    left out: they are not the user's to set.
+    """
+    import inspect
+
+    from macrolab.protocols import CONTEXT_PARAMETERS
+
+    try:
+        signature = inspect.signature(component.factory)
+    except (TypeError, ValueError):
+        return ["(parameters not inspectable)"]
+    lines = []
+    for parameter in signature.parameters.values():
+        if parameter.name in CONTEXT_PARAMETERS.get(kind, ()) or parameter.name == "self":
+            continue
+        if parameter.kind is parameter.VAR_KEYWORD:
+            lines.append(f"**{parameter.name} (any key)")
+        elif parameter.kind in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
+            if parameter.default is parameter.empty:
+                lines.append(f"{parameter.name} (required)")
+            else:
+                lines.append(f"{parameter.name} = {parameter.default!r}")
+    return lines or ["(no parameters)"]
 
 
 def origin(component: registry.Component) -> str:
