@@ -92,3 +92,11 @@ def test_file_demonstrator_loads_a_demo_file_or_a_primitive_csv(
     np.testing.assert_array_equal(
         from_csv.primitives.duration_ms, one_lap_demo.primitives.duration_ms
     )
+
+
+def test_section_chosen_by_the_demonstrators_time(one_lap_demo):
+    demo = one_lap_demo.demo
+    end = demo.section_end_for(50.0, 15.0)
+    assert 300.0 < end < 700.0
+    (passage,) = demo.section_times(50.0, end)
+    assert passage == pytest.approx(15.0, abs=0.05)

@@ -86,6 +86,29 @@ class DemoSet:
         times = [race.section_times(start_m, end_m, length) for race in self.races]
         return np.concatenate(times) if times else np.zeros(0)
 
+    def section_end_for(self, start_m: float, seconds: float) -> float:
+        """Where a section from ``start_m`` ends if the demonstrator needs ``seconds`` for it.
+
+        The median, over every passage of every race, of the distance driven in ``seconds``
+        after crossing ``start_m``; returned as progress along the lap (m). This is how a
+        section "that the demonstrator drives in about 15 s" (the paper's) is chosen.
+        """
+        length = self.track_length_m
+        if not length:
+            from macrolab.errors import MacrolabError
+
+            raise MacrolabError("this demonstration has no track_length_m; cannot time sections")
+        driven = np.concatenate(
+            [race.distances_in(start_m, seconds, length) for race in self.races] or [np.zeros(0)]
+        )
+        if len(driven) == 0:
+            from macrolab.errors import MacrolabError
+
+            raise MacrolabError(
+                f"no passage of the demonstration lasts {seconds:g} s from {start_m:g} m"
+            )
+        return float((start_m + np.median(driven)) % length)
+
     def save(self, path: str | Path) -> Path:
         """Write the demo file atomically (temp file in the same folder, then rename)."""
         return save_demo(self, path)

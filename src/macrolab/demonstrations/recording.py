@@ -138,6 +138,25 @@ class RaceLog:
             passages.append(t_exit - t_entry)
         return np.asarray(passages, np.float64)
 
+    def distances_in(self, start_m: float, seconds: float, track_length_m: float) -> np.ndarray:
+        """How far the car drives in ``seconds`` from each time it passes ``start_m`` (m)."""
+        distance = np.concatenate(([self.start.get("distance_m", np.nan)], self.distance_m))
+        if np.isnan(distance[0]):
+            distance[0] = distance[1]
+        times = self.state_times_s()
+        out: list[float] = []
+        lap = 0
+        while True:
+            entry = lap * track_length_m + start_m
+            lap += 1
+            if entry < distance[0] - 1e-9:
+                continue
+            t_entry = _crossing_time(distance, times, entry)
+            if t_entry is None or t_entry + seconds > times[-1]:
+                break
+            out.append(float(np.interp(t_entry + seconds, times, distance)) - entry)
+        return np.asarray(out, np.float64)
+
 
 def _crossing_time(distance: np.ndarray, times: np.ndarray, target: float) -> float | None:
     """The first time ``distance`` reaches ``target`` (interpolated), or None if it never does."""
