@@ -43,11 +43,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.errors import ConfigError
 from macrolab.registry import register
+from macrolab.simulators import common
 from macrolab.simulators.track_driving.compiled import (
     DEFAULT_LOOKAHEAD_M,
-    STATUS_NAMES,
     feature_names,
 )
 from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
@@ -277,23 +277,15 @@ class HighwayRacetrackEnv(gym.Env):
         ):
             if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
                 raise ConfigError(f"simulator.{key} must be a number > 0, got {value!r}")
-        if end_m is None and (isinstance(laps, bool) or not isinstance(laps, int) or laps < 1):
-            raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
+        if end_m is None:
+            common.check_laps(laps)
         if not 0 <= start_speed_mps <= max_speed_mps:
             raise ConfigError(
                 f"simulator.start_speed_mps must be in [0, max_speed_mps={max_speed_mps}], "
                 f"got {start_speed_mps!r}"
             )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"simulator.render_mode must be one of {self.metadata['render_modes']} or null, "
-                f"got {render_mode!r}"
-            )
-        lookahead = tuple(float(d) for d in lookahead_m)
-        if any(not d > 0 for d in lookahead) or list(lookahead) != sorted(lookahead):
-            raise ConfigError(
-                f"simulator.lookahead_m must be increasing distances > 0, got {list(lookahead)}"
-            )
+        common.check_render_mode(render_mode, self.metadata["render_modes"])
+        lookahead = common.check_lookahead(lookahead_m)
         self.render_mode = render_mode
         self.env_id = env_id
         self.max_accel_mps2 = float(max_accel_mps2)
@@ -359,55 +351,27 @@ class HighwayRacetrackEnv(gym.Env):
             self.section_length_m = laps * track_length
         else:
             self.section_length_m = (float(end_m) - float(start_m)) % track_length or track_length
-        if max_time_s is None:
-            max_time_s = 30.0 + self.section_length_m / 5.0
-        if (
-            isinstance(max_time_s, bool)
-            or not isinstance(max_time_s, int | float)
-            or not max_time_s > 0
-        ):
-            raise ConfigError(f"simulator.max_time_s must be > 0, got {max_time_s!r}")
-        self.max_time_s = float(max_time_s)
+        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
         self.max_ticks = int(round(self.max_time_s / TICK_S))
 
         self.feature_names: tuple[str, ...] = feature_names(lookahead)
-        self.action_noise = _noise_vector(
+        self.action_noise = common.noise_vector(
             "simulator.action_noise_std", action_noise_std, self.movement_names
         )
-        self.observation_noise = _noise_vector(
+        self.observation_noise = common.noise_vector(
             "simulator.observation_noise_std", observation_noise_std, self.feature_names
         )
-        self.start_noise = _noise_vector(
-            "simulator.start_noise_std", start_noise_std, ("lateral_m", "speed_mps", "heading_rad")
+        self.start_noise = common.noise_vector(
+            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
         )
-        self.action_space = spaces.Box(
-            np.array([-1.0, 0.0, 0.0], np.float32),
-            np.array([1.0, 1.0, 1.0], np.float32),
-            dtype=np.float32,
+        self.action_space = common.movement_space()
+        low, high = common.feature_bounds(
+            self.feature_names,
+            max_curvature_1pm=max(abs(edge.curvature_1pm) for edge in self.centreline.edges),
+            wheel_lock_rad=self.max_steering_rad,
         )
-        low, high = self._feature_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._clear_clocks()
-
-    def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        inf = np.inf
-        k = max(abs(edge.curvature_1pm) for edge in self.centreline.edges) * (1 + 1e-6)
-        angle = math.pi * (1 + 1e-6)
-        lock = self.max_steering_rad * (1 + 1e-6)
-        bounds = {
-            "heading_error_rad": (-angle, angle),
-            "speed_mps": (0.0, inf),
-            "wheel_angle_rad": (-lock, lock),
-            "curvature_1pm": (-k, k),
-        }
-        low = np.full(len(self.feature_names), -inf, np.float32)
-        high = np.full(len(self.feature_names), inf, np.float32)
-        for i, name in enumerate(self.feature_names):
-            if name in bounds:
-                low[i], high[i] = bounds[name]
-            elif name.startswith("curvature_ahead_"):
-                low[i], high[i] = -k, k
-        return low, high
 
     def _clear_clocks(self) -> None:
         self._ticks = 0
@@ -429,9 +393,7 @@ class HighwayRacetrackEnv(gym.Env):
         """Put the car at the section start (plus the configured start noise)."""
         super().reset(seed=seed)
         self.highway.reset(seed=int(self.np_random.integers(2**31 - 1)))
-        lateral = speed = heading_noise = 0.0
-        if self.start_noise is not None:
-            lateral, speed, heading_noise = self.np_random.normal(0.0, self.start_noise)
+        lateral, speed, heading_noise = common.draw_start_noise(self.start_noise, self.np_random)
         vehicle = self.highway.vehicle
         position, heading = self.centreline.pose_at(self.start_m, self.start_lateral_m + lateral)
         vehicle.position = position
@@ -447,15 +409,8 @@ class HighwayRacetrackEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        movement = np.asarray(action, dtype=np.float64).reshape(-1)
-        if movement.shape != (3,) or not np.all(np.isfinite(movement)):
-            raise MacrolabError(
-                f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
-            )
-        if self.action_noise is not None:
-            movement = movement + self.np_random.normal(0.0, self.action_noise)
-        steer, accel, brake = (
-            float(m) for m in np.clip(movement, self.action_space.low, self.action_space.high)
+        steer, accel, brake = common.held_movement(
+            action, self.action_noise, self.np_random, self.action_space
         )
         vehicle = self.highway.vehicle
         acceleration = accel * self.max_accel_mps2 - brake * self.max_brake_mps2
@@ -479,29 +434,32 @@ class HighwayRacetrackEnv(gym.Env):
         length = self.centreline.length_m
         self._progress_m += (track_m - self._track_m + length / 2) % length - length / 2
         self._track_m = track_m
-        laps_done = len(self._lap_times)
-        while laps_done < self.laps and self._progress_m >= (laps_done + 1) * length:
-            crossed = self._crossing_time_s(before, (laps_done + 1) * length)
-            self._lap_times.append(crossed - self._lap_start_s)
-            self._lap_start_s = crossed
-            laps_done += 1
+        self._lap_start_s = common.record_laps(
+            self._lap_times,
+            self._lap_start_s,
+            laps=self.laps,
+            lap_length_m=length,
+            ticks=self._ticks,
+            before_m=before,
+            after_m=self._progress_m,
+        )
         was_off = self._off_track
         self._off_track = abs(self._lateral) > self._half_width() + self.off_track_margin_m
         if self._off_track and not was_off:
             self._off_track_events += 1
-        status = 0
-        if self._progress_m >= self.section_length_m:
-            status = 1
-            self._section_time_s = self._crossing_time_s(before, self.section_length_m)
-        elif self._off_track and self.terminate_off_track:
-            status = 2
-        elif self._ticks >= self.max_ticks:
-            status = 3
-        self._status = status
+        self._status, self._section_time_s = common.tick_status(
+            progress_m=self._progress_m,
+            before_m=before,
+            section_length_m=self.section_length_m,
+            failed=self._off_track and self.terminate_off_track,
+            ticks=self._ticks,
+            max_ticks=self.max_ticks,
+        )
         observation, info = self._observe()
         if self.render_mode == "human":
             self.render()
-        return observation, self._progress_m - before, status in (1, 2), status == 3, info
+        terminated, truncated = common.terminated_truncated(self._status)
+        return observation, self._progress_m - before, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """highway-env's view of the road, centred on the car (``rgb_array``: H x W x 3)."""
@@ -533,12 +491,6 @@ class HighwayRacetrackEnv(gym.Env):
 
     def _half_width(self) -> float:
         return self.centreline.edges[self._edge].half_width_m
-
-    def _crossing_time_s(self, before_m: float, target_m: float) -> float:
-        """When progress passed ``target_m`` in the last tick, interpolated inside it (s)."""
-        gained = self._progress_m - before_m
-        fraction = 1.0 if gained <= 0 else (target_m - before_m) / gained
-        return (self._ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
 
     def _body_rates(self) -> tuple[float, float, float]:
         """(lateral speed, yaw rate, front-wheel angle) in the y-up frame (positive = left).
@@ -574,47 +526,25 @@ class HighwayRacetrackEnv(gym.Env):
             self.centreline.curvature_at(track_m),
         ]
         values += [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
-        observation = np.array(values, dtype=np.float64)
-        if self.observation_noise is not None:
-            observation = observation + self.np_random.normal(0.0, self.observation_noise)
-            observation = np.clip(
-                observation, self.observation_space.low, self.observation_space.high
-            )
-        heading = -_wrap_to_pi(float(vehicle.heading))
-        info = {
-            "progress_m": self._progress_m,
-            "track_position_m": track_m,
-            "finished": self._status == 1,
-            "off_track": self._off_track,
-            "off_track_events": self._off_track_events,
-            "section_time_s": self._section_time_s if self._status == 1 else None,
-            "lap_times_s": list(self._lap_times),
-            "time_s": self._ticks * TICK_S,
-            "status": STATUS_NAMES[self._status],
-            "x": float(vehicle.position[0]),
-            "y": -float(vehicle.position[1]),
-            "heading": heading,
-            "heading_rad": heading,
-            "lateral_m": self._lateral,
-            "speed_mps": speed,
-        }
-        return observation.astype(np.float32), info
-
-
-def _noise_vector(
-    where: str, stds: Mapping[str, float] | None, names: Sequence[str]
-) -> np.ndarray | None:
-    """Per-name standard deviations as a vector in ``names`` order (None when all zero)."""
-    if not stds:
-        return None
-    vector = np.zeros(len(names))
-    for key, value in dict(stds).items():
-        if key not in names:
-            raise ConfigError(f"{where}: unknown name {key!r}; expected one of: {', '.join(names)}")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
-            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
-        vector[list(names).index(key)] = float(value)
-    return vector if vector.any() else None
+        observation = common.noisy_observation(
+            values, self.observation_noise, self.np_random, self.observation_space
+        )
+        info = common.driving_info(
+            progress_m=self._progress_m,
+            track_position_m=track_m,
+            status=self._status,
+            off_track=self._off_track,
+            off_track_events=self._off_track_events,
+            section_time_s=self._section_time_s,
+            lap_times_s=self._lap_times,
+            time_s=self._ticks * TICK_S,
+            x=float(vehicle.position[0]),
+            y=-float(vehicle.position[1]),
+            heading_rad=-_wrap_to_pi(float(vehicle.heading)),
+            lateral_m=self._lateral,
+            speed_mps=speed,
+        )
+        return observation, info
 
 
 register("simulator", "highway_racetrack")(HighwayRacetrackEnv)

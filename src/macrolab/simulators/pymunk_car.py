@@ -46,11 +46,11 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.errors import ConfigError
 from macrolab.registry import register
+from macrolab.simulators import common
 from macrolab.simulators.track_driving.compiled import (
     DEFAULT_LOOKAHEAD_M,
-    STATUS_NAMES,
     feature_names,
 )
 from macrolab.tracks import Track, kernels, load_track
@@ -153,14 +153,7 @@ class PymunkCarParameters:
     @classmethod
     def from_config(cls, config: Mapping[str, Any] | None) -> PymunkCarParameters:
         """Build from a config node, naming any unknown key and the accepted ones."""
-        config = dict(config or {})
-        known = {item.name for item in fields(cls)}
-        for key in config:
-            if key not in known:
-                raise ConfigError(
-                    f"simulator.car: unknown key {key!r}; accepted keys: {', '.join(sorted(known))}"
-                )
-        return cls(**config)
+        return common.parameters_from_config(cls, config)
 
     @property
     def wheelbase_m(self) -> float:
@@ -241,47 +234,18 @@ class PymunkCarEnv(gym.Env):
         render_mode: str | None = None,
         render_size_px: int = 600,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"simulator.render_mode must be one of {self.metadata['render_modes']} or null, "
-                f"got {render_mode!r}"
-            )
+        common.check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.track: Track = track if isinstance(track, Track) else load_track(track)
         self.car = PymunkCarParameters.from_config(car)
 
-        if section is not None:
-            named = self.track.section(str(section))
-            start_m, end_m = named.start_m, named.end_m
-        if end_m is None:
-            if isinstance(laps, bool) or not isinstance(laps, int) or laps < 1:
-                raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
-            if not self.track.closed:
-                raise ConfigError(
-                    f"simulator.end_m: track {self.track.name!r} is open, so it has no laps; "
-                    "give end_m"
-                )
-            self.track.check_section(float(start_m), float(start_m), where="simulator")
-            section_length = laps * self.track.length_m
-        else:
-            section_length = self.track.check_section(
-                float(start_m), float(end_m), where="simulator"
-            )
-        self.start_m = float(start_m)
-        self.end_m = None if end_m is None else float(end_m)
+        self.start_m, self.end_m, self.section_length_m = common.track_section(
+            self.track, section, start_m, end_m, laps
+        )
         self.laps = int(laps)
-        self.section_length_m = float(section_length)
-        if max_time_s is None:
-            max_time_s = 30.0 + self.section_length_m / 5.0
-        if not max_time_s > 0:
-            raise ConfigError(f"simulator.max_time_s must be > 0, got {max_time_s!r}")
-        self.max_time_s = float(max_time_s)
+        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
         self.max_ticks = int(round(self.max_time_s / TICK_S))
-        lookahead = tuple(float(d) for d in lookahead_m)
-        if any(not d > 0 for d in lookahead) or list(lookahead) != sorted(lookahead):
-            raise ConfigError(
-                f"simulator.lookahead_m must be increasing distances > 0, got {list(lookahead)}"
-            )
+        lookahead = common.check_lookahead(lookahead_m)
         self.lookahead_m = lookahead
         if not start_speed_mps >= 0:
             raise ConfigError(f"simulator.start_speed_mps must be >= 0, got {start_speed_mps!r}")
@@ -305,14 +269,14 @@ class PymunkCarEnv(gym.Env):
         self.wall_friction = float(wall_friction)
 
         self.feature_names: tuple[str, ...] = feature_names(lookahead)
-        self.action_noise = _noise_vector(
+        self.action_noise = common.noise_vector(
             "simulator.action_noise_std", action_noise_std, self.movement_names
         )
-        self.observation_noise = _noise_vector(
+        self.observation_noise = common.noise_vector(
             "simulator.observation_noise_std", observation_noise_std, self.feature_names
         )
-        self.start_noise = _noise_vector(
-            "simulator.start_noise_std", start_noise_std, ("lateral_m", "speed_mps", "heading_rad")
+        self.start_noise = common.noise_vector(
+            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
         )
 
         c = self.car
@@ -324,39 +288,18 @@ class PymunkCarEnv(gym.Env):
 
         self._segments, self._info = self.track.arrays()
         self._walls = self.track.edges(step_m=WALL_STEP_M, margin_m=self.wall_offset_m)
-        self.action_space = spaces.Box(
-            np.array([-1.0, 0.0, 0.0], np.float32),
-            np.array([1.0, 1.0, 1.0], np.float32),
-            dtype=np.float32,
+        self.action_space = common.movement_space()
+        low, high = common.feature_bounds(
+            self.feature_names,
+            max_curvature_1pm=common.curvature_bound(self.track.min_radius_m),
+            wheel_lock_rad=self.car.steer_lock_rad,
         )
-        low, high = self._feature_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.render_size_px = int(render_size_px)
         self._renderer = None
         self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
         self._build_walls()
         self._place_car(0.0, 0.0, 0.0)
-
-    def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        inf = np.inf
-        radius = self.track.min_radius_m
-        k = (1.0 / radius if math.isfinite(radius) else 0.0) * (1 + 1e-6)
-        angle = math.pi * (1 + 1e-6)
-        lock = self.car.steer_lock_rad * (1 + 1e-6)
-        bounds = {
-            "heading_error_rad": (-angle, angle),
-            "speed_mps": (0.0, inf),
-            "wheel_angle_rad": (-lock, lock),
-            "curvature_1pm": (-k, k),
-        }
-        low = np.full(len(self.feature_names), -inf, np.float32)
-        high = np.full(len(self.feature_names), inf, np.float32)
-        for i, name in enumerate(self.feature_names):
-            if name in bounds:
-                low[i], high[i] = bounds[name]
-            elif name.startswith("curvature_ahead_"):
-                low[i], high[i] = -k, k
-        return low, high
 
     # -- gymnasium API -------------------------------------------------------------------
 
@@ -365,10 +308,7 @@ class PymunkCarEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Put the car at the section start (plus the configured start noise)."""
         super().reset(seed=seed)
-        lateral = speed = heading = 0.0
-        if self.start_noise is not None:
-            lateral, speed, heading = self.np_random.normal(0.0, self.start_noise)
-        self._place_car(lateral, speed, heading)
+        self._place_car(*common.draw_start_noise(self.start_noise, self.np_random))
         observation, info = self._observe()
         if self.render_mode == "human":
             self.render()
@@ -376,15 +316,8 @@ class PymunkCarEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        movement = np.asarray(action, dtype=np.float64).reshape(-1)
-        if movement.shape != (3,) or not np.all(np.isfinite(movement)):
-            raise MacrolabError(
-                f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
-            )
-        if self.action_noise is not None:
-            movement = movement + self.np_random.normal(0.0, self.action_noise)
-        steer, accel, brake = (
-            float(m) for m in np.clip(movement, self.action_space.low, self.action_space.high)
+        steer, accel, brake = common.held_movement(
+            action, self.action_noise, self.np_random, self.action_space
         )
         self._wall_hit = False
         for _ in range(int(self.car.substeps)):
@@ -394,21 +327,21 @@ class PymunkCarEnv(gym.Env):
 
         before = self._progress_m
         self._update_progress()
-        status = 0
-        if self._progress_m >= self.section_length_m:
-            status = 1
-            self._section_time_s = self._crossing_time_s(before, self.section_length_m)
-        elif self._wall_hit and self.terminate_off_track:
-            status = 2
-        elif self._ticks >= self.max_ticks:
-            status = 3
-        self._status = status
+        self._status, self._section_time_s = common.tick_status(
+            progress_m=self._progress_m,
+            before_m=before,
+            section_length_m=self.section_length_m,
+            failed=self._wall_hit and self.terminate_off_track,
+            ticks=self._ticks,
+            max_ticks=self.max_ticks,
+        )
         if self.render_mode is not None:
             self._trail.append((float(self.body.position.x), float(self.body.position.y)))
         observation, info = self._observe()
         if self.render_mode == "human":
             self.render()
-        return observation, self._progress_m - before, status in (1, 2), status == 3, info
+        terminated, truncated = common.terminated_truncated(self._status)
+        return observation, self._progress_m - before, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: uint8[H, W, 3] track map with the car and its trail; ``human``: window."""
@@ -418,9 +351,7 @@ class PymunkCarEnv(gym.Env):
         if self._renderer is None:
             from macrolab.simulators.track_driving.rendering import TrackRenderer
 
-            marks = [] if self.end_m is None and self.start_m == 0.0 else [self.start_m]
-            if self.end_m is not None:
-                marks.append(self.end_m)
+            marks = common.section_marks_m(self.start_m, self.end_m)
             self._renderer = TrackRenderer(
                 self.track,
                 self.render_size_px,
@@ -599,19 +530,15 @@ class PymunkCarEnv(gym.Env):
         self._track_s = float(s)
         before = self._progress_m
         self._progress_m += delta
-        length = self.track.length_m
-        laps_done = len(self._lap_times)
-        while laps_done < self.laps and self._progress_m >= (laps_done + 1) * length:
-            crossed = self._crossing_time_s(before, (laps_done + 1) * length)
-            self._lap_times.append(crossed - self._lap_start_s)
-            self._lap_start_s = crossed
-            laps_done += 1
-
-    def _crossing_time_s(self, before_m: float, target_m: float) -> float:
-        """When progress passed ``target_m`` in the last tick, interpolated inside it (s)."""
-        gained = self._progress_m - before_m
-        fraction = 1.0 if gained <= 0 else (target_m - before_m) / gained
-        return (self._ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
+        self._lap_start_s = common.record_laps(
+            self._lap_times,
+            self._lap_start_s,
+            laps=self.laps,
+            lap_length_m=self.track.length_m,
+            ticks=self._ticks,
+            before_m=before,
+            after_m=self._progress_m,
+        )
 
     def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
         body = self.body
@@ -637,32 +564,26 @@ class PymunkCarEnv(gym.Env):
         values += [
             kernels.curvature_at(self._segments, self._info, s + d) for d in self.lookahead_m
         ]
-        observation = np.array(values, dtype=np.float64)
-        if self.observation_noise is not None:
-            observation = observation + self.np_random.normal(0.0, self.observation_noise)
-            observation = np.clip(
-                observation, self.observation_space.low, self.observation_space.high
-            )
-        wrapped_heading = float(math.remainder(heading, 2 * math.pi))
-        info = {
-            "progress_m": self._progress_m,
-            "track_position_m": float(s),
-            "finished": self._status == 1,
-            "off_track": self._wall_hit,
-            "off_track_events": self._wall_contacts,
-            "section_time_s": self._section_time_s if self._status == 1 else None,
-            "lap_times_s": list(self._lap_times),
-            "time_s": self._ticks * TICK_S,
-            "status": STATUS_NAMES[self._status],
-            "x": x,
-            "y": y,
-            "heading": wrapped_heading,
-            "heading_rad": wrapped_heading,
-            "lateral_m": float(lateral),
-            "speed_mps": float(speed),
-            "forward_speed_mps": float(cos_h * vx + sin_h * vy),
-        }
-        return observation.astype(np.float32), info
+        observation = common.noisy_observation(
+            values, self.observation_noise, self.np_random, self.observation_space
+        )
+        info = common.driving_info(
+            progress_m=self._progress_m,
+            track_position_m=float(s),
+            status=self._status,
+            off_track=self._wall_hit,
+            off_track_events=self._wall_contacts,
+            section_time_s=self._section_time_s,
+            lap_times_s=self._lap_times,
+            time_s=self._ticks * TICK_S,
+            x=x,
+            y=y,
+            heading_rad=float(math.remainder(heading, 2 * math.pi)),
+            lateral_m=float(lateral),
+            speed_mps=float(speed),
+        )
+        info["forward_speed_mps"] = float(cos_h * vx + sin_h * vy)
+        return observation, info
 
 
 def _friction_circle(fx: float, fy: float, limit: float) -> tuple[float, float]:
@@ -672,22 +593,6 @@ def _friction_circle(fx: float, fy: float, limit: float) -> tuple[float, float]:
         return fx, fy
     scale = limit / magnitude
     return fx * scale, fy * scale
-
-
-def _noise_vector(
-    where: str, stds: Mapping[str, float] | None, names: Sequence[str]
-) -> np.ndarray | None:
-    """Per-name standard deviations as a vector in ``names`` order (None when all zero)."""
-    if not stds:
-        return None
-    vector = np.zeros(len(names))
-    for key, value in dict(stds).items():
-        if key not in names:
-            raise ConfigError(f"{where}: unknown name {key!r}; expected one of: {', '.join(names)}")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
-            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
-        vector[list(names).index(key)] = float(value)
-    return vector if vector.any() else None
 
 
 register("simulator", "pymunk")(PymunkCarEnv)

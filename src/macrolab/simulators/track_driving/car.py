@@ -133,14 +133,10 @@ class CarParameters:
     @classmethod
     def from_config(cls, config: dict | None) -> CarParameters:
         """Build from a config node, naming any unknown key and the accepted ones."""
-        config = dict(config or {})
-        known = {item.name for item in fields(cls)}
-        for key in config:
-            if key not in known:
-                raise ConfigError(
-                    f"simulator.car: unknown key {key!r}; accepted keys: {', '.join(sorted(known))}"
-                )
-        return cls(**config)
+        # Imported here: common imports compiled, which imports this module.
+        from macrolab.simulators.common import parameters_from_config
+
+        return parameters_from_config(cls, config)
 
     @property
     def wheelbase_m(self) -> float:

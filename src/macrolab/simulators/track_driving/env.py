@@ -16,7 +16,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.errors import ConfigError
+from macrolab.simulators import common
 from macrolab.simulators.track_driving import compiled
 from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
 from macrolab.tracks import Track, load_track
@@ -86,46 +87,17 @@ class TrackDrivingEnv(gym.Env):
         render_mode: str | None = None,
         render_size_px: int = 600,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"simulator.render_mode must be one of {self.metadata['render_modes']} or null, "
-                f"got {render_mode!r}"
-            )
+        common.check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.track: Track = track if isinstance(track, Track) else load_track(track)
         self.car = CarParameters.from_config(dict(car) if car is not None else None)
 
-        if section is not None:
-            named = self.track.section(str(section))
-            start_m, end_m = named.start_m, named.end_m
-        if end_m is None:
-            if isinstance(laps, bool) or not isinstance(laps, int) or laps < 1:
-                raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
-            if not self.track.closed:
-                raise ConfigError(
-                    f"simulator.end_m: track {self.track.name!r} is open, so it has no laps; "
-                    "give end_m"
-                )
-            self.track.check_section(float(start_m), float(start_m), where="simulator")
-            section_length = laps * self.track.length_m
-        else:
-            section_length = self.track.check_section(
-                float(start_m), float(end_m), where="simulator"
-            )
-        self.start_m = float(start_m)
-        self.end_m = None if end_m is None else float(end_m)
+        self.start_m, self.end_m, self.section_length_m = common.track_section(
+            self.track, section, start_m, end_m, laps
+        )
         self.laps = int(laps)
-        self.section_length_m = float(section_length)
-        if max_time_s is None:
-            max_time_s = 30.0 + self.section_length_m / 5.0
-        if not max_time_s > 0:
-            raise ConfigError(f"simulator.max_time_s must be > 0, got {max_time_s!r}")
-        self.max_time_s = float(max_time_s)
-        lookahead = tuple(float(d) for d in lookahead_m)
-        if any(not d > 0 for d in lookahead) or list(lookahead) != sorted(lookahead):
-            raise ConfigError(
-                f"simulator.lookahead_m must be increasing distances > 0, got {list(lookahead)}"
-            )
+        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
+        lookahead = common.check_lookahead(lookahead_m)
         if not start_speed_mps >= 0:
             raise ConfigError(f"simulator.start_speed_mps must be >= 0, got {start_speed_mps!r}")
         self.start_speed_mps = float(start_speed_mps)
@@ -134,16 +106,15 @@ class TrackDrivingEnv(gym.Env):
         self.off_track_margin_m = float(off_track_margin_m)
 
         self.feature_names: tuple[str, ...] = compiled.feature_names(lookahead)
-        self.action_noise = _noise_vector(
+        self.action_noise = common.noise_vector(
             "simulator.action_noise_std", action_noise_std, self.movement_names
         )
-        self.observation_noise = _noise_vector(
+        self.observation_noise = common.noise_vector(
             "simulator.observation_noise_std", observation_noise_std, self.feature_names
         )
-        start_noise = _noise_vector(
-            "simulator.start_noise_std", start_noise_std, ("lateral_m", "speed_mps", "heading_rad")
+        self.start_noise = common.noise_vector(
+            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
         )
-        self.start_noise = start_noise
 
         self._segments, self._info = self.track.arrays()
         self._car = self.car.to_array()
@@ -159,12 +130,8 @@ class TrackDrivingEnv(gym.Env):
         self.state = compiled.new_state()
         self._features = np.zeros(len(self.feature_names))
 
-        self.action_space = spaces.Box(
-            np.array([-1.0, 0.0, 0.0], np.float32),
-            np.array([1.0, 1.0, 1.0], np.float32),
-            dtype=np.float32,
-        )
-        low, high = self._feature_bounds(lookahead)
+        self.action_space = common.movement_space()
+        low, high = self._feature_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
         self.render_size_px = int(render_size_px)
@@ -173,31 +140,24 @@ class TrackDrivingEnv(gym.Env):
         self._lap_times: list[float] = []
         self._reset_state(0.0, 0.0, 0.0)
 
-    def _feature_bounds(self, lookahead: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Finite bounds no episode can leave: how far and fast the car can go in max_time_s."""
         top = 1.5 * top_speed_mps(self.car)
         reach = top * self.max_time_s + abs(self.start_lateral_m) + self.section_length_m
-        k = 1.0 / self.track.min_radius_m if math.isfinite(self.track.min_radius_m) else 0.0
-        k = k * (1 + 1e-6)
-        angle = math.pi * (1 + 1e-6)
-        lock = self.car.steer_lock_rad * (1 + 1e-6)
-        bounds = {
-            "progress_m": (-reach, reach),
-            "progress_frac": (-reach / self.section_length_m, reach / self.section_length_m),
-            "lateral_m": (-reach, reach),
-            "lateral_frac": (-reach / self.track.half_width_m, reach / self.track.half_width_m),
-            "heading_error_rad": (-angle, angle),
-            "speed_mps": (0.0, top),
-            "lateral_speed_mps": (-top, top),
-            "yaw_rate_radps": (-MAX_YAW_RATE, MAX_YAW_RATE),
-            "wheel_angle_rad": (-lock, lock),
-            "curvature_1pm": (-k, k),
-        }
-        low = np.empty(len(self.feature_names), np.float32)
-        high = np.empty(len(self.feature_names), np.float32)
-        for i, name in enumerate(self.feature_names):
-            low[i], high[i] = bounds.get(name, (-k, k))  # the rest: curvature ahead
-        return low, high
+        return common.feature_bounds(
+            self.feature_names,
+            max_curvature_1pm=common.curvature_bound(self.track.min_radius_m),
+            wheel_lock_rad=self.car.steer_lock_rad,
+            bounds={
+                "progress_m": (-reach, reach),
+                "progress_frac": (-reach / self.section_length_m, reach / self.section_length_m),
+                "lateral_m": (-reach, reach),
+                "lateral_frac": (-reach / self.track.half_width_m, reach / self.track.half_width_m),
+                "speed_mps": (0.0, top),
+                "lateral_speed_mps": (-top, top),
+                "yaw_rate_radps": (-MAX_YAW_RATE, MAX_YAW_RATE),
+            },
+        )
 
     # -- gymnasium API -------------------------------------------------------------------
 
@@ -206,10 +166,7 @@ class TrackDrivingEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Put the car at the section start (plus the configured start noise)."""
         super().reset(seed=seed)
-        lateral = speed = heading = 0.0
-        if self.start_noise is not None:
-            lateral, speed, heading = self.np_random.normal(0.0, self.start_noise)
-        self._reset_state(lateral, speed, heading)
+        self._reset_state(*common.draw_start_noise(self.start_noise, self.np_random))
         observation = self._observe()
         info = self._info_dict()
         if self.render_mode == "human":
@@ -232,22 +189,17 @@ class TrackDrivingEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        movement = np.asarray(action, dtype=np.float64).reshape(-1)
-        if movement.shape != (3,) or not np.all(np.isfinite(movement)):
-            raise MacrolabError(
-                f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
-            )
-        if self.action_noise is not None:
-            movement = movement + self.np_random.normal(0.0, self.action_noise)
-        steer, accel, brake = np.clip(movement, self.action_space.low, self.action_space.high)
+        steer, accel, brake = common.held_movement(
+            action, self.action_noise, self.np_random, self.action_space
+        )
         state = self.state
         before = state[compiled.S_PROGRESS]
         laps_before = state[compiled.S_LAPS_DONE]
         status = compiled.step_tick(
             state,
-            float(steer),
-            float(accel),
-            float(brake),
+            steer,
+            accel,
+            brake,
             self._segments,
             self._info,
             self._car,
@@ -258,8 +210,7 @@ class TrackDrivingEnv(gym.Env):
         if self.render_mode is not None:
             self._trail.append((state[compiled.S_X], state[compiled.S_Y]))
         reward = float(state[compiled.S_PROGRESS] - before)
-        terminated = status in (compiled.FINISHED, compiled.OFF_TRACK)
-        truncated = status == compiled.TIMEOUT
+        terminated, truncated = common.terminated_truncated(status)
         observation = self._observe()
         info = self._info_dict()
         if self.render_mode == "human":
@@ -274,9 +225,7 @@ class TrackDrivingEnv(gym.Env):
         if self._renderer is None:
             from macrolab.simulators.track_driving.rendering import TrackRenderer
 
-            marks = [] if self.end_m is None and self.start_m == 0.0 else [self.start_m]
-            if self.end_m is not None:
-                marks.append(self.end_m)
+            marks = common.section_marks_m(self.start_m, self.end_m)
             self._renderer = TrackRenderer(self.track, self.render_size_px, section_marks_m=marks)
         state = self.state
         caption = (
@@ -300,51 +249,29 @@ class TrackDrivingEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         compiled.observe(self.state, self._segments, self._info, self.course, self._features)
-        features = self._features
-        if self.observation_noise is not None:
-            features = features + self.np_random.normal(0.0, self.observation_noise)
-        features = features.astype(np.float32)
+        features = common.noisy_observation(
+            self._features, self.observation_noise, self.np_random, self.observation_space
+        )
         return np.clip(features, self.observation_space.low, self.observation_space.high)
 
     def _info_dict(self) -> dict[str, Any]:
         state = self.state
-        status = int(state[compiled.S_STATUS])
-        finished = status == compiled.FINISHED
-        heading = float(math.remainder(state[compiled.S_HEADING], 2 * math.pi))
-        return {
-            "progress_m": float(state[compiled.S_PROGRESS]),
-            "track_position_m": float(state[compiled.S_TRACK_S]),
-            "finished": finished,
-            "off_track": bool(state[compiled.S_IS_OFF_TRACK] > 0.5),
-            "off_track_events": int(state[compiled.S_OFF_TRACK_EVENTS]),
-            "section_time_s": float(state[compiled.S_FINISH_TIME]) if finished else None,
-            "lap_times_s": list(self._lap_times),
-            "time_s": float(state[compiled.S_TIME]),
-            "status": compiled.STATUS_NAMES[status],
-            "x": float(state[compiled.S_X]),
-            "y": float(state[compiled.S_Y]),
-            "heading": heading,
-            "heading_rad": heading,
-            "lateral_m": float(state[compiled.S_LATERAL]),
-            "speed_mps": float(compiled.speed_of(state)),
-        }
+        return common.driving_info(
+            progress_m=float(state[compiled.S_PROGRESS]),
+            track_position_m=float(state[compiled.S_TRACK_S]),
+            status=int(state[compiled.S_STATUS]),
+            off_track=bool(state[compiled.S_IS_OFF_TRACK] > 0.5),
+            off_track_events=int(state[compiled.S_OFF_TRACK_EVENTS]),
+            section_time_s=float(state[compiled.S_FINISH_TIME]),
+            lap_times_s=self._lap_times,
+            time_s=float(state[compiled.S_TIME]),
+            x=float(state[compiled.S_X]),
+            y=float(state[compiled.S_Y]),
+            heading_rad=float(math.remainder(state[compiled.S_HEADING], 2 * math.pi)),
+            lateral_m=float(state[compiled.S_LATERAL]),
+            speed_mps=float(compiled.speed_of(state)),
+        )
 
     def compiled_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(segments, info, car, course)``: this Env's configuration for the compiled path."""
         return self._segments, self._info, self._car, self.course
-
-
-def _noise_vector(
-    where: str, stds: Mapping[str, float] | None, names: Sequence[str]
-) -> np.ndarray | None:
-    """Per-name standard deviations as a vector in ``names`` order (None when all zero)."""
-    if not stds:
-        return None
-    vector = np.zeros(len(names))
-    for key, value in dict(stds).items():
-        if key not in names:
-            raise ConfigError(f"{where}: unknown name {key!r}; expected one of: {', '.join(names)}")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
-            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
-        vector[names.index(key)] = float(value)
-    return vector if vector.any() else None

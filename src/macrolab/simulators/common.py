@@ -1,0 +1,324 @@
+"""What the built-in driving simulators share: config checks, noise, action and feature spaces,
+section clocks and the ``info`` dict.
+
+``track_driving``, ``pymunk`` and ``highway_racetrack`` offer one interface (the same config keys,
+movement names, feature names and ``info`` keys); the code that makes them agree lives here, so
+a fix to, say, the noise config or the lap clock reaches all three.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import fields
+from typing import Any, TypeVar
+
+import numpy as np
+from gymnasium import spaces
+
+from macrolab.errors import ConfigError, MacrolabError
+from macrolab.simulators.track_driving.compiled import (
+    FINISHED,
+    OFF_TRACK,
+    RUNNING,
+    STATUS_NAMES,
+    TIMEOUT,
+)
+from macrolab.tracks import Track
+from macrolab.units import TICK_S
+
+#: Keys of ``start_noise_std``, in the order :func:`draw_start_noise` returns them.
+START_NOISE_NAMES: tuple[str, ...] = ("lateral_m", "speed_mps", "heading_rad")
+
+#: Bounds are widened by this factor so values exactly on them (pi, full lock) stay inside
+#: after float32 rounding.
+BOUND_PAD = 1 + 1e-6
+
+_Dataclass = TypeVar("_Dataclass")
+
+
+# -- config checks ----------------------------------------------------------------------------
+
+
+def check_render_mode(render_mode: str | None, render_modes: Sequence[str]) -> None:
+    """Raise a ConfigError unless ``render_mode`` is ``None`` or one of ``render_modes``."""
+    if render_mode is not None and render_mode not in render_modes:
+        raise ConfigError(
+            f"simulator.render_mode must be one of {list(render_modes)} or null, "
+            f"got {render_mode!r}"
+        )
+
+
+def check_lookahead(lookahead_m: Sequence[float]) -> tuple[float, ...]:
+    """``lookahead_m`` as a tuple of floats, checked to be increasing distances > 0."""
+    lookahead = tuple(float(d) for d in lookahead_m)
+    if any(not d > 0 for d in lookahead) or list(lookahead) != sorted(lookahead):
+        raise ConfigError(
+            f"simulator.lookahead_m must be increasing distances > 0, got {list(lookahead)}"
+        )
+    return lookahead
+
+
+def check_laps(laps: Any) -> int:
+    """``laps`` checked to be a whole number >= 1."""
+    if isinstance(laps, bool) or not isinstance(laps, int) or laps < 1:
+        raise ConfigError(f"simulator.laps must be a whole number >= 1, got {laps!r}")
+    return laps
+
+
+def resolve_max_time_s(max_time_s: Any, section_length_m: float) -> float:
+    """The episode time limit: ``max_time_s``, or 30 s + 1 s per 5 m of section when ``None``."""
+    if max_time_s is None:
+        max_time_s = 30.0 + section_length_m / 5.0
+    if (
+        isinstance(max_time_s, bool)
+        or not isinstance(max_time_s, int | float)
+        or not max_time_s > 0
+    ):
+        raise ConfigError(f"simulator.max_time_s must be > 0, got {max_time_s!r}")
+    return float(max_time_s)
+
+
+def track_section(
+    track: Track, section: str | None, start_m: float, end_m: float | None, laps: int
+) -> tuple[float, float | None, float]:
+    """``(start_m, end_m, section_length_m)`` of an episode on a macrolab track.
+
+    A named ``section`` overrides ``start_m`` / ``end_m``; ``end_m=None`` means ``laps`` whole
+    laps from ``start_m`` (closed tracks only).
+    """
+    if section is not None:
+        named = track.section(str(section))
+        start_m, end_m = named.start_m, named.end_m
+    if end_m is None:
+        check_laps(laps)
+        if not track.closed:
+            raise ConfigError(
+                f"simulator.end_m: track {track.name!r} is open, so it has no laps; give end_m"
+            )
+        track.check_section(float(start_m), float(start_m), where="simulator")
+        section_length = laps * track.length_m
+    else:
+        section_length = track.check_section(float(start_m), float(end_m), where="simulator")
+    return float(start_m), None if end_m is None else float(end_m), float(section_length)
+
+
+def noise_vector(
+    where: str, stds: Mapping[str, float] | None, names: Sequence[str]
+) -> np.ndarray | None:
+    """Per-name standard deviations as a vector in ``names`` order (None when all zero)."""
+    if not stds:
+        return None
+    names = list(names)
+    vector = np.zeros(len(names))
+    for key, value in dict(stds).items():
+        if key not in names:
+            raise ConfigError(f"{where}: unknown name {key!r}; expected one of: {', '.join(names)}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
+        vector[names.index(key)] = float(value)
+    return vector if vector.any() else None
+
+
+def parameters_from_config(cls: type[_Dataclass], config: Mapping[str, Any] | None) -> _Dataclass:
+    """Build a parameters dataclass from a ``simulator.car`` node, naming any unknown key."""
+    config = dict(config or {})
+    known = {item.name for item in fields(cls)}  # type: ignore[arg-type]
+    for key in config:
+        if key not in known:
+            raise ConfigError(
+                f"simulator.car: unknown key {key!r}; accepted keys: {', '.join(sorted(known))}"
+            )
+    return cls(**config)
+
+
+# -- spaces, actions, observations --------------------------------------------------------------
+
+
+def movement_space() -> spaces.Box:
+    """The action space ``[steer, accel, brake]``: steer in [-1, 1], pedals in [0, 1]."""
+    return spaces.Box(
+        np.array([-1.0, 0.0, 0.0], np.float32),
+        np.array([1.0, 1.0, 1.0], np.float32),
+        dtype=np.float32,
+    )
+
+
+def held_movement(
+    action: Any, noise: np.ndarray | None, rng: np.random.Generator, space: spaces.Box
+) -> tuple[float, float, float]:
+    """``(steer, accel, brake)`` for one tick: checked, plus the action noise, clipped to ``space``."""
+    movement = np.asarray(action, dtype=np.float64).reshape(-1)
+    if movement.shape != (3,) or not np.all(np.isfinite(movement)):
+        raise MacrolabError(
+            f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
+        )
+    if noise is not None:
+        movement = movement + rng.normal(0.0, noise)
+    steer, accel, brake = (float(m) for m in np.clip(movement, space.low, space.high))
+    return steer, accel, brake
+
+
+def draw_start_noise(
+    noise: np.ndarray | None, rng: np.random.Generator
+) -> tuple[float, float, float]:
+    """``(lateral, speed, heading)`` offsets of the start (zeros without start noise)."""
+    if noise is None:
+        return 0.0, 0.0, 0.0
+    lateral, speed, heading = rng.normal(0.0, noise)
+    return lateral, speed, heading
+
+
+def curvature_bound(min_radius_m: float) -> float:
+    """Largest |curvature| [1/m] on a track whose tightest bend has this radius (inf: straight)."""
+    return 1.0 / min_radius_m if math.isfinite(min_radius_m) else 0.0
+
+
+def feature_bounds(
+    feature_names: Sequence[str],
+    *,
+    max_curvature_1pm: float,
+    wheel_lock_rad: float,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """float32 ``(low, high)`` of the observation Box.
+
+    Heading error, wheel angle and every curvature feature are bounded by the geometry (padded
+    by :data:`BOUND_PAD`), speed is >= 0; ``bounds`` adds or overrides features by name; the
+    rest are unbounded.
+    """
+    k = max_curvature_1pm * BOUND_PAD
+    angle = math.pi * BOUND_PAD
+    lock = wheel_lock_rad * BOUND_PAD
+    by_name: dict[str, tuple[float, float]] = {
+        "heading_error_rad": (-angle, angle),
+        "speed_mps": (0.0, np.inf),
+        "wheel_angle_rad": (-lock, lock),
+        "curvature_1pm": (-k, k),
+    }
+    by_name.update(bounds or {})
+    low = np.full(len(feature_names), -np.inf, np.float32)
+    high = np.full(len(feature_names), np.inf, np.float32)
+    for i, name in enumerate(feature_names):
+        if name in by_name:
+            low[i], high[i] = by_name[name]
+        elif name.startswith("curvature_ahead_"):
+            low[i], high[i] = -k, k
+    return low, high
+
+
+def noisy_observation(
+    values: Sequence[float] | np.ndarray,
+    noise: np.ndarray | None,
+    rng: np.random.Generator,
+    space: spaces.Box,
+) -> np.ndarray:
+    """float32 observation: the feature values plus observation noise, clipped to ``space``
+    when noise was added."""
+    observation = np.asarray(values, dtype=np.float64)
+    if noise is not None:
+        observation = observation + rng.normal(0.0, noise)
+        observation = np.clip(observation, space.low, space.high)
+    return observation.astype(np.float32)
+
+
+# -- section clock and info -------------------------------------------------------------------
+
+
+def crossing_time_s(ticks: int, before_m: float, after_m: float, target_m: float) -> float:
+    """When progress passed ``target_m`` during tick ``ticks`` (from ``before_m`` to
+    ``after_m``), interpolated inside the tick (s)."""
+    gained = after_m - before_m
+    fraction = 1.0 if gained <= 0 else (target_m - before_m) / gained
+    return (ticks - 1 + min(max(fraction, 0.0), 1.0)) * TICK_S
+
+
+def record_laps(
+    lap_times_s: list[float],
+    lap_start_s: float,
+    *,
+    laps: int,
+    lap_length_m: float,
+    ticks: int,
+    before_m: float,
+    after_m: float,
+) -> float:
+    """Append the laps completed in the last tick to ``lap_times_s``; returns the new lap start."""
+    laps_done = len(lap_times_s)
+    while laps_done < laps and after_m >= (laps_done + 1) * lap_length_m:
+        crossed = crossing_time_s(ticks, before_m, after_m, (laps_done + 1) * lap_length_m)
+        lap_times_s.append(crossed - lap_start_s)
+        lap_start_s = crossed
+        laps_done += 1
+    return lap_start_s
+
+
+def tick_status(
+    *,
+    progress_m: float,
+    before_m: float,
+    section_length_m: float,
+    failed: bool,
+    ticks: int,
+    max_ticks: int,
+) -> tuple[int, float | None]:
+    """``(status, section_time_s)`` after tick ``ticks``: finished first (with the section
+    time interpolated inside the tick), then failed (off the track, when that ends the
+    episode), then out of time; the section time is ``None`` unless finished."""
+    if progress_m >= section_length_m:
+        return FINISHED, crossing_time_s(ticks, before_m, progress_m, section_length_m)
+    if failed:
+        return OFF_TRACK, None
+    if ticks >= max_ticks:
+        return TIMEOUT, None
+    return RUNNING, None
+
+
+def terminated_truncated(status: int) -> tuple[bool, bool]:
+    """gymnasium's ``(terminated, truncated)`` for a status code."""
+    return status in (FINISHED, OFF_TRACK), status == TIMEOUT
+
+
+def driving_info(
+    *,
+    progress_m: float,
+    track_position_m: float,
+    status: int,
+    off_track: bool,
+    off_track_events: int,
+    section_time_s: float | None,
+    lap_times_s: Sequence[float],
+    time_s: float,
+    x: float,
+    y: float,
+    heading_rad: float,
+    lateral_m: float,
+    speed_mps: float,
+) -> dict[str, Any]:
+    """The ``info`` dict every driving simulator returns (``section_time_s`` once finished)."""
+    finished = status == FINISHED
+    return {
+        "progress_m": progress_m,
+        "track_position_m": track_position_m,
+        "finished": finished,
+        "off_track": off_track,
+        "off_track_events": off_track_events,
+        "section_time_s": section_time_s if finished else None,
+        "lap_times_s": list(lap_times_s),
+        "time_s": time_s,
+        "status": STATUS_NAMES[status],
+        "x": x,
+        "y": y,
+        "heading": heading_rad,
+        "heading_rad": heading_rad,
+        "lateral_m": lateral_m,
+        "speed_mps": speed_mps,
+    }
+
+
+def section_marks_m(start_m: float, end_m: float | None) -> list[float]:
+    """Where the renderer marks the section: its start (unless a lap from the start line) and end."""
+    marks = [] if end_m is None and start_m == 0.0 else [start_m]
+    if end_m is not None:
+        marks.append(end_m)
+    return marks
