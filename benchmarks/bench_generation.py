@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_generation.py                 # default run, ~1-2 minutes
     .venv/bin/python benchmarks/bench_generation.py --kmedoids-sweep  # largest N in 60 s (long)
+    .venv/bin/python benchmarks/bench_generation.py --dtw-large       # + maximin/dtw at 200k
 
 1. Paper scale: one race (~600 primitives, ~2,000 candidates), K = 40, maximin + diff.
 2. 200,000 candidates (~100 races), K = 40, maximin + diff, against the obvious vectorised
@@ -107,7 +108,7 @@ def paper_scale() -> None:
     print(f"   maximin + dtw                  {dtw_s * 1e3:8.2f} ms")
 
 
-def large_scale(n_candidates: int) -> None:
+def large_scale(n_candidates: int, with_dtw: bool = False) -> None:
     n_races = 100
     primitives = synthetic_driving_primitives(n_races=n_races, seed=0)
     candidates = generate_candidates(primitives, EPS_MS)
@@ -119,6 +120,12 @@ def large_scale(n_candidates: int) -> None:
     build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
     naive_s, naive = timed(lambda: naive_maximin(matrix, K), 1)
     identical = np.array_equal(chosen, naive)
+    dtw_line = None
+    if with_dtw:
+        dtw = DTW()
+        maximin_select(spans, dtw, 2)
+        dtw_s, _ = timed(lambda: maximin_select(spans, dtw, K), 1)
+        dtw_line = f"   maximin + dtw (early abandoning) {dtw_s:6.2f} s"
     print(f"2. {len(candidates):,} candidates from {n_races} races, K={K}, one core")
     print(f"   maximin + diff (run-length)    {ours_s:8.3f} s    (target < 1.5 s)")
     print(
@@ -130,6 +137,8 @@ def large_scale(n_candidates: int) -> None:
         f"{(naive_s + build_s) / ours_s:5.1f}x with the matrix build  (target >= 10x)"
     )
     print(f"   identical selection: {identical}")
+    if dtw_line:
+        print(dtw_line)
     if not identical:
         raise SystemExit("selections differ")
 
@@ -177,9 +186,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="grow N (10k steps from 10k) until matrix + FasterPAM exceed 60 s",
     )
+    parser.add_argument(
+        "--dtw-large", action="store_true", help="also time maximin + dtw at the large scale"
+    )
     args = parser.parse_args(argv)
     paper_scale()
-    large_scale(args.candidates)
+    large_scale(args.candidates, args.dtw_large)
     if args.kmedoids_sweep:
         kmedoids_scale(list(range(10_000, 80_001, 5_000)), 60.0)
     else:
