@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from macrolab.primitives import Primitives  # noqa: E402
@@ -95,6 +96,7 @@ def plot_summary(
     for r, laps in enumerate(lap_times_s):
         if len(laps):
             ax_laps.plot(np.arange(1, len(laps) + 1), laps, "o-", label=f"race {r}", ms=4)
+    ax_laps.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax_laps.set_xlabel("lap")
     ax_laps.set_ylabel("lap time (s)")
     ax_laps.set_title("lap times")

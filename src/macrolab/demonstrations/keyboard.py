@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -439,6 +440,6 @@ class RecordSession:
 
 def has_display() -> bool:
     """Whether a window can open (a display, or SDL's dummy driver for headless tests)."""
-    if os.environ.get("SDL_VIDEODRIVER") == "dummy":
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or os.name == "nt"
+    if os.environ.get("SDL_VIDEODRIVER") == "dummy" or not sys.platform.startswith("linux"):
+        return True  # Windows and macOS always have their window system
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
