@@ -11,18 +11,26 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 
-def _register_gymnasium_envs() -> None:
-    """Make ``gymnasium.make("macrolab/TrackDriving-v0")`` work after ``import macrolab``.
+#: gymnasium ids of the built-in simulators and their entry points (imported on ``make``).
+GYMNASIUM_ENVS: dict[str, str] = {
+    "macrolab/TrackDriving-v0": "macrolab.simulators.track_driving.env:TrackDrivingEnv",
+    "macrolab/PymunkCar-v0": "macrolab.simulators.pymunk_car:PymunkCarEnv",
+    "macrolab/HighwayRacetrack-v0": "macrolab.simulators.highway_racetrack:HighwayRacetrackEnv",
+}
 
-    Only the id is registered here; the simulator module is imported when the Env is made.
+
+def _register_gymnasium_envs() -> None:
+    """Make ``gymnasium.make("macrolab/TrackDriving-v0")`` (and the other ids of
+    :data:`GYMNASIUM_ENVS`) work after ``import macrolab``.
+
+    Only the ids are registered here; a simulator module is imported when its Env is made, so
+    ``import macrolab`` does not pay for pymunk or highway-env.
     """
     import gymnasium
 
-    if "macrolab/TrackDriving-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="macrolab/TrackDriving-v0",
-            entry_point="macrolab.simulators.track_driving.env:TrackDrivingEnv",
-        )
+    for env_id, entry_point in GYMNASIUM_ENVS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point)
 
 
 _register_gymnasium_envs()
