@@ -35,3 +35,25 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  help:
+    app_name: macrolab-generate
+    header: |
+      macrolab-generate: the Macro-Action Generation Stage (Sung & Cho, section 3.2).
+      A primitive-action CSV in; candidates (Eq. 2), K macros chosen by a selector over a
+      distance (Maximin over Diff, Eq. 4-7, by default); out a macro library file, a Fig. 4
+      figure and a summary.
+
+        macrolab-generate input=primitives.csv k=40 eps_duration_ms=1500
+        macrolab-generate distance=dtw selector=kmedoids seed=3 output=libraries/dtw
+        macrolab-generate -m selector=maximin,kmedoids,random
+    footer: |
+      Documentation: docs/generation.md (file formats, distances, selectors, plugins).
+      Components (with plugins): macrolab-components --kind distance | selector
+    template: |
+      ${hydra.help.header}
+      == Choices (group=option) ==
+      distance: diff, dtw, or a plugin's;  selector: maximin, kmedoids, random, or a plugin's
+
+      == This config (override any key: key=value) ==
+      $CONFIG
+      ${hydra.help.footer}

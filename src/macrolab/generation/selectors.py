@@ -153,6 +153,7 @@ class KMedoids:
         max_memory_gib: float = 24.0,
         sample: bool = False,
         progress: bool = True,
+        n_cpu: int = 1,
     ) -> None:
         """Args:
         max_iter: FasterPAM's iteration limit.
@@ -161,6 +162,8 @@ class KMedoids:
         sample: beyond the bound, run on a random sample of the largest N that fits
             instead of refusing.
         progress: show a progress bar while the matrix is computed.
+        n_cpu: FasterPAM's threads (1: sequential, reproducible and safe under parallel
+            Hydra jobs; -1: all cores, the package's parallel variant).
         """
         if init not in ("random", "build", "first"):
             raise ConfigError(f"selector.init must be random, build or first, got {init!r}")
@@ -172,7 +175,10 @@ class KMedoids:
         self.init = init
         self.max_memory_gib = float(max_memory_gib)
         self.sample = bool(sample)
+        if isinstance(n_cpu, bool) or not isinstance(n_cpu, int) or n_cpu == 0 or n_cpu < -1:
+            raise ConfigError(f"selector.n_cpu must be -1 or a whole number > 0, got {n_cpu!r}")
         self.progress = progress
+        self.n_cpu = n_cpu
         self.last_info: dict[str, Any] = {}
 
     def select(
@@ -214,7 +220,7 @@ class KMedoids:
         seed = int(rng.integers(0, 2**31 - 1))
         started = time.perf_counter()
         result = kmedoids.fasterpam(
-            matrix, k, max_iter=self.max_iter, init=self.init, random_state=seed, n_cpu=1
+            matrix, k, max_iter=self.max_iter, init=self.init, random_state=seed, n_cpu=self.n_cpu
         )
         fasterpam_s = time.perf_counter() - started
         medoids = np.asarray(result.medoids, dtype=np.int64)
