@@ -168,7 +168,7 @@ class KeyboardDemonstrator:
         realtime: bool = True,
         wait_for_input: bool = True,
         window_px: Sequence[int] = (1100, 720),
-        pixels_per_m: float = 3.0,
+        pixels_per_m: float = 4.0,
         feel: Mapping[str, float] | None = None,
         gamepad: Mapping[str, float] | None = None,
     ) -> None:

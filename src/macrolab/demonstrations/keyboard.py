@@ -148,7 +148,7 @@ class RecordSession:
         feel: ControlFeel | None = None,
         axes: GamepadAxes | None = None,
         window_px: tuple[int, int] = (1100, 720),
-        pixels_per_m: float = 3.0,
+        pixels_per_m: float = 4.0,
         realtime: bool = True,
         wait_for_input: bool = True,
         on_race: Callable[[list[RaceLog]], None] | None = None,
@@ -348,13 +348,16 @@ class RecordSession:
                 left, right = self.track.edges(4.0)
                 self._map_cache = (centre, left, right)
             centre, left, right = self._map_cache
-            pg.draw.lines(
-                screen,
-                (90, 90, 95),
-                True,
-                to_screen(centre),
-                max(2, int(self.track.width_m * scale)),
-            )
+            # the asphalt as one quad per piece between the edges, only those in view
+            reach = (width + height) / scale
+            near = np.flatnonzero(np.hypot(centre[:-1, 0] - cx, centre[:-1, 1] - cy) < reach)
+            left_px, right_px = to_screen(left), to_screen(right)
+            for i in near:
+                pg.draw.polygon(
+                    screen,
+                    (90, 90, 95),
+                    (left_px[i], left_px[i + 1], right_px[i + 1], right_px[i]),
+                )
             pg.draw.lines(screen, (235, 235, 235), True, to_screen(left), 2)
             pg.draw.lines(screen, (235, 235, 235), True, to_screen(right), 2)
             start = np.array(

@@ -7,7 +7,7 @@ laps: 2
 realtime: true          # one 20 ms tick per frame at 50 frames/s
 wait_for_input: true    # the clock starts with the first press
 window_px: [1100, 720]
-pixels_per_m: 3.0       # zoom of the view around the car
+pixels_per_m: 4.0       # zoom of the view around the car
 feel:                   # how keys become analogue inputs (normalised units per second)
   steer_rate_per_s: 3.0     # towards full lock while held
   centre_rate_per_s: 5.0    # back to centre when released
