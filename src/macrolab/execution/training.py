@@ -434,9 +434,7 @@ def prepare(
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
     _warn_if_crash_pays(rew, settings.max_episode_s)
     simulator_config = (
-        to_container(simulator)
-        if isinstance(simulator, Mapping)
-        else {"env": type(base).__qualname__, "id": env.spec.id if env.spec else None}
+        to_container(simulator) if isinstance(simulator, Mapping) else _env_identity(env)
     )
     fingerprint = {
         "simulator": fingerprint_part(simulator_config),
@@ -467,6 +465,27 @@ def prepare(
         checkpoint=checkpoint,
     )
     return setup
+
+
+def _env_identity(env: gym.Env) -> dict[str, Any]:
+    """What identifies a built simulator's configuration across processes (for fingerprints).
+
+    Its class, its plain public settings, and its compiled arrays where it has them.
+    """
+    base = env.unwrapped
+    identity: dict[str, Any] = {"class": f"{type(base).__module__}.{type(base).__qualname__}"}
+    for key, value in sorted(vars(base).items()):
+        if key.startswith("_"):
+            continue
+        if isinstance(value, bool | int | float | str | type(None)):
+            identity[key] = value
+        elif isinstance(value, tuple) and all(isinstance(v, int | float | str) for v in value):
+            identity[key] = list(value)
+        elif isinstance(value, np.ndarray) and value.size < 100_000 and key != "state":
+            identity[key] = value
+    if hasattr(base, "compiled_arrays"):
+        identity["compiled_arrays"] = list(base.compiled_arrays())
+    return identity
 
 
 def _warn_if_crash_pays(reward: Any, max_episode_s: float) -> None:
