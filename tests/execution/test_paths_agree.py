@@ -108,3 +108,38 @@ def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):
                    learner={"name": "monte_carlo"}, training={"episodes": 2, "progress": False},
                    library=driving_library(), seed=0)  # fmt: skip
     assert result.path_used == "generic"
+
+
+def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
+    import os
+    import signal
+
+    from macrolab.execution.training import TrainingInterrupted, train
+
+    def run(name, **training):
+        return train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
+                     learner={"name": "monte_carlo", "epsilon_start": 0.4},
+                     training={"episodes": 20, "eval_every": 10, "checkpoint_every": 10,
+                               "max_episode_s": 30.0, "progress": False, "block_episodes": 4,
+                               **training},
+                     library=driving_library(), seed=5, out_dir=tmp_path / name)  # fmt: skip
+
+    whole = run("whole")
+
+    def interrupt(metrics):
+        if metrics.episode == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted) as caught:
+        train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
+              learner={"name": "monte_carlo", "epsilon_start": 0.4},
+              training={"episodes": 20, "eval_every": 10, "checkpoint_every": 10,
+                        "max_episode_s": 30.0, "progress": False, "block_episodes": 4},
+              library=driving_library(), seed=5, out_dir=tmp_path / "cut",
+              callbacks=[interrupt])  # fmt: skip
+    assert caught.value.episode == 8  # the end of the block in which Ctrl-C arrived
+    resumed = run("resumed", resume=str(caught.value.checkpoint))
+    assert resumed.path_used == "compiled"
+    np.testing.assert_array_equal(whole.q, resumed.q)
+    np.testing.assert_array_equal(whole.curves.ret, resumed.curves.ret)
+    assert whole.final.summary() == resumed.final.summary()
