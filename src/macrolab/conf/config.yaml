@@ -25,7 +25,7 @@ defaults:
   - _self_
   - experiment: null
   - sweep: null
-  - override hydra/launcher: joblib
+  - override hydra/launcher: macrolab_joblib
 
 description: "Quickstart: human-defined vs PbD macros on E-Track 5 (quick version of experiment=paper)"
 
@@ -78,11 +78,6 @@ hydra:
     params:
       macros: human_table1,pbd
       seed: 0,1,2
-  launcher:
-    n_jobs: 2
-    # loky workers are reused processes: fine, a job keeps no global state.
-    backend: loky
-    prefer: processes
   callbacks:
     macrolab_tracking:
       _target_: macrolab.experiment.callbacks.TrackingCallback

@@ -65,7 +65,6 @@ TOP_LEVEL_KEYS = (
     "description",
 )
 MACROS_KEYS = ("arm", "source", "path", "k", "eps_duration_ms", "movement_scale")
-MOVEMENT_SCALES = ("none", "demonstrated_range", "demonstrated_std")
 EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom")
 #: Parameters the stages pass to components themselves (not set in config).
 _CONTEXT_KEYS = {"feature_names", "section_length_m", "n_states", "n_macros", "rng", "env"}
@@ -266,32 +265,18 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
         from macrolab.generation.stage import generate_library
 
         k = positive_int(macros, "k", where="macros")
-        primitives = collected.primitives
-        scale = movement_scale(primitives, macros.get("movement_scale", "none"))
         result = generate_library(
-            _scaled(primitives, scale),
+            collected.primitives,
             k=k,
             eps_duration_ms=float(macros["eps_duration_ms"]),
             distance=settings["distance"],
             selector=settings["selector"],
             seed=int(settings["seed"]),
             source=str(collected.primitives_path),
+            movement_scale=macros.get("movement_scale", "none"),
         )
-        # The selection compared scaled movements; the macros keep the demonstrated values.
-        library = MacroLibrary.from_candidates(
-            primitives,
-            result.candidates,
-            result.indices,
-            selector=settings["selector"]["name"],
-            distance=settings["distance"]["name"],
-            source=str(collected.primitives_path),
-            metadata=result.library.metadata,
-        )
-        library.metadata.update(
-            {"arm": macros["arm"], "candidates": len(result.candidates), "k": k,
-             "eps_duration_ms": float(macros["eps_duration_ms"]),
-             "movement_scale": dict(zip(primitives.movement_names, scale.tolist(), strict=True))}
-        )  # fmt: skip
+        library = result.library
+        library.metadata["arm"] = macros["arm"]
         return library, {"macros/candidates": float(len(result.candidates))}
     if source == "file":
         path = macros.get("path")
@@ -299,55 +284,6 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
             raise ConfigError("macros.path: give the library file (macros=file macros.path=...)")
         return MacroLibrary.load(resolve_path(str(path))), {}
     raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
-
-
-def movement_scale(primitives: Any, how: Any) -> np.ndarray:
-    """Per-movement divisors applied before the distance compares candidates.
-
-    ``none``: the literal normalised units. ``demonstrated_range``: each movement divided by the
-    largest magnitude the demonstration used, so every movement spans [-1, 1] or [0, 1] as on
-    the paper's device, whose full wheel range (40..60) its driver used; without it the
-    demonstrator's small wheel inputs (|steer| <= 0.16 here) are swamped by the pedals and
-    Maximin picks macros that do not steer. ``demonstrated_std``: divided by the standard
-    deviation. A mapping ``{steer: 0.16, ...}`` gives the divisors directly.
-    """
-    names = tuple(primitives.movement_names)
-    values = np.asarray(primitives.movements, dtype=np.float64)
-    if isinstance(how, Mapping):
-        unknown = set(how) - set(names)
-        if unknown:
-            raise ConfigError(
-                f"macros.movement_scale: unknown movements {sorted(unknown)}; movements: {list(names)}"
-            )
-        scale = np.array([float(how.get(name, 1.0)) for name in names])
-    elif how in (None, "none"):
-        scale = np.ones(len(names))
-    elif how == "demonstrated_range":
-        scale = np.abs(values).max(axis=0) if len(values) else np.ones(len(names))
-    elif how == "demonstrated_std":
-        scale = values.std(axis=0) if len(values) else np.ones(len(names))
-    else:
-        raise ConfigError(
-            f"macros.movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping, got {how!r}"
-        )
-    if not np.all(np.isfinite(scale)) or np.any(scale < 0):
-        raise ConfigError(
-            f"macros.movement_scale: divisors must be finite and >= 0, got {scale.tolist()}"
-        )
-    return np.where(scale > 0, scale, 1.0)
-
-
-def _scaled(primitives: Any, scale: np.ndarray) -> Any:
-    if np.all(scale == 1.0):
-        return primitives
-    from macrolab.primitives import Primitives
-
-    return Primitives(
-        primitives.movement_names,
-        (primitives.movements / scale.astype(np.float32)).astype(np.float32),
-        primitives.duration_ms,
-        primitives.race,
-    )
 
 
 def _job_context() -> tuple[str | None, Path | None]:

@@ -1,0 +1,98 @@
+"""The main job's configs compose as a user would call them (initialize + compose)."""
+
+from __future__ import annotations
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from macrolab.experiment.human_macros import shipped_library_path
+from macrolab.experiment.pipeline import check_settings, resolve_path
+
+SWEEPS = ("k", "eps_duration", "selector", "distance", "learner")
+
+
+@pytest.fixture
+def compose_main():
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+
+        def _compose(*overrides: str):
+            return compose("config", overrides=list(overrides), return_hydra_config=True)
+
+        yield _compose
+    GlobalHydra.instance().clear()
+
+
+def _job(cfg):
+    job = OmegaConf.to_container(cfg, resolve=False)
+    job.pop("hydra")
+    return job
+
+
+def test_main_job_defaults_are_a_quick_multirun_of_both_arms(compose_main):
+    cfg = compose_main()
+    assert str(cfg.hydra.mode).endswith("MULTIRUN")
+    assert cfg.hydra.sweeper.params.macros == "human_table1,pbd"
+    assert len(str(cfg.hydra.sweeper.params.seed).split(",")) >= 3
+    assert "joblib" in cfg.hydra.launcher._target_ and cfg.hydra.launcher.n_jobs == 2
+    assert cfg.hydra.callbacks.macrolab_tracking._target_.endswith("TrackingCallback")
+    assert cfg.k == 40 and cfg.eps_duration_ms == 1500 and cfg.macros.arm == "pbd"
+    assert cfg.macros.k == 40  # the short override reaches the PbD arm
+    assert cfg.training.episodes < 8000
+    assert cfg.simulator.start_m == 0.0 and cfg.simulator.end_m == 390.0
+    job = _job(cfg)
+    job["paths"]["root_dir"] = "/x"
+    job["paths"]["output_dir"] = "/x/out"
+    check_settings(OmegaConf.to_container(OmegaConf.create(job), resolve=True))
+
+
+def test_short_overrides(compose_main):
+    cfg = compose_main("k=12", "eps_duration_ms=900", "seed=4")
+    assert cfg.macros.k == 12 and cfg.macros.eps_duration_ms == 900 and cfg.seed == 4
+
+
+def test_paper_experiment(compose_main):
+    cfg = compose_main("experiment=paper")
+    assert cfg.tracking.experiment == "paper"
+    assert cfg.training.episodes == 8000
+    assert cfg.demonstrator.races == 10 and cfg.demonstrator.laps == 2
+    assert cfg.selector.name == "maximin" and cfg.distance.name == "diff" and cfg.k == 40
+    assert cfg.learner.name == "monte_carlo"
+    assert cfg.simulator.track == "e_track_5"
+    seeds = str(cfg.hydra.sweeper.params.seed).split(",")
+    assert cfg.hydra.sweeper.params.macros == "human_table1,pbd" and len(seeds) >= 5
+    assert "joblib" in cfg.hydra.launcher._target_
+
+
+@pytest.mark.parametrize("name", ["human_table1", "pbd", "file"])
+def test_macros_group(compose_main, name):
+    cfg = compose_main(f"macros={name}")
+    assert cfg.arm == cfg.macros.arm
+    if name == "human_table1":
+        assert resolve_path(cfg.macros.path) == shipped_library_path()
+
+
+@pytest.mark.parametrize("sweep", SWEEPS)
+def test_sweeps_compose_on_both_experiments(compose_main, sweep):
+    for base in ([], ["experiment=paper"]):
+        cfg = compose_main(*base, f"sweep={sweep}")
+        assert cfg.tracking.experiment.startswith("sweep-")
+        params = cfg.hydra.sweeper.params
+        assert "seed" in params and len(params) >= 3
+
+
+def test_submitit_and_server_tracking_compose(compose_main):
+    cfg = compose_main("hydra/launcher=submitit_local", "tracking=server", "experiment=paper")
+    assert "submitit" in cfg.hydra.launcher._target_
+    assert cfg.tracking.uri.startswith("http")
+    slurm = compose_main("hydra/launcher=submitit_slurm", "experiment=paper")
+    assert "SlurmLauncher" in slurm.hydra.launcher._target_
+
+
+def test_misspelt_key_is_one_line_error():
+    from macrolab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown key 'sed'"):
+        check_settings({"sed": 1})

@@ -1,0 +1,150 @@
+"""The main job as a user runs it: a real parallel multirun, MLflow, the report, the notebook.
+
+Tiny settings (one demonstration race of one lap, 8 macros, 40 episodes) keep it to seconds
+per job; everything else is the real thing: the ``macrolab`` Hydra app, the joblib launcher
+running 4 jobs at once on a fresh SQLite database, the scripted driver, the generation stage,
+compiled training, MLflow, ``macrolab-report`` and the notebook via nbclient.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from macrolab.experiment import report, tracking
+
+TINY = [
+    "demonstrator.races=1",
+    "demonstrator.laps=1",
+    "k=8",
+    "training.episodes=40",
+    "training.eval_every=20",
+    "training.checkpoint_every=20",
+    "tracking.experiment=tiny",
+]
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "paper_comparison.ipynb"
+
+
+def _run(args: list[str], cwd: Path, timeout: int = 400) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MPLBACKEND="Agg", SDL_VIDEODRIVER="dummy", PYTHONWARNINGS="ignore")
+    env.pop("MACROLAB_ROOT", None)
+    return subprocess.run(
+        [sys.executable, "-m", *args], cwd=cwd, env=env, capture_output=True, text=True,
+        timeout=timeout,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def multirun(tmp_path_factory):
+    """``macrolab seed=0,1`` (both arms: 4 jobs) with 4 parallel joblib workers, fresh database."""
+    root = tmp_path_factory.mktemp("main-job")
+    done = _run(["macrolab.apps.main", "seed=0,1", "hydra.launcher.n_jobs=4", *TINY], root)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return root, done
+
+
+@pytest.mark.slow
+def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
+    root, done = multirun
+    uri = tracking.sqlite_uri(root / "outputs" / "mlflow.db")
+    records = report.load_runs(uri, "tiny", finished_only=False)
+    assert len(records) == 4
+    assert {r.status for r in records} == {"FINISHED"}
+    assert sorted((r.tags["arm"], r.tags["seed"]) for r in records) == [
+        ("human", "0"), ("human", "1"), ("pbd", "0"), ("pbd", "1")
+    ]  # fmt: skip
+    assert len({r.tags["multirun"] for r in records}) == 1
+    for record in records:
+        assert (
+            record.tags["simulator"] == "track_driving" and record.tags["learner"] == "monte_carlo"
+        )
+        assert record.params["simulator.end_m"] == "390.0" and record.params["k"] == "8"
+        for metric in (
+            tracking.EVAL_COMPLETED, tracking.EVAL_LATERAL_DEV, tracking.EVAL_ZIGZAG,
+            tracking.DEMO_SECTION_TIME,
+        ):  # fmt: skip
+            assert metric in record.metrics
+        assert 10.0 < record.metrics[tracking.DEMO_SECTION_TIME] < 25.0
+    client = tracking.client(uri)
+    pbd = next(r for r in records if r.tags["arm"] == "pbd")
+    assert pbd.tags["selector"] == "maximin" and pbd.tags["distance"] == "diff"
+    history = client.get_metric_history(pbd.run_id, tracking.TRAIN_RETURN)
+    assert sorted(m.step for m in history) == list(range(1, 41))
+
+    def files(path=None):
+        return {a.path for a in client.list_artifacts(pbd.run_id, path)}
+
+    assert {"config.yaml", "macros", "qtable", "figures", "training", "demo"} <= files()
+    assert {
+        "figures/fig4_macros.png",
+        "figures/fig5_section_time.png",
+        "figures/fig6_paths.png",
+    } <= files("figures")
+    assert "qtable/q_table.npz" in files("qtable")
+    # The multirun ends by printing the report of its own runs.
+    assert "macrolab report: tiny" in done.stdout and "paper (Sung & Cho)" in done.stdout
+    sweep = Path(pbd.tags["multirun"])
+    assert (sweep / "report.txt").exists() and (sweep / "comparison.png").exists()
+
+
+@pytest.mark.slow
+def test_report_app_prints_the_same_table(multirun):
+    root, done = multirun
+    shown = _run(["macrolab.apps.report", "tracking.experiment=tiny"], root)
+    assert shown.returncode == 0, shown.stderr[-2000:]
+    table = shown.stdout.split("macrolab report")[1].splitlines()[2:5]
+    assert any(line.startswith("human") for line in table)
+    assert "16.032" in shown.stdout
+    assert (root / "outputs" / "reports" / "tiny" / "comparison.png").exists()
+    missing = _run(["macrolab.apps.report", "tracking.experiment=nope"], root)
+    assert missing.returncode == 2 and "error: no MLflow experiment 'nope'" in missing.stderr
+
+
+@pytest.mark.slow
+def test_notebook_reproduces_table_and_figures(multirun, tmp_path):
+    import nbformat
+    from nbclient import NotebookClient
+
+    root, _ = multirun
+    os.environ.update(
+        MACROLAB_TRACKING_URI=tracking.sqlite_uri(root / "outputs" / "mlflow.db"),
+        MACROLAB_EXPERIMENT="tiny",
+        MACROLAB_NOTEBOOK_DIR=str(tmp_path),
+    )
+    try:
+        notebook = nbformat.read(NOTEBOOK, as_version=4)
+        NotebookClient(notebook, timeout=180, kernel_name="python3",
+                       resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()  # fmt: skip
+    finally:
+        for key in ("MACROLAB_TRACKING_URI", "MACROLAB_EXPERIMENT", "MACROLAB_NOTEBOOK_DIR"):
+            os.environ.pop(key, None)
+    text = "".join(
+        output.get("text", "") for cell in notebook.cells for output in cell.get("outputs", [])
+    )
+    assert "macrolab report: tiny" in text
+    for name in ("fig4_human.png", "fig4_pbd.png", "fig5.png", "fig6.png", "comparison.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_submitit_local_launcher_runs_a_job(multirun):
+    root, _ = multirun  # same folder: the demonstration is already cached there
+    done = _run(
+        ["macrolab.apps.main", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
+         "macros=pbd", "seed=0", *TINY, "tracking.experiment=tiny-submitit"],
+        root,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    records = report.load_runs(tracking.sqlite_uri(root / "outputs" / "mlflow.db"), "tiny-submitit")
+    assert [(r.tags["arm"], r.status) for r in records] == [("pbd", "FINISHED")]
+
+
+def test_bad_override_is_one_line_before_any_work(tmp_path):
+    done = _run(["macrolab.apps.main", "hydra.mode=RUN", *TINY, "k=0"], tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines()[-1] == "error: k must be a whole number > 0, got 0"
+    assert not list((tmp_path / "outputs").glob("cache/demonstrations/*/demo.csv.gz"))
