@@ -66,6 +66,17 @@ def test_reproducible_by_seed_and_resumed_from_the_folder(
     again = collect_demonstrations(section, demonstrator, None, 3, tmp_path / "a", progress=False)
     assert again.resumed_races == 2
     np.testing.assert_array_equal(again.primitives.movements, a.primitives.movements)
+    # an interrupted (shorter) collection is extended, not re-driven
+    one = {**demonstrator, "races": 1}
+    collect_demonstrations(section, one, None, 3, tmp_path / "b", progress=False)
+    extended = collect_demonstrations(
+        section, demonstrator, None, 3, tmp_path / "b", progress=False
+    )
+    assert extended.resumed_races == 1
+    np.testing.assert_array_equal(extended.primitives.movements, a.primitives.movements)
+    # another seed is another demonstration: nothing is reused
+    other = collect_demonstrations(section, demonstrator, None, 4, tmp_path / "b", progress=False)
+    assert other.resumed_races == 0
 
 
 def test_file_demonstrator_loads_a_demo_file_or_a_primitive_csv(

@@ -10,7 +10,8 @@ This is the entry point the experiment and ``macrolab-record`` use::
 Files in ``out_dir``: ``demo.csv.gz`` (the demo file, saved after every race), and
 ``primitives.csv`` (the primitive-action CSV ``macrolab-generate input=...`` reads). Re-running
 with the same configs and seed resumes: races already in ``demo.csv.gz`` are kept and only the
-missing ones are driven (a finished collection is simply reloaded).
+missing ones are driven (a finished collection is simply reloaded; asking for more races
+extends it, since race ``r`` is the same whatever the total).
 """
 
 from __future__ import annotations
@@ -113,7 +114,10 @@ def collect_demonstrations(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     demo_path = out / DEMO_FILE
-    fingerprint = _fingerprint(simulator_node, demonstrator_node, seed)
+    # how many races is not part of the identity: race r is the same whatever the total, so
+    # a longer collection extends a shorter one and an interrupted one resumes
+    identity = {k: v for k, v in demonstrator_node.items() if k != "races"}
+    fingerprint = _fingerprint(simulator_node, identity, seed)
 
     track_info: dict[str, Any] = {}
 
