@@ -44,7 +44,7 @@ def highway_wheelbase() -> float:
 
 
 def test_passes_gymnasium_check_env_and_exposes_the_interface():
-    env = HighwayRacetrackEnv(render_mode="rgb_array")
+    env = HighwayRacetrackEnv(render_mode="rgb_array", render_size_px=200)
     check_env(env, skip_render_check=False)
     assert env.movement_names == DRIVING_MOVEMENTS
     assert env.tick_ms == 20
