@@ -3,7 +3,7 @@
 name: monte_carlo
 first_visit: false          # false: every-visit (default); true: first-visit
 gamma: 1.0                  # per tick; returns discount by each macro's ticks (gamma^tau)
-epsilon_start: 0.2
+epsilon_start: 0.3
 epsilon_end: 0.0
 epsilon_decay_episodes: 6000
 epsilon_schedule: linear    # constant | linear | exponential
