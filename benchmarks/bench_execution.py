@@ -5,11 +5,13 @@
 
 Measures, in one run on the built-in simulator's default E-Track 5 section:
 
+0. the 40 PbD macros: the scripted demonstrator's 10 races x 2 laps, segmented, 40 chosen by
+   maximin over diff (the paper's method), or ``--library``;
 1. a bare compiled bicycle-model loop: ``step_tick`` with one constant action, reset when the
    episode ends (no executor, no learner, no reward): the baseline;
-2. ``train()`` on the compiled path: 8,000 Monte Carlo episodes over 40 PbD macros (generated
-   from the bundled example demonstration with maximin + diff, the paper's selection), the
-   default grid, reward and learner, composed from ``conf/train.yaml`` as ``macrolab-train``
+2. ``train()`` on the compiled path: 8,000 Monte Carlo episodes over the 40 macros on the
+   section 0..450 m of E-Track 5 from a standing start (the scripted demonstrator drives it in
+   about 15.4 s, the paper's "15 s section"), the default grid, reward and learner, composed from ``conf/train.yaml`` as ``macrolab-train``
    does; ticks per second of training (numba compilation excluded by a warm-up run);
 3. ``train()`` on the generic path (``env.step()`` through gymnasium) on the same task.
 
@@ -29,10 +31,9 @@ from numba import njit
 from omegaconf import OmegaConf
 
 from macrolab import registry
-from macrolab.apps.generate import example_csv
 from macrolab.execution.compiled import simulator_model
 from macrolab.execution.training import train
-from macrolab.generation.primitive_csv import read_primitive_csv
+from macrolab.generation.library import MacroLibrary
 from macrolab.generation.stage import generate_library
 from macrolab.simulators.track_driving import compiled as sim
 
@@ -51,8 +52,16 @@ def bare_loop(n_ticks, segments, track_info, car, course, start):
     return episodes
 
 
-def pbd_library(k: int = 40):
-    primitives = read_primitive_csv(example_csv())
+def pbd_library(cfg, out: Path, k: int = 40):
+    """The paper's pipeline: scripted demonstrations (10 races x 2 laps), maximin over diff."""
+    from macrolab.demonstrations.collect import collect_demonstrations
+
+    demonstrator = composed_node("demonstrator", "scripted")
+    segmentation = composed_node("segmentation", "default")
+    collected = collect_demonstrations(
+        cfg["simulator"], demonstrator, segmentation, seed=0, out_dir=out
+    )
+    primitives = collected.primitives
     result = generate_library(
         primitives,
         k=k,
@@ -61,6 +70,11 @@ def pbd_library(k: int = 40):
         selector={"name": "maximin"},
     )
     return result.library
+
+
+def composed_node(group: str, option: str) -> dict:
+    root = Path(__file__).resolve().parents[1] / "src" / "macrolab" / "conf"
+    return OmegaConf.to_container(OmegaConf.load(root / group / f"{option}.yaml"))
 
 
 def composed(overrides: list[str]):
@@ -89,16 +103,22 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=8000)
     parser.add_argument("--generic-episodes", type=int, default=200)
     parser.add_argument("--bare-ticks", type=int, default=5_000_000)
+    parser.add_argument("--end-m", type=float, default=450.0, help="section end (start: 0)")
+    parser.add_argument("--library", help="a macro library file (default: PbD from demos)")
     args = parser.parse_args()
 
-    cfg = composed([])
-    library = pbd_library()
+    cfg = composed([f"simulator.end_m={args.end_m}"])
+    if args.library:
+        library = MacroLibrary.load(args.library)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            library = pbd_library(cfg, Path(tmp))
     env = registry.build("simulator", cfg["simulator"])
     model = simulator_model(env)
     arrays = (model["segments"], model["track_info"], model["car"], model["course"], model["start"])
     section = float(model["course"][sim.C_SECTION_LENGTH])
-    print(f"task       E-Track 5 section of {section:.0f} m, {len(library)} PbD macros, "
-          f"{cfg['learner']['name']}, grid of {cfg['discretiser']['features'] and len(cfg['discretiser']['features'])} features")  # fmt: skip
+    print(f"task       E-Track 5 section of {section:.0f} m, {len(library)} macros, "
+          f"{cfg['learner']['name']}, grid over {', '.join(cfg['discretiser']['features'])}")  # fmt: skip
 
     bare_loop(1000, *arrays)
     began = time.perf_counter()
