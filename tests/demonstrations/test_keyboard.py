@@ -40,7 +40,8 @@ def test_steering_eases_back_to_centre_and_pedals_feel_analogue():
     fast = ControlState()
     for _ in range(100):
         fast.update(feel, left=True, right=False, up=False, down=False, speed_mps=40.0)
-    assert 0.4 < fast.steer < 0.6
+    assert fast.steer == pytest.approx(1.0 / (1.0 + feel.speed_sensitivity * (40.0 / 30.0) ** 2))
+    assert fast.steer < 0.3
 
 
 @settings(max_examples=50, deadline=None)
@@ -109,3 +110,43 @@ def test_keyboard_demonstrator_saves_each_race_through_collect(tmp_path, track_d
     assert len(load_demo(tmp_path / "demo.csv.gz").races) == 2
     assert np.all(collected.primitives.movements[:, 1] >= 0)
     assert collected.primitives.n_races == 2
+
+
+def test_the_key_mapping_is_drivable_by_tapping_keys(track_driving_cfg):
+    """A player who only presses and releases keys (no analogue input) gets round E-Track 5."""
+    from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+
+    env = registry.build("simulator", {**track_driving_cfg, "laps": 1})
+    # the player's wish each tick, from the scripted driver's plan (steady, 100 ms reaction)
+    wish = ScriptedDriver(
+        env,
+        DriverProfile(
+            reaction_ms=100,
+            steer_noise=0,
+            pedal_noise=0,
+            speed_noise_mps=0,
+            hold_min_ms=20,
+            hold_median_ms=20,
+            steer_step=0.001,
+            pedal_step=0.01,
+        ),
+        np.random.default_rng(0),
+    )
+    _, info = env.reset(seed=0)
+    wish.reset(info)
+    feel, controls = ControlFeel(), ControlState()
+    for _ in range(6000):
+        steer, accel, brake = wish.act()
+        keys = {
+            "left": steer > controls.steer + 0.03,
+            "right": steer < controls.steer - 0.03,
+            "up": accel > 0.3,
+            "down": brake > 0.1,
+        }
+        action = controls.update(feel, speed_mps=info["speed_mps"], **keys)
+        _, _, terminated, truncated, info = env.step(np.asarray(action, np.float32))
+        wish.observe(info)
+        if terminated or truncated:
+            break
+    assert info["finished"] and not info["off_track"]
+    assert len(info["lap_times_s"]) == 1 and info["lap_times_s"][0] < 90.0

@@ -40,7 +40,7 @@ class ControlFeel:
 
     steer_rate_per_s: float = 3.0
     centre_rate_per_s: float = 5.0
-    speed_sensitivity: float = 0.5
+    speed_sensitivity: float = 2.0
     pedal_rise_per_s: float = 4.0
     pedal_fall_per_s: float = 8.0
     stick_dead_zone: float = 0.08

@@ -11,7 +11,7 @@ pixels_per_m: 4.0       # zoom of the view around the car
 feel:                   # how keys become analogue inputs (normalised units per second)
   steer_rate_per_s: 3.0     # towards full lock while held
   centre_rate_per_s: 5.0    # back to centre when released
-  speed_sensitivity: 0.5    # less lock at speed: 1 / (1 + k (v / 30 m/s)^2)
+  speed_sensitivity: 2.0    # less lock at speed: 1 / (1 + k (v / 30 m/s)^2), a third at 30 m/s
   pedal_rise_per_s: 4.0     # a pedal reaches full in 0.25 s
   pedal_fall_per_s: 8.0
   stick_dead_zone: 0.08
