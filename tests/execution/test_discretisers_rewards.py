@@ -118,3 +118,47 @@ def test_reward_configs_build():
         assert callable(registry.build("reward", {"name": name}))
     with pytest.raises(ConfigError, match="off_track_penalty must be >= 0"):
         registry.build("reward", {"name": "section_time", "off_track_penalty": -1})
+
+
+def test_quantile_bins_fitted_on_a_demonstration_file(tmp_path):
+    from macrolab.demonstrations.demofile import DemoSet, save_demo
+    from macrolab.demonstrations.recording import RaceLog
+    from macrolab.execution.training import train
+
+    from .test_paths_agree import SIMULATOR, driving_library
+
+    n = 400
+    rng = np.random.default_rng(3)
+    states = {"x": np.zeros(n), "y": np.zeros(n), "progress_m": np.linspace(0, 100, n),
+              "distance_m": np.linspace(0, 100, n), "lateral_m": rng.normal(0, 3, n),
+              "speed_mps": rng.uniform(5, 35, n)}  # fmt: skip
+    race = RaceLog(t_ms=np.arange(n) * 20, movements=np.zeros((n, 3), np.float32),
+                   states=states, lap=np.zeros(n, np.int32))  # fmt: skip
+    demo = save_demo(DemoSet([race], {"dt_ms": 20}), tmp_path / "demo.csv.gz")
+    features = {"progress_frac": {"low": 0, "high": 1, "bins": 4}, "lateral_m": 3, "speed_mps": 4}
+    result = train(
+        simulator=SIMULATOR,
+        discretiser={"name": "quantile", "features": features, "demonstrations": str(demo)},
+        reward={"name": "section_time"},
+        learner={"name": "monte_carlo"},
+        training={"episodes": 2, "progress": False, "max_episode_s": 30.0},
+        library=driving_library(),
+        seed=0,
+    )
+    edges = result.discretiser.edges
+    np.testing.assert_allclose(
+        edges[1], np.quantile(states["lateral_m"], [1 / 3, 2 / 3]), rtol=1e-6
+    )
+    np.testing.assert_allclose(
+        edges[2], np.quantile(states["speed_mps"], [0.25, 0.5, 0.75]), rtol=1e-6
+    )
+    assert result.q.shape[0] == 4 * 3 * 4 and result.path_used == "compiled"
+    missing = {
+        "name": "quantile",
+        "features": {"heading_error_rad": 3},
+        "demonstrations": str(demo),
+    }
+    with pytest.raises(ConfigError, match="has no per-tick 'heading_error_rad'"):
+        train(simulator=SIMULATOR, discretiser=missing, reward={"name": "section_time"},
+              learner={"name": "monte_carlo"}, training={"episodes": 1, "progress": False},
+              library=driving_library(), seed=0)  # fmt: skip
