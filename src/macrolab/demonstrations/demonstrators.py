@@ -82,7 +82,13 @@ class ScriptedDemonstrator:
         self.races = _check_count("races", races)
         self.laps = _check_laps(laps)
         self.max_attempts = _check_count("max_attempts", max_attempts)
-        self.max_ticks = int(max_race_s * 50)
+        if (
+            isinstance(max_race_s, bool)
+            or not isinstance(max_race_s, int | float)
+            or max_race_s <= 0
+        ):
+            raise ConfigError(f"demonstrator.max_race_s must be a number > 0, got {max_race_s!r}")
+        self.max_race_s = float(max_race_s)
         self.profile = DriverProfile(
             skill=skill,
             reaction_ms=reaction_ms,
@@ -138,7 +144,7 @@ class ScriptedDemonstrator:
             driver = ScriptedDriver(env, self.profile, rng)
             _, info = env.reset(seed=race_seed(seed, race, attempt) % (2**31))
             driver.reset(info)
-            for _ in range(self.max_ticks):
+            for _ in range(int(self.max_race_s * 1000 / env.dt_ms)):
                 _, _, terminated, truncated, info = env.step(driver.act())
                 driver.observe(info)
                 if terminated or truncated:

@@ -362,7 +362,8 @@ def export_telemetry(
     out = io.StringIO()
     out.write(spec.delimiter.join(header) + "\n")
     for race_id, race in enumerate(demo.races):
-        n = int(np.floor(len(race) * race.dt_ms / 1000.0 * rate_hz))
+        # samples up to and including the end of the last tick (where the last lap completes)
+        n = int(np.floor(len(race) * race.dt_ms / 1000.0 * rate_hz + 1e-9)) + 1
         times_ms = np.arange(n) * 1000.0 / rate_hz
         tick = np.minimum((times_ms // race.dt_ms).astype(int), len(race) - 1)
         columns: dict[str, np.ndarray] = {spec.time_column: times_ms / spec.time_to_ms}
