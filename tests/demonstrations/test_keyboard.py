@@ -150,3 +150,18 @@ def test_the_key_mapping_is_drivable_by_tapping_keys(track_driving_cfg):
             break
     assert info["finished"] and not info["off_track"]
     assert len(info["lap_times_s"]) == 1 and info["lap_times_s"][0] < 90.0
+
+
+def test_without_a_display_the_keyboard_demonstrator_stops_with_one_line(monkeypatch, tmp_path):
+    import sys
+
+    from macrolab.errors import MacrolabError
+
+    for name in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    with pytest.raises(MacrolabError, match="needs a display.*demonstrator=scripted"):
+        collect_demonstrations(
+            {"name": "track_driving"}, {"name": "keyboard"}, None, 0, tmp_path / "x"
+        )
+    assert not (tmp_path / "x").exists()

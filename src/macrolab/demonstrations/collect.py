@@ -112,7 +112,6 @@ def collect_demonstrations(
     options = SegmentationOptions.from_config(segmentation_node)
     demonstrator = registry.build("demonstrator", demonstrator_node)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     demo_path = out / DEMO_FILE
     # how many races is not part of the identity: race r is the same whatever the total, so
     # a longer collection extends a shorter one and an interrupted one resumes
