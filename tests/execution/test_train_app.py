@@ -106,3 +106,28 @@ def test_cli_refuses_a_checkpoint_from_another_config(tmp_path, library_file):
     assert again.returncode == 2
     assert "another configuration (differs in: learner)" in again.stderr
     assert len(again.stderr.strip().splitlines()) == 1
+
+
+def test_cli_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, library_file):
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    args = [f"library={library_file}", "simulator.end_m=150.0", "training.episodes=100000",
+            "training.path=generic", "training.progress=false", f"output={out}"]  # fmt: skip
+    process = subprocess.Popen(
+        [sys.executable, "-m", "macrolab.apps.train", *args],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not out.exists() and time.monotonic() < deadline:  # training has started
+        time.sleep(0.2)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert "checkpoint saved to" in stderr and "training.resume=" in stderr
+    assert (out / "checkpoint.npz").is_file()
+    assert not list(out.glob(".*.tmp"))
