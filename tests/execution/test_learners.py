@@ -110,3 +110,10 @@ def test_learners_build_from_config():
     assert isinstance(mc, MonteCarlo) and mc.first_visit and mc.q.shape == (4, 3)
     with pytest.raises(ConfigError, match="alpah"):
         registry.build("learner", {"name": "q_learning", "alpah": 0.1}, n_states=4, n_macros=3)
+
+
+def test_initial_q_is_a_prior_that_monte_carlo_replaces_on_the_first_visit():
+    learner = MonteCarlo(n_states=2, n_macros=2, initial_q=-50.0)
+    assert np.all(learner.q == -50.0)
+    learner.end_episode([Decision(0, 1, 3.0, 2, 1, True)])
+    assert learner.q[0, 1] == 3.0 and learner.q[0, 0] == -50.0

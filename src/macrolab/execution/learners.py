@@ -128,6 +128,7 @@ class TabularLearner:
         epsilon_end: float,
         epsilon_decay_episodes: int,
         epsilon_schedule: str,
+        initial_q: float = 0.0,
     ) -> None:
         if not 0.0 < gamma <= 1.0:
             raise ConfigError(f"learner.gamma must be in (0, 1], got {gamma!r}")
@@ -139,7 +140,7 @@ class TabularLearner:
         self.epsilon = EpsilonSchedule(
             float(epsilon_start), float(epsilon_end), int(epsilon_decay_episodes), epsilon_schedule
         )
-        self.q = np.zeros((n_states, n_macros), dtype=np.float64)
+        self.q = np.full((n_states, n_macros), float(initial_q), dtype=np.float64)
         self.visits = np.zeros((n_states, n_macros), dtype=np.int64)
 
     @property
@@ -215,6 +216,7 @@ class MonteCarlo(TabularLearner):
         epsilon_end: float = 0.0,
         epsilon_decay_episodes: int = 6000,
         epsilon_schedule: str = "linear",
+        initial_q: float = 0.0,
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -224,6 +226,7 @@ class MonteCarlo(TabularLearner):
             epsilon_end=epsilon_end,
             epsilon_decay_episodes=epsilon_decay_episodes,
             epsilon_schedule=epsilon_schedule,
+            initial_q=initial_q,
         )
         self.first_visit = bool(first_visit)
         if step_size is not None and not 0.0 < step_size <= 1.0:
@@ -285,6 +288,7 @@ class SMDPQLearning(TabularLearner):
         epsilon_end: float = 0.0,
         epsilon_decay_episodes: int = 6000,
         epsilon_schedule: str = "linear",
+        initial_q: float = 0.0,
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -294,6 +298,7 @@ class SMDPQLearning(TabularLearner):
             epsilon_end=epsilon_end,
             epsilon_decay_episodes=epsilon_decay_episodes,
             epsilon_schedule=epsilon_schedule,
+            initial_q=initial_q,
         )
         if not 0.0 < alpha <= 1.0:
             raise ConfigError(f"learner.alpha must be in (0, 1], got {alpha!r}")

@@ -13,7 +13,7 @@ fast as possible without leaving the track*::
           + finish_bonus                          on the tick the car crosses the section end
           - unfinished_per_m * (L - progress_t)   on the last tick of an unfinished episode
 
-with defaults 2 /s, 0.1 /m, 150, 0, 0. Why this shape:
+with defaults 1 /s, 0.1 /m, 150, 0, 0. Why this shape:
 
 - Every run that finishes gets ``progress_per_m * L - time_cost_per_s * T + finish_bonus`` for
   section length ``L`` and time ``T``: the return ranks finished runs exactly by section time.
@@ -21,12 +21,16 @@ with defaults 2 /s, 0.1 /m, 150, 0, 0. Why this shape:
   undiscounted return it telescopes, so it changes no preference between finished runs, but it
   tells an episode that left the track early from one that left it late, which is what lets
   learning start when almost nothing finishes yet.
-- ``time_cost_per_s / progress_per_m`` is a speed (20 m/s by default): each tick pays the metres
-  gained on a "ghost car" at that speed. Well below what the car can average (the default
-  section is driven at about 28 m/s), so surviving longer pays while learning starts; not so low
-  that time stops mattering: measured on E-Track 5 with 40 macros, a ghost at 10 m/s learnt
-  ~21 s runs, 20 m/s ~16.4 s, and at 30-50 m/s (surviving costs reward, Q = 0 becomes
-  optimistic everywhere) most seeds never finished in 8,000 episodes.
+- ``time_cost_per_s / progress_per_m`` is a speed (10 m/s by default): each tick pays the metres
+  gained on a "ghost car" at that speed. Below the speeds a macro set actually drives, surviving
+  pays and Q = 0 is pessimistic, so Monte Carlo keeps what worked; above them, surviving costs
+  reward and Q = 0 becomes optimistic everywhere (exhaustive exploration of 40 macros per
+  state). Measured on E-Track 5 0..390 m (standing start, 8,000 MC episodes, 3 seeds each):
+  with a 10 m/s ghost both the human-defined library (16.9 s) and a demonstration library
+  (k-medoids: 16.2-17.8 s) finished every one of six seeds; with a 20 m/s ghost
+  (``time_cost_per_s: 2``) the demonstration library got faster (14.9-16.1 s over six seeds)
+  but the human-defined one never finished. The default is the one that works for every
+  library tried; the stronger time signal is one override away.
 - With ``off_track_penalty > time_cost_per_s * max_episode_s`` every finished run, however
   slow, has a higher return than every run that leaves the track (a crash collects at most
   ``progress_per_m * L - off_track_penalty``): leaving the track is never a shortcut. The
@@ -139,7 +143,7 @@ def _distance(info: Mapping[str, Any]) -> float:
 
 @register("reward", "section_time")
 def section_time(
-    time_cost_per_s: float = 2.0,
+    time_cost_per_s: float = 1.0,
     progress_per_m: float = 0.1,
     off_track_penalty: float = 150.0,
     finish_bonus: float = 0.0,

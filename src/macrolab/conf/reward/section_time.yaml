@@ -4,11 +4,13 @@
 #       + finish_bonus                                             crossing the end
 #       - unfinished_per_m * (metres short of the end)             an episode ending unfinished
 # A finished run scores progress_per_m * L - time_cost_per_s * T: the return ranks finished runs
-# by section time. time_cost_per_s / progress_per_m (20 m/s here) is the speed of a "ghost car":
-# each tick pays the metres gained on it. off_track_penalty > time_cost_per_s x
-# training.max_episode_s (150 > 2 x 60) makes every finish, however slow, beat every crash.
+# by section time. time_cost_per_s / progress_per_m (10 m/s here) is the speed of a "ghost car":
+# each tick pays the metres gained on it; keep it below what the macros drive (docs/execution.md:
+# 2 /s learns faster runs with demonstration macros but never finishes with human_table1).
+# off_track_penalty > time_cost_per_s x training.max_episode_s (150 > 1 x 60) makes every
+# finish, however slow, beat every crash.
 name: section_time
-time_cost_per_s: 2.0
+time_cost_per_s: 1.0
 progress_per_m: 0.1
 off_track_penalty: 150.0
 finish_bonus: 0.0
