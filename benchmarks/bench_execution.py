@@ -10,8 +10,8 @@ Measures, in one run on the built-in simulator's default E-Track 5 section:
 1. a bare compiled bicycle-model loop: ``step_tick`` with one constant action, reset when the
    episode ends (no executor, no learner, no reward): the baseline;
 2. ``train()`` on the compiled path: 8,000 Monte Carlo episodes over the 40 macros on the
-   section 0..450 m of E-Track 5 from a standing start (the scripted demonstrator drives it in
-   about 15.4 s, the paper's "15 s section"), the default grid, reward and learner, composed from ``conf/train.yaml`` as ``macrolab-train``
+   section 0..390 m of E-Track 5 from a standing start (``experiment=paper``'s section: the
+   scripted demonstrator drives it in 15.04 s on average, the paper's "15 s section"), the default grid, reward and learner, composed from ``conf/train.yaml`` as ``macrolab-train``
    does; ticks per second of training (numba compilation excluded by a warm-up run);
 3. ``train()`` on the generic path (``env.step()`` through gymnasium) on the same task.
 
@@ -103,7 +103,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=8000)
     parser.add_argument("--generic-episodes", type=int, default=200)
     parser.add_argument("--bare-ticks", type=int, default=5_000_000)
-    parser.add_argument("--end-m", type=float, default=450.0, help="section end (start: 0)")
+    parser.add_argument("--end-m", type=float, default=390.0, help="section end (start: 0)")
     parser.add_argument("--library", help="a macro library file (default: PbD from demos)")
     args = parser.parse_args()
 
