@@ -18,7 +18,7 @@ defaults:
   - distance: diff
   - selector: maximin
   - discretiser: grid
-  - reward: section_time
+  - reward: progress
   - learner: monte_carlo
   - training: default
   - macros: pbd
@@ -48,8 +48,23 @@ simulator:
   end_m: 390.0
   start_speed_mps: 0.0
 
+# The reward and the learner's discount (docs/experiment.md, "Why this reward"): metres gained
+# per tick, discounted by gamma = 0.99 per 20 ms tick (a horizon of about 2 s), and a penalty
+# for leaving the track. The Monte Carlo learner (Eq. 8) with an undiscounted time-cost reward
+# learns to drive slowly: exploration crashes make every fast state look bad in the average of
+# returns; a short horizon values the speed the next macros reach.
+reward:
+  progress_per_m: 1.0
+  off_track_penalty: 50.0
+
+learner:
+  gamma: 0.99
+  epsilon_start: 0.2
+  epsilon_end: 0.0
+  epsilon_decay_episodes: 2250
+
 training:
-  episodes: 2000
+  episodes: 3000
   eval_every: 500
   checkpoint_every: 1000
   progress: false

@@ -336,13 +336,16 @@ def format_report(report: Report) -> str:
     if c is not None:
         verdict = "significant" if c.significant else "NOT significant"
         lines.append(
-            f"{c.treatment} vs {c.baseline}: {c.improvement_pct:+.1f}% shorter section time "
+            f"{c.treatment} vs {c.baseline}: {c.improvement_pct:.1f}% "
+            f"{'shorter' if c.improvement_pct >= 0 else 'LONGER'} section time "
             f"(Welch t = {c.welch_t:.2f}, p = {_p(c.welch_p)}; Mann-Whitney U = "
             f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
         )
         if np.isfinite(c.vs_demonstrator_pct):
+            pct = c.vs_demonstrator_pct
+            relation = f"{pct:.1f}% shorter" if pct >= 0 else f"{-pct:.1f}% longer"
             lines.append(
-                f"{c.treatment} vs demonstrator: {c.vs_demonstrator_pct:+.1f}% shorter "
+                f"{c.treatment} vs demonstrator: {relation} than the demonstrator's own time "
                 f"(one-sample t-test p = {_p(c.vs_demonstrator_p)})"
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:

@@ -31,6 +31,9 @@ demonstrator:
 k: 40
 eps_duration_ms: 1500
 
+learner:
+  epsilon_decay_episodes: 6000
+
 training:
   episodes: 8000
   eval_every: 500
