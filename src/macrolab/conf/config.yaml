@@ -75,6 +75,12 @@ evaluation:
   zigzag_deadband: 0.05
   # Fig. 6 zooms to the section (false: the whole track).
   fig6_zoom: true
+  # What the macros allow, apart from learning: a beam search over macro sequences finds the
+  # fastest finish it can (macros/beam_section_time_s; built-in simulator only, a few seconds).
+  beam_search:
+    enabled: true
+    width: 40
+    ghost_mps: 25.0
 
 hydra:
   mode: MULTIRUN

@@ -103,7 +103,8 @@ class TrackingCallback(Callback):
             json.dumps(reporting.report_dict(built), indent=2, default=str)
         )
         try:
-            figure = reporting.comparison_figure(built)
+            curves = reporting.load_curves(tracking["uri"], records, group_by=self.group_by)
+            figure = reporting.comparison_figure(built, curves)
             figure.savefig(out / "comparison.png", dpi=120)
         except Exception as error:  # a figure must not hide the table
             log.warning("comparison figure not written: %s", error)

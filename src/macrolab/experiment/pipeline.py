@@ -65,7 +65,7 @@ TOP_LEVEL_KEYS = (
     "description",
 )
 MACROS_KEYS = ("arm", "source", "path", "k", "eps_duration_ms", "movement_scale")
-EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom")
+EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom", "beam_search")
 #: Parameters the stages pass to components themselves (not set in config).
 _CONTEXT_KEYS = {"feature_names", "section_length_m", "n_states", "n_macros", "rng", "env"}
 
@@ -388,6 +388,25 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         library_path = out_dir / "macro_library.json"
         library.save(library_path)
         tracker.log_artifact(library_path, "macros")
+        beam = evaluation.get("beam_search") or {}
+        if beam.get("enabled", False):
+            from macrolab.experiment.library_search import beam_search_section_time
+
+            t0 = time.perf_counter()
+            found = beam_search_section_time(
+                env, library, width=int(beam.get("width", 40)),
+                ghost_mps=float(beam.get("ghost_mps", 25.0)),
+            )  # fmt: skip
+            if found is not None:
+                beam_metrics = {
+                    "macros/beam_section_time_s": found.section_time_s
+                    if found.section_time_s is not None else math.nan,
+                    "time/beam_search_s": time.perf_counter() - t0,
+                }  # fmt: skip
+                metrics.update(beam_metrics)
+                tracker.log_metrics(beam_metrics)
+                tracker.log_text(json.dumps({"section_time_s": found.section_time_s,
+                                             "macros": found.macros}), "macros/beam_search.json")  # fmt: skip
         figures = out_dir / "figures"
         figures.mkdir(exist_ok=True)
         try:

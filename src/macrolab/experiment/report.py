@@ -183,6 +183,7 @@ class GroupSummary:
     zigzag_per_s: Interval
     best_train_section_time_s: Interval
     demonstrator_section_time_s: float
+    library_best_s: Interval | None = None
     section_times: tuple[float, ...] = field(repr=False, default=())
 
 
@@ -249,6 +250,7 @@ def summarise(
                     r.metric("train/best_section_time_s") for r in members
                 ),
                 demonstrator_section_time_s=float(np.mean(demo)) if demo else math.nan,
+                library_best_s=Interval.of(r.metric("macros/beam_section_time_s") for r in members),
                 section_times=tuple(times),
             )
         )
@@ -306,6 +308,12 @@ def build_report(
     return Report(experiment, tuple(group_by), tuple(groups), comparison)
 
 
+def _mean_text(interval: Interval | None) -> str:
+    if interval is None or interval.n == 0:
+        return "-"
+    return f"{interval.mean:.3f}"
+
+
 def _p(value: float) -> str:
     if not np.isfinite(value):
         return "-"
@@ -316,14 +324,16 @@ def format_report(report: Report) -> str:
     """The table as text (fixed-width, one screen)."""
     header = (
         f"{'/'.join(report.group_by):<14}{'runs':>5}  {'eval section time s [95% CI]':<28}"
-        f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<14}"
+        f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<26}"
+        f"{'macros allow s':<14}"
     )
     lines = [f"macrolab report: {report.experiment}", header, "-" * len(header)]
     for g in report.groups:
         lines.append(
             f"{g.group:<14}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
             f"{g.lateral_dev_m.text(2):<22}{g.zigzag_per_s.text(2):<20}"
-            f"{g.best_train_section_time_s.text(3):<14}"
+            f"{g.best_train_section_time_s.text(3):<26}"
+            f"{_mean_text(g.library_best_s):<14}"
         )
     demo = [g.demonstrator_section_time_s for g in report.groups]
     demo = [d for d in demo if np.isfinite(d)]
@@ -350,6 +360,10 @@ def format_report(report: Report) -> str:
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
         lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+    lines.append(
+        "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
+        "fastest finish a beam search over macro sequences finds, i.e. what the library permits)"
+    )
     lines.append(
         f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s, PbD {PAPER_PBD_S:.3f} s "
         f"({PAPER_IMPROVEMENT_PCT:.1f}% shorter), human subject {PAPER_DEMONSTRATOR_S:.0f} s "
