@@ -87,6 +87,11 @@ BAD_FILES = {
         4,
         "race 0 appears again after race 1",
     ),
+    "digit-underscore": (
+        HEADER + "0,0,0,0,1_000\n",
+        2,
+        "duration_ms is '1_000', expected a number",
+    ),
     "duplicate-column": ("race,steer,steer,accel,brake,duration_ms\n", 1, "appears twice"),
 }
 

@@ -60,7 +60,13 @@ def test_scaling_changes_the_selection_not_the_macros(primitives):
 
 @pytest.mark.parametrize(
     ("how", "message"),
-    [("loud", "must be one of"), ({"stear": 2}, "unknown movements"), ({"steer": -1}, ">= 0")],
+    [
+        ("loud", "must be one of"),
+        ({"stear": 2}, "unknown movements"),
+        ({"steer": -1}, "movement_scale.steer must be a finite number > 0"),
+        ({"steer": 0}, "movement_scale.steer must be a finite number > 0"),
+        ({"steer": "abc"}, "movement_scale.steer must be a finite number > 0 .*, got 'abc'"),
+    ],
 )
 def test_bad_movement_scale(primitives, how, message):
     with pytest.raises(ConfigError, match=message):

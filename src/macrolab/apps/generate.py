@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig
 
 from macrolab import registry
@@ -34,7 +35,9 @@ from macrolab.generation.stage import (
     GenerationResult,
     check_components,
     generate_library,
+    movement_divisors,
 )
+from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS
 
 KEYS = {
@@ -115,6 +118,15 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         or len(set(names)) != len(names)
     ):
         raise ConfigError(f"movement_names must be a list of distinct column names, got {names!r}")
+    if isinstance(scale, dict):
+        # the same checks the stage makes, here so that they come before any work
+        no_rows = Primitives(
+            tuple(names),
+            np.zeros((0, len(names)), np.float32),
+            np.zeros(0, np.int32),
+            np.zeros(0, np.int32),
+        )
+        movement_divisors(no_rows, scale)
     max_macros = values.get("figure_max_macros")
     if max_macros is not None:
         max_macros = positive_int(values, "figure_max_macros")

@@ -195,6 +195,10 @@ def _column_values(
 ) -> np.ndarray:
     """One column as float64, with the first unreadable cell reported by row."""
     cells = [row[column] for row in rows]
+    # Python's float() accepts digit-group underscores ('1_000'); a CSV number has none.
+    for cell, line in zip(cells, lines, strict=True):
+        if "_" in cell:
+            raise DataFileError(path, f"{name} is {cell!r}, expected a number", row=line)
     try:
         values = np.array(cells, dtype=np.float64)
     except ValueError:

@@ -33,7 +33,8 @@ def movement_divisors(primitives: Primitives, how: str | Mapping[str, float] | N
     the paper's device, whose whole wheel range its driver used (a driver whose wheel inputs are
     small would otherwise have them swamped by the pedals, and Maximin would pick macros that
     do not steer). ``demonstrated_std``: divided by the standard deviation. A mapping
-    ``{steer: 0.16, ...}`` gives divisors directly (others 1). A zero divisor counts as 1.
+    ``{steer: 0.16, ...}`` gives divisors directly (each > 0; others 1). A movement never
+    demonstrated (a zero range or deviation) keeps divisor 1.
     """
     names = tuple(primitives.movement_names)
     values = np.asarray(primitives.movements, dtype=np.float64)
@@ -43,6 +44,17 @@ def movement_divisors(primitives: Primitives, how: str | Mapping[str, float] | N
             raise ConfigError(
                 f"movement_scale: unknown movements {sorted(unknown)}; movements: {list(names)}"
             )
+        for name, divisor in how.items():
+            if (
+                isinstance(divisor, bool)
+                or not isinstance(divisor, (int, float))
+                or not np.isfinite(divisor)
+                or divisor <= 0
+            ):
+                raise ConfigError(
+                    f"movement_scale.{name} must be a finite number > 0 (the divisor of "
+                    f"{name}), got {divisor!r}"
+                )
         scale = np.array([float(how.get(name, 1.0)) for name in names])
     elif how in (None, "none"):
         scale = np.ones(len(names))
