@@ -89,6 +89,9 @@ def test_same_config_and_seed_same_library(tmp_path):
         (("movement_scale=loud",), ConfigError, "movement_scale must be one of"),
         (("distance=dtw", "distance.window_ticks=abc"), ConfigError, "window_ticks"),
         (("selector=kmedoids", "selector.init=foo"), ConfigError, "selector.init"),
+        (("movement_scale={steer:abc}",), ConfigError, "movement_scale.steer must be a finite"),
+        (("movement_scale={steer:0}",), ConfigError, "movement_scale.steer must be a finite"),
+        (("movement_scale={wheel:1}",), ConfigError, "movement_scale: unknown movements"),
     ],
 )
 def test_config_errors_stop_before_work(overrides, error, message):
@@ -138,6 +141,12 @@ def test_command_line_from_another_directory(tmp_path):
         (["input=bad.csv"], "bad.csv, row 3: steer is 'abc', expected a number"),
         (["k=0"], "k must be a whole number > 0, got 0"),
         (["+kk=1"], "unknown key 'kk'"),
+        (["kk=1"], "kk: no such key in the config (misspelt?); to add a new key, write +kk=1"),
+        (["distance.window=3"], "distance.window: no such key in the config"),
+        (["distance=nope"], "distance=nope: no config 'nope' in group 'distance'; available: diff"),
+        (["-m", "selector=maximin,nope"], "selector=nope: no config 'nope' in group 'selector'"),
+        (["selector=maximin,random"], "add -m (--multirun)"),
+        (["movement_scale={steer:"], "cannot read the override 'movement_scale={steer:'"),
     ],
 )
 def test_command_line_user_error_is_one_line_and_writes_nothing(tmp_path, args, message):
@@ -187,3 +196,29 @@ def test_installed_wheel_runs_from_another_directory(tmp_path):
     assert len(library["macros"]) == 6
     assert str(site) in library["metadata"]["source"]  # the example shipped inside the wheel
     assert (work / "lib" / "macros.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [],
+        ["k=5", "distance=dtw", "distance.window_ticks=3"],
+        ["-m", "selector=maximin,kmedoids", "seed=0,1"],
+        ["-m", "hydra/launcher=joblib", "distance=glob(*)"],
+        ["--help"],
+        ["--cfg", "job", "selector=random"],
+        ["+extra=1"],
+    ],
+)
+def test_command_line_precheck_lets_valid_command_lines_through(argv):
+    from macrolab.apps.hydra_app import command_line_error
+
+    assert command_line_error("generate", argv) is None
+
+
+def test_command_line_precheck_yields_to_hydra_full_error(monkeypatch):
+    from macrolab.apps.hydra_app import command_line_error
+
+    assert command_line_error("generate", ["distance=nope"]).startswith("distance=nope")
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    assert command_line_error("generate", ["distance=nope"]) is None

@@ -4,28 +4,183 @@ Every app composes from the configs shipped inside the package (``pkg://macrolab
 the repository's top-level ``conf/`` links to), so it behaves the same from an editable install,
 from a plain ``pip install .`` and from any working directory. User errors raised inside the
 task end the run with one line (see :mod:`macrolab.errors`).
+
+Mistakes on the command line itself (``distance=nope``, a misspelt key ``kk=3``, an override
+Hydra cannot parse) are found before Hydra starts by :func:`command_line_error`, which composes
+the config once exactly as Hydra is about to (same search path, plugins included, same
+overrides) and turns Hydra's multi-line report into one line. It only reads configs: then Hydra
+runs unchanged, with its own launchers, sweepers and multirun. Set ``HYDRA_FULL_ERROR=1`` to
+skip it and see Hydra's own report.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+import re
+import sys
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import hydra
 from omegaconf import DictConfig
 
-from macrolab.errors import exit_on_user_error
+from macrolab.errors import USER_ERROR_EXIT_CODE, exit_on_user_error
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
 
 
-def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Callable[[], Any]]:
+def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
     """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``."""
 
-    def decorator(task: Callable[[DictConfig], Any]) -> Callable[[], Any]:
-        return hydra.main(
+    def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
+        hydra_main = hydra.main(
             version_base=VERSION_BASE, config_path=CONFIG_PATH, config_name=config_name
         )(exit_on_user_error(task))
 
+        def entry(cfg_passthrough: DictConfig | None = None) -> Any:
+            if cfg_passthrough is None:
+                problem = command_line_error(config_name, sys.argv[1:])
+                if problem is not None:
+                    print(f"error: {problem}", file=sys.stderr, flush=True)
+                    raise SystemExit(USER_ERROR_EXIT_CODE)
+            return hydra_main(cfg_passthrough)
+
+        entry.__doc__ = task.__doc__
+        entry.__name__ = getattr(task, "__name__", "main")
+        entry.__wrapped__ = task  # type: ignore[attr-defined]
+        return entry
+
     return decorator
+
+
+def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
+    """One line saying what is wrong with the command-line overrides, or None.
+
+    None also when the command line is not a plain run or multirun (``--help``, ``--info``,
+    ``--config-dir``, ...) or when composing fails for a reason that is not the user's
+    overrides: Hydra then reports it as it always does.
+    """
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        return None
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path, get_args_parser
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.utils import JobRuntime
+    from hydra.errors import (
+        ConfigCompositionException,
+        MissingConfigException,
+        OverrideParseException,
+    )
+    from hydra.types import RunMode
+
+    try:
+        args = get_args_parser().parse_args(list(argv))
+    except SystemExit:
+        return None  # argparse has reported it (and Hydra will again)
+    if (
+        args.help
+        or args.hydra_help
+        or args.info
+        or args.shell_completion
+        or args.config_dir
+        or args.config_path
+        or args.experimental_rerun
+    ):
+        return None
+    name = args.config_name or config_name
+    overrides = list(args.overrides)
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except OverrideParseException as error:
+        return _parse_error(error)
+    try:
+        loader = ConfigLoaderImpl(config_search_path=create_config_search_path(CONFIG_PATH))
+        if "name" not in JobRuntime.instance().conf:
+            JobRuntime.instance().set("name", name)
+        cfg = loader.load_configuration(
+            name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
+        )
+        if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
+            # Hydra composes each job later; the groups swept over are checked here
+            return _sweep_option_error(loader, parsed)
+        loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+    except MissingConfigException as error:
+        return _missing_config_error(error, parsed)
+    except ConfigCompositionException as error:
+        return _composition_error(error)
+    except Exception:  # noqa: BLE001 - not a command-line mistake: Hydra reports it
+        return None
+    return None
+
+
+def _sweep_option_error(loader: Any, parsed: Sequence[Any]) -> str | None:
+    """A swept group option that does not exist (``-m distance=diff,nope``), or None."""
+    from hydra.core.object_type import ObjectType
+    from hydra.core.override_parser.types import ValueType
+
+    repository = loader.repository
+    for override in parsed:
+        group = override.key_or_group
+        if override.is_delete() or override.is_hydra_override():
+            continue
+        if override.value_type not in (ValueType.SIMPLE_CHOICE_SWEEP, ValueType.CHOICE_SWEEP):
+            continue
+        if not repository.group_exists(group):
+            continue
+        options = repository.get_group_options(group, results_filter=ObjectType.CONFIG)
+        for value in override.sweep_string_iterator():
+            if value not in options and value != "null":
+                return _unknown_option(group, value, options)
+    return None
+
+
+def _unknown_option(group: str, value: str, options: Sequence[str]) -> str:
+    return f"{group}={value}: no config '{value}' in group '{group}'; available: " + ", ".join(
+        options
+    )
+
+
+def _missing_config_error(error: Any, parsed: Sequence[Any]) -> str:
+    missing = error.missing_cfg_file or ""
+    options = list(error.options or [])
+    group, _, value = missing.rpartition("/")
+    if group and options:
+        return _unknown_option(group, value, options)
+    return _first_lines(str(error))
+
+
+def _composition_error(error: Exception) -> str:
+    message = str(error)
+    override = re.match(
+        r"Could not override '([^']+)'\.\s*To append to your config use (\S+)", message
+    )
+    if override:
+        key, suggestion = override.groups()
+        return f"{key}: no such key in the config (misspelt?); to add a new key, write {suggestion}"
+    if message.startswith("Ambiguous value for argument"):
+        line = message.splitlines()[0].split("'", 1)[-1].rstrip("'")
+        return (
+            f"{line}: a comma-separated list is a sweep; add -m (--multirun) to run one job per "
+            "value, or write key=[a,b] for a list"
+        )
+    return _first_lines(message)
+
+
+def _parse_error(error: Any) -> str:
+    reason = " ".join(str(error.message).split("\n")[0].split())
+    return (
+        f"cannot read the override {error.override!r}: {reason} (quote values with spaces or "
+        "braces: 'key={a: 1}'; see https://hydra.cc/docs/advanced/override_grammar/basic/)"
+    )
+
+
+def _first_lines(message: str) -> str:
+    """Hydra's message folded to one line, without its search-path listing."""
+    kept = []
+    for line in message.splitlines():
+        if line.startswith("Config search path") or line.strip().startswith("full_key"):
+            break
+        if line.strip():
+            kept.append(line.strip())
+    return " ".join(kept)
