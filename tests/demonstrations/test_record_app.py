@@ -109,3 +109,56 @@ def test_bad_demo_file_is_refused_in_one_line_and_nothing_is_written(tmp_path, o
     assert message.startswith(f"error: {bad}, row ") and "file truncated?" in message
     assert not (out / "primitives.csv").exists() and not (out / "demo.csv.gz").exists()
     assert not (tmp_path / "outputs").exists()  # no run folder left behind for a user error
+
+
+def test_a_demo_recorded_with_other_settings_is_never_replaced_silently(tmp_path, capsys):
+    """Re-running into a folder holding another demonstration stops; resume=false replaces it."""
+    from macrolab.errors import DataFileError
+
+    one_lap = ("demonstrator=scripted", "demonstrator.races=1", "demonstrator.laps=1")
+    run(_compose(*one_lap, "seed=3"), tmp_path)
+    before = (tmp_path / "demo.csv.gz").read_bytes()
+    with pytest.raises(DataFileError, match="recorded with other settings.*seed 3.*resume=false"):
+        run(_compose(*one_lap, "seed=4"), tmp_path)
+    assert (tmp_path / "demo.csv.gz").read_bytes() == before
+    run(_compose(*one_lap, "seed=3"), tmp_path)  # the same settings resume
+    assert "resumed: 1 races" in capsys.readouterr().out
+    run(_compose(*one_lap, "seed=4", "resume=false"), tmp_path)
+    assert (tmp_path / "demo.csv.gz").read_bytes() != before
+    with pytest.raises(ConfigError, match="resume must be true or false"):
+        run(_compose(*one_lap, "resume=maybe"), tmp_path)
+
+
+def test_file_demonstrator_names_an_unknown_demo_version(tmp_path, one_lap_demo):
+    import gzip
+
+    from macrolab.errors import DataFileError
+
+    text = gzip.decompress(one_lap_demo.demo_path.read_bytes()).decode()
+    newer = tmp_path / "newer.csv"
+    newer.write_text(text.replace("# macrolab-demo 1", "# macrolab-demo 9", 1))
+    with pytest.raises(DataFileError, match=r"row 1: demo format version '9'; this macrolab reads"):
+        collect_demonstrations(
+            {"name": "track_driving"},
+            {"name": "file", "path": str(newer)},
+            None,
+            0,
+            tmp_path / "out",
+        )
+    # the same file re-run into the same folder resumes instead of refusing
+    cfg = _compose("demonstrator=file", f"demonstrator.path={one_lap_demo.demo_path}")
+    run(cfg, tmp_path / "again")
+    run(cfg, tmp_path / "again")
+
+
+def test_summary_figure_numbers_races_with_whole_ticks(one_lap_demo):
+    import matplotlib.pyplot as plt
+
+    from macrolab.demonstrations.figures import plot_summary
+
+    figure = plot_summary(
+        one_lap_demo.primitives, [race.lap_times_s for race in one_lap_demo.demo.races]
+    )
+    ticks = figure.axes[0].get_xticks()
+    plt.close(figure)
+    assert len(ticks) and np.all(ticks == np.round(ticks)), ticks

@@ -111,3 +111,36 @@ def test_section_chosen_by_the_demonstrators_time(one_lap_demo):
     assert 300.0 < end < 700.0
     (passage,) = demo.section_times(50.0, end)
     assert passage == pytest.approx(15.0, abs=0.05)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("skill", "abc", "demonstrator.skill must be a number, got 'abc'"),
+        ("reaction_ms", -5.0, "demonstrator.reaction_ms must be >= 0, got -5"),
+        ("steer_noise", float("nan"), "demonstrator.steer_noise must be a number or null"),
+        ("hold_min_ms", True, "demonstrator.hold_min_ms must be a number, got True"),
+    ],
+)
+def test_bad_driver_parameters_are_one_line_config_errors(tmp_path, key, value, message):
+    from macrolab import registry
+    from macrolab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        registry.build("demonstrator", {"name": "scripted", key: value})
+
+
+def test_scripted_driver_refuses_a_simulator_without_a_track_before_driving(tmp_path, capsys):
+    from macrolab.errors import MacrolabError
+
+    with pytest.raises(MacrolabError, match="exposes its track"):
+        collect_demonstrations(
+            {"name": "highway_racetrack"},
+            {"name": "scripted", "races": 1, "laps": 1},
+            None,
+            0,
+            tmp_path,
+            progress=True,
+        )
+    assert "scripted races" not in capsys.readouterr().err  # no progress bar was started
+    assert not (tmp_path / "demo.csv.gz").exists()

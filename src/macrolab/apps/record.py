@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import positive_number, require_keys, to_container
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
 
 KEYS = {
     "simulator",
@@ -36,7 +36,11 @@ KEYS = {
 
 def run(cfg: DictConfig, run_dir: Path | None) -> Path:
     """Collect, segment, write files and figures, print the summary; returns the folder."""
-    from macrolab.demonstrations.collect import collect_demonstrations
+    from macrolab.demonstrations.collect import (
+        DEMO_FILE,
+        collect_demonstrations,
+        existing_demo_conflict,
+    )
     from macrolab.demonstrations.statistics import demo_statistics
 
     values = to_container(cfg)
@@ -48,13 +52,26 @@ def run(cfg: DictConfig, run_dir: Path | None) -> Path:
         raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
     output = values.get("output")
     out_dir = Path(output) if output else (run_dir or Path.cwd())
+    resume = values.get("resume", True)
+    if not isinstance(resume, bool):
+        raise ConfigError(f"resume must be true or false, got {resume!r}")
+    if resume:
+        conflict = existing_demo_conflict(
+            out_dir, values["simulator"], values["demonstrator"], seed
+        )
+        if conflict is not None:
+            raise DataFileError(
+                out_dir / DEMO_FILE,
+                f"{conflict}; record into another output= folder, or pass resume=false to "
+                "replace it",
+            )
     collected = collect_demonstrations(
         values["simulator"],
         values["demonstrator"],
         values.get("segmentation"),
         seed,
         out_dir,
-        resume=bool(values.get("resume", True)),
+        resume=resume,
     )
     stats = demo_statistics(collected.primitives, collected.demo, eps_duration_ms=eps)
     figures = []

@@ -80,6 +80,50 @@ def _fingerprint(*parts: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def demo_fingerprint(
+    simulator_cfg: Mapping[str, Any], demonstrator_cfg: Mapping[str, Any], seed: int
+) -> str:
+    """The identity of a demonstration: what a resumed ``demo.csv.gz`` must have been made with.
+
+    The number of races is left out: race r is the same whatever the total, so a longer
+    collection extends a shorter one and an interrupted one resumes.
+    """
+    simulator_node = dict(to_container(simulator_cfg))
+    demonstrator_node = dict(to_container(demonstrator_cfg))
+    identity = {k: v for k, v in demonstrator_node.items() if k != "races"}
+    return _fingerprint(simulator_node, identity, seed)
+
+
+def existing_demo_conflict(
+    out_dir: str | Path,
+    simulator_cfg: Mapping[str, Any],
+    demonstrator_cfg: Mapping[str, Any],
+    seed: int,
+) -> str | None:
+    """Why ``out_dir/demo.csv.gz`` cannot be resumed by this config (None: absent or matching).
+
+    :func:`collect_demonstrations` replaces a demo file it cannot resume; a recording app asks
+    this first so that a person's earlier demonstration is never replaced by mistake.
+    """
+    demo_path = Path(out_dir) / DEMO_FILE
+    if not demo_path.exists():
+        return None
+    try:
+        earlier = load_demo(demo_path)
+    except DataFileError as error:
+        return f"cannot be resumed ({error.problem})"
+    if earlier.metadata.get("fingerprint") == demo_fingerprint(
+        simulator_cfg, demonstrator_cfg, seed
+    ):
+        return None
+    before = earlier.metadata.get("demonstrator", {})
+    name = before.get("name", "?") if isinstance(before, Mapping) else "?"
+    return (
+        f"holds {len(earlier.races)} races recorded with other settings "
+        f"(demonstrator {name}, seed {earlier.metadata.get('seed')})"
+    )
+
+
 def collect_demonstrations(
     simulator_cfg: Mapping[str, Any],
     demonstrator_cfg: Mapping[str, Any],
@@ -113,10 +157,7 @@ def collect_demonstrations(
     demonstrator = registry.build("demonstrator", demonstrator_node)
     out = Path(out_dir)
     demo_path = out / DEMO_FILE
-    # how many races is not part of the identity: race r is the same whatever the total, so
-    # a longer collection extends a shorter one and an interrupted one resumes
-    identity = {k: v for k, v in demonstrator_node.items() if k != "races"}
-    fingerprint = _fingerprint(simulator_node, identity, seed)
+    fingerprint = demo_fingerprint(simulator_node, demonstrator_node, seed)
 
     track_info: dict[str, Any] = {}
 
@@ -166,7 +207,7 @@ def collect_demonstrations(
     else:
         demo = result
         if demonstrator_node.get("name") in ("file", "telemetry"):
-            meta = {**demo.metadata, "demonstrator": demonstrator_node}
+            meta = {**demo.metadata, "demonstrator": demonstrator_node, "fingerprint": fingerprint}
         else:
             meta = metadata(demo.metadata)
         demo = DemoSet(demo.races, meta)

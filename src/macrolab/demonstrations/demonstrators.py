@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
-from macrolab.demonstrations.demofile import MAGIC, DemoSet, load_demo
+from macrolab.demonstrations.demofile import FORMAT, DemoSet, load_demo
 from macrolab.demonstrations.recording import RaceLog, RecordingWrapper
 from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
@@ -118,6 +118,13 @@ class ScriptedDemonstrator:
         progress: bool = True,
     ) -> DemoSet:
         env = RecordingWrapper(make_env(self.laps))
+        if getattr(env.unwrapped, "track", None) is None:
+            env.close()
+            raise MacrolabError(
+                "the scripted demonstrator needs a simulator that exposes its track "
+                "(env.unwrapped.track), as track_driving and pymunk do; this one does not "
+                "(use demonstrator=keyboard or demonstrator=file)"
+            )
         races = list(previous)[: self.races]
         bar = tqdm(
             total=self.races,
@@ -244,7 +251,9 @@ class FileDemonstrator:
         if not self.path.is_file():
             raise DataFileError(self.path, "no such demo file or primitive CSV")
         head = self.path.read_bytes()[:64]
-        if head[:2] == b"\x1f\x8b" or head.lstrip(b"\xef\xbb\xbf").startswith(MAGIC.encode()):
+        if head[:2] == b"\x1f\x8b" or head.lstrip(b"\xef\xbb\xbf").startswith(
+            f"# {FORMAT} ".encode()
+        ):
             return load_demo(self.path)
         from macrolab.generation.primitive_csv import read_primitive_csv
 

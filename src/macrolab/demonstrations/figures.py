@@ -78,6 +78,7 @@ def plot_summary(
     fig, (ax_count, ax_hold, ax_laps) = plt.subplots(1, 3, figsize=(14, 3.8))
     races, counts = np.unique(primitives.race, return_counts=True)
     ax_count.bar(races, counts, color="C0")
+    ax_count.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True, min_n_ticks=1))
     ax_count.set_xlabel("race")
     ax_count.set_ylabel("primitive actions")
     ax_count.set_title(f"primitives per race (total {len(primitives)})")
@@ -96,7 +97,7 @@ def plot_summary(
     for r, laps in enumerate(lap_times_s):
         if len(laps):
             ax_laps.plot(np.arange(1, len(laps) + 1), laps, "o-", label=f"race {r}", ms=4)
-    ax_laps.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_laps.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True, min_n_ticks=1))
     ax_laps.set_xlabel("lap")
     ax_laps.set_ylabel("lap time (s)")
     ax_laps.set_title("lap times")

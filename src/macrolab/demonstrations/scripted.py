@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -35,6 +35,21 @@ from macrolab.errors import ConfigError, MacrolabError
 from macrolab.units import MOVEMENT_RANGES, TICK_MS
 
 GRAVITY = 9.81
+# parameters that are durations, noise levels or distances: a negative one is a mistake
+NON_NEGATIVE = frozenset(
+    {
+        "reaction_ms",
+        "hold_median_ms",
+        "steer_noise",
+        "pedal_noise",
+        "speed_noise_mps",
+        "edge_margin_m",
+        "lookahead_s",
+        "wheelbase_m",
+        "steer_lock_rad",
+        "grip_mu",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -61,6 +76,20 @@ class DriverProfile:
     grip_mu: float | None = None
 
     def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            optional = "None" in str(field.type)
+            if value is None and optional:
+                continue
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+            ):
+                kind = "a number or null" if optional else "a number"
+                raise ConfigError(f"demonstrator.{field.name} must be {kind}, got {value!r}")
+            if field.name in NON_NEGATIVE and value < 0:
+                raise ConfigError(f"demonstrator.{field.name} must be >= 0, got {value!r}")
         if not 0.0 <= self.skill <= 1.0:
             raise ConfigError(f"demonstrator.skill must be in [0, 1], got {self.skill!r}")
         if not 20 <= self.hold_min_ms <= self.hold_max_ms:
