@@ -25,6 +25,14 @@ def compose_main():
     GlobalHydra.instance().clear()
 
 
+def _count(sweep_value) -> int:
+    """How many values a sweep override names (``a,b,c`` or ``range(start,stop)``)."""
+    text = str(sweep_value)
+    if text.startswith("range("):
+        return len(range(*(int(x) for x in text[len("range(") : -1].split(","))))
+    return len(text.split(","))
+
+
 def _job(cfg):
     job = OmegaConf.to_container(cfg, resolve=False)
     job.pop("hydra")
@@ -35,12 +43,12 @@ def test_main_job_defaults_are_a_quick_multirun_of_both_arms(compose_main):
     cfg = compose_main()
     assert str(cfg.hydra.mode).endswith("MULTIRUN")
     assert cfg.hydra.sweeper.params.macros == "human_table1,pbd"
-    assert len(str(cfg.hydra.sweeper.params.seed).split(",")) >= 3
+    assert _count(cfg.hydra.sweeper.params.seed) == 5
     assert "joblib" in cfg.hydra.launcher._target_ and cfg.hydra.launcher.n_jobs == 2
     assert cfg.hydra.callbacks.macrolab_tracking._target_.endswith("TrackingCallback")
     assert cfg.k == 40 and cfg.eps_duration_ms == 1500 and cfg.macros.arm == "pbd"
     assert cfg.macros.k == 40  # the short override reaches the PbD arm
-    assert cfg.training.episodes < 8000
+    assert cfg.training.episodes == 8000  # fewer is not faithful (docs/experiment.md)
     assert cfg.simulator.start_m == 0.0 and cfg.simulator.end_m == 390.0
     job = _job(cfg)
     job["paths"]["root_dir"] = "/x"
@@ -61,8 +69,8 @@ def test_paper_experiment(compose_main):
     assert cfg.selector.name == "maximin" and cfg.distance.name == "diff" and cfg.k == 40
     assert cfg.learner.name == "monte_carlo"
     assert cfg.simulator.track == "e_track_5"
-    seeds = str(cfg.hydra.sweeper.params.seed).split(",")
-    assert cfg.hydra.sweeper.params.macros == "human_table1,pbd" and len(seeds) >= 5
+    assert cfg.hydra.sweeper.params.macros == "human_table1,pbd"
+    assert _count(cfg.hydra.sweeper.params.seed) == 10
     assert "joblib" in cfg.hydra.launcher._target_
 
 

@@ -1,11 +1,13 @@
 # macrolab: the main job. Sung & Cho's comparison end to end, per job:
 #   demonstrate (scripted driver) -> generate macros (PbD arm) -> train -> evaluate -> MLflow.
 #
-# `macrolab` with these defaults is a quick but faithful version of `experiment=paper`: both arms
-# (human-defined and PbD macros) x 3 seeds as one Hydra multirun on the joblib launcher, fewer
-# learning episodes; it ends by printing the report (macrolab-report). Examples:
+# `macrolab` with these defaults is a quicker but faithful version of `experiment=paper`: both
+# arms (human-defined and PbD macros) x 5 seeds (the paper experiment runs 10) x 8,000 episodes
+# as one Hydra multirun on the joblib launcher (about 2 minutes on 2 cores); it ends by printing
+# the report (macrolab-report). Fewer episodes are not faithful: at 3,000-5,000 episodes the PbD
+# agent has not yet overtaken the human-defined one (docs/experiment.md). Examples:
 #   macrolab                                          # the quickstart comparison (< 5 min)
-#   macrolab experiment=paper                         # the paper: 2 arms x 5 seeds x 8,000 episodes
+#   macrolab experiment=paper                         # the paper: 2 arms x 10 seeds x 8,000 episodes
 #   macrolab macros=pbd seed=3 hydra.mode=RUN         # one job, no sweep
 #   macrolab experiment=paper sweep=k                 # eps_Macro-Action sweep (conf/sweep/)
 #   macrolab macros=file macros.path=my_library.json macros.arm=mine
@@ -61,10 +63,10 @@ learner:
   gamma: 0.99
   epsilon_start: 0.2
   epsilon_end: 0.0
-  epsilon_decay_episodes: 2250
+  epsilon_decay_episodes: 6000
 
 training:
-  episodes: 3000
+  episodes: 8000
   eval_every: 500
   checkpoint_every: 1000
   progress: false
@@ -98,7 +100,7 @@ hydra:
   sweeper:
     params:
       macros: human_table1,pbd
-      seed: 0,1,2
+      seed: range(0,5)
   callbacks:
     macrolab_tracking:
       _target_: macrolab.experiment.callbacks.TrackingCallback

@@ -66,9 +66,6 @@ class TrackingCallback(Callback):
         os.environ.setdefault("OMP_NUM_THREADS", str(threads))
         os.environ.setdefault("MKL_NUM_THREADS", str(threads))
 
-    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._prepare(config)
-
     def _prepare(self, config: DictConfig) -> None:
         from macrolab.experiment.tracking import prepare_store
 

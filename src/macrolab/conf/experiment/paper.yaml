@@ -4,8 +4,8 @@
 # E-Track 5; 10 demonstration races x 2 laps by the scripted driver; PbD = 40 macros by Maximin
 # over Diff; human-defined = the 40 macros reconstructed from Table 1; 8,000 Monte Carlo
 # episodes on the section the demonstrator drives in about 15 s (start line to 390 m, standing
-# start); both arms x 5 seeds = 10 jobs on the joblib launcher (2 at a time on 2 cores).
-# Bigger: macrolab experiment=paper 'seed=range(0,20)' hydra.launcher.n_jobs=8
+# start); both arms x 10 seeds = 20 jobs on the joblib launcher (2 at a time on 2 cores).
+# Bigger: macrolab experiment=paper 'seed=range(0,30)' hydra.launcher.n_jobs=8
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
@@ -43,4 +43,4 @@ hydra:
   sweeper:
     params:
       macros: human_table1,pbd
-      seed: 0,1,2,3,4
+      seed: range(0,10)
