@@ -162,3 +162,19 @@ def test_summary_figure_numbers_races_with_whole_ticks(one_lap_demo):
     ticks = figure.axes[0].get_xticks()
     plt.close(figure)
     assert len(ticks) and np.all(ticks == np.round(ticks)), ticks
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("simulator.laps=0", "simulator.laps must be a whole number >= 1"),
+        ("simulator.section=nope", "no section 'nope'"),
+        ("simulator.start_m=5000", "start_m 5000.0 m runs past the end"),
+    ],
+)
+def test_simulator_keys_the_demonstrator_sets_aside_are_still_checked(tmp_path, override, message):
+    from macrolab.errors import MacrolabError
+
+    with pytest.raises(MacrolabError, match=message):
+        run(_compose("demonstrator=scripted", "demonstrator.races=1", override), tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import positive_number, require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
@@ -52,6 +53,9 @@ def run(cfg: DictConfig, run_dir: Path | None) -> Path:
         raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
     output = values.get("output")
     out_dir = Path(output) if output else (run_dir or Path.cwd())
+    # The demonstrator sets the simulator's episode keys (section, start_m, end_m, laps) aside
+    # to drive whole laps; building it once as given still reports a mistake in any of them.
+    registry.build("simulator", values["simulator"]).close()
     resume = values.get("resume", True)
     if not isinstance(resume, bool):
         raise ConfigError(f"resume must be true or false, got {resume!r}")
