@@ -222,3 +222,25 @@ def test_command_line_precheck_yields_to_hydra_full_error(monkeypatch):
     assert command_line_error("generate", ["distance=nope"]).startswith("distance=nope")
     monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
     assert command_line_error("generate", ["distance=nope"]) is None
+
+
+def test_command_line_precheck_reads_a_users_config_dir(tmp_path):
+    """--config-dir is on the search path as Hydra puts it: its options count, its mistakes too."""
+    from macrolab.apps.hydra_app import command_line_error
+
+    (tmp_path / "distance").mkdir()
+    (tmp_path / "distance" / "mine.yaml").write_text("name: dtw\nwindow_ticks: 3\n")
+    (tmp_path / "typo.yaml").write_text(
+        "defaults:\n  - generate\n  - override distance: nope\n  - _self_\n"
+    )
+    config_dir = ["--config-dir", str(tmp_path)]
+    assert command_line_error("generate", [*config_dir, "distance=mine"]) is None
+    assert "available: diff, dtw, mine" in command_line_error(
+        "generate", [*config_dir, "distance=other"]
+    )
+    assert command_line_error("generate", [*config_dir, "--config-name", "typo"]).startswith(
+        "a config's defaults list: distance=nope: no config 'nope'"
+    )
+    assert command_line_error("generate", ["--config-dir", str(tmp_path / "no")]).startswith(
+        "--config-dir "
+    )

@@ -58,13 +58,14 @@ def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
     """One line saying what is wrong with the command-line overrides, or None.
 
     None also when the command line is not a plain run or multirun (``--help``, ``--info``,
-    ``--config-dir``, ...) or when composing fails for a reason that is not the user's
+    ``--config-path``, ...) or when composing fails for a reason that is not the user's
     overrides: Hydra then reports it as it always does.
     """
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         return None
     from hydra._internal.config_loader_impl import ConfigLoaderImpl
     from hydra._internal.utils import create_config_search_path, get_args_parser
+    from hydra.core.config_search_path import SearchPathQuery
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.utils import JobRuntime
     from hydra.errors import (
@@ -83,7 +84,6 @@ def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
         or args.hydra_help
         or args.info
         or args.shell_completion
-        or args.config_dir
         or args.config_path
         or args.experimental_rerun
     ):
@@ -94,8 +94,19 @@ def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
         parsed = OverridesParser.create().parse_overrides(overrides)
     except OverrideParseException as error:
         return _parse_error(error)
+    search_path = create_config_search_path(CONFIG_PATH)
+    if args.config_dir is not None:
+        config_dir = os.path.abspath(args.config_dir)
+        if not os.path.isdir(config_dir):
+            return f"--config-dir {args.config_dir}: no such folder ({config_dir})"
+        # as Hydra adds it: before the structured-config schema source
+        search_path.prepend(
+            provider="command-line",
+            path=f"file://{config_dir}",
+            anchor=SearchPathQuery(provider="schema"),
+        )
     try:
-        loader = ConfigLoaderImpl(config_search_path=create_config_search_path(CONFIG_PATH))
+        loader = ConfigLoaderImpl(config_search_path=search_path)
         if "name" not in JobRuntime.instance().conf:
             JobRuntime.instance().set("name", name)
         cfg = loader.load_configuration(
@@ -146,8 +157,22 @@ def _missing_config_error(error: Any, parsed: Sequence[Any]) -> str:
     options = list(error.options or [])
     group, _, value = missing.rpartition("/")
     if group and options:
-        return _unknown_option(group, value, options)
+        on_command_line = any(
+            override.key_or_group == group and value in _values(override) for override in parsed
+        )
+        problem = _unknown_option(group, value, options)
+        return problem if on_command_line else f"a config's defaults list: {problem}"
     return _first_lines(str(error))
+
+
+def _values(override: Any) -> list[str]:
+    """The option names an override selects (one, or each of a choice sweep)."""
+    from hydra.core.override_parser.types import ValueType
+
+    if override.value_type in (ValueType.SIMPLE_CHOICE_SWEEP, ValueType.CHOICE_SWEEP):
+        return list(override.sweep_string_iterator())
+    value = override.value()
+    return [value] if isinstance(value, str) else []
 
 
 def _composition_error(error: Exception) -> str:
