@@ -178,3 +178,41 @@ def test_simulator_keys_the_demonstrator_sets_aside_are_still_checked(tmp_path, 
     with pytest.raises(MacrolabError, match=message):
         run(_compose("demonstrator=scripted", "demonstrator.races=1", override), tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_keeps_the_finished_races_in_one_line_and_the_same_command_resumes(tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    command = [
+        sys.executable, "-m", "macrolab.apps.record", "demonstrator=scripted",
+        "demonstrator.races=30", "demonstrator.laps=1", "figures=false", f"output={out}",
+    ]  # fmt: skip
+    env = dict(os.environ, MPLBACKEND="Agg", SDL_VIDEODRIVER="dummy")
+    process = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a suite started in the background inherits an ignored SIGINT; a terminal's is default
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.monotonic() + 120
+    while not (out / "demo.csv.gz").exists() and process.poll() is None:
+        assert time.monotonic() < deadline, "no race finished in 120 s"
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err[-2000:]
+    last = err.replace("\r", "\n").strip().splitlines()[-1]
+    assert last.startswith("interrupted: ") and f"finished races kept in {out}" in last, err
+    assert "Traceback" not in err
+    kept = int(last.split()[1])
+    assert kept >= 1
+    from macrolab.demonstrations.demofile import load_demo
+
+    assert len(load_demo(out / "demo.csv.gz").races) == kept

@@ -28,6 +28,7 @@ from macrolab.errors import USER_ERROR_EXIT_CODE, exit_on_user_error
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
+INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
 
 
 def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
@@ -39,12 +40,17 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
         )(exit_on_user_error(task))
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
-            if cfg_passthrough is None:
-                problem = command_line_error(config_name, sys.argv[1:])
-                if problem is not None:
-                    print(f"error: {problem}", file=sys.stderr, flush=True)
-                    raise SystemExit(USER_ERROR_EXIT_CODE)
-            return hydra_main(cfg_passthrough)
+            try:
+                if cfg_passthrough is None:
+                    problem = command_line_error(config_name, sys.argv[1:])
+                    if problem is not None:
+                        print(f"error: {problem}", file=sys.stderr, flush=True)
+                        raise SystemExit(USER_ERROR_EXIT_CODE)
+                return hydra_main(cfg_passthrough)
+            except KeyboardInterrupt:
+                # Ctrl-C that the task did not handle itself (e.g. while Hydra composes)
+                print("interrupted", file=sys.stderr, flush=True)
+                raise SystemExit(INTERRUPTED_EXIT_CODE) from None
 
         entry.__doc__ = task.__doc__
         entry.__name__ = getattr(task, "__name__", "main")

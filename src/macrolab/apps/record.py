@@ -14,12 +14,13 @@ prints the lap times, primitives per race, holds and macro-candidate counts.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from omegaconf import DictConfig
 
 from macrolab import registry
-from macrolab.apps.hydra_app import hydra_app
+from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app
 from macrolab.config import positive_number, require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 
@@ -113,6 +114,32 @@ def main(cfg: DictConfig) -> None:
     except MacrolabError:
         _remove_hydra_only_dir(run_dir)
         raise
+    except KeyboardInterrupt:
+        # Races are saved as each one finishes (atomically): what is on disk is consistent.
+        output = cfg.get("output")
+        demo_path = (Path(output) if output else (run_dir or Path.cwd())) / "demo.csv.gz"
+        kept = _races_in(demo_path)
+        if kept == 0:
+            _remove_hydra_only_dir(run_dir)
+        where = f" in {demo_path}" if kept else ""
+        print(
+            f"interrupted: {kept} finished races kept{where}; the same command resumes",
+            file=sys.stderr,
+            flush=True,
+        )
+        raise SystemExit(INTERRUPTED_EXIT_CODE) from None
+
+
+def _races_in(demo_path: Path) -> int:
+    """How many races a demo file holds (0 when there is none or it cannot be read)."""
+    from macrolab.demonstrations.demofile import load_demo
+
+    if not demo_path.is_file():
+        return 0
+    try:
+        return len(load_demo(demo_path).races)
+    except MacrolabError:
+        return 0
 
 
 def _remove_hydra_only_dir(run_dir: Path | None) -> None:
