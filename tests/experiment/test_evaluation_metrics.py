@@ -1,0 +1,62 @@
+"""The evaluation metrics and the library beam search, on real inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from macrolab import registry
+from macrolab.experiment.human_macros import table1_library
+from macrolab.experiment.library_search import beam_search_section_time
+from macrolab.experiment.pipeline import SectionReference, lateral_deviation_m, zigzag_per_s
+
+
+def _reference(lateral: np.ndarray) -> SectionReference:
+    grid = np.arange(len(lateral), dtype=np.float64)
+    return SectionReference(np.array([15.0]), np.array([]), True, grid, lateral, [], 0.0)
+
+
+@given(st.integers(2, 40), st.floats(0.5, 5.0))
+@settings(max_examples=30, deadline=None)
+def test_zigzag_counts_reversals_per_second(reversals, seconds):
+    ticks = (reversals + 1) * 10
+    time_s = np.linspace(0.0, seconds, ticks)
+    steer = np.repeat([0.3 if i % 2 == 0 else -0.3 for i in range(reversals + 1)], 10)
+    assert np.isclose(zigzag_per_s(steer, time_s, 0.05), reversals / seconds)
+    # Wiggles inside the dead band are not reversals.
+    assert zigzag_per_s(steer * 0.1, time_s, 0.05) == 0.0
+
+
+@given(st.floats(-5.0, 5.0))
+@settings(max_examples=30, deadline=None)
+def test_lateral_deviation_of_a_shifted_path_is_the_shift(shift):
+    reference = _reference(np.sin(np.arange(101) / 10.0))
+    progress = np.linspace(0.0, 100.0, 400)
+    path = {"progress_m": progress, "lateral_m": np.sin(progress / 10.0) + shift}
+    assert np.isclose(lateral_deviation_m(path, reference), abs(shift), atol=2e-3)
+
+
+def test_lateral_deviation_covers_only_the_driven_stretch():
+    reference = _reference(np.concatenate([np.zeros(51), np.full(50, 9.0)]))
+    path = {"progress_m": np.linspace(0.0, 50.0, 100), "lateral_m": np.zeros(100)}
+    assert lateral_deviation_m(path, reference) == 0.0
+
+
+def test_beam_search_finds_a_finish_that_the_env_reproduces():
+    env = registry.build("simulator", {"name": "track_driving", "start_m": 0.0, "end_m": 150.0})
+    library = table1_library()
+    found = beam_search_section_time(env, library, width=8)
+    assert found is not None and found.section_time_s is not None and found.macros
+    movements, ticks, offsets = library.packed()
+    env.reset(seed=0)
+    info = {}
+    for k in found.macros:
+        for p in range(offsets[k], offsets[k + 1]):
+            for _ in range(int(ticks[p])):
+                _, _, terminated, truncated, info = env.step(movements[p])
+                if terminated or truncated:
+                    break
+            if info.get("finished"):
+                break
+    assert info["finished"] and np.isclose(info["section_time_s"], found.section_time_s)
