@@ -6,6 +6,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,10 +30,31 @@ def plot_macros(
 
     Written atomically (temp file in the same folder, then renamed). Returns the path.
     """
+    path = Path(path)
+    figure = macro_figure(library, max_macros=max_macros, columns=columns, title=title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        figure.savefig(tmp, dpi=110, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def macro_figure(
+    library: MacroLibrary,
+    *,
+    max_macros: int | None = None,
+    columns: int = 8,
+    title: str | None = None,
+) -> Any:
+    """The matplotlib ``Figure`` :func:`plot_macros` writes (for notebooks and tests)."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    path = Path(path)
     macros = library.macros if max_macros is None else library.macros[:max_macros]
     count = max(1, len(macros))
     columns = max(1, min(columns, count))
@@ -66,21 +88,19 @@ def plot_macros(
     for axis in axes[max(0, len(macros) - columns) :]:
         axis.set_xlabel("time (s)", fontsize=7)
         axis.xaxis.set_tick_params(labelbottom=True)
+    # heading and legend in the top 0.4 inch, whatever the figure's height (the first row's
+    # titles start below it)
     figure.legend(
-        list(lines.values()), list(lines), loc="upper right", ncols=len(lines), fontsize=8
+        list(lines.values()),
+        list(lines),
+        loc="upper right",
+        bbox_to_anchor=(0.995, 1 - 0.04 / height),
+        ncols=len(lines),
+        fontsize=8,
     )
     shown = f"{len(macros)} of {len(library)}" if len(macros) < len(library) else f"{len(library)}"
-    figure.suptitle(title or f"{shown} macro-actions", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        figure.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    figure.suptitle(title or f"{shown} macro-actions", fontsize=10, y=1 - 0.1 / height, va="top")
+    return figure
 
 
 def _label(k: int, macro: Macro) -> str:
