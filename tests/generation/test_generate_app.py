@@ -147,6 +147,7 @@ def test_command_line_from_another_directory(tmp_path):
         (["-m", "selector=maximin,nope"], "selector=nope: no config 'nope' in group 'selector'"),
         (["selector=maximin,random"], "add -m (--multirun)"),
         (["movement_scale={steer:"], "cannot read the override 'movement_scale={steer:'"),
+        (["k=${oops}"], "k: cannot resolve its interpolation: Interpolation key 'oops' not found"),
     ],
 )
 def test_command_line_user_error_is_one_line_and_writes_nothing(tmp_path, args, message):

@@ -24,8 +24,8 @@ import numpy as np
 from omegaconf import DictConfig
 
 from macrolab import registry
-from macrolab.apps.hydra_app import hydra_app
-from macrolab.config import positive_int, positive_number, require_keys, to_container
+from macrolab.apps.hydra_app import hydra_app, resolved
+from macrolab.config import positive_int, positive_number, require_keys
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
@@ -81,8 +81,7 @@ def example_csv() -> Path:
 
 def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSettings:
     """Validate a composed ``generate`` config (keys, ranges, components, input) before work."""
-    values = to_container(cfg)
-    values.pop("hydra", None)
+    values = resolved(cfg)
     require_keys(values, KEYS)
     k = positive_int(values, "k")
     eps = positive_number(values, "eps_duration_ms")

@@ -60,6 +60,30 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
     return decorator
 
 
+def resolved(cfg: DictConfig) -> dict[str, Any]:
+    """``cfg`` as plain containers, without the ``hydra`` node; a bad interpolation is one line.
+
+    ``macrolab.config.to_container`` already turns a missing value into a ``ConfigError``; an
+    interpolation that cannot be resolved (``k='${oops}'``) becomes one too, naming the key.
+    """
+    from omegaconf import OmegaConf
+    from omegaconf.errors import InterpolationResolutionError
+
+    from macrolab.config import to_container
+    from macrolab.errors import ConfigError
+
+    if isinstance(cfg, DictConfig) and "hydra" in cfg:
+        cfg = OmegaConf.masked_copy(cfg, [key for key in cfg if key != "hydra"])
+    try:
+        values = to_container(cfg)
+    except InterpolationResolutionError as error:
+        key = getattr(error, "full_key", None) or "?"
+        reason = " ".join(str(error).splitlines()[0].split())
+        raise ConfigError(f"{key}: cannot resolve its interpolation: {reason}") from None
+    values.pop("hydra", None)
+    return values
+
+
 def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
     """One line saying what is wrong with the command-line overrides, or None.
 

@@ -20,8 +20,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from macrolab import registry
-from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app
-from macrolab.config import positive_number, require_keys, to_container
+from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app, resolved
+from macrolab.config import positive_number, require_keys
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 
 KEYS = {
@@ -45,8 +45,7 @@ def run(cfg: DictConfig, run_dir: Path | None) -> Path:
     )
     from macrolab.demonstrations.statistics import demo_statistics
 
-    values = to_container(cfg)
-    values.pop("hydra", None)
+    values = resolved(cfg)
     require_keys(values, KEYS)
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)
