@@ -10,13 +10,13 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import MissingMandatoryValue
+from omegaconf.errors import InterpolationResolutionError, MissingMandatoryValue
 
 from macrolab.errors import ConfigError
 
 
 def to_container(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
-    """Resolve a config into plain Python containers, with missing values as a clear error."""
+    """Resolve a config into plain containers; a missing value or a bad interpolation is one line."""
     if not isinstance(cfg, DictConfig):
         return dict(cfg)
     try:
@@ -26,6 +26,10 @@ def to_container(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
         raise ConfigError(
             f"missing required value {key!r} (set it on the command line: {key}=...)"
         ) from None
+    except InterpolationResolutionError as error:
+        key = getattr(error, "full_key", None) or "?"
+        reason = " ".join(str(error).splitlines()[0].split())
+        raise ConfigError(f"{key}: cannot resolve its interpolation: {reason}") from None
 
 
 def require_keys(cfg: Mapping[str, Any], allowed: Iterable[str], *, where: str = "") -> None:

@@ -63,23 +63,16 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
 def resolved(cfg: DictConfig) -> dict[str, Any]:
     """``cfg`` as plain containers, without the ``hydra`` node; a bad interpolation is one line.
 
-    ``macrolab.config.to_container`` already turns a missing value into a ``ConfigError``; an
-    interpolation that cannot be resolved (``k='${oops}'``) becomes one too, naming the key.
+    ``macrolab.config.to_container`` turns a missing value or an interpolation that cannot be
+    resolved (``k='${oops}'``) into a ``ConfigError`` naming the key.
     """
     from omegaconf import OmegaConf
-    from omegaconf.errors import InterpolationResolutionError
 
     from macrolab.config import to_container
-    from macrolab.errors import ConfigError
 
     if isinstance(cfg, DictConfig) and "hydra" in cfg:
         cfg = OmegaConf.masked_copy(cfg, [key for key in cfg if key != "hydra"])
-    try:
-        values = to_container(cfg)
-    except InterpolationResolutionError as error:
-        key = getattr(error, "full_key", None) or "?"
-        reason = " ".join(str(error).splitlines()[0].split())
-        raise ConfigError(f"{key}: cannot resolve its interpolation: {reason}") from None
+    values = to_container(cfg)
     values.pop("hydra", None)
     return values
 
