@@ -13,7 +13,6 @@ line before anything is written.
 from __future__ import annotations
 
 import importlib.resources
-import shutil
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -26,7 +25,7 @@ from omegaconf import DictConfig
 from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app, resolved
 from macrolab.config import positive_int, positive_number, require_keys
-from macrolab.errors import ConfigError, DataFileError, MacrolabError
+from macrolab.errors import ConfigError, DataFileError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
 from macrolab.generation.primitive_csv import read_primitive_csv
@@ -225,14 +224,8 @@ def summary(
 @hydra_app("generate")
 def main(cfg: DictConfig) -> None:
     """Hydra task: validate, then run into ``output`` or the Hydra run folder."""
-    run_dir = _hydra_run_dir()
-    try:
-        settings = settings_from_config(cfg)
-        output_dir = settings.output or run_dir or Path.cwd()
-        run(settings, output_dir)
-    except MacrolabError:
-        _remove_hydra_only_dir(run_dir)
-        raise
+    settings = settings_from_config(cfg)
+    run(settings, settings.output or _hydra_run_dir() or Path.cwd())
 
 
 def _shown(k: int, max_macros: int | None) -> str:
@@ -253,26 +246,6 @@ def _hydra_run_dir() -> Path | None:
     if not HydraConfig.initialized():
         return None
     return Path(HydraConfig.get().runtime.output_dir)
-
-
-def _remove_hydra_only_dir(run_dir: Path | None) -> None:
-    """After a user error, remove the run folder if it holds only Hydra's own bookkeeping."""
-    if run_dir is None or not run_dir.is_dir():
-        return
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    if HydraConfig.get().mode == RunMode.MULTIRUN:
-        return
-    own = {HydraConfig.get().output_subdir, f"{HydraConfig.get().job.name}.log"}
-    if all(entry.name in own for entry in run_dir.iterdir()):
-        shutil.rmtree(run_dir, ignore_errors=True)
-        # Drop the folders above it that this run left empty, up to the working directory.
-        cwd = Path.cwd().resolve()
-        for parent in run_dir.resolve().parents:
-            if parent == cwd or cwd not in parent.parents or any(parent.iterdir()):
-                break
-            parent.rmdir()
 
 
 if __name__ == "__main__":

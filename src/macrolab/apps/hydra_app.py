@@ -24,7 +24,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig
 
-from macrolab.errors import USER_ERROR_EXIT_CODE, exit_on_user_error
+from macrolab.errors import USER_ERROR_EXIT_CODE, MacrolabError, exit_on_user_error
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
@@ -35,9 +35,16 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
     """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``."""
 
     def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
+        def task_leaving_nothing_on_error(cfg: DictConfig) -> Any:
+            try:
+                return task(cfg)
+            except MacrolabError:
+                remove_bookkeeping_only_run_dir()
+                raise
+
         hydra_main = hydra.main(
             version_base=VERSION_BASE, config_path=CONFIG_PATH, config_name=config_name
-        )(exit_on_user_error(task))
+        )(exit_on_user_error(task_leaving_nothing_on_error))
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
             try:
@@ -58,6 +65,36 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
         return entry
 
     return decorator
+
+
+def remove_bookkeeping_only_run_dir() -> None:
+    """Remove this run's Hydra folder if it holds only Hydra's own bookkeeping.
+
+    Called after a user error (and by apps on an interrupt with nothing saved), so a refused
+    run leaves no output behind. Multirun folders are kept: other jobs share them. Emptied
+    parent folders up to the working directory go too.
+    """
+    import shutil
+    from pathlib import Path
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized() or HydraConfig.get().mode == RunMode.MULTIRUN:
+        return
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    if not run_dir.is_dir():
+        return
+    own = {hydra_cfg.output_subdir, f"{hydra_cfg.job.name}.log"}
+    if not all(entry.name in own for entry in run_dir.iterdir()):
+        return
+    shutil.rmtree(run_dir, ignore_errors=True)
+    cwd = Path.cwd().resolve()
+    for parent in run_dir.resolve().parents:
+        if parent == cwd or cwd not in parent.parents or any(parent.iterdir()):
+            break
+        parent.rmdir()
 
 
 def resolved(cfg: DictConfig) -> dict[str, Any]:

@@ -20,7 +20,12 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from macrolab import registry
-from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app, resolved
+from macrolab.apps.hydra_app import (
+    INTERRUPTED_EXIT_CODE,
+    hydra_app,
+    remove_bookkeeping_only_run_dir,
+    resolved,
+)
 from macrolab.config import positive_number, require_keys
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 
@@ -110,16 +115,13 @@ def main(cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else None
     try:
         run(cfg, run_dir)
-    except MacrolabError:
-        _remove_hydra_only_dir(run_dir)
-        raise
     except KeyboardInterrupt:
         # Races are saved as each one finishes (atomically): what is on disk is consistent.
         output = cfg.get("output")
         demo_path = (Path(output) if output else (run_dir or Path.cwd())) / "demo.csv.gz"
         kept = _races_in(demo_path)
         if kept == 0:
-            _remove_hydra_only_dir(run_dir)
+            remove_bookkeeping_only_run_dir()
         where = f" in {demo_path}" if kept else ""
         print(
             f"interrupted: {kept} finished races kept{where}; the same command resumes",
@@ -139,23 +141,6 @@ def _races_in(demo_path: Path) -> int:
         return len(load_demo(demo_path).races)
     except MacrolabError:
         return 0
-
-
-def _remove_hydra_only_dir(run_dir: Path | None) -> None:
-    """After a user error, remove the run folder if it holds only Hydra's own bookkeeping."""
-    import shutil
-
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    if run_dir is None or not run_dir.is_dir() or HydraConfig.get().mode == RunMode.MULTIRUN:
-        return
-    own = {HydraConfig.get().output_subdir, f"{HydraConfig.get().job.name}.log"}
-    if all(entry.name in own for entry in run_dir.iterdir()):
-        shutil.rmtree(run_dir, ignore_errors=True)
-        for parent in (run_dir.parent, run_dir.parent.parent, run_dir.parent.parent.parent):
-            if parent.is_dir() and not any(parent.iterdir()):
-                parent.rmdir()
 
 
 if __name__ == "__main__":
