@@ -26,8 +26,6 @@ from __future__ import annotations
 import gzip
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +34,7 @@ import numpy as np
 
 from macrolab.demonstrations.recording import STATE_FIELDS, RaceLog
 from macrolab.errors import DataFileError
+from macrolab.files import atomic_write_bytes
 from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
 
 FORMAT = "macrolab-demo"
@@ -179,16 +178,7 @@ def save_demo(demo: DemoSet, path: str | Path) -> Path:
     data = buffer.getvalue().encode("utf-8")
     if path.suffix == ".gz":
         data = gzip.compress(data, compresslevel=6, mtime=0)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as out:
-            out.write(data)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_bytes(path, lambda out: out.write(data))
 
 
 def _json_default(value: Any) -> Any:

@@ -39,6 +39,7 @@ from macrolab.config import to_container
 from macrolab.demonstrations.demofile import DemoSet
 from macrolab.demonstrations.recording import STATE_FIELDS, RaceLog
 from macrolab.errors import ConfigError, DataFileError
+from macrolab.files import atomic_write_text
 from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
 
 MAPPING_KEYS = (
@@ -348,8 +349,6 @@ def export_telemetry(
     other tools and for testing importers. Written atomically.
     """
     import io
-    import os
-    import tempfile
 
     spec = mapping if isinstance(mapping, TelemetryMapping) else TelemetryMapping(mapping)
     raw_spec = to_container(mapping) if not isinstance(mapping, TelemetryMapping) else None
@@ -383,17 +382,7 @@ def export_telemetry(
             columns[spec.race_column] = np.full(n, race_id)
         table = np.column_stack([columns[c] for c in header])
         np.savetxt(out, table, fmt="%.6f", delimiter=spec.delimiter)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
-            file.write(out.getvalue())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, out.getvalue())
 
 
 def _inverse(

@@ -13,11 +13,9 @@ Files are written to a temporary file in the same folder and moved into place wi
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
-import tempfile
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -27,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from macrolab.errors import DataFileError
+from macrolab.files import atomic_write_bytes
 
 FORMAT_NAME = "macrolab-training-checkpoint"
 SCHEMA_VERSION = 1
@@ -101,26 +100,6 @@ def save_checkpoint(
     payload["header"] = np.frombuffer(json.dumps(document).encode(), dtype=np.uint8)
     atomic_write_bytes(path, lambda handle: np.savez(handle, **payload))
     return path
-
-
-def atomic_write_bytes(path: Path, write: Any) -> None:
-    """Call ``write(file_handle)`` on a temp file beside ``path``, then move it into place."""
-    fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write text atomically."""
-    atomic_write_bytes(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
 def load_checkpoint(path: str | os.PathLike[str]) -> Checkpoint:

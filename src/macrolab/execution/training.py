@@ -38,8 +38,6 @@ from macrolab.config import positive_int, positive_number, require_keys, to_cont
 from macrolab.errors import ConfigError
 from macrolab.execution.checkpoint import (
     Checkpoint,
-    atomic_write_bytes,
-    atomic_write_text,
     check_fingerprint,
     fingerprint_part,
     load_checkpoint,
@@ -53,6 +51,7 @@ from macrolab.execution.executor import (
     pack_for_simulator,
 )
 from macrolab.execution.learners import Decision, TabularLearner
+from macrolab.files import atomic_write_bytes, atomic_write_text
 
 PATHS = ("auto", "compiled", "generic")
 TRAINING_KEYS = {

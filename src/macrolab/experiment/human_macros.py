@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.files import atomic_write_text
 from macrolab.generation.library import Macro, MacroLibrary
-from macrolab.generation.primitive_csv import atomic_write_text
 from macrolab.units import DRIVING_MOVEMENTS, device_to_normalised
 
 

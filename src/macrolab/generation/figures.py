@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from macrolab.files import atomic_save_figure
 from macrolab.generation.library import Macro, MacroLibrary
 
 #: Trace colours by movement name (others cycle through matplotlib's defaults).
@@ -32,16 +32,7 @@ def plot_macros(
     """
     path = Path(path)
     figure = macro_figure(library, max_macros=max_macros, columns=columns, title=title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        figure.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_save_figure(path, figure, dpi=110, format="png")
 
 
 def macro_figure(

@@ -38,8 +38,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from macrolab.errors import DataFileError
+from macrolab.files import atomic_write_text
 from macrolab.generation.candidates import Candidates
-from macrolab.generation.primitive_csv import atomic_write_text
 from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES, device_to_normalised, ms_to_ticks
 

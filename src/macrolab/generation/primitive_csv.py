@@ -24,18 +24,17 @@ file, the row and what was expected.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from macrolab.errors import DataFileError
+from macrolab.files import atomic_write_text
 from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES
 
@@ -110,20 +109,6 @@ def write_primitive_csv(path: str | os.PathLike[str], primitives: Primitives) ->
     ):
         writer.writerow([race, *moves, duration])
     atomic_write_text(path, buffer.getvalue())
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temp file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def _read_rows(path: Path) -> tuple[list[list[str]], list[str], list[int]]:
