@@ -234,29 +234,28 @@ def _diff_core(am, ad, a0, a1, bm, bd, b0, b1, limit):  # pragma: no cover - com
             j += 1
             if j < b1:
                 left_b = bd[j]
-    # The longer macro's remaining ticks against zero padding (Eq. 4's second and third sums).
-    while i < a1:
+    # The longer macro's remaining ticks against zero padding (Eq. 4's second and third sums);
+    # the merge above has used up at least one of the two.
+    if i < a1:
+        return _padded_tail(am, ad, i, a1, left_a, total, limit)
+    return _padded_tail(bm, bd, j, b1, left_b, total, limit)
+
+
+@numba.njit(cache=True, inline="always")
+def _padded_tail(moves, durations, i, stop, left, total, limit):  # pragma: no cover - compiled
+    """Add ``dt * |m|^2`` for primitives ``i..stop`` (``left`` ms remain of ``i``) to ``total``."""
+    n_moves = moves.shape[1]
+    while i < stop:
         s = 0.0
         for m in range(n_moves):
-            x = np.float64(am[i, m])
+            x = np.float64(moves[i, m])
             s += x * x
-        total += left_a * s
+        total += left * s
         if total > limit:
             return total
         i += 1
-        if i < a1:
-            left_a = ad[i]
-    while j < b1:
-        s = 0.0
-        for m in range(n_moves):
-            x = np.float64(bm[j, m])
-            s += x * x
-        total += left_b * s
-        if total > limit:
-            return total
-        j += 1
-        if j < b1:
-            left_b = bd[j]
+        if i < stop:
+            left = durations[i]
     return total
 
 
