@@ -117,3 +117,52 @@ def test_initial_q_is_a_prior_that_monte_carlo_replaces_on_the_first_visit():
     assert np.all(learner.q == -50.0)
     learner.end_episode([Decision(0, 1, 3.0, 2, 1, True)])
     assert learner.q[0, 1] == 3.0 and learner.q[0, 0] == -50.0
+
+
+def test_ucb_tries_every_macro_once_before_repeating_one():
+    learner = MonteCarlo(n_states=1, n_macros=6, ucb_c=1.0)
+    rng = np.random.default_rng(3)
+    tried = []
+    for _ in range(6):
+        macro = learner.choose(0, rng, 0.0)
+        tried.append(macro)
+        learner.end_episode([Decision(0, macro, float(macro), 1, 0, True)])
+    assert sorted(tried) == list(range(6))
+
+
+def test_ucb_bonus_shrinks_with_visits_and_greedy_ignores_it():
+    learner = MonteCarlo(n_states=1, n_macros=2, ucb_c=2.0)
+    learner.q[0] = [1.0, 0.5]
+    learner.visits[0] = [99, 1]  # ln 100 = 4.6: bonus 2.0 * 0.216 = 0.43 against 2.0 * 2.15 = 4.3
+    rng = np.random.default_rng(0)
+    assert learner.choose(0, rng, 0.0) == 1
+    assert learner.greedy(0, rng) == 0
+    learner.visits[0] = [10, 10_000]
+    assert learner.choose(0, rng, 0.0) == 0
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    q=st.lists(st.floats(-100, 100), min_size=2, max_size=8),
+    visits=st.lists(st.integers(0, 1000), min_size=8, max_size=8),
+    c=st.floats(0.01, 50),
+)
+def test_ucb_scores_are_ucb1(q, visits, c):
+    from macrolab.execution.learners import ucb_scores
+
+    q_row = np.array(q)
+    visits_row = np.array(visits[: len(q)], dtype=np.int64)
+    scores = ucb_scores(q_row, visits_row, c)
+    total = visits_row.sum()
+    for b in range(len(q)):
+        if visits_row[b] == 0:
+            assert scores[b] == np.inf
+        else:
+            log_total = np.log(total) if total > 1 else 0.0
+            expected = q_row[b] + c * np.sqrt(log_total / visits_row[b])
+            assert scores[b] == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+def test_ucb_c_must_not_be_negative():
+    with pytest.raises(ConfigError, match="ucb_c"):
+        registry.build("learner", {"name": "q_learning", "ucb_c": -1.0}, n_states=2, n_macros=2)

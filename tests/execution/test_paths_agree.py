@@ -79,8 +79,10 @@ def both_paths(tmp_path, learner, episodes=24):
         },
         {"name": "monte_carlo", "first_visit": True, "gamma": 0.999, "epsilon_start": 0.3},
         {"name": "q_learning", "alpha": 0.3, "gamma": 0.998, "epsilon_start": 0.3},
+        {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.1, "ucb_c": 2.5},
+        {"name": "q_learning", "alpha": 0.3, "epsilon_start": 0.0, "ucb_c": 0.7},
     ],
-    ids=["mc-every-visit", "mc-first-visit", "smdp-q"],
+    ids=["mc-every-visit", "mc-first-visit", "smdp-q", "mc-ucb", "smdp-q-ucb"],
 )
 def test_compiled_and_generic_paths_agree_exactly(tmp_path, learner):
     generic, compiled = both_paths(tmp_path, learner)

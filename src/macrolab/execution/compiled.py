@@ -107,26 +107,48 @@ def _state_index(
 
 
 @njit(cache=True)
-def _choose(q: np.ndarray, state: int, epsilon: float, rng: Any) -> int:
+def _score(
+    q: np.ndarray, visits: np.ndarray, state: int, b: int, ucb_c: float, log_total: float
+) -> float:
+    """Q, or the UCB1 score of :func:`macrolab.execution.learners.ucb_scores` (same arithmetic)."""
+    if ucb_c <= 0.0:
+        return q[state, b]
+    if visits[state, b] == 0:
+        return np.inf
+    return q[state, b] + ucb_c * math.sqrt(log_total / float(visits[state, b]))
+
+
+@njit(cache=True)
+def _choose(
+    q: np.ndarray, visits: np.ndarray, state: int, epsilon: float, ucb_c: float, rng: Any
+) -> int:
     """Mirror of :func:`macrolab.execution.learners.choose_macro` (same draws, same order)."""
     n = q.shape[1]
     if epsilon > 0.0 and rng.random() < epsilon:
         return min(int(rng.random() * n), n - 1)
-    best = q[state, 0]
+    log_total = 0.0
+    if ucb_c > 0.0:
+        total = 0
+        for b in range(n):
+            total += visits[state, b]
+        if total > 1:
+            log_total = math.log(float(total))
+    best = _score(q, visits, state, 0, ucb_c, log_total)
     for b in range(1, n):
-        if q[state, b] > best:
-            best = q[state, b]
+        value = _score(q, visits, state, b, ucb_c, log_total)
+        if value > best:
+            best = value
     ties = 0
     last = 0
     for b in range(n):
-        if q[state, b] == best:
+        if _score(q, visits, state, b, ucb_c, log_total) == best:
             ties += 1
             last = b
     if ties == 1:
         return last
     pick = min(int(rng.random() * ties), ties - 1)
     for b in range(n):
-        if q[state, b] == best:
+        if _score(q, visits, state, b, ucb_c, log_total) == best:
             if pick == 0:
                 return b
             pick -= 1
@@ -165,6 +187,7 @@ def run_episodes(
     gamma: float,
     alpha: float,
     first_visit: bool,
+    ucb_c: float,
     q: np.ndarray,
     visits: np.ndarray,
     visit_stamp: np.ndarray,
@@ -212,7 +235,7 @@ def run_episodes(
         status = sim.RUNNING
         truncated = False
         while True:
-            macro = _choose(q, state, epsilon, rng)
+            macro = _choose(q, visits, state, epsilon, ucb_c, rng)
             out_usage[i, macro] += 1
             macro_reward = 0.0
             discount = 1.0
@@ -356,6 +379,7 @@ class CompiledRunner:
             gamma,
             alpha,
             first_visit,
+            learner.ucb_c,
             learner.q,
             learner.visits,
             self.visit_stamp,

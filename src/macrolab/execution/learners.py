@@ -13,7 +13,9 @@ The agent only ever chooses macros. Each decision is one SMDP step: in state ``s
   bootstraps).
 
 Both choose epsilon-greedily with a schedule over episodes and break ties among equal Q values
-at random, so that with Q = 0 everywhere the greedy choice is not always macro 0.
+at random, so that with Q = 0 everywhere the greedy choice is not always macro 0. With
+``ucb_c > 0`` the non-exploratory choice maximises the UCB1 score instead of Q (count-based
+exploration, untried macros first); greedy evaluation always uses Q alone.
 
 Random numbers are drawn only as ``rng.random()`` doubles, in a fixed order (one draw to decide
 exploration when epsilon > 0, one to pick the explored macro or the tie), so the compiled path
@@ -23,6 +25,7 @@ consumes the identical stream and makes the identical choices.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -96,16 +99,42 @@ class EpsilonSchedule:
         return np.array([self(first + i) for i in range(count)], dtype=np.float64)
 
 
-def choose_macro(q_row: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
-    """Epsilon-greedy over one Q row, random among ties (the compiled path mirrors this)."""
+def choose_macro(
+    q_row: np.ndarray,
+    epsilon: float,
+    rng: np.random.Generator,
+    visits_row: np.ndarray | None = None,
+    ucb_c: float = 0.0,
+) -> int:
+    """Epsilon-greedy over one Q row, random among ties (the compiled path mirrors this).
+
+    With ``ucb_c > 0`` (and ``visits_row``) the greedy step maximises the UCB1 score
+    ``Q(s, b) + ucb_c sqrt(ln N(s) / N(s, b))`` instead of ``Q(s, b)``, an untried macro first.
+    """
     n = len(q_row)
     if epsilon > 0.0 and rng.random() < epsilon:
         return min(int(rng.random() * n), n - 1)
-    best = q_row.max()
-    ties = np.flatnonzero(q_row == best)
+    scores = q_row if ucb_c <= 0.0 or visits_row is None else ucb_scores(q_row, visits_row, ucb_c)
+    best = scores.max()
+    ties = np.flatnonzero(scores == best)
     if len(ties) == 1:
         return int(ties[0])
     return int(ties[min(int(rng.random() * len(ties)), len(ties) - 1)])
+
+
+def ucb_scores(q_row: np.ndarray, visits_row: np.ndarray, ucb_c: float) -> np.ndarray:
+    """UCB1 scores of one state's macros: ``Q + c sqrt(ln N(s) / N(s, b))``, +inf if untried.
+
+    ``ln N(s)`` is taken once with :func:`math.log` (the compiled path uses the same libm call;
+    the division and square root are correctly rounded everywhere), so both paths agree to the bit.
+    """
+    total = int(visits_row.sum())
+    log_total = math.log(total) if total > 1 else 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bonus = ucb_c * np.sqrt(log_total / visits_row.astype(np.float64))
+    scores = q_row + bonus
+    scores[visits_row == 0] = np.inf
+    return scores
 
 
 class TabularLearner:
@@ -129,6 +158,7 @@ class TabularLearner:
         epsilon_decay_episodes: int,
         epsilon_schedule: str,
         initial_q: float = 0.0,
+        ucb_c: float = 0.0,
     ) -> None:
         if not 0.0 < gamma <= 1.0:
             raise ConfigError(f"learner.gamma must be in (0, 1], got {gamma!r}")
@@ -140,6 +170,9 @@ class TabularLearner:
         self.epsilon = EpsilonSchedule(
             float(epsilon_start), float(epsilon_end), int(epsilon_decay_episodes), epsilon_schedule
         )
+        if not ucb_c >= 0.0:
+            raise ConfigError(f"learner.ucb_c must be >= 0 (0: no UCB bonus), got {ucb_c!r}")
+        self.ucb_c = float(ucb_c)
         self.q = np.full((n_states, n_macros), float(initial_q), dtype=np.float64)
         self.visits = np.zeros((n_states, n_macros), dtype=np.int64)
 
@@ -152,11 +185,11 @@ class TabularLearner:
         return self.q.shape[1]
 
     def choose(self, state: int, rng: np.random.Generator, epsilon: float) -> int:
-        """The macro to run in ``state``: epsilon-greedy, random among tied Q values."""
-        return choose_macro(self.q[state], epsilon, rng)
+        """The macro to run in ``state``: epsilon-greedy (on UCB scores when ``ucb_c > 0``)."""
+        return choose_macro(self.q[state], epsilon, rng, self.visits[state], self.ucb_c)
 
     def greedy(self, state: int, rng: np.random.Generator) -> int:
-        """The greedy macro (ties broken at random)."""
+        """The greedy macro on Q alone, no exploration bonus (ties broken at random)."""
         return choose_macro(self.q[state], 0.0, rng)
 
     def observe(self, decision: Decision) -> None:
@@ -217,6 +250,7 @@ class MonteCarlo(TabularLearner):
         epsilon_decay_episodes: int = 6000,
         epsilon_schedule: str = "linear",
         initial_q: float = 0.0,
+        ucb_c: float = 0.0,
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -227,6 +261,7 @@ class MonteCarlo(TabularLearner):
             epsilon_decay_episodes=epsilon_decay_episodes,
             epsilon_schedule=epsilon_schedule,
             initial_q=initial_q,
+            ucb_c=ucb_c,
         )
         self.first_visit = bool(first_visit)
         if step_size is not None and not 0.0 < step_size <= 1.0:
@@ -289,6 +324,7 @@ class SMDPQLearning(TabularLearner):
         epsilon_decay_episodes: int = 6000,
         epsilon_schedule: str = "linear",
         initial_q: float = 0.0,
+        ucb_c: float = 0.0,
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -299,6 +335,7 @@ class SMDPQLearning(TabularLearner):
             epsilon_decay_episodes=epsilon_decay_episodes,
             epsilon_schedule=epsilon_schedule,
             initial_q=initial_q,
+            ucb_c=ucb_c,
         )
         if not 0.0 < alpha <= 1.0:
             raise ConfigError(f"learner.alpha must be in (0, 1], got {alpha!r}")

@@ -7,3 +7,4 @@ epsilon_start: 0.3
 epsilon_end: 0.0
 epsilon_decay_episodes: 6000
 epsilon_schedule: linear    # constant | linear | exponential
+ucb_c: 0.0                  # > 0: choose by UCB1, Q + ucb_c sqrt(ln N(s) / N(s,b)), untried first
