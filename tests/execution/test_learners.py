@@ -166,3 +166,26 @@ def test_ucb_scores_are_ucb1(q, visits, c):
 def test_ucb_c_must_not_be_negative():
     with pytest.raises(ConfigError, match="ucb_c"):
         registry.build("learner", {"name": "q_learning", "ucb_c": -1.0}, n_states=2, n_macros=2)
+
+
+def test_one_state_per_episode_explores_in_one_state_and_keeps_every_choice():
+    learner = MonteCarlo(n_states=6, n_macros=5, exploration="one_state_per_episode")
+    learner.q[:, 0] = 1.0  # greedy: macro 0 everywhere
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        learner.start_episode()
+        visits = [s % 6 for s in range(18)]  # every state three times
+        picks = {}
+        for state in visits:
+            macro = learner.choose(state, rng, 0.5)
+            assert picks.setdefault(state, macro) == macro  # a state keeps its macro
+        assert sum(macro != 0 for macro in picks.values()) <= 1  # at most one explored state
+    learner.start_episode()
+    assert {learner.choose(s, rng, 0.0) for s in range(6)} == {0}
+
+
+def test_exploration_mode_is_checked():
+    with pytest.raises(ConfigError, match="exploration must be one of"):
+        registry.build(
+            "learner", {"name": "monte_carlo", "exploration": "boltzmann"}, n_states=2, n_macros=2
+        )

@@ -81,8 +81,18 @@ def both_paths(tmp_path, learner, episodes=24):
         {"name": "q_learning", "alpha": 0.3, "gamma": 0.998, "epsilon_start": 0.3},
         {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.1, "ucb_c": 2.5},
         {"name": "q_learning", "alpha": 0.3, "epsilon_start": 0.0, "ucb_c": 0.7},
+        {"name": "monte_carlo", "exploration": "one_state_per_episode", "epsilon_start": 0.6},
+        {"name": "q_learning", "exploration": "one_state_per_episode", "epsilon_start": 0.5},
     ],
-    ids=["mc-every-visit", "mc-first-visit", "smdp-q", "mc-ucb", "smdp-q-ucb"],
+    ids=[
+        "mc-every-visit",
+        "mc-first-visit",
+        "smdp-q",
+        "mc-ucb",
+        "smdp-q-ucb",
+        "mc-one-state",
+        "smdp-q-one-state",
+    ],  # fmt: skip
 )
 def test_compiled_and_generic_paths_agree_exactly(tmp_path, learner):
     generic, compiled = both_paths(tmp_path, learner)

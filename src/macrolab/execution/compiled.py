@@ -188,6 +188,7 @@ def run_episodes(
     alpha: float,
     first_visit: bool,
     ucb_c: float,
+    one_state_per_episode: bool,
     q: np.ndarray,
     visits: np.ndarray,
     visit_stamp: np.ndarray,
@@ -216,6 +217,8 @@ def run_episodes(
     d_reward = np.zeros(capacity)
     d_ticks = np.zeros(capacity, np.int64)
     first_flag = np.zeros(capacity, np.bool_)
+    n_macros = q.shape[1]
+    episode_choice = np.full(q.shape[0], -1, np.int64)
     time_cost = reward_parameters[0]
     progress_weight = reward_parameters[1]
     penalty = reward_parameters[2]
@@ -234,8 +237,19 @@ def run_episodes(
         n_dec = 0
         status = sim.RUNNING
         truncated = False
+        deviated = False
         while True:
-            macro = _choose(q, visits, state, epsilon, ucb_c, rng)
+            if not one_state_per_episode:
+                macro = _choose(q, visits, state, epsilon, ucb_c, rng)
+            elif episode_choice[state] >= 0:
+                macro = episode_choice[state]
+            else:  # mirror of TabularLearner.choose, one_state_per_episode
+                if not deviated and epsilon > 0.0 and rng.random() < epsilon:
+                    macro = min(int(rng.random() * n_macros), n_macros - 1)
+                    deviated = True
+                else:
+                    macro = _choose(q, visits, state, 0.0, ucb_c, rng)
+                episode_choice[state] = macro
             out_usage[i, macro] += 1
             macro_reward = 0.0
             discount = 1.0
@@ -310,6 +324,9 @@ def run_episodes(
                     q[s, b] += alpha * (g - q[s, b])
                 else:  # Eq. 8: the plain average of every return so far
                     q[s, b] += (g - q[s, b]) / visits[s, b]
+        if one_state_per_episode:
+            for j in range(n_dec):
+                episode_choice[d_state[j]] = -1
         out_return[i] = ret
         out_decisions[i] = n_dec
         out_ticks[i] = t
@@ -379,7 +396,8 @@ class CompiledRunner:
             gamma,
             alpha,
             first_visit,
-            learner.ucb_c,
+            float(getattr(learner, "ucb_c", 0.0)),
+            getattr(learner, "exploration", "epsilon_greedy") == "one_state_per_episode",
             learner.q,
             learner.visits,
             self.visit_stamp,

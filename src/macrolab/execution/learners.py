@@ -15,7 +15,9 @@ The agent only ever chooses macros. Each decision is one SMDP step: in state ``s
 Both choose epsilon-greedily with a schedule over episodes and break ties among equal Q values
 at random, so that with Q = 0 everywhere the greedy choice is not always macro 0. With
 ``ucb_c > 0`` the non-exploratory choice maximises the UCB1 score instead of Q (count-based
-exploration, untried macros first); greedy evaluation always uses Q alone.
+exploration, untried macros first); greedy evaluation always uses Q alone. With
+``exploration: one_state_per_episode`` an episode explores in one grid state at most, and every
+state keeps its macro for the whole episode (:meth:`TabularLearner.choose`).
 
 Random numbers are drawn only as ``rng.random()`` doubles, in a fixed order (one draw to decide
 exploration when epsilon > 0, one to pick the explored macro or the tie), so the compiled path
@@ -35,6 +37,8 @@ from macrolab.errors import ConfigError
 from macrolab.registry import register
 
 EPSILON_SCHEDULES = ("constant", "linear", "exponential")
+#: ``learner.exploration``: where an episode explores (the compiled path's codes are the indices).
+EXPLORATION_MODES = ("epsilon_greedy", "one_state_per_episode")
 
 
 @dataclass(frozen=True)
@@ -159,6 +163,7 @@ class TabularLearner:
         epsilon_schedule: str,
         initial_q: float = 0.0,
         ucb_c: float = 0.0,
+        exploration: str = "epsilon_greedy",
     ) -> None:
         if not 0.0 < gamma <= 1.0:
             raise ConfigError(f"learner.gamma must be in (0, 1], got {gamma!r}")
@@ -173,6 +178,14 @@ class TabularLearner:
         if not ucb_c >= 0.0:
             raise ConfigError(f"learner.ucb_c must be >= 0 (0: no UCB bonus), got {ucb_c!r}")
         self.ucb_c = float(ucb_c)
+        if exploration not in EXPLORATION_MODES:
+            raise ConfigError(
+                f"learner.exploration must be one of {', '.join(EXPLORATION_MODES)}, "
+                f"got {exploration!r}"
+            )
+        self.exploration = exploration
+        self._episode_choices: dict[int, int] = {}
+        self._deviated = False
         self.q = np.full((n_states, n_macros), float(initial_q), dtype=np.float64)
         self.visits = np.zeros((n_states, n_macros), dtype=np.int64)
 
@@ -184,9 +197,34 @@ class TabularLearner:
     def n_macros(self) -> int:
         return self.q.shape[1]
 
+    def start_episode(self) -> None:
+        """Called before each training episode (clears the per-episode choices)."""
+        self._episode_choices.clear()
+        self._deviated = False
+
     def choose(self, state: int, rng: np.random.Generator, epsilon: float) -> int:
-        """The macro to run in ``state``: epsilon-greedy (on UCB scores when ``ucb_c > 0``)."""
-        return choose_macro(self.q[state], epsilon, rng, self.visits[state], self.ucb_c)
+        """The macro to run in ``state`` during training (see :data:`EXPLORATION_MODES`).
+
+        ``epsilon_greedy``: every decision explores with probability epsilon (on UCB scores
+        when ``ucb_c > 0``). ``one_state_per_episode``: an episode explores in at most one
+        state: on entering a state not yet seen in this episode, while no state has explored,
+        it explores with probability epsilon (a random macro); every state keeps the macro it
+        was given for the rest of the episode, so the returns measure a change of the policy
+        in one whole state, not of one decision.
+        """
+        if self.exploration == "epsilon_greedy":
+            return choose_macro(self.q[state], epsilon, rng, self.visits[state], self.ucb_c)
+        chosen = self._episode_choices.get(state)
+        if chosen is not None:
+            return chosen
+        n = self.n_macros
+        if not self._deviated and epsilon > 0.0 and rng.random() < epsilon:
+            chosen = min(int(rng.random() * n), n - 1)
+            self._deviated = True
+        else:
+            chosen = choose_macro(self.q[state], 0.0, rng, self.visits[state], self.ucb_c)
+        self._episode_choices[state] = chosen
+        return chosen
 
     def greedy(self, state: int, rng: np.random.Generator) -> int:
         """The greedy macro on Q alone, no exploration bonus (ties broken at random)."""
@@ -251,6 +289,7 @@ class MonteCarlo(TabularLearner):
         epsilon_schedule: str = "linear",
         initial_q: float = 0.0,
         ucb_c: float = 0.0,
+        exploration: str = "epsilon_greedy",
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -262,6 +301,7 @@ class MonteCarlo(TabularLearner):
             epsilon_schedule=epsilon_schedule,
             initial_q=initial_q,
             ucb_c=ucb_c,
+            exploration=exploration,
         )
         self.first_visit = bool(first_visit)
         if step_size is not None and not 0.0 < step_size <= 1.0:
@@ -325,6 +365,7 @@ class SMDPQLearning(TabularLearner):
         epsilon_schedule: str = "linear",
         initial_q: float = 0.0,
         ucb_c: float = 0.0,
+        exploration: str = "epsilon_greedy",
     ) -> None:
         super().__init__(
             n_states=n_states,
@@ -336,6 +377,7 @@ class SMDPQLearning(TabularLearner):
             epsilon_schedule=epsilon_schedule,
             initial_q=initial_q,
             ucb_c=ucb_c,
+            exploration=exploration,
         )
         if not 0.0 < alpha <= 1.0:
             raise ConfigError(f"learner.alpha must be in (0, 1], got {alpha!r}")

@@ -591,6 +591,9 @@ class GenericRunner:
         for i in range(count):
             e = first + i
             epsilon = float(epsilons[i])
+            start_episode = getattr(learner, "start_episode", None)
+            if start_episode is not None:
+                start_episode()
             record = self.executor.run_episode(
                 lambda s, eps=epsilon: learner.choose(s, rng, eps),
                 seed=episode_seed(self.setup.seed, e),

@@ -7,4 +7,5 @@ epsilon_start: 0.3
 epsilon_end: 0.0
 epsilon_decay_episodes: 6000
 epsilon_schedule: linear    # constant | linear | exponential
+exploration: epsilon_greedy  # epsilon_greedy (every decision) | one_state_per_episode
 ucb_c: 0.0                  # > 0: choose by UCB1, Q + ucb_c sqrt(ln N(s) / N(s,b)), untried first
