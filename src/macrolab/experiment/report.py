@@ -322,15 +322,17 @@ def _p(value: float) -> str:
 
 def format_report(report: Report) -> str:
     """The table as text (fixed-width, one screen)."""
+    width = max([14] + [len(g.group) + 1 for g in report.groups])
+    group_label = "/".join(name.rsplit(".", 1)[-1] for name in report.group_by)
     header = (
-        f"{'/'.join(report.group_by):<14}{'runs':>5}  {'eval section time s [95% CI]':<28}"
+        f"{group_label:<{width}}{'runs':>5}  {'eval section time s [95% CI]':<28}"
         f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<26}"
         f"{'macros allow s':<14}"
     )
     lines = [f"macrolab report: {report.experiment}", header, "-" * len(header)]
     for g in report.groups:
         lines.append(
-            f"{g.group:<14}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
+            f"{g.group:<{width}}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
             f"{g.lateral_dev_m.text(2):<22}{g.zigzag_per_s.text(2):<20}"
             f"{g.best_train_section_time_s.text(3):<26}"
             f"{_mean_text(g.library_best_s):<14}"
@@ -339,7 +341,7 @@ def format_report(report: Report) -> str:
     demo = [d for d in demo if np.isfinite(d)]
     if demo:
         lines.append(
-            f"{'demonstrator':<14}{'':>5}  {np.mean(demo):<28.3f}  (the scripted driver's own mean time on the section)"
+            f"{'demonstrator':<{width}}{'':>5}  {np.mean(demo):<28.3f}  (the scripted driver's own mean time on the section)"
         )
     c = report.comparison
     lines.append("")
