@@ -162,3 +162,62 @@ def test_quantile_bins_fitted_on_a_demonstration_file(tmp_path):
         train(simulator=SIMULATOR, discretiser=missing, reward={"name": "section_time"},
               learner={"name": "monte_carlo"}, training={"episodes": 1, "progress": False},
               library=driving_library(), seed=0)  # fmt: skip
+
+
+def test_tilings_are_offset_copies_of_the_grid_coded_into_one_state():
+    features = {"lateral_m": [-2.0, 0.0, 2.0], "speed_mps": [10.0, 20.0]}
+    plain = grid(features)
+    tiled = registry.build(
+        "discretiser",
+        {"name": "grid", "features": features, "tilings": 2},
+        feature_names=NAMES,
+    )
+    assert tiled.n_tile_states == plain.n_states == 12 and tiled.n_states == 12**2
+    # tiling t is shifted by (t / 2 - 1/2) of the mean bin width: -1 m / -5 m/s, then 0
+    np.testing.assert_array_equal(tiled.tile_edges[0][0], [-3.0, -1.0, 1.0])
+    np.testing.assert_array_equal(tiled.tile_edges[1][1], [10.0, 20.0])
+    obs = np.array([0.0, -1.5, 0.0, 12.0])
+    first = grid({"lateral_m": [-3.0, -1.0, 1.0], "speed_mps": [5.0, 15.0]})(obs)
+    second = plain(obs)
+    assert tiled.cells(tiled(obs)) == [first, second]
+    assert tiled(obs) == first + 12 * second
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    lateral=st.floats(-10, 10),
+    speed=st.floats(0, 50),
+    tilings=st.integers(1, 5),
+)
+def test_tiled_state_codes_decode_to_each_tilings_cell(lateral, speed, tilings):
+    tiled = registry.build(
+        "discretiser",
+        {"name": "grid", "features": {"lateral_m": [-4.0, 0.0, 4.0], "speed_mps": [15.0, 30.0]},
+         "tilings": tilings},
+        feature_names=NAMES,
+    )  # fmt: skip
+    obs = np.array([0.0, lateral, 0.0, speed])
+    code = tiled(obs)
+    assert 0 <= code < tiled.n_states
+    for t, cell in enumerate(tiled.cells(code)):
+        edges = tiled.tile_edges[t]
+        expected = np.searchsorted(edges[0], lateral, side="right") * 3 + np.searchsorted(
+            edges[1], speed, side="right"
+        )
+        assert cell == expected
+
+
+def test_tilings_are_checked():
+    with pytest.raises(ConfigError, match="tilings must be an int >= 1"):
+        registry.build(
+            "discretiser",
+            {"name": "grid", "features": {"lateral_m": [0.0]}, "tilings": 0},
+            feature_names=NAMES,
+        )
+    with pytest.raises(ConfigError, match="more state codes than an int64"):
+        registry.build(
+            "discretiser",
+            {"name": "grid", "features": {"speed_mps": {"low": 0, "high": 1, "bins": 1000}},
+             "tilings": 7},
+            feature_names=NAMES,
+        )  # fmt: skip

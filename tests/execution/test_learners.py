@@ -189,3 +189,26 @@ def test_exploration_mode_is_checked():
         registry.build(
             "learner", {"name": "monte_carlo", "exploration": "boltzmann"}, n_states=2, n_macros=2
         )
+
+
+def test_over_tilings_q_is_the_mean_of_the_tables_and_each_table_is_eq8():
+    n_tile = 3
+    learner = MonteCarlo(n_states=2 * n_tile, n_macros=2, gamma=1.0)
+    learner.use_tilings(2, n_tile)
+    state = 2 + n_tile * 1  # cell 2 in tiling 0, cell 1 in tiling 1
+    assert learner.rows(state) == [2, n_tile + 1]
+    learner.end_episode([Decision(state, 1, 4.0, 1, 0, True)])
+    other = 2 + n_tile * 0  # shares tiling 0's cell only
+    learner.end_episode([Decision(other, 1, 2.0, 1, 0, True)])
+    assert learner.q[2, 1] == pytest.approx(3.0)  # tiling 0: mean of 4 and 2
+    assert learner.q[n_tile + 1, 1] == 4.0 and learner.q[n_tile + 0, 1] == 2.0
+    assert learner.values(state)[1] == pytest.approx((3.0 + 4.0) / 2)
+    assert learner.values(other)[1] == pytest.approx((3.0 + 2.0) / 2)
+    assert learner.greedy(state, np.random.default_rng(0)) == 1
+
+
+def test_tilings_refuse_what_needs_a_single_grid():
+    with pytest.raises(ConfigError, match="first_visit needs a single grid"):
+        MonteCarlo(n_states=4, n_macros=2, first_visit=True).use_tilings(2, 2)
+    with pytest.raises(ConfigError, match="ucb_c needs a single grid"):
+        SMDPQLearning(n_states=4, n_macros=2, ucb_c=1.0).use_tilings(2, 2)

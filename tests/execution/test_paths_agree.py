@@ -42,14 +42,14 @@ def driving_library() -> MacroLibrary:
     return MacroLibrary(("steer", "accel", "brake"), macros)
 
 
-def both_paths(tmp_path, learner, episodes=24):
+def both_paths(tmp_path, learner, episodes=24, discretiser=DISCRETISER):
     from macrolab.execution.training import train
 
     results = {}
     for path in ("generic", "compiled"):
         results[path] = train(
             simulator=SIMULATOR,
-            discretiser=DISCRETISER,
+            discretiser=discretiser,
             reward=REWARD,
             learner=learner,
             training={
@@ -99,6 +99,30 @@ def test_compiled_and_generic_paths_agree_exactly(tmp_path, learner):
     assert (generic.path_used, compiled.path_used) == ("generic", "compiled")
     assert generic.curves.ticks.sum() > 1000  # real driving happened
     assert generic.curves.decisions.min() >= 1
+    np.testing.assert_array_equal(generic.q, compiled.q)
+    np.testing.assert_array_equal(generic.visits, compiled.visits)
+    for name in generic.curves.FIELDS:
+        np.testing.assert_array_equal(
+            getattr(generic.curves, name), getattr(compiled.curves, name), err_msg=name
+        )
+    assert [e.summary() for e in generic.evaluations] == [e.summary() for e in compiled.evaluations]
+
+
+@pytest.mark.parametrize(
+    "learner",
+    [
+        {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.4},
+        {"name": "monte_carlo", "step_size": 0.2, "exploration": "one_state_per_episode",
+         "epsilon_start": 0.6},
+        {"name": "q_learning", "alpha": 0.3, "gamma": 0.998, "epsilon_start": 0.3},
+    ],
+    ids=["mc", "mc-constant-step-one-state", "smdp-q"],
+)  # fmt: skip
+def test_paths_agree_over_several_tilings(tmp_path, learner):
+    generic, compiled = both_paths(tmp_path, learner, discretiser={**DISCRETISER, "tilings": 3})
+    assert (generic.path_used, compiled.path_used) == ("generic", "compiled")
+    assert generic.q.shape[0] == 3 * 6 * 3 * 3  # three stacked tables
+    assert generic.curves.ticks.sum() > 1000
     np.testing.assert_array_equal(generic.q, compiled.q)
     np.testing.assert_array_equal(generic.visits, compiled.visits)
     for name in generic.curves.FIELDS:

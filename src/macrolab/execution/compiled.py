@@ -92,7 +92,7 @@ def _state_index(
     obs_low: np.ndarray,
     obs_high: np.ndarray,
 ) -> int:
-    """The grid state of a float64 observation, rounded and clipped as the Env reports it."""
+    """The grid cell of a float64 observation, rounded and clipped as the Env reports it."""
     state = 0
     for f in range(len(feature_index)):
         column = feature_index[f]
@@ -104,6 +104,53 @@ def _state_index(
                 b += 1
         state += b * strides[f]
     return state
+
+
+@njit(cache=True)
+def _state_code(
+    obs: np.ndarray,
+    feature_index: np.ndarray,
+    edges: np.ndarray,
+    edge_offsets: np.ndarray,
+    strides: np.ndarray,
+    obs_low: np.ndarray,
+    obs_high: np.ndarray,
+    n_tile_states: int,
+) -> int:
+    """The state code of :meth:`GridDiscretiser.__call__`: ``sum_t cell_t n^t`` over the tilings."""
+    code = 0
+    for t in range(edges.shape[0] - 1, -1, -1):
+        cell = _state_index(obs, feature_index, edges[t], edge_offsets, strides, obs_low, obs_high)
+        code = code * n_tile_states + cell
+    return code
+
+
+@njit(cache=True)
+def _tiled_values(
+    q: np.ndarray, code: int, tilings: int, n_tile_states: int, out: np.ndarray
+) -> None:
+    """``out[0] = Q(code, .)``, the mean of the tilings' rows summed in tiling order
+    (:meth:`TabularLearner.values`)."""
+    divisor = 1
+    for t in range(tilings):
+        row = t * n_tile_states + (code // divisor) % n_tile_states
+        for b in range(q.shape[1]):
+            if t == 0:
+                out[0, b] = q[row, b]
+            else:
+                out[0, b] += q[row, b]
+        divisor *= n_tile_states
+    for b in range(q.shape[1]):
+        out[0, b] = out[0, b] / tilings
+
+
+@njit(cache=True)
+def _tile_row(code: int, t: int, n_tile_states: int) -> int:
+    """Row of tiling ``t`` for ``code`` (:meth:`TabularLearner.rows`)."""
+    divisor = 1
+    for _ in range(t):
+        divisor *= n_tile_states
+    return t * n_tile_states + (code // divisor) % n_tile_states
 
 
 @njit(cache=True)
@@ -173,13 +220,14 @@ def run_episodes(
     movements: np.ndarray,
     primitive_ticks: np.ndarray,
     offsets: np.ndarray,
-    # discretiser
+    # discretiser (edges: one row per tiling)
     feature_index: np.ndarray,
     edges: np.ndarray,
     edge_offsets: np.ndarray,
     strides: np.ndarray,
     obs_low: np.ndarray,
     obs_high: np.ndarray,
+    n_tile_states: int,
     # reward: time cost per tick, progress per m, off-track penalty, finish bonus
     reward_parameters: np.ndarray,
     # learner
@@ -219,6 +267,9 @@ def run_episodes(
     first_flag = np.zeros(capacity, np.bool_)
     n_macros = q.shape[1]
     episode_choice = np.full(q.shape[0], -1, np.int64)
+    tilings = edges.shape[0]
+    tiled = np.zeros((1, n_macros))  # Q(state, .) over several tilings
+    no_visits = np.zeros((1, n_macros), np.int64)  # UCB needs a single grid
     time_cost = reward_parameters[0]
     progress_weight = reward_parameters[1]
     penalty = reward_parameters[2]
@@ -230,7 +281,9 @@ def run_episodes(
         epsilon = epsilons[i]
         sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
         sim.observe(state_arr, segments, track_info, course, obs)
-        state = _state_index(obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high)
+        state = _state_code(
+            obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high, n_tile_states
+        )
         last_distance = state_arr[sim.S_PROGRESS]
         ret = 0.0
         t = 0
@@ -239,17 +292,24 @@ def run_episodes(
         truncated = False
         deviated = False
         while True:
-            if not one_state_per_episode:
-                macro = _choose(q, visits, state, epsilon, ucb_c, rng)
-            elif episode_choice[state] >= 0:
-                macro = episode_choice[state]
-            else:  # mirror of TabularLearner.choose, one_state_per_episode
-                if not deviated and epsilon > 0.0 and rng.random() < epsilon:
-                    macro = min(int(rng.random() * n_macros), n_macros - 1)
-                    deviated = True
+            key = state % n_tile_states  # one_state_per_episode: the first grid's cell
+            if one_state_per_episode and episode_choice[key] >= 0:
+                macro = episode_choice[key]
+            elif (
+                one_state_per_episode and not deviated and epsilon > 0.0 and rng.random() < epsilon
+            ):
+                macro = min(int(rng.random() * n_macros), n_macros - 1)
+                deviated = True
+                episode_choice[key] = macro
+            else:  # mirror of TabularLearner.choose
+                explore = 0.0 if one_state_per_episode else epsilon
+                if tilings == 1:
+                    macro = _choose(q, visits, state, explore, ucb_c, rng)
                 else:
-                    macro = _choose(q, visits, state, 0.0, ucb_c, rng)
-                episode_choice[state] = macro
+                    _tiled_values(q, state, tilings, n_tile_states, tiled)
+                    macro = _choose(tiled, no_visits, 0, explore, 0.0, rng)
+                if one_state_per_episode:
+                    episode_choice[key] = macro
             out_usage[i, macro] += 1
             macro_reward = 0.0
             discount = 1.0
@@ -286,8 +346,8 @@ def run_episodes(
                 if ended:
                     break
             sim.observe(state_arr, segments, track_info, course, obs)
-            next_state = _state_index(
-                obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high
+            next_state = _state_code(
+                obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high, n_tile_states
             )
             terminal = status == sim.FINISHED or status == sim.OFF_TRACK
             d_state[n_dec] = state
@@ -298,9 +358,16 @@ def run_episodes(
             if learner_kind == 1:  # SMDP Q-learning, online
                 target = macro_reward
                 if not terminal:
-                    target += math.pow(gamma, float(tau)) * _row_max(q, next_state)
-                visits[state, macro] += 1
-                q[state, macro] += alpha * (target - q[state, macro])
+                    if tilings == 1:
+                        best_next = _row_max(q, next_state)
+                    else:
+                        _tiled_values(q, next_state, tilings, n_tile_states, tiled)
+                        best_next = _row_max(tiled, 0)
+                    target += math.pow(gamma, float(tau)) * best_next
+                for tile in range(tilings):
+                    row = _tile_row(state, tile, n_tile_states)
+                    visits[row, macro] += 1
+                    q[row, macro] += alpha * (target - q[row, macro])
             if ended:
                 break
             state = next_state
@@ -317,16 +384,17 @@ def run_episodes(
                 g = d_reward[j] + math.pow(gamma, float(d_ticks[j])) * g
                 if first_visit and not first_flag[j]:
                     continue
-                s = d_state[j]
                 b = d_macro[j]
-                visits[s, b] += 1
-                if alpha > 0.0:  # constant step size (recency-weighted average)
-                    q[s, b] += alpha * (g - q[s, b])
-                else:  # Eq. 8: the plain average of every return so far
-                    q[s, b] += (g - q[s, b]) / visits[s, b]
+                for tile in range(tilings):
+                    s = _tile_row(d_state[j], tile, n_tile_states)
+                    visits[s, b] += 1
+                    if alpha > 0.0:  # constant step size (recency-weighted average)
+                        q[s, b] += alpha * (g - q[s, b])
+                    else:  # Eq. 8: the plain average of every return so far
+                        q[s, b] += (g - q[s, b]) / visits[s, b]
         if one_state_per_episode:
             for j in range(n_dec):
-                episode_choice[d_state[j]] = -1
+                episode_choice[d_state[j] % n_tile_states] = -1
         out_return[i] = ret
         out_decisions[i] = n_dec
         out_ticks[i] = t
@@ -363,6 +431,9 @@ class CompiledRunner:
             np.ascontiguousarray(edge_offsets, dtype=np.int64),
             np.ascontiguousarray(strides, dtype=np.int64),
         )
+        self.n_tile_states = int(
+            getattr(setup.discretiser, "n_tile_states", setup.discretiser.n_states)
+        )
         self.reward_parameters = setup.reward.compiled_parameters()
         kind, gamma, alpha, first_visit = setup.learner.compiled_parameters()
         self.learner_parameters = (int(kind), float(gamma), float(alpha), bool(first_visit))
@@ -391,6 +462,7 @@ class CompiledRunner:
             *self.grid,
             model["observation_low"],
             model["observation_high"],
+            self.n_tile_states,
             self.reward_parameters,
             kind,
             gamma,

@@ -13,6 +13,14 @@ the bins into one index in ``range(n_states)`` (row-major: the last feature vari
 
 Both are grids, so both run on the compiled path: :meth:`GridDiscretiser.grid_arrays` hands the
 edges to numba. A value ``v`` falls in bin ``#{edges <= v}`` in both paths.
+
+Both take ``tilings: T`` (default 1). With T > 1 the observation is binned by T copies of the
+grid, copy ``t`` shifted by ``(t / T - 1/2)`` of each feature's mean bin width (tile coding; a
+feature with a single edge is not shifted), and the state is the code ``sum_t s_t n^t`` of the
+T cells (``n`` cells per grid, ``n_states = n^T``). A learner over it keeps one table per grid
+and averages them (:meth:`macrolab.execution.learners.TabularLearner.use_tilings`): nearby
+observations share most cells, so what is learnt in one state carries over to its neighbours,
+while T offset grids still tell apart what one grid of the same bins would alias.
 """
 
 from __future__ import annotations
@@ -90,12 +98,21 @@ class GridDiscretiser:
         features: the binned feature names, in index order.
         feature_index: int64[F], their columns in the observation.
         edges: one float64 array of interior edges per binned feature.
-        n_states: the product of the bin counts.
+        tilings: how many offset copies of the grid bin each observation (1: a plain grid).
+        n_tile_states: cells per grid, the product of the bin counts.
+        n_states: ``n_tile_states ** tilings``, the number of state codes.
     """
 
     kind = "grid"
 
-    def __init__(self, features: Mapping[str, np.ndarray], feature_names: Sequence[str]) -> None:
+    def __init__(
+        self, features: Mapping[str, np.ndarray], feature_names: Sequence[str], tilings: int = 1
+    ) -> None:
+        if isinstance(tilings, bool) or not isinstance(tilings, int) or tilings < 1:
+            raise ConfigError(
+                f"discretiser.{self.kind}.tilings must be an int >= 1, got {tilings!r}"
+            )
+        self.tilings = tilings
         self.feature_names = tuple(feature_names)
         self.feature_index = np.asarray(
             _check_features(self.kind, features, self.feature_names), dtype=np.int64
@@ -110,40 +127,69 @@ class GridDiscretiser:
         self.strides = np.ones(len(bins), dtype=np.int64)
         for f in range(len(bins) - 2, -1, -1):
             self.strides[f] = self.strides[f + 1] * bins[f + 1]
-        self.n_states = int(np.prod(bins))
+        self.n_tile_states = int(np.prod(bins))
+        if self.n_tile_states**self.tilings >= 2**62:
+            raise ConfigError(
+                f"discretiser.{self.kind}: {self.tilings} tilings of {self.n_tile_states} cells "
+                "make more state codes than an int64 holds; use fewer tilings or bins"
+            )
+        self.n_states = self.n_tile_states**self.tilings
+        self.tile_edges = [
+            [edges + self._shift(t, edges) for edges in self.edges] for t in range(self.tilings)
+        ]
+
+    def _shift(self, t: int, edges: np.ndarray) -> float:
+        if self.tilings == 1 or len(edges) < 2:
+            return 0.0
+        return (t / self.tilings - 0.5) * float(np.mean(np.diff(edges)))
 
     needs_fit = False
 
     def __call__(self, observation: np.ndarray) -> int:
-        """The state index of one observation."""
-        state = 0
+        """The state index of one observation (the code of its T cells when tilings > 1)."""
+        code = 0
+        for t in range(self.tilings - 1, -1, -1):
+            code = code * self.n_tile_states + self._cell(self.tile_edges[t], observation)
+        return code
+
+    def _cell(self, edges: Sequence[np.ndarray], observation: np.ndarray) -> int:
+        cell = 0
         for f, column in enumerate(self.feature_index):
-            state += int(np.count_nonzero(self.edges[f] <= observation[column])) * int(
-                self.strides[f]
-            )
-        return state
+            cell += int(np.count_nonzero(edges[f] <= observation[column])) * int(self.strides[f])
+        return cell
+
+    def cells(self, state: int) -> list[int]:
+        """The cell of each tiling in ``state`` (``[state]`` for a plain grid)."""
+        n = self.n_tile_states
+        return [(state // n**t) % n for t in range(self.tilings)]
 
     def bin_of(self, state: int) -> dict[str, int]:
-        """The bin of each feature in ``state``."""
+        """The bin of each feature in ``state`` (in the first tiling's grid)."""
+        state = state % self.n_tile_states
         return {
             name: int(state // self.strides[f]) % int(self.bins[f])
             for f, name in enumerate(self.features)
         }
 
     def describe(self, state: int) -> dict[str, tuple[float, float]]:
-        """The value range ``[low, high)`` of each feature in ``state`` (inf at the ends)."""
+        """The value range ``[low, high)`` of each feature in ``state`` (inf at the ends; the
+        first tiling's grid)."""
         out = {}
         for f, (name, b) in enumerate(self.bin_of(state).items()):
-            edges = np.concatenate(([-np.inf], self.edges[f], [np.inf]))
+            edges = np.concatenate(([-np.inf], self.tile_edges[0][f], [np.inf]))
             out[name] = (float(edges[b]), float(edges[b + 1]))
         return out
 
     def grid_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(feature_index int64[F], edges float64[E], edge_offsets int64[F+1], strides int64[F])."""
+        """(feature_index int64[F], edges float64[T, E], edge_offsets int64[F+1], strides
+        int64[F]): row ``t`` of ``edges`` is tiling ``t``'s edges, features concatenated."""
         offsets = np.zeros(len(self.edges) + 1, dtype=np.int64)
         offsets[1:] = np.cumsum([len(e) for e in self.edges])
-        flat = np.concatenate(self.edges) if self.edges else np.zeros(0)
-        return self.feature_index, flat.astype(np.float64), offsets, self.strides
+        flat = np.zeros((self.tilings, int(offsets[-1])), dtype=np.float64)
+        for t, edges in enumerate(self.tile_edges):
+            if edges:
+                flat[t] = np.concatenate(edges)
+        return self.feature_index, flat, offsets, self.strides
 
     def spec(self) -> dict[str, list[float]]:
         """The edges as plain lists (written beside the Q-table so states stay readable)."""
@@ -155,6 +201,7 @@ def grid(
     features: Mapping[str, Any],
     feature_names: Sequence[str],
     section_length_m: float | None = None,
+    tilings: int = 1,
 ) -> GridDiscretiser:
     """Product grid over named observation features, bin edges from config."""
     return GridDiscretiser(
@@ -163,6 +210,7 @@ def grid(
             for name, spec in features.items()
         },
         feature_names,
+        tilings,
     )
 
 
@@ -183,6 +231,7 @@ class QuantileDiscretiser(GridDiscretiser):
         demonstrations: str | None,
         fit_episodes: int,
         section_length_m: float | None = None,
+        tilings: int = 1,
     ) -> None:
         self.fitted_bins: dict[str, int] = {}
         fixed: dict[str, np.ndarray] = {}
@@ -194,7 +243,7 @@ class QuantileDiscretiser(GridDiscretiser):
                 fixed[name] = np.zeros(0)
             else:
                 fixed[name] = parse_edges("quantile", name, spec, section_length_m)
-        super().__init__(fixed, feature_names)
+        super().__init__(fixed, feature_names, tilings)
         self.demonstrations = demonstrations
         self.fit_episodes = int(fit_episodes)
         self.needs_fit = bool(self.fitted_bins)
@@ -229,8 +278,9 @@ def quantile(
     demonstrations: str | None = None,
     fit_episodes: int = 50,
     section_length_m: float | None = None,
+    tilings: int = 1,
 ) -> QuantileDiscretiser:
     """Grid with equal-frequency bins fitted on the demonstrations (or random-macro rollouts)."""
     return QuantileDiscretiser(
-        features, feature_names, demonstrations, fit_episodes, section_length_m
+        features, feature_names, demonstrations, fit_episodes, section_length_m, tilings
     )

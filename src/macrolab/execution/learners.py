@@ -186,12 +186,56 @@ class TabularLearner:
         self.exploration = exploration
         self._episode_choices: dict[int, int] = {}
         self._deviated = False
-        self.q = np.full((n_states, n_macros), float(initial_q), dtype=np.float64)
+        self.initial_q = float(initial_q)
+        self.q = np.full((n_states, n_macros), self.initial_q, dtype=np.float64)
         self.visits = np.zeros((n_states, n_macros), dtype=np.int64)
+        self.tilings = 1
+        self.n_tile_states = n_states
 
     @property
     def n_states(self) -> int:
+        """Rows of the Q-table (``tilings x n_tile_states`` over several grids)."""
         return self.q.shape[0]
+
+    def use_tilings(self, tilings: int, n_tile_states: int) -> None:
+        """Learn over ``tilings`` offset grids of ``n_tile_states`` cells (tile coding).
+
+        The Q-table stacks one table per grid (its rows are ``t * n_tile_states + cell``), a
+        state is the code of its T cells (:class:`~macrolab.execution.discretisers.GridDiscretiser`),
+        ``Q(state, b)`` is the mean of the T tables' values and every update moves each of the
+        T entries towards the same target, as its own estimate (each table is Eq. 8 for
+        Monte Carlo). First-visit averaging and UCB need a single grid.
+        """
+        if tilings == 1:
+            return
+        if self.q.shape[0] != tilings * n_tile_states:
+            raise ValueError(
+                f"a learner over {tilings} tilings of {n_tile_states} cells needs "
+                f"{tilings * n_tile_states} rows, it has {self.q.shape[0]}"
+            )
+        if self.ucb_c > 0.0:
+            raise ConfigError("learner.ucb_c needs a single grid (discretiser.tilings: 1)")
+        if getattr(self, "first_visit", False):
+            raise ConfigError("learner.first_visit needs a single grid (discretiser.tilings: 1)")
+        self.tilings = int(tilings)
+        self.n_tile_states = int(n_tile_states)
+
+    def rows(self, state: int) -> list[int]:
+        """The Q-table rows of ``state``: one per tiling."""
+        if self.tilings == 1:
+            return [state]
+        n = self.n_tile_states
+        return [t * n + (state // n**t) % n for t in range(self.tilings)]
+
+    def values(self, state: int) -> np.ndarray:
+        """Q(state, .): the row, or the mean of the tilings' rows (summed in tiling order)."""
+        if self.tilings == 1:
+            return self.q[state]
+        rows = self.rows(state)
+        total = self.q[rows[0]].copy()
+        for row in rows[1:]:
+            total += self.q[row]
+        return total / self.tilings
 
     @property
     def n_macros(self) -> int:
@@ -212,9 +256,11 @@ class TabularLearner:
         was given for the rest of the episode, so the returns measure a change of the policy
         in one whole state, not of one decision.
         """
+        visits = self.visits[state] if self.tilings == 1 else None
         if self.exploration == "epsilon_greedy":
-            return choose_macro(self.q[state], epsilon, rng, self.visits[state], self.ucb_c)
-        chosen = self._episode_choices.get(state)
+            return choose_macro(self.values(state), epsilon, rng, visits, self.ucb_c)
+        key = state % self.n_tile_states  # over several grids: the first grid's cell
+        chosen = self._episode_choices.get(key)
         if chosen is not None:
             return chosen
         n = self.n_macros
@@ -222,13 +268,13 @@ class TabularLearner:
             chosen = min(int(rng.random() * n), n - 1)
             self._deviated = True
         else:
-            chosen = choose_macro(self.q[state], 0.0, rng, self.visits[state], self.ucb_c)
-        self._episode_choices[state] = chosen
+            chosen = choose_macro(self.values(state), 0.0, rng, visits, self.ucb_c)
+        self._episode_choices[key] = chosen
         return chosen
 
     def greedy(self, state: int, rng: np.random.Generator) -> int:
         """The greedy macro on Q alone, no exploration bonus (ties broken at random)."""
-        return choose_macro(self.q[state], 0.0, rng)
+        return choose_macro(self.values(state), 0.0, rng)
 
     def observe(self, decision: Decision) -> None:
         """Called after each decision, before the next is chosen."""
@@ -317,13 +363,12 @@ class MonteCarlo(TabularLearner):
             ret = d.reward + (self.gamma**d.ticks) * ret
             if first is not None and not first[j]:
                 continue
-            self.visits[d.state, d.macro] += 1
-            if self.step_size is not None:
-                self.q[d.state, d.macro] += self.step_size * (ret - self.q[d.state, d.macro])
-            else:
-                self.q[d.state, d.macro] += (ret - self.q[d.state, d.macro]) / self.visits[
-                    d.state, d.macro
-                ]
+            for row in self.rows(d.state):
+                self.visits[row, d.macro] += 1
+                if self.step_size is not None:
+                    self.q[row, d.macro] += self.step_size * (ret - self.q[row, d.macro])
+                else:
+                    self.q[row, d.macro] += (ret - self.q[row, d.macro]) / self.visits[row, d.macro]
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
         return MONTE_CARLO, self.gamma, self.step_size or 0.0, self.first_visit
@@ -387,9 +432,10 @@ class SMDPQLearning(TabularLearner):
         d = decision
         target = d.reward
         if not d.terminal:
-            target += (self.gamma**d.ticks) * self.q[d.next_state].max()
-        self.visits[d.state, d.macro] += 1
-        self.q[d.state, d.macro] += self.alpha * (target - self.q[d.state, d.macro])
+            target += (self.gamma**d.ticks) * self.values(d.next_state).max()
+        for row in self.rows(d.state):
+            self.visits[row, d.macro] += 1
+            self.q[row, d.macro] += self.alpha * (target - self.q[row, d.macro])
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
         return Q_LEARNING, self.gamma, self.alpha, False

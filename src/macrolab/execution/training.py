@@ -557,12 +557,21 @@ def _random_rollout_samples(setup: Setup, episodes: int) -> dict[str, np.ndarray
 
 
 def _build_learner(setup: Setup) -> TabularLearner:
-    return registry.build(
-        "learner",
-        setup.configs["learner"],
-        n_states=setup.discretiser.n_states,
-        n_macros=setup.macros.n_macros,
+    """The learner, over one table per grid when the discretiser has several tilings."""
+    disc = setup.discretiser
+    tilings = int(getattr(disc, "tilings", 1))
+    rows = disc.n_states if tilings == 1 else tilings * int(disc.n_tile_states)
+    learner = registry.build(
+        "learner", setup.configs["learner"], n_states=rows, n_macros=setup.macros.n_macros
     )
+    if tilings > 1:
+        if not isinstance(learner, TabularLearner):
+            raise ConfigError(
+                f"learner {setup.configs['learner'].get('name')!r} cannot learn over "
+                f"discretiser.tilings={tilings} (only TabularLearner subclasses can)"
+            )
+        learner.use_tilings(tilings, int(disc.n_tile_states))
+    return learner
 
 
 class GenericRunner:

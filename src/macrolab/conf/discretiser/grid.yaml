@@ -9,3 +9,6 @@ features:
   lateral_m: [-6.0, -2.0, 2.0, 6.0]                # m left of the centreline (track half width 10 m)
   heading_error_rad: [-0.1, 0.1]                   # car heading minus track heading
   speed_mps: [15.0, 25.0, 32.0, 40.0]              # an R100 bend holds about 34 m/s
+# Tile coding: bin each observation by this many offset copies of the grid (1: a plain grid;
+# docs/execution.md, "Discretisers").
+tilings: 1

@@ -12,3 +12,6 @@ features:
   lateral_m: [-3.0, -1.0, 1.0, 3.0]                # m left of the centre line; off the road at |5|
   heading_error_rad: [-0.3, -0.05, 0.05, 0.3]      # aligned | turned as in a bend | sliding out
   speed_mps: [8.0, 14.0, 20.0, 26.0, 32.0]         # 6 bins up to the 40 m/s limit
+# Tile coding: bin each observation by this many offset copies of the grid (1: a plain grid;
+# docs/execution.md, "Discretisers").
+tilings: 1

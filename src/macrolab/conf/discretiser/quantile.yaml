@@ -10,3 +10,6 @@ features:
   speed_mps: 5
 demonstrations: null
 fit_episodes: 50
+# Tile coding: bin each observation by this many offset copies of the grid (1: a plain grid;
+# docs/execution.md, "Discretisers").
+tilings: 1
