@@ -13,9 +13,10 @@ Measures, in one run on the built-in simulator's default E-Track 5 section:
    section 0..390 m of E-Track 5 from a standing start (``experiment=paper``'s section: the
    scripted demonstrator drives it in 15.04 s on average, the paper's "15 s section"), the default grid, reward and learner, composed from ``conf/train.yaml`` as ``macrolab-train``
    does; ticks per second of training (numba compilation excluded by a warm-up run);
-3. ``train()`` on the generic path (``env.step()`` through gymnasium) on the same task.
+3. ``train()`` on the generic path (``env.step()`` through gymnasium) on the same task;
+4. ``train()`` on the compiled path with 4 tilings (tile coding, the main job's grid).
 
-Prints the figures and the ratios (compiled / bare, generic / compiled).
+Prints the figures and the ratios (compiled / bare, generic / compiled, 4 tilings / 1).
 """
 
 from __future__ import annotations
@@ -132,6 +133,9 @@ def main() -> None:
         run_train(cfg, library, 4, "compiled", tmp / "warm")  # numba compile / cache load
         compiled = run_train(cfg, library, args.episodes, "compiled", tmp / "compiled")
         generic = run_train(cfg, library, args.generic_episodes, "generic", tmp / "generic")
+        tiled_cfg = {**cfg, "discretiser": {**cfg["discretiser"], "tilings": 4}}
+        run_train(tiled_cfg, library, 4, "compiled", tmp / "warm-tiled")
+        tiled = run_train(tiled_cfg, library, args.episodes, "compiled", tmp / "tiled")
 
     ticks = int(compiled.curves.ticks.sum())
     finished = compiled.curves.finished
@@ -148,6 +152,9 @@ def main() -> None:
     )
     print(f"ratio      compiled / generic    = {compiled.ticks_per_s / generic.ticks_per_s:,.0f}x")
     print(f"ratio      generic / bare loop   = {generic.ticks_per_s / bare_rate:.2%}")
+    print(f"tiled      4 tilings, {args.episodes:,} episodes in {tiled.wall_s:.2f} s: "
+          f"{tiled.ticks_per_s:,.0f} ticks/s")  # fmt: skip
+    print(f"ratio      4 tilings / 1 grid    = {tiled.ticks_per_s / compiled.ticks_per_s:.1%}")
 
 
 if __name__ == "__main__":
