@@ -235,7 +235,10 @@ class Discretiser(Protocol):
     fit). ``__call__`` runs once per macro decision.
 
     Optional: ``describe(state) -> dict`` (a readable state for reports) and ``spec() -> dict``
-    (plain JSON-able values written beside the Q-table and into checkpoints).
+    (plain JSON-able values written beside the Q-table and into checkpoints); ``tilings`` and
+    ``n_tile_states`` (tile coding: the state is a code of ``tilings`` cells of
+    ``n_tile_states`` each, and the learner's Q-table gets ``tilings x n_tile_states`` rows
+    instead of ``n_states``; see ``GridDiscretiser``).
 
     Compiled-path hook: be an instance of
     :class:`macrolab.execution.discretisers.GridDiscretiser` (a product grid over named

@@ -1,8 +1,9 @@
 """Compiled fast path (numba): executor + learner + built-in simulator, no Python per tick.
 
 :func:`run_episodes` is the generic executor (:mod:`macrolab.execution.executor`), the grid
-discretiser, the ``SectionTimeReward`` formula and both learners (Monte Carlo every/first visit,
-SMDP Q-learning) written as one numba loop over the built-in simulator's compiled step
+discretiser (one grid or several offset tilings), the ``SectionTimeReward`` formula and both
+learners (Monte Carlo every/first visit, constant step; SMDP Q-learning; epsilon-greedy, UCB1 or
+one explored state per episode) written as one numba loop over the built-in simulator's compiled step
 (:mod:`macrolab.simulators.track_driving.compiled`). Python runs once per block of episodes
 (progress bar, callbacks, checkpoints, Ctrl-C), never per tick or per decision.
 
