@@ -132,3 +132,18 @@ def test_quantile_discretiser_fits_on_rollouts_and_q_learning_trains(tmp_path):
     resumed = run(tmp_path, "q2", discretiser=quantile, learner=q, episodes=40,
                   resume=str(tmp_path / "q" / "checkpoint.npz"))  # fmt: skip
     np.testing.assert_array_equal(resumed.discretiser.edges[0], edges)
+
+
+def test_resume_over_tilings_and_one_state_exploration_equals_uninterrupted(tmp_path):
+    over = {
+        "discretiser": {**DISCRETISER, "tilings": 3},
+        "learner": {**LEARNER, "exploration": "one_state_per_episode"},
+    }
+    whole = run(tmp_path, "whole", **dict(over))
+    assert whole.q.shape[0] == 3 * whole.discretiser.n_tile_states  # one table per tiling
+    run(tmp_path, "first", episodes=30, checkpoint_every=10, **dict(over))
+    resumed = run(tmp_path, "resumed", resume=str(tmp_path / "first" / "checkpoint.npz"), **over)
+    assert_same_result(whole, resumed)
+    with pytest.raises(DataFileError, match="differs in: discretiser"):
+        run(tmp_path, "other", resume=str(tmp_path / "first" / "checkpoint.npz"),
+            learner=over["learner"])  # fmt: skip
