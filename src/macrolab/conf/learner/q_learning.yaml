@@ -3,6 +3,7 @@
 name: q_learning
 alpha: 0.1
 gamma: 0.999                # per tick (0.999^50 = 0.95 per second)
+initial_q: 0.0              # Q before any update
 epsilon_start: 0.3
 epsilon_end: 0.0
 epsilon_decay_episodes: 6000
