@@ -317,6 +317,7 @@ class MonteCarlo(TabularLearner):
         gamma: discount per tick; returns discount by the ticks each macro took (gamma^tau).
             The paper's episodic task is undiscounted (1.0).
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
+        exploration, ucb_c: where an episode explores and UCB1 (:meth:`TabularLearner.choose`).
     """
 
     kind = "monte_carlo"
@@ -393,6 +394,7 @@ class SMDPQLearning(TabularLearner):
         gamma: discount per tick; a macro that took tau ticks discounts the next value by
             gamma^tau, and its own reward R is discounted over its ticks.
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
+        exploration, ucb_c: where an episode explores and UCB1 (:meth:`TabularLearner.choose`).
     """
 
     kind = "q_learning"
