@@ -332,7 +332,8 @@ class Learner(Protocol):
     ``end_episode(decisions)`` once. Evaluation calls ``greedy(state, rng)``. ``q`` and
     ``visits`` are the (n_states, n_macros) arrays reported and saved; ``state_dict()`` /
     ``load_state_dict()`` checkpoint them exactly. Draw randomness only from the ``rng`` given
-    (a ``numpy.random.Generator``), so a run repeats from its seed.
+    (a ``numpy.random.Generator``), so a run repeats from its seed. Optional:
+    ``start_episode()``, called before each training episode (per-episode exploration state).
 
     Compiled-path hook: subclass :class:`macrolab.execution.learners.TabularLearner` and
     return ``compiled_parameters() -> (kind code, gamma, alpha, first_visit)`` with a kind code
