@@ -127,31 +127,29 @@ def _state_code(
 
 
 @njit(cache=True)
-def _tiled_values(
-    q: np.ndarray, code: int, tilings: int, n_tile_states: int, out: np.ndarray
-) -> None:
-    """``out[0] = Q(code, .)``, the mean of the tilings' rows summed in tiling order
-    (:meth:`TabularLearner.values`)."""
-    divisor = 1
-    for t in range(tilings):
-        row = t * n_tile_states + (code // divisor) % n_tile_states
-        for b in range(q.shape[1]):
-            if t == 0:
-                out[0, b] = q[row, b]
-            else:
-                out[0, b] += q[row, b]
-        divisor *= n_tile_states
-    for b in range(q.shape[1]):
-        out[0, b] = out[0, b] / tilings
-
-
-@njit(cache=True)
 def _tile_row(code: int, t: int, n_tile_states: int) -> int:
     """Row of tiling ``t`` for ``code`` (:meth:`TabularLearner.rows`)."""
     divisor = 1
     for _ in range(t):
         divisor *= n_tile_states
     return t * n_tile_states + (code // divisor) % n_tile_states
+
+
+@njit(cache=True)
+def _tiled_values(
+    q: np.ndarray, code: int, tilings: int, n_tile_states: int, out: np.ndarray
+) -> None:
+    """``out[0] = Q(code, .)``, the mean of the tilings' rows summed in tiling order
+    (:meth:`TabularLearner.values`)."""
+    for t in range(tilings):
+        row = _tile_row(code, t, n_tile_states)
+        for b in range(q.shape[1]):
+            if t == 0:
+                out[0, b] = q[row, b]
+            else:
+                out[0, b] += q[row, b]
+    for b in range(q.shape[1]):
+        out[0, b] = out[0, b] / tilings
 
 
 @njit(cache=True)
