@@ -596,11 +596,11 @@ class GenericRunner:
     ) -> int:
         """Run episodes ``first .. first+count-1`` into ``curves``; return ticks simulated."""
         learner = self.setup.learner
+        start_episode = getattr(learner, "start_episode", None)  # optional in the protocol
         ticks = 0
         for i in range(count):
             e = first + i
             epsilon = float(epsilons[i])
-            start_episode = getattr(learner, "start_episode", None)
             if start_episode is not None:
                 start_episode()
             record = self.executor.run_episode(

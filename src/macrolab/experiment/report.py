@@ -322,8 +322,8 @@ def _p(value: float) -> str:
 
 def format_report(report: Report) -> str:
     """The table as text (fixed-width, one screen)."""
-    width = max([14] + [len(g.group) + 1 for g in report.groups])
     group_label = "/".join(name.rsplit(".", 1)[-1] for name in report.group_by)
+    width = max([14, len(group_label) + 1] + [len(g.group) + 1 for g in report.groups])
     header = (
         f"{group_label:<{width}}{'runs':>5}  {'eval section time s [95% CI]':<28}"
         f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<26}"
