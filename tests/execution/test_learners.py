@@ -58,6 +58,26 @@ def test_monte_carlo_equals_brute_force_average(episodes, gamma, first_visit):
     np.testing.assert_allclose(learner.q, expected, rtol=1e-9, atol=1e-9)
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    returns=st.lists(st.floats(-50, 50, allow_nan=False), min_size=1, max_size=30),
+    alpha=st.sampled_from([1.0, 0.5, 0.3, 0.1]),
+    initial_q=st.sampled_from([0.0, 40.0]),
+)
+def test_constant_step_averages_until_1_over_alpha_then_weights_by_recency(
+    returns, alpha, initial_q
+):
+    learner = MonteCarlo(n_states=1, n_macros=2, step_size=alpha, initial_q=initial_q)
+    for g in returns:
+        learner.end_episode([Decision(0, 1, g, 1, 0, True)])
+    warmup = [n for n in range(1, len(returns) + 1) if alpha * n <= 1.0]
+    expected = float(np.mean(returns[: len(warmup)]))  # the plain average first ...
+    for g in returns[len(warmup) :]:  # ... then Q += alpha (G - Q)
+        expected += alpha * (g - expected)
+    assert learner.q[0, 1] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert learner.q[0, 0] == initial_q  # untried: still the prior
+
+
 def test_every_visit_and_first_visit_differ_on_a_revisit():
     # (0, 1) is visited twice: returns 1 + 2 + 4 = 7 (first) and 4 (second).
     episode = [Decision(0, 1, 1.0, 1, 2, False), Decision(2, 0, 2.0, 1, 0, False),

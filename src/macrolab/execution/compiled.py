@@ -387,7 +387,7 @@ def run_episodes(
                 for tile in range(tilings):
                     s = _tile_row(d_state[j], tile, n_tile_states)
                     visits[s, b] += 1
-                    if alpha > 0.0:  # constant step size (recency-weighted average)
+                    if alpha * visits[s, b] > 1.0:  # constant step once 1/N is below it
                         q[s, b] += alpha * (g - q[s, b])
                     else:  # Eq. 8: the plain average of every return so far
                         q[s, b] += (g - q[s, b]) / visits[s, b]

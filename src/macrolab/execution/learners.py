@@ -311,9 +311,11 @@ class MonteCarlo(TabularLearner):
     Args:
         first_visit: average only the return after the first visit of (s, b) in each episode
             (default: every visit).
-        step_size: None (default) keeps Q the plain average of all returns, Eq. 8; a number in
-            (0, 1] makes it a recency-weighted average (constant-alpha Monte Carlo), which
-            forgets the returns of early, exploratory policies.
+        step_size: None (default) keeps Q the plain average of all returns, Eq. 8; a number
+            alpha in (0, 1] makes it a recency-weighted average (constant-alpha Monte Carlo),
+            which forgets the returns of early, exploratory policies. The step is
+            max(alpha, 1/N): the plain average for the first 1/alpha returns, so a macro's
+            first return replaces ``initial_q`` instead of being shrunk towards it.
         gamma: discount per tick; returns discount by the ticks each macro took (gamma^tau).
             The paper's episodic task is undiscounted (1.0).
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
@@ -366,10 +368,11 @@ class MonteCarlo(TabularLearner):
                 continue
             for row in self.rows(d.state):
                 self.visits[row, d.macro] += 1
-                if self.step_size is not None:
+                n = self.visits[row, d.macro]
+                if self.step_size is not None and self.step_size * n > 1.0:
                     self.q[row, d.macro] += self.step_size * (ret - self.q[row, d.macro])
-                else:
-                    self.q[row, d.macro] += (ret - self.q[row, d.macro]) / self.visits[row, d.macro]
+                else:  # Eq. 8 (and constant-alpha MC's first 1/alpha returns)
+                    self.q[row, d.macro] += (ret - self.q[row, d.macro]) / n
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
         return MONTE_CARLO, self.gamma, self.step_size or 0.0, self.first_visit

@@ -3,7 +3,7 @@
 name: monte_carlo
 first_visit: false          # false: every-visit (default); true: first-visit
 gamma: 1.0                  # per tick; returns discount by each macro's ticks (gamma^tau)
-step_size: null             # null: the plain average (Eq. 8); a number in (0, 1]: constant-alpha MC
+step_size: null             # null: the plain average (Eq. 8); alpha in (0, 1]: step max(alpha, 1/N)
 initial_q: 0.0              # Q before any return (the paper: 0)
 epsilon_start: 0.3
 epsilon_end: 0.0
