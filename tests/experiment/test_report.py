@@ -111,3 +111,36 @@ def test_report_reads_runs_back_from_mlflow(tmp_path, mlflow_uri):
     assert (tmp_path / "comparison.png").stat().st_size > 1000
     with pytest.raises(Exception, match="no MLflow experiment 'nope'"):
         report.load_runs(uri, "nope")
+
+
+def test_groups_with_their_own_demonstrations_get_a_demonstrator_column():
+    runs = []
+    for skill, demo, base in (("0.8", 15.0, 15.6), ("0.5", 15.7, 15.3)):
+        for seed in range(3):
+            record = _record("pbd", seed, base + 0.1 * seed, demo=demo)
+            record.params["demonstrator.skill"] = skill
+            runs.append(record)
+    built = build_report(runs, group_by=["arm", "params.demonstrator.skill"])
+    assert [g.group for g in built.groups] == ["pbd 0.5", "pbd 0.8"]  # numeric order
+    by_group = {g.group: g for g in built.groups}
+    assert by_group["pbd 0.5"].vs_demonstrator_pct == pytest.approx(100 * (15.7 - 15.4) / 15.7)
+    text = format_report(built)
+    assert "demonstrator s, agent vs it" in text
+    assert "15.700 1.9% shorter" in text and "15.000 4.7% longer" in text
+
+
+def test_a_demonstration_per_run_is_compared_with_a_paired_test():
+    human = [_record("human", s, 17.0 + 0.1 * s) for s in range(4)]
+    demos = [14.9, 15.1, 15.0, 15.3]
+    times = [14.7, 15.0, 14.8, 15.0]
+    pbd = [_record("pbd", s, t, demo=d) for s, (t, d) in enumerate(zip(times, demos, strict=True))]
+    c = build_report(human + pbd).comparison
+    assert c is not None and c.vs_demonstrator_test == "paired"
+    assert c.vs_demonstrator_p == pytest.approx(stats.ttest_rel(times, demos).pvalue)
+    assert c.vs_demonstrator_pct == pytest.approx(
+        100 * (np.mean(demos) - np.mean(times)) / np.mean(demos)
+    )
+    assert "paired t-test" in format_report(build_report(human + pbd))
+    same = build_report(human + [_record("pbd", s, t) for s, t in enumerate(times)]).comparison
+    assert same is not None and same.vs_demonstrator_test == "one-sample"
+    assert same.vs_demonstrator_p == pytest.approx(stats.ttest_1samp(times, 15.0).pvalue)

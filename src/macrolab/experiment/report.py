@@ -4,7 +4,10 @@
 group (``arm`` by default), the greedy evaluation's section time (mean with a 95% t interval),
 completion rate, lateral deviation from the demonstrator's path, zigzag, and the best training
 episode; :func:`compare` tests PbD against human-defined macros (Welch's t-test and
-Mann-Whitney U, two-sided) and the PbD agent against the demonstrator's own time;
+Mann-Whitney U, two-sided) and the PbD agent against the demonstrator's own time (one-sample
+when every run learnt from the same demonstration, paired per run when they differ, as in a
+sweep of ``demo_seed``); when groups learnt from different demonstrations (a sweep of the
+demonstrator's skill) each group gets its own demonstrator column;
 :func:`format_report` prints it beside the paper's figures; :func:`comparison_figure` draws it.
 """
 
@@ -185,6 +188,26 @@ class GroupSummary:
     demonstrator_section_time_s: float
     library_best_s: Interval | None = None
     section_times: tuple[float, ...] = field(repr=False, default=())
+    #: The demonstrator's time of each completed run's demonstration (aligned with section_times).
+    demonstrator_times: tuple[float, ...] = field(repr=False, default=())
+
+    def paired_demonstrator_times(self) -> tuple[np.ndarray, np.ndarray]:
+        """(section times, their demonstrations' times), runs with a known demonstrator only."""
+        demos = self.demonstrator_times or (self.demonstrator_section_time_s,) * len(
+            self.section_times
+        )
+        times = np.asarray(self.section_times, dtype=np.float64)
+        demos = np.asarray(demos, dtype=np.float64)
+        known = np.isfinite(demos)
+        return times[known], demos[known]
+
+    @property
+    def vs_demonstrator_pct(self) -> float:
+        """How much shorter the agents' mean time is than their demonstrators' (%; NaN: unknown)."""
+        times, demos = self.paired_demonstrator_times()
+        if len(times) == 0:
+            return math.nan
+        return float(100.0 * (demos.mean() - times.mean()) / demos.mean())
 
 
 @dataclass(frozen=True)
@@ -200,6 +223,8 @@ class Comparison:
     mannwhitney_p: float
     vs_demonstrator_pct: float
     vs_demonstrator_p: float
+    #: "one-sample" (one demonstration for every run) or "paired" (a demonstration per run).
+    vs_demonstrator_test: str = "one-sample"
 
     @property
     def significant(self) -> bool:
@@ -231,11 +256,8 @@ def summarise(
     summaries = []
     for name, members in groups.items():
         completed = [r.metric(tracking.EVAL_COMPLETED) for r in members]
-        times = [
-            r.metric(tracking.EVAL_SECTION_TIME)
-            for r in members
-            if r.metric(tracking.EVAL_COMPLETED) >= 0.5
-        ]
+        finished = [r for r in members if r.metric(tracking.EVAL_COMPLETED) >= 0.5]
+        times = [r.metric(tracking.EVAL_SECTION_TIME) for r in finished]
         demo = [r.metric(tracking.DEMO_SECTION_TIME) for r in members]
         demo = [d for d in demo if np.isfinite(d)]
         summaries.append(
@@ -252,11 +274,25 @@ def summarise(
                 demonstrator_section_time_s=float(np.mean(demo)) if demo else math.nan,
                 library_best_s=Interval.of(r.metric("macros/beam_section_time_s") for r in members),
                 section_times=tuple(times),
+                demonstrator_times=tuple(r.metric(tracking.DEMO_SECTION_TIME) for r in finished),
             )
         )
-    order = {"human": 0, "pbd": 1}
-    summaries.sort(key=lambda s: order.get(s.group, 2))
+    summaries.sort(key=lambda s: _group_order(s.group))
     return summaries
+
+
+def _group_order(group: str) -> tuple[Any, ...]:
+    """Human-defined first, then PbD, then the rest; sweep values in numeric order."""
+    arm, *values = group.split(" ")
+    arm_rank = {"human": 0, "pbd": 1}.get(arm, 2)
+
+    def value_key(text: str) -> tuple[int, float, str]:
+        try:
+            return (0, float(text), "")
+        except ValueError:
+            return (1, 0.0, text)
+
+    return (arm_rank, arm, *(value_key(v) for v in values))
 
 
 def compare(
@@ -275,12 +311,14 @@ def compare(
     welch = stats.ttest_ind(b, a, equal_var=False)
     mwu = stats.mannwhitneyu(b, a, alternative="two-sided")
     improvement = 100.0 * (a.mean() - b.mean()) / a.mean()
-    demo = treat.demonstrator_section_time_s
-    if np.isfinite(demo):
-        vs_demo = 100.0 * (demo - b.mean()) / demo
-        vs_demo_p = float(stats.ttest_1samp(b, demo).pvalue) if b.std() > 0 else math.nan
-    else:
-        vs_demo, vs_demo_p = math.nan, math.nan
+    vs_demo, vs_demo_p = treat.vs_demonstrator_pct, math.nan
+    times, demos = treat.paired_demonstrator_times()
+    paired = len(times) >= 2 and np.ptp(demos) > 1e-9  # each run its own demonstration
+    if len(times) >= 2:
+        if paired:
+            vs_demo_p = float(stats.ttest_rel(times, demos).pvalue)
+        elif times.std() > 0:
+            vs_demo_p = float(stats.ttest_1samp(times, demos[0]).pvalue)
     return Comparison(
         baseline=baseline,
         treatment=treatment,
@@ -291,6 +329,7 @@ def compare(
         mannwhitney_p=float(mwu.pvalue),
         vs_demonstrator_pct=float(vs_demo),
         vs_demonstrator_p=vs_demo_p,
+        vs_demonstrator_test="paired" if paired else "one-sample",
     )
 
 
@@ -320,26 +359,40 @@ def _p(value: float) -> str:
     return f"{value:.2g}" if value >= 1e-4 else f"{value:.1e}"
 
 
+def _demonstrator_text(group: GroupSummary) -> str:
+    if not np.isfinite(group.demonstrator_section_time_s):
+        return "-"
+    pct = group.vs_demonstrator_pct
+    relation = (
+        "" if not np.isfinite(pct) else f" {abs(pct):.1f}% {'shorter' if pct >= 0 else 'longer'}"
+    )
+    return f"{group.demonstrator_section_time_s:.3f}{relation}"
+
+
 def format_report(report: Report) -> str:
     """The table as text (fixed-width, one screen)."""
     group_label = "/".join(name.rsplit(".", 1)[-1] for name in report.group_by)
     width = max([14, len(group_label) + 1] + [len(g.group) + 1 for g in report.groups])
+    demo = [g.demonstrator_section_time_s for g in report.groups]
+    demo = [d for d in demo if np.isfinite(d)]
+    per_group_demo = len({round(d, 6) for d in demo}) > 1
     header = (
         f"{group_label:<{width}}{'runs':>5}  {'eval section time s [95% CI]':<28}"
         f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<26}"
-        f"{'macros allow s':<14}"
+        f"{'macros allow s':<16}"
     )
+    if per_group_demo:
+        header += "demonstrator s, agent vs it"
     lines = [f"macrolab report: {report.experiment}", header, "-" * len(header)]
     for g in report.groups:
         lines.append(
             f"{g.group:<{width}}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
             f"{g.lateral_dev_m.text(2):<22}{g.zigzag_per_s.text(2):<20}"
             f"{g.best_train_section_time_s.text(3):<26}"
-            f"{_mean_text(g.library_best_s):<14}"
+            f"{_mean_text(g.library_best_s):<16}"
+            + (_demonstrator_text(g) if per_group_demo else "")
         )
-    demo = [g.demonstrator_section_time_s for g in report.groups]
-    demo = [d for d in demo if np.isfinite(d)]
-    if demo:
+    if demo and not per_group_demo:
         lines.append(
             f"{'demonstrator':<{width}}{'':>5}  {np.mean(demo):<28.3f}  (the scripted driver's own mean time on the section)"
         )
@@ -358,7 +411,7 @@ def format_report(report: Report) -> str:
             relation = f"{pct:.1f}% shorter" if pct >= 0 else f"{-pct:.1f}% longer"
             lines.append(
                 f"{c.treatment} vs demonstrator: {relation} than the demonstrator's own time "
-                f"(one-sample t-test p = {_p(c.vs_demonstrator_p)})"
+                f"({c.vs_demonstrator_test} t-test p = {_p(c.vs_demonstrator_p)})"
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
         lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
@@ -407,13 +460,13 @@ def comparison_figure(
             ax.errorbar(i + 0.3, s.mean, yerr=err, fmt="s", color="black", capsize=4)
         if g.group in paper:
             ax.plot(i + 0.45, paper[g.group], "D", color="tab:red", mfc="none")
-    demo = [
-        g.demonstrator_section_time_s
-        for g in report.groups
-        if np.isfinite(g.demonstrator_section_time_s)
-    ]
-    if demo:
-        ax.axhline(np.mean(demo), ls="--", color="gray", label="demonstrator (ours)")
+    demo = [g.demonstrator_section_time_s for g in report.groups]
+    if len({round(d, 6) for d in demo if np.isfinite(d)}) > 1:  # a demonstrator per group
+        for i, d in enumerate(demo):
+            label = "demonstrator (ours)" if i == 0 else None
+            ax.hlines(d, i - 0.35, i + 0.55, ls="--", color="gray", label=label)
+    elif any(np.isfinite(demo)):
+        ax.axhline(np.nanmean(demo), ls="--", color="gray", label="demonstrator (ours)")
     ax.axhline(PAPER_DEMONSTRATOR_S, ls=":", color="tab:red", label="human subject (paper)")
     ax.plot([], [], "s", color="black", label="mean, 95% CI")
     ax.plot([], [], "D", color="tab:red", mfc="none", label="paper")
