@@ -10,7 +10,16 @@ from omegaconf import OmegaConf
 from macrolab.experiment.human_macros import shipped_library_path
 from macrolab.experiment.pipeline import check_settings, resolve_path
 
-SWEEPS = ("k", "eps_duration", "selector", "distance", "learner", "exploration")
+SWEEPS = (
+    "k",
+    "eps_duration",
+    "selector",
+    "distance",
+    "learner",
+    "exploration",
+    "demonstrator_skill",
+    "demo_seed",
+)
 
 
 @pytest.fixture

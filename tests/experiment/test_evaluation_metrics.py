@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from macrolab import registry
+from macrolab.errors import ConfigError
 from macrolab.experiment.human_macros import table1_library
-from macrolab.experiment.library_search import beam_search_section_time
-from macrolab.experiment.pipeline import SectionReference, lateral_deviation_m, zigzag_per_s
+from macrolab.experiment.library_search import beam_search_section_time, best_beam_search
+from macrolab.experiment.pipeline import (
+    SectionReference,
+    lateral_deviation_m,
+    library_beam_search,
+    zigzag_per_s,
+)
 
 
 def _reference(lateral: np.ndarray) -> SectionReference:
@@ -60,3 +67,49 @@ def test_beam_search_finds_a_finish_that_the_env_reproduces():
             if info.get("finished"):
                 break
     assert info["finished"] and np.isclose(info["section_time_s"], found.section_time_s)
+
+
+SHORT_SECTION = {"name": "track_driving", "start_m": 0.0, "end_m": 150.0}
+
+
+def test_several_ghost_paces_keep_the_fastest_finish():
+    env = registry.build("simulator", SHORT_SECTION)
+    library = table1_library()
+    single = [beam_search_section_time(env, library, width=6, ghost_mps=g) for g in (15.0, 30.0)]
+    best = best_beam_search(env, library, width=6, ghost_mps=[15.0, 30.0])
+    times = [f.section_time_s for f in single if f.section_time_s is not None]
+    assert best is not None and best.section_time_s == min(times)
+    assert best.expanded == sum(f.expanded for f in single)
+
+
+def test_the_beam_search_is_cached_per_library_and_section(tmp_path):
+    env = registry.build("simulator", SHORT_SECTION)
+    library = table1_library()
+    settings = {"simulator": SHORT_SECTION}
+    beam = {"width": 6, "ghost_mps": [20.0, 25.0]}
+    first = library_beam_search(env, library, settings, beam, tmp_path)
+    cached = list((tmp_path / "beam_search").glob("*.json"))
+    assert first is not None and first["section_time_s"] is not None and len(cached) == 1
+    assert library_beam_search(env, library, settings, beam, tmp_path) == first
+    other = {"simulator": {**SHORT_SECTION, "end_m": 120.0}}
+    library_beam_search(registry.build("simulator", other["simulator"]), library, other, beam,
+                        tmp_path)  # fmt: skip
+    assert len(list((tmp_path / "beam_search").glob("*.json"))) == 2
+
+
+@pytest.mark.parametrize(
+    "beam, message",
+    [
+        ({"ghost_mps": []}, "ghost_mps"),
+        ({"ghost_mps": [20.0, -1.0]}, "ghost_mps"),
+        ({"ghost_mps": "fast"}, "ghost_mps"),
+        ({"width": 0}, "evaluation.beam_search.width"),
+    ],
+)
+def test_bad_beam_settings_are_refused_in_one_line(tmp_path, beam, message):
+    env = registry.build("simulator", SHORT_SECTION)
+    with pytest.raises(ConfigError, match=message):
+        library_beam_search(env, table1_library(), {"simulator": SHORT_SECTION}, beam, tmp_path)
+    assert not (tmp_path / "beam_search").exists() or not any(
+        (tmp_path / "beam_search").glob("*.json")
+    )

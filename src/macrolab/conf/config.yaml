@@ -88,11 +88,13 @@ evaluation:
   # Fig. 6 zooms to the section (false: the whole track).
   fig6_zoom: true
   # What the macros allow, apart from learning: a beam search over macro sequences finds the
-  # fastest finish it can (macros/beam_section_time_s; built-in simulator only, a few seconds).
+  # fastest finish it can (macros/beam_section_time_s; built-in simulator only, a few seconds,
+  # once per library: cached under paths.cache_dir). States are ranked by metres gained on a
+  # ghost car; one pace can prune every state that would finish, so it runs each pace listed.
   beam_search:
     enabled: true
     width: 40
-    ghost_mps: 25.0
+    ghost_mps: [20.0, 25.0, 30.0]
 
 hydra:
   mode: MULTIRUN

@@ -5,13 +5,17 @@ uses them. :func:`beam_search_section_time` separates the first: from the sectio
 runs every macro from each of the ``width`` most promising states, keeps the ``width`` best
 (ranked by metres gained on a "ghost car" at ``ghost_mps``), drops those that left the track,
 and returns the fastest finish found. It is open-loop (a sequence, not a policy) and a lower
-bound search, not a proof of optimality; a wider beam finds the same or better.
+bound search, not a proof of optimality. The ghost's pace decides which states survive, and one
+pace can prune every state that would have finished (a beam of 40 at 25 m/s finds nothing on
+some libraries where 20 m/s finds 14.3 s), so :func:`best_beam_search` runs several paces and
+keeps the fastest finish.
 
 Built-in simulator only (it needs the compiled step to copy states); others return None.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -85,3 +89,35 @@ def beam_search_section_time(
         if best_time is not None and all(a[sim.S_TIME] >= best_time for a, _ in beam):
             break
     return SearchResult(best_time, best_seq, expanded)
+
+
+def best_beam_search(
+    env: Any,
+    library: Any,
+    *,
+    width: int = 40,
+    ghost_mps: float | Sequence[float] = (20.0, 25.0, 30.0),
+    max_decisions: int = 200,
+) -> SearchResult | None:
+    """The fastest finish of :func:`beam_search_section_time` over several ghost paces."""
+    paces = (
+        [float(ghost_mps)] if isinstance(ghost_mps, int | float) else [float(g) for g in ghost_mps]
+    )
+    best: SearchResult | None = None
+    expanded = 0
+    for pace in paces:
+        found = beam_search_section_time(
+            env, library, width=width, ghost_mps=pace, max_decisions=max_decisions
+        )
+        if found is None:
+            return None
+        expanded += found.expanded
+        if found.section_time_s is not None and (
+            best is None
+            or best.section_time_s is None
+            or found.section_time_s < best.section_time_s
+        ):
+            best = found
+    if best is None:
+        return SearchResult(None, [], expanded)
+    return SearchResult(best.section_time_s, best.macros, expanded)

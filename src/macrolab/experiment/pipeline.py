@@ -39,6 +39,7 @@ from macrolab import registry
 from macrolab.config import positive_int, require_keys, to_container
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
+from macrolab.files import atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -147,6 +148,51 @@ def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bo
             out_dir=folder,
             progress=progress,
         )
+
+
+def library_beam_search(
+    env: Any,
+    library: Any,
+    settings: Mapping[str, Any],
+    beam: Mapping[str, Any],
+    cache_dir: Path,
+) -> dict[str, Any] | None:
+    """What ``library`` allows on the section (a beam search), cached per library and section.
+
+    The jobs of a sweep that share a library (every seed of one demonstration: Maximin is
+    deterministic) search it once. None when the simulator does not support the search.
+    """
+    from macrolab.experiment.library_search import best_beam_search
+
+    width = positive_int({"width": beam.get("width", 40)}, "width", where="evaluation.beam_search")
+    paces = beam.get("ghost_mps", (20.0, 25.0, 30.0))
+    paces = [paces] if isinstance(paces, int | float) else list(paces)
+    if not paces or not all(
+        isinstance(p, int | float) and not isinstance(p, bool) and p > 0 for p in paces
+    ):
+        raise ConfigError(
+            "evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list of "
+            f"them, got {beam.get('ghost_mps')!r}"
+        )
+    paces = [float(p) for p in paces]
+    movements, ticks, offsets = library.packed()
+    content = hashlib.sha256()
+    for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
+        content.update(np.ascontiguousarray(part).tobytes())
+    key = fingerprint(
+        settings["simulator"], list(library.movement_names), content.hexdigest(), width, paces
+    )
+    path = cache_dir / "beam_search" / f"{key}.json"
+    with file_lock(cache_dir / "beam_search" / f"{key}.lock"):
+        if path.is_file():
+            return json.loads(path.read_text())
+        found = best_beam_search(env, library, width=width, ghost_mps=paces)
+        if found is None:
+            return None
+        result = {"section_time_s": found.section_time_s, "macros": found.macros,
+                  "width": width, "ghost_mps": paces}  # fmt: skip
+        atomic_write_text(path, json.dumps(result))
+        return result
 
 
 @dataclass(frozen=True)
@@ -390,23 +436,17 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         tracker.log_artifact(library_path, "macros")
         beam = evaluation.get("beam_search") or {}
         if beam.get("enabled", False):
-            from macrolab.experiment.library_search import beam_search_section_time
-
             t0 = time.perf_counter()
-            found = beam_search_section_time(
-                env, library, width=int(beam.get("width", 40)),
-                ghost_mps=float(beam.get("ghost_mps", 25.0)),
-            )  # fmt: skip
+            found = library_beam_search(env, library, settings, beam, cache_dir)
             if found is not None:
                 beam_metrics = {
-                    "macros/beam_section_time_s": found.section_time_s
-                    if found.section_time_s is not None else math.nan,
+                    "macros/beam_section_time_s": found["section_time_s"]
+                    if found["section_time_s"] is not None else math.nan,
                     "time/beam_search_s": time.perf_counter() - t0,
                 }  # fmt: skip
                 metrics.update(beam_metrics)
                 tracker.log_metrics(beam_metrics)
-                tracker.log_text(json.dumps({"section_time_s": found.section_time_s,
-                                             "macros": found.macros}), "macros/beam_search.json")  # fmt: skip
+                tracker.log_text(json.dumps(found), "macros/beam_search.json")
         figures = out_dir / "figures"
         figures.mkdir(exist_ok=True)
         try:
