@@ -144,3 +144,5 @@ def test_a_demonstration_per_run_is_compared_with_a_paired_test():
     same = build_report(human + [_record("pbd", s, t) for s, t in enumerate(times)]).comparison
     assert same is not None and same.vs_demonstrator_test == "one-sample"
     assert same.vs_demonstrator_p == pytest.approx(stats.ttest_1samp(times, 15.0).pvalue)
+    alone = format_report(build_report(pbd))  # no human-defined arm: still against the demonstrator
+    assert "needs both arms" in alone and "pbd vs demonstrator" in alone and "paired" in alone

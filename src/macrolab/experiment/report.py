@@ -311,14 +311,7 @@ def compare(
     welch = stats.ttest_ind(b, a, equal_var=False)
     mwu = stats.mannwhitneyu(b, a, alternative="two-sided")
     improvement = 100.0 * (a.mean() - b.mean()) / a.mean()
-    vs_demo, vs_demo_p = treat.vs_demonstrator_pct, math.nan
-    times, demos = treat.paired_demonstrator_times()
-    paired = len(times) >= 2 and np.ptp(demos) > 1e-9  # each run its own demonstration
-    if len(times) >= 2:
-        if paired:
-            vs_demo_p = float(stats.ttest_rel(times, demos).pvalue)
-        elif times.std() > 0:
-            vs_demo_p = float(stats.ttest_1samp(times, demos[0]).pvalue)
+    vs_demo, vs_demo_p, test = versus_demonstrator(treat)
     return Comparison(
         baseline=baseline,
         treatment=treatment,
@@ -327,10 +320,28 @@ def compare(
         welch_p=float(welch.pvalue),
         mannwhitney_u=float(mwu.statistic),
         mannwhitney_p=float(mwu.pvalue),
-        vs_demonstrator_pct=float(vs_demo),
+        vs_demonstrator_pct=vs_demo,
         vs_demonstrator_p=vs_demo_p,
-        vs_demonstrator_test="paired" if paired else "one-sample",
+        vs_demonstrator_test=test,
     )
+
+
+def versus_demonstrator(group: GroupSummary) -> tuple[float, float, str]:
+    """(% shorter than the demonstrators, two-sided p, "one-sample" or "paired") of a group.
+
+    One demonstration for every run: a one-sample t-test against its time. A demonstration per
+    run (``demo_seed`` swept inside the group): a paired t-test, run against its own demonstrator.
+    """
+    from scipy import stats
+
+    times, demos = group.paired_demonstrator_times()
+    paired = len(times) >= 2 and np.ptp(demos) > 1e-9
+    p = math.nan
+    if paired:
+        p = float(stats.ttest_rel(times, demos).pvalue)
+    elif len(times) >= 2 and times.std() > 0:
+        p = float(stats.ttest_1samp(times, demos[0]).pvalue)
+    return group.vs_demonstrator_pct, p, "paired" if paired else "one-sample"
 
 
 def build_report(
@@ -367,6 +378,11 @@ def _demonstrator_text(group: GroupSummary) -> str:
         "" if not np.isfinite(pct) else f" {abs(pct):.1f}% {'shorter' if pct >= 0 else 'longer'}"
     )
     return f"{group.demonstrator_section_time_s:.3f}{relation}"
+
+
+def _versus_demonstrator_line(group: str, pct: float, p: float, test: str) -> str:
+    relation = f"{pct:.1f}% shorter" if pct >= 0 else f"{-pct:.1f}% longer"
+    return f"{group} vs demonstrator: {relation} than the demonstrator's own time ({test} t-test p = {_p(p)})"
 
 
 def format_report(report: Report) -> str:
@@ -407,14 +423,17 @@ def format_report(report: Report) -> str:
             f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
         )
         if np.isfinite(c.vs_demonstrator_pct):
-            pct = c.vs_demonstrator_pct
-            relation = f"{pct:.1f}% shorter" if pct >= 0 else f"{-pct:.1f}% longer"
             lines.append(
-                f"{c.treatment} vs demonstrator: {relation} than the demonstrator's own time "
-                f"({c.vs_demonstrator_test} t-test p = {_p(c.vs_demonstrator_p)})"
+                _versus_demonstrator_line(
+                    c.treatment, c.vs_demonstrator_pct, c.vs_demonstrator_p, c.vs_demonstrator_test
+                )
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
         lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+        for g in report.groups:
+            pct, p, test = versus_demonstrator(g)
+            if g.group == "pbd" and np.isfinite(pct):
+                lines.append(_versus_demonstrator_line(g.group, pct, p, test))
     lines.append(
         "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
         "fastest finish a beam search over macro sequences finds, i.e. what the library permits)"
