@@ -4,8 +4,9 @@ The learner's section time mixes two things: how good the macros are and how wel
 uses them. :func:`beam_search_section_time` separates the first: from the section start it
 runs every macro from each of the ``width`` most promising states, keeps the ``width`` best
 (ranked by metres gained on a "ghost car" at ``ghost_mps``), drops those that left the track,
-and returns the fastest finish found. It is open-loop (a sequence, not a policy) and a lower
-bound search, not a proof of optimality. The ghost's pace decides which states survive, and one
+and returns the fastest finish found. It is open-loop (a sequence, not a policy) and heuristic:
+its time is one the library can drive, so an upper bound on the best the library allows, not a
+proof of optimality (a learner can beat it). The ghost's pace decides which states survive, and one
 pace can prune every state that would have finished (a beam of 40 at 25 m/s finds nothing on
 some libraries where 20 m/s finds 14.3 s), so :func:`best_beam_search` runs several paces and
 keeps the fastest finish.
