@@ -17,6 +17,7 @@ from macrolab.experiment.pipeline import (
     library_beam_search,
     zigzag_per_s,
 )
+from macrolab.generation.library import Macro, MacroLibrary
 
 
 def _reference(lateral: np.ndarray) -> SectionReference:
@@ -113,3 +114,17 @@ def test_bad_beam_settings_are_refused_in_one_line(tmp_path, beam, message):
     assert not (tmp_path / "beam_search").exists() or not any(
         (tmp_path / "beam_search").glob("*.json")
     )
+
+
+def test_a_library_that_cannot_finish_stops_once_the_car_gets_no_further():
+    env = registry.build("simulator", SHORT_SECTION)
+    hold_still = [  # brake, or coast with the wheel turned: the car never leaves the line
+        Macro(np.array([[0.0, 0.0, 1.0]], np.float32), np.array([500], np.int32)),
+        Macro(np.array([[0.5, 0.0, 0.0]], np.float32), np.array([1500], np.int32)),
+    ]
+    library = MacroLibrary(("steer", "accel", "brake"), hold_still)
+    found = beam_search_section_time(env, library, width=4, patience=5)
+    assert found is not None and found.section_time_s is None
+    assert found.expanded <= (1 + 5) * 4 * 2  # stopped after 5 decisions without progress
+    bounded = beam_search_section_time(env, library, width=4, patience=1000, max_time_s=3.0)
+    assert bounded is not None and bounded.expanded <= (3.0 / 0.5 + 1) * 4 * 2  # time limit

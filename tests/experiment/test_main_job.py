@@ -69,6 +69,10 @@ def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
         ):  # fmt: skip
             assert metric in record.metrics
         assert 10.0 < record.metrics[tracking.DEMO_SECTION_TIME] < 25.0
+        assert "macros/beam_section_time_s" in record.metrics  # what the library allows
+    # the two seeds of an arm share one library (one demonstration, deterministic Maximin), so
+    # the beam search ran once per arm and the other job read it from the cache
+    assert len(list((root / "outputs" / "cache" / "beam_search").glob("*.json"))) == 2
     client = tracking.client(uri)
     pbd = next(r for r in records if r.tags["arm"] == "pbd")
     assert pbd.tags["selector"] == "maximin" and pbd.tags["distance"] == "diff"

@@ -179,14 +179,16 @@ def library_beam_search(
     content = hashlib.sha256()
     for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
         content.update(np.ascontiguousarray(part).tobytes())
+    limit = float(settings.get("training", {}).get("max_episode_s", 60.0))
     key = fingerprint(
-        settings["simulator"], list(library.movement_names), content.hexdigest(), width, paces
-    )
+        settings["simulator"], list(library.movement_names), content.hexdigest(), width, paces,
+        limit,
+    )  # fmt: skip
     path = cache_dir / "beam_search" / f"{key}.json"
     with file_lock(cache_dir / "beam_search" / f"{key}.lock"):
         if path.is_file():
             return json.loads(path.read_text())
-        found = best_beam_search(env, library, width=width, ghost_mps=paces)
+        found = best_beam_search(env, library, width=width, ghost_mps=paces, max_time_s=limit)
         if found is None:
             return None
         result = {"section_time_s": found.section_time_s, "macros": found.macros,
