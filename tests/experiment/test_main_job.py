@@ -147,8 +147,19 @@ def test_submitit_local_launcher_runs_a_job(multirun):
     assert [(r.tags["arm"], r.status) for r in records] == [("pbd", "FINISHED")]
 
 
-def test_bad_override_is_one_line_before_any_work(tmp_path):
-    done = _run(["macrolab.apps.main", "hydra.mode=RUN", *TINY, "k=0"], tmp_path)
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("k=0", "error: k must be a whole number > 0, got 0"),
+        (
+            "evaluation.beam_search.ghost_mps=[25,-5]",
+            "error: evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list "
+            "of them, got [25, -5]",
+        ),
+    ],
+)
+def test_bad_override_is_one_line_before_any_work(tmp_path, override, message):
+    done = _run(["macrolab.apps.main", "hydra.mode=RUN", *TINY, override], tmp_path)
     assert done.returncode == 2
-    assert done.stderr.strip().splitlines()[-1] == "error: k must be a whole number > 0, got 0"
+    assert done.stderr.strip().splitlines()[-1] == message
     assert not list((tmp_path / "outputs").glob("cache/demonstrations/*/demo.csv.gz"))

@@ -164,17 +164,7 @@ def library_beam_search(
     """
     from macrolab.experiment.library_search import best_beam_search
 
-    width = positive_int({"width": beam.get("width", 40)}, "width", where="evaluation.beam_search")
-    paces = beam.get("ghost_mps", (20.0, 25.0, 30.0))
-    paces = [paces] if isinstance(paces, int | float) else list(paces)
-    if not paces or not all(
-        isinstance(p, int | float) and not isinstance(p, bool) and p > 0 for p in paces
-    ):
-        raise ConfigError(
-            "evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list of "
-            f"them, got {beam.get('ghost_mps')!r}"
-        )
-    paces = [float(p) for p in paces]
+    width, paces = beam_settings(beam)
     movements, ticks, offsets = library.packed()
     content = hashlib.sha256()
     for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
@@ -195,6 +185,23 @@ def library_beam_search(
                   "width": width, "ghost_mps": paces}  # fmt: skip
         atomic_write_text(path, json.dumps(result))
         return result
+
+
+def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float]]:
+    """(width, ghost paces) of ``evaluation.beam_search``, or a one-line ConfigError."""
+    width = positive_int({"width": beam.get("width", 40)}, "width", where="evaluation.beam_search")
+    paces = beam.get("ghost_mps", (20.0, 25.0, 30.0))
+    paces = [paces] if isinstance(paces, int | float) else paces
+    if (
+        isinstance(paces, str | Mapping)
+        or not paces
+        or not all(isinstance(p, int | float) and not isinstance(p, bool) and p > 0 for p in paces)
+    ):
+        raise ConfigError(
+            "evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list of "
+            f"them, got {beam.get('ghost_mps')!r}"
+        )
+    return width, [float(p) for p in paces]
 
 
 @dataclass(frozen=True)
@@ -360,6 +367,9 @@ def check_settings(settings: Mapping[str, Any]) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         raise ConfigError(f"eps_duration_ms must be a number > 0, got {value!r}")
     require_keys(settings.get("evaluation") or {}, EVALUATION_KEYS, where="evaluation")
+    beam = (settings.get("evaluation") or {}).get("beam_search") or {}
+    if beam.get("enabled", False):
+        beam_settings(beam)
 
 
 def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
