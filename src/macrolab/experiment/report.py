@@ -430,10 +430,9 @@ def format_report(report: Report) -> str:
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
         lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
-        for g in report.groups:
-            pct, p, test = versus_demonstrator(g)
-            if g.group == "pbd" and np.isfinite(pct):
-                lines.append(_versus_demonstrator_line(g.group, pct, p, test))
+        pbd = next((g for g in report.groups if g.group == "pbd"), None)
+        if pbd is not None and np.isfinite(pbd.vs_demonstrator_pct):
+            lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
     lines.append(
         "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
         "fastest finish a beam search over macro sequences finds, i.e. what the library permits)"
