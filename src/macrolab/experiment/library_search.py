@@ -134,17 +134,14 @@ def best_beam_search(
     library: Any,
     *,
     width: int = 40,
-    ghost_mps: float | Sequence[float] = (20.0, 25.0, 30.0),
+    ghost_mps: Sequence[float] = (20.0, 25.0, 30.0),
     max_decisions: int = 200,
     max_time_s: float = 60.0,
 ) -> SearchResult | None:
     """The fastest finish of :func:`beam_search_section_time` over several ghost paces."""
-    paces = (
-        [float(ghost_mps)] if isinstance(ghost_mps, int | float) else [float(g) for g in ghost_mps]
-    )
     best: SearchResult | None = None
     expanded = 0
-    for pace in paces:
+    for pace in ghost_mps:
         found = beam_search_section_time(
             env, library, width=width, ghost_mps=pace, max_decisions=max_decisions,
             max_time_s=max_time_s,
@@ -153,9 +150,7 @@ def best_beam_search(
             return None
         expanded += found.expanded
         if found.section_time_s is not None and (
-            best is None
-            or best.section_time_s is None
-            or found.section_time_s < best.section_time_s
+            best is None or found.section_time_s < best.section_time_s
         ):
             best = found
     if best is None:

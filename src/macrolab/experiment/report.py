@@ -193,11 +193,8 @@ class GroupSummary:
 
     def paired_demonstrator_times(self) -> tuple[np.ndarray, np.ndarray]:
         """(section times, their demonstrations' times), runs with a known demonstrator only."""
-        demos = self.demonstrator_times or (self.demonstrator_section_time_s,) * len(
-            self.section_times
-        )
         times = np.asarray(self.section_times, dtype=np.float64)
-        demos = np.asarray(demos, dtype=np.float64)
+        demos = np.asarray(self.demonstrator_times, dtype=np.float64)
         known = np.isfinite(demos)
         return times[known], demos[known]
 
