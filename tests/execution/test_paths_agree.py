@@ -68,6 +68,17 @@ def both_paths(tmp_path, learner, episodes=24, discretiser=DISCRETISER):
     return results["generic"], results["compiled"]
 
 
+def assert_same_training(generic, compiled):
+    """Q-table, visits, every curve and every evaluation identical to the bit."""
+    np.testing.assert_array_equal(generic.q, compiled.q)
+    np.testing.assert_array_equal(generic.visits, compiled.visits)
+    for name in generic.curves.FIELDS:
+        np.testing.assert_array_equal(
+            getattr(generic.curves, name), getattr(compiled.curves, name), err_msg=name
+        )
+    assert [e.summary() for e in generic.evaluations] == [e.summary() for e in compiled.evaluations]
+
+
 @pytest.mark.parametrize(
     "learner",
     [
@@ -99,13 +110,7 @@ def test_compiled_and_generic_paths_agree_exactly(tmp_path, learner):
     assert (generic.path_used, compiled.path_used) == ("generic", "compiled")
     assert generic.curves.ticks.sum() > 1000  # real driving happened
     assert generic.curves.decisions.min() >= 1
-    np.testing.assert_array_equal(generic.q, compiled.q)
-    np.testing.assert_array_equal(generic.visits, compiled.visits)
-    for name in generic.curves.FIELDS:
-        np.testing.assert_array_equal(
-            getattr(generic.curves, name), getattr(compiled.curves, name), err_msg=name
-        )
-    assert [e.summary() for e in generic.evaluations] == [e.summary() for e in compiled.evaluations]
+    assert_same_training(generic, compiled)
 
 
 @pytest.mark.parametrize(
@@ -123,13 +128,7 @@ def test_paths_agree_over_several_tilings(tmp_path, learner):
     assert (generic.path_used, compiled.path_used) == ("generic", "compiled")
     assert generic.q.shape[0] == 3 * 6 * 3 * 3  # three stacked tables
     assert generic.curves.ticks.sum() > 1000
-    np.testing.assert_array_equal(generic.q, compiled.q)
-    np.testing.assert_array_equal(generic.visits, compiled.visits)
-    for name in generic.curves.FIELDS:
-        np.testing.assert_array_equal(
-            getattr(generic.curves, name), getattr(compiled.curves, name), err_msg=name
-        )
-    assert [e.summary() for e in generic.evaluations] == [e.summary() for e in compiled.evaluations]
+    assert_same_training(generic, compiled)
 
 
 def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):
