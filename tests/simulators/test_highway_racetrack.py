@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from hydra import compose, initialize_config_module
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from macrolab import registry
@@ -288,6 +288,9 @@ def centreline():
     lateral=st.floats(-4.9, 4.9, allow_nan=False),
     heading_offset=st.floats(-1.0, 1.0, allow_nan=False),
 )
+# the end of the 55 m arc from 103.7 m, longer than half a circle: highway-env's own local
+# coordinates give a negative distance there (found by hypothesis in CI)
+@example(s=159.0, lateral=0.0, heading_offset=0.0)
 def test_centre_line_projection_round_trips(centreline, s, lateral, heading_offset):
     position, heading = centreline.pose_at(s, lateral)
     hint = centreline.edge_at(s)

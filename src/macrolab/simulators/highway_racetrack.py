@@ -76,6 +76,7 @@ class _Edge:
     centre_offset_m: float  # lateral offset of the centre line from lane 0 (highway frame)
     half_width_m: float  # half the road width
     curvature_1pm: float  # centre-line curvature, y-up frame, positive = left turn
+    circle_lane_m: float  # a full circle in metres along lane 0 (0 for a straight)
 
 
 class RacetrackCentreline:
@@ -105,13 +106,21 @@ class RacetrackCentreline:
                 radius_c = lane.radius - centre_offset * lane.direction
                 scale = radius_c / lane.radius
                 curvature = -lane.direction / radius_c
+                circle = 2 * math.pi * lane.radius
             else:
-                scale, curvature = 1.0, 0.0
+                scale, curvature, circle = 1.0, 0.0, 0.0
             length = float(lane.length) * scale
             edges.append(
                 _Edge(
-                    lane, start_m, length, scale, centre_offset, len(lanes) * width / 2, curvature
-                )
+                    lane,
+                    start_m,
+                    length,
+                    scale,
+                    centre_offset,
+                    len(lanes) * width / 2,
+                    curvature,
+                    circle,
+                )  # fmt: skip
             )
             start_m += length
             node = to
@@ -172,6 +181,14 @@ class RacetrackCentreline:
         """(along lane 0, lateral from lane 0, distance to the edge's centre-line piece)."""
         edge = self.edges[index]
         along_lane, lateral_lane = edge.lane.local_coordinates(position)
+        if edge.circle_lane_m:
+            # highway-env wraps the angle to +-pi around the arc's start, so on an arc longer
+            # than half a circle the far end comes back as a negative distance: unwrap it
+            circle = edge.circle_lane_m
+            along_lane = min(
+                (along_lane - circle, along_lane, along_lane + circle),
+                key=lambda a: max(a * edge.scale - edge.length_m, 0.0) + max(-a, 0.0),
+            )
         along = along_lane * edge.scale
         gap = (
             abs(lateral_lane - edge.centre_offset_m)
