@@ -10,7 +10,12 @@ from hypothesis import strategies as st
 from macrolab import registry
 from macrolab.errors import ConfigError
 from macrolab.experiment.human_macros import table1_library
-from macrolab.experiment.library_search import beam_search_section_time, best_beam_search
+from macrolab.experiment.library_search import (
+    beam_search_section_time,
+    best_beam_search,
+    cell_search_section_time,
+    library_allows,
+)
 from macrolab.experiment.pipeline import (
     SectionReference,
     lateral_deviation_m,
@@ -51,15 +56,15 @@ def test_lateral_deviation_covers_only_the_driven_stretch():
     assert lateral_deviation_m(path, reference) == 0.0
 
 
-def test_beam_search_finds_a_finish_that_the_env_reproduces():
-    env = registry.build("simulator", {"name": "track_driving", "start_m": 0.0, "end_m": 150.0})
-    library = table1_library()
-    found = beam_search_section_time(env, library, width=8)
-    assert found is not None and found.section_time_s is not None and found.macros
+SHORT_SECTION = {"name": "track_driving", "start_m": 0.0, "end_m": 150.0}
+
+
+def _drive(env, library, macros) -> dict:
+    """Run a macro sequence on the env from its reset; the last step's info."""
     movements, ticks, offsets = library.packed()
     env.reset(seed=0)
     info = {}
-    for k in found.macros:
+    for k in macros:
         for p in range(offsets[k], offsets[k + 1]):
             for _ in range(int(ticks[p])):
                 _, _, terminated, truncated, info = env.step(movements[p])
@@ -67,10 +72,49 @@ def test_beam_search_finds_a_finish_that_the_env_reproduces():
                     break
             if info.get("finished"):
                 break
+    return info
+
+
+@pytest.mark.parametrize(
+    "search",
+    [
+        lambda env, library: beam_search_section_time(env, library, width=8),
+        lambda env, library: cell_search_section_time(env, library),
+    ],
+    ids=["beam", "cells"],
+)
+def test_a_search_finds_a_finish_that_the_env_reproduces(search):
+    env = registry.build("simulator", SHORT_SECTION)
+    library = table1_library()
+    found = search(env, library)
+    assert found is not None and found.section_time_s is not None and found.macros
+    info = _drive(env, library, found.macros)
     assert info["finished"] and np.isclose(info["section_time_s"], found.section_time_s)
 
 
-SHORT_SECTION = {"name": "track_driving", "start_m": 0.0, "end_m": 150.0}
+def test_the_cell_search_finishes_where_a_beam_loses_every_finishing_state():
+    # On the whole paper section a narrow beam keeps only fast states, and none of them makes
+    # the first bend; the cell search keeps a slow state per cell and gets round.
+    env = registry.build("simulator", {"name": "track_driving", "start_m": 0.0, "end_m": 390.0})
+    library = table1_library()
+    beam = best_beam_search(env, library, width=2, ghost_mps=[25.0, 35.0])
+    assert beam is not None and beam.section_time_s is None
+    both = library_allows(env, library, width=2, ghost_mps=[25.0, 35.0])
+    assert both is not None and both.method == "cells" and both.section_time_s is not None
+    assert both.expanded > beam.expanded
+    info = _drive(env, library, both.macros)
+    assert info["finished"] and np.isclose(info["section_time_s"], both.section_time_s)
+    assert library_allows(env, library, width=2, ghost_mps=[25.0, 35.0], cell=None) == beam
+
+
+def test_the_faster_search_is_reported():
+    env = registry.build("simulator", SHORT_SECTION)
+    library = table1_library()
+    beam = best_beam_search(env, library, width=6)
+    cells = cell_search_section_time(env, library)
+    both = library_allows(env, library, width=6)
+    assert both.section_time_s == min(beam.section_time_s, cells.section_time_s)
+    assert both.method in (beam.method, cells.method)
 
 
 def test_several_ghost_paces_keep_the_fastest_finish():
@@ -105,6 +149,10 @@ def test_the_beam_search_is_cached_per_library_and_section(tmp_path):
         ({"ghost_mps": [20.0, -1.0]}, "ghost_mps"),
         ({"ghost_mps": "fast"}, "ghost_mps"),
         ({"width": 0}, "evaluation.beam_search.width"),
+        ({"cell": [8.0, 4.0]}, "evaluation.beam_search.cell"),
+        ({"cell": [8.0, 0.0, 4.0]}, "evaluation.beam_search.cell"),
+        ({"cell": "fine"}, "evaluation.beam_search.cell"),
+        ({"widht": 40}, "unknown key evaluation.beam_search.'widht'"),
     ],
 )
 def test_bad_beam_settings_are_refused_in_one_line(tmp_path, beam, message):

@@ -87,14 +87,17 @@ evaluation:
   zigzag_deadband: 0.05
   # Fig. 6 zooms to the section (false: the whole track).
   fig6_zoom: true
-  # What the macros allow, apart from learning: a beam search over macro sequences finds the
-  # fastest finish it can (macros/beam_section_time_s; built-in simulator only, a few seconds,
-  # once per library: cached under paths.cache_dir). States are ranked by metres gained on a
-  # ghost car; one pace can prune every state that would finish, so it runs each pace listed.
+  # What the macros allow, apart from learning: searches over macro sequences find the fastest
+  # finish they can (macros/beam_section_time_s; built-in simulator only, about 10 s once per
+  # library: cached under paths.cache_dir). The beam ranks states by metres gained on a ghost
+  # car, and one pace can prune every state that would finish, so it runs each pace listed;
+  # the cell search keeps the earliest state per cell of [progress m, speed m/s, lateral m]
+  # (null: the beam only). The faster finish of the two is reported.
   beam_search:
     enabled: true
     width: 40
     ghost_mps: [20.0, 25.0, 30.0]
+    cell: [8.0, 4.0, 4.0]
 
 hydra:
   mode: MULTIRUN

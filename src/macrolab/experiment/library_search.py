@@ -1,21 +1,32 @@
-"""What a macro library allows, independent of learning: a beam search over macro sequences.
+"""What a macro library allows, independent of learning: searches over macro sequences.
 
 The learner's section time mixes two things: how good the macros are and how well the learner
-uses them. :func:`beam_search_section_time` separates the first: from the section start it
+uses them. :func:`library_allows` separates the first: the faster finish of two searches, each
+open-loop (a sequence, not a policy) and heuristic, so its time is one the library can drive, an
+upper bound on the best it allows, not a proof of optimality (a learner can beat it).
+
+:func:`beam_search_section_time`: from the section start it
 runs every macro from each of the ``width`` most promising states, keeps the ``width`` best
 (ranked by metres gained on a "ghost car" at ``ghost_mps``), drops those that left the track,
-and returns the fastest finish found. It is open-loop (a sequence, not a policy) and heuristic:
-its time is one the library can drive, so an upper bound on the best the library allows, not a
-proof of optimality (a learner can beat it). The ghost's pace decides which states survive, and one
+and returns the fastest finish found. The ghost's pace decides which states survive, and one
 pace can prune every state that would have finished (a beam of 40 at 25 m/s finds nothing on
 some libraries where 20 m/s finds 14.3 s), so :func:`best_beam_search` runs several paces and
-keeps the fastest finish.
+keeps the fastest finish. Even three paces can all lose every finishing state: a beam keeps the
+fastest states, and on some libraries all of them are too fast for the next bend.
+
+:func:`cell_search_section_time` does not rank by pace: a best-first (A*) search on elapsed time
+plus the remaining distance at the car's top speed, which keeps only the earliest state to reach
+each cell of (progress, forward speed, lateral offset). Slow, safe states survive because they
+are alone in their cells. It found a finish on every library tried, including those where the
+beam found none, but its cells merge states the beam keeps apart (0.1-0.6 s slower on the
+libraries where both finish), hence the faster of the two.
 
 Built-in simulator only (it needs the compiled step to copy states); others return None.
 """
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -24,15 +35,59 @@ import numpy as np
 from numba import njit
 
 from macrolab.simulators.track_driving import compiled as sim
+from macrolab.simulators.track_driving.car import top_speed_mps
 
 
 @dataclass(frozen=True)
 class SearchResult:
-    """The fastest finish found and the macro sequence that drives it."""
+    """The fastest finish found, the macro sequence that drives it, and which search found it."""
 
     section_time_s: float | None
     macros: list[int]
     expanded: int
+    method: str = ""
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A library packed for the compiled step, and the section's start state."""
+
+    movements: np.ndarray
+    ticks: np.ndarray
+    offsets: np.ndarray
+    arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # segments, info, car, course
+    start: np.ndarray
+
+    @property
+    def n_macros(self) -> int:
+        return len(self.offsets) - 1
+
+    def expand(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _expand(states, self.movements, self.ticks, self.offsets, *self.arrays)
+
+
+def _problem(env: Any, library: Any) -> _Problem | None:
+    """The search problem, or None when the simulator cannot copy states (not the built-in one)."""
+    base = env.unwrapped
+    if not hasattr(base, "compiled_arrays"):
+        return None
+    movements, ticks, offsets = library.packed()
+    names = list(library.movement_names)
+    try:
+        order = [names.index(n) for n in ("steer", "accel", "brake")]
+    except ValueError:
+        return None
+    segments, info, car, course = base.compiled_arrays()
+    start = sim.new_state()
+    sim.reset(start, segments, info, course, float(getattr(base, "start_lateral_m", 0.0)),
+              float(getattr(base, "start_speed_mps", 0.0)), 0.0)  # fmt: skip
+    return _Problem(
+        movements=np.ascontiguousarray(np.asarray(movements, dtype=np.float64)[:, order]),
+        ticks=np.asarray(ticks, dtype=np.int64),
+        offsets=np.asarray(offsets, dtype=np.int64),
+        arrays=(segments, info, car, course),
+        start=start,
+    )
 
 
 def beam_search_section_time(
@@ -51,30 +106,16 @@ def beam_search_section_time(
     stops when the furthest state has not got further for ``patience`` decisions: both bound it
     when no sequence finishes.
     """
-    base = env.unwrapped
-    if not hasattr(base, "compiled_arrays"):
+    problem = _problem(env, library)
+    if problem is None:
         return None
-    movements, ticks, offsets = library.packed()
-    names = list(library.movement_names)
-    try:
-        order = [names.index(n) for n in ("steer", "accel", "brake")]
-    except ValueError:
-        return None
-    movements = np.ascontiguousarray(np.asarray(movements, dtype=np.float64)[:, order])
-    ticks = np.asarray(ticks, dtype=np.int64)
-    offsets = np.asarray(offsets, dtype=np.int64)
-    segments, info, car, course = base.compiled_arrays()
-    start = sim.new_state()
-    sim.reset(start, segments, info, course, float(getattr(base, "start_lateral_m", 0.0)),
-              float(getattr(base, "start_speed_mps", 0.0)), 0.0)  # fmt: skip
-    n_macros = len(offsets) - 1
-
-    beam_states = start[None, :].copy()
+    n_macros = problem.n_macros
+    beam_states = problem.start[None, :].copy()
     sequences: list[list[int]] = [[]]
     best_time, best_seq, expanded = None, [], 0
     furthest, stalled = -np.inf, 0
     for _ in range(max_decisions):
-        after, status = _expand(beam_states, movements, ticks, offsets, segments, info, car, course)
+        after, status = problem.expand(beam_states)
         expanded += len(status)
         finished = np.flatnonzero(status == sim.FINISHED)
         if len(finished):
@@ -97,7 +138,7 @@ def beam_search_section_time(
             break
         if best_time is not None and np.all(beam_states[:, sim.S_TIME] >= best_time):
             break
-    return SearchResult(best_time, best_seq, expanded)
+    return SearchResult(best_time, best_seq, expanded, f"beam {ghost_mps:g} m/s")
 
 
 @njit(cache=True)
@@ -154,5 +195,95 @@ def best_beam_search(
         ):
             best = found
     if best is None:
-        return SearchResult(None, [], expanded)
-    return SearchResult(best.section_time_s, best.macros, expanded)
+        return SearchResult(None, [], expanded, "beam")
+    return SearchResult(best.section_time_s, best.macros, expanded, best.method)
+
+
+def cell_search_section_time(
+    env: Any,
+    library: Any,
+    *,
+    cell: Sequence[float] = (8.0, 4.0, 4.0),
+    max_time_s: float = 60.0,
+    max_expansions: int = 50_000,
+) -> SearchResult | None:
+    """Best section time of a best-first search with one state per cell (None if unsupported).
+
+    ``cell`` is the cell size as (progress m, forward speed m/s, lateral offset m). States are
+    expanded in order of elapsed time plus the remaining distance at the car's top speed (never
+    more than the time still needed, so the search stops once no state left can beat the best
+    finish); a state reaching a cell no earlier than one before it is dropped. ``max_expansions``
+    (states expanded) bounds the work when cells are small; ``expanded`` counts macro runs, as
+    the beam's does.
+    """
+    problem = _problem(env, library)
+    if problem is None:
+        return None
+    base = env.unwrapped
+    length = float(base.section_length_m)
+    top = float(top_speed_mps(base.car)) if hasattr(base, "car") else 100.0
+    size = np.asarray(cell, dtype=np.float64)
+    columns = [sim.S_PROGRESS, sim.S_VX, sim.S_LATERAL]
+
+    def bound(states: np.ndarray) -> np.ndarray:
+        remaining = np.maximum(length - states[:, sim.S_PROGRESS], 0.0)
+        return states[:, sim.S_TIME] + remaining / top
+
+    earliest: dict[tuple[int, ...], float] = {}
+    frontier: list[tuple[float, int]] = [(float(bound(problem.start[None, :])[0]), 0)]
+    states, sequences = [problem.start], [[]]
+    best_time, best_seq, expanded = None, [], 0
+    for _ in range(max_expansions):
+        if not frontier:
+            break
+        estimate, index = heapq.heappop(frontier)  # ties: the state found first
+        if best_time is not None and estimate >= best_time:
+            break
+        after, status = problem.expand(states[index][None, :])
+        expanded += len(status)
+        finished = np.flatnonzero(status == sim.FINISHED)
+        if len(finished):
+            first = int(finished[np.argmin(after[finished, sim.S_FINISH_TIME])])
+            if best_time is None or after[first, sim.S_FINISH_TIME] < best_time:
+                best_time = float(after[first, sim.S_FINISH_TIME])
+                best_seq = [*sequences[index], first]
+        running = np.flatnonzero((status == sim.RUNNING) & (after[:, sim.S_TIME] < max_time_s))
+        cells = np.floor(after[running][:, columns] / size).astype(np.int64)
+        estimates = bound(after[running])
+        rows = zip(running.tolist(), map(tuple, cells.tolist()), estimates.tolist(), strict=True)
+        for row, key, f in rows:
+            arrival = float(after[row, sim.S_TIME])
+            if earliest.get(key, np.inf) <= arrival:
+                continue
+            earliest[key] = arrival
+            states.append(after[row].copy())
+            sequences.append([*sequences[index], row])
+            heapq.heappush(frontier, (f, len(states) - 1))
+    return SearchResult(best_time, best_seq, expanded, "cells")
+
+
+def library_allows(
+    env: Any,
+    library: Any,
+    *,
+    width: int = 40,
+    ghost_mps: Sequence[float] = (20.0, 25.0, 30.0),
+    cell: Sequence[float] | None = (8.0, 4.0, 4.0),
+    max_time_s: float = 60.0,
+) -> SearchResult | None:
+    """The faster finish of :func:`best_beam_search` and :func:`cell_search_section_time`.
+
+    ``cell=None`` runs the beam search only. None when the simulator is not supported.
+    """
+    beam = best_beam_search(env, library, width=width, ghost_mps=ghost_mps, max_time_s=max_time_s)
+    if beam is None or cell is None:
+        return beam
+    cells = cell_search_section_time(env, library, cell=cell, max_time_s=max_time_s)
+    if cells is None:
+        return beam
+    expanded = beam.expanded + cells.expanded
+    found = [r for r in (beam, cells) if r.section_time_s is not None]
+    if not found:
+        return SearchResult(None, [], expanded, "beam and cells")
+    best = min(found, key=lambda r: r.section_time_s)  # the beam's on a tie
+    return SearchResult(best.section_time_s, best.macros, expanded, best.method)

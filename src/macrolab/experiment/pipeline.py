@@ -157,14 +157,14 @@ def library_beam_search(
     beam: Mapping[str, Any],
     cache_dir: Path,
 ) -> dict[str, Any] | None:
-    """What ``library`` allows on the section (a beam search), cached per library and section.
+    """What ``library`` allows on the section (beam and cell searches), cached per library and section.
 
     The jobs of a sweep that share a library (every seed of one demonstration: Maximin is
     deterministic) search it once. None when the simulator does not support the search.
     """
-    from macrolab.experiment.library_search import best_beam_search
+    from macrolab.experiment.library_search import library_allows
 
-    width, paces = beam_settings(beam)
+    width, paces, cell = beam_settings(beam)
     movements, ticks, offsets = library.packed()
     content = hashlib.sha256()
     for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
@@ -172,23 +172,30 @@ def library_beam_search(
     limit = float(settings.get("training", {}).get("max_episode_s", 60.0))
     key = fingerprint(
         settings["simulator"], list(library.movement_names), content.hexdigest(), width, paces,
-        limit,
+        cell, limit,
     )  # fmt: skip
     path = cache_dir / "beam_search" / f"{key}.json"
     with file_lock(cache_dir / "beam_search" / f"{key}.lock"):
         if path.is_file():
             return json.loads(path.read_text())
-        found = best_beam_search(env, library, width=width, ghost_mps=paces, max_time_s=limit)
+        found = library_allows(
+            env, library, width=width, ghost_mps=paces, cell=cell, max_time_s=limit
+        )
         if found is None:
             return None
         result = {"section_time_s": found.section_time_s, "macros": found.macros,
-                  "width": width, "ghost_mps": paces}  # fmt: skip
+                  "found_by": found.method, "width": width, "ghost_mps": paces,
+                  "cell": cell}  # fmt: skip
         atomic_write_text(path, json.dumps(result))
         return result
 
 
-def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float]]:
-    """(width, ghost paces) of ``evaluation.beam_search``, or a one-line ConfigError."""
+BEAM_SEARCH_KEYS = ("enabled", "width", "ghost_mps", "cell")
+
+
+def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float], list[float] | None]:
+    """(width, ghost paces, cell) of ``evaluation.beam_search``, or a one-line ConfigError."""
+    require_keys(beam, BEAM_SEARCH_KEYS, where="evaluation.beam_search")
     width = positive_int({"width": beam.get("width", 40)}, "width", where="evaluation.beam_search")
     paces = beam.get("ghost_mps", (20.0, 25.0, 30.0))
     paces = [paces] if isinstance(paces, int | float) else paces
@@ -201,7 +208,18 @@ def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float]]:
             "evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list of "
             f"them, got {beam.get('ghost_mps')!r}"
         )
-    return width, [float(p) for p in paces]
+    cell = beam.get("cell", (8.0, 4.0, 4.0))
+    if cell is not None and (
+        isinstance(cell, str | Mapping)
+        or not hasattr(cell, "__len__")
+        or len(cell) != 3
+        or not all(isinstance(c, int | float) and not isinstance(c, bool) and c > 0 for c in cell)
+    ):
+        raise ConfigError(
+            "evaluation.beam_search.cell must be null or three positive sizes [progress m, "
+            f"speed m/s, lateral m], got {cell!r}"
+        )
+    return width, [float(p) for p in paces], None if cell is None else [float(c) for c in cell]
 
 
 @dataclass(frozen=True)

@@ -432,7 +432,8 @@ def format_report(report: Report) -> str:
             lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
     lines.append(
         "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
-        "fastest finish a beam search over macro sequences finds, i.e. what the library permits)"
+        "fastest finish a beam and a cell search over macro sequences find, i.e. what the library "
+        "permits)"
     )
     lines.append(
         f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s, PbD {PAPER_PBD_S:.3f} s "
