@@ -157,7 +157,7 @@ def library_beam_search(
     beam: Mapping[str, Any],
     cache_dir: Path,
 ) -> dict[str, Any] | None:
-    """What ``library`` allows on the section (beam and cell searches), cached per library and section.
+    """What ``library`` allows on the section (two searches), cached per library and section.
 
     The jobs of a sweep that share a library (every seed of one demonstration: Maximin is
     deterministic) search it once. None when the simulator does not support the search.
