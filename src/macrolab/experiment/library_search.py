@@ -18,8 +18,9 @@ fastest states, and on some libraries all of them are too fast for the next bend
 plus the remaining distance at the car's top speed, which keeps only the earliest state to reach
 each cell of (progress, forward speed, lateral offset). Slow, safe states survive because they
 are alone in their cells. It found a finish on every library tried, including those where the
-beam found none, but its cells merge states the beam keeps apart (0.1-0.6 s slower on the
-libraries where both finish), hence the faster of the two.
+beam found none, and up to 1 s faster ones on others; but its cells merge states the beam keeps
+apart, and on the paper experiment's two libraries it is 0.13-0.15 s slower. Hence the faster
+of the two (docs/experiment.md, "Two searches, not one").
 
 Built-in simulator only (it needs the compiled step to copy states); others return None.
 """
