@@ -19,6 +19,7 @@ SWEEPS = (
     "exploration",
     "demonstrator_skill",
     "demo_seed",
+    "max_duration",
 )
 
 
