@@ -176,3 +176,6 @@ def test_a_library_that_cannot_finish_stops_once_the_car_gets_no_further():
     assert found.expanded <= (1 + 5) * 4 * 2  # stopped after 5 decisions without progress
     bounded = beam_search_section_time(env, library, width=4, patience=1000, max_time_s=3.0)
     assert bounded is not None and bounded.expanded <= (3.0 / 0.5 + 1) * 4 * 2  # time limit
+    cells = cell_search_section_time(env, library)
+    assert cells is not None and cells.section_time_s is None and cells.macros == []
+    assert cells.expanded <= 5 * 2  # the car stays in its first cells: each is expanded once
