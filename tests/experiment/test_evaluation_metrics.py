@@ -113,8 +113,13 @@ def test_the_faster_search_is_reported():
     beam = best_beam_search(env, library, width=6)
     cells = cell_search_section_time(env, library)
     both = library_allows(env, library, width=6)
-    assert both.section_time_s == min(beam.section_time_s, cells.section_time_s)
-    assert both.method in (beam.method, cells.method)
+    faster = beam if beam.section_time_s <= cells.section_time_s else cells  # the beam on a tie
+    assert (both.section_time_s, both.macros, both.method) == (
+        faster.section_time_s,
+        faster.macros,
+        faster.method,
+    )
+    assert both.expanded == beam.expanded + cells.expanded
 
 
 def test_several_ghost_paces_keep_the_fastest_finish():
