@@ -42,15 +42,17 @@ def driving_library() -> MacroLibrary:
     return MacroLibrary(("steer", "accel", "brake"), macros)
 
 
-def both_paths(tmp_path, learner, episodes=24, discretiser=DISCRETISER):
+def both_paths(
+    tmp_path, learner, episodes=24, discretiser=DISCRETISER, simulator=SIMULATOR, reward=REWARD
+):
     from macrolab.execution.training import train
 
     results = {}
     for path in ("generic", "compiled"):
         results[path] = train(
-            simulator=SIMULATOR,
+            simulator=simulator,
             discretiser=discretiser,
-            reward=REWARD,
+            reward=reward,
             learner=learner,
             training={
                 "episodes": episodes,
@@ -129,6 +131,44 @@ def test_paths_agree_over_several_tilings(tmp_path, learner):
     assert generic.q.shape[0] == 3 * 6 * 3 * 3  # three stacked tables
     assert generic.curves.ticks.sum() > 1000
     assert_same_training(generic, compiled)
+
+
+def test_paths_agree_when_the_car_drives_on_off_the_track(tmp_path):
+    """With ``terminate_off_track: false`` both paths charge the penalty once per excursion."""
+    simulator = {**SIMULATOR, "terminate_off_track": False, "max_time_s": 12.0}
+    learner = {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.5}
+    reward = {**REWARD, "off_track_penalty": 1000.0}  # an excursion shows in the return
+    generic, compiled = both_paths(tmp_path, learner, simulator=simulator, reward=reward)
+    assert (generic.curves.ret < -500).any()  # some episodes left the track...
+    assert not generic.curves.off_track.any()  # ...and drove on: none ended by leaving it
+    assert_same_training(generic, compiled)
+
+
+def test_off_track_penalty_is_charged_once_per_excursion():
+    """Full lock at speed leaves the track and stays off: one excursion, one penalty."""
+    from macrolab import registry
+    from macrolab.simulators.track_driving.env import TrackDrivingEnv
+
+    def drive(penalty):
+        env = TrackDrivingEnv(start_speed_mps=30.0, terminate_off_track=False, max_time_s=4.0)
+        reward = registry.build("reward", {"name": "progress", "off_track_penalty": penalty})
+        observation, info = env.reset(seed=0)
+        reward.reset(observation, info)
+        total, off_ticks = 0.0, 0
+        for _ in range(150):
+            observation, _, terminated, truncated, info = env.step(
+                np.array([1.0, 1.0, 0.0], np.float32)
+            )
+            total += reward(observation, None, info, terminated, truncated)
+            off_ticks += info["off_track"]
+            if terminated or truncated:
+                break
+        return total, off_ticks, info["off_track_events"]
+
+    with_penalty, off_ticks, events = drive(25.0)
+    without, _, _ = drive(0.0)
+    assert off_ticks > 20 * events >= 20  # off the track for many ticks...
+    assert with_penalty == pytest.approx(without - 25.0 * events)  # ...charged once each time
 
 
 def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):

@@ -284,6 +284,7 @@ def run_episodes(
             obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high, n_tile_states
         )
         last_distance = state_arr[sim.S_PROGRESS]
+        was_off = state_arr[sim.S_IS_OFF_TRACK] > 0.5
         ret = 0.0
         t = 0
         n_dec = 0
@@ -329,8 +330,10 @@ def run_episodes(
                     distance = state_arr[sim.S_PROGRESS]
                     r = -time_cost + progress_weight * (distance - last_distance)
                     last_distance = distance
-                    if state_arr[sim.S_IS_OFF_TRACK] > 0.5:
+                    is_off = state_arr[sim.S_IS_OFF_TRACK] > 0.5
+                    if is_off and not was_off:  # once per excursion, on the tick it begins
                         r -= penalty
+                    was_off = is_off
                     if status == sim.FINISHED:
                         r += bonus
                     elif (terminated or truncated) and unfinished > 0.0:

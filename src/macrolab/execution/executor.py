@@ -213,7 +213,7 @@ class MacroExecutor:
             ret=ret,
             ticks=t,
             finished=finished,
-            off_track=bool(info.get("off_track", False)),
+            off_track=bool(terminated and not finished and info.get("off_track", False)),
             truncated=bool(truncated and not terminated),
             section_time_s=section_time,
             macro_usage=usage,

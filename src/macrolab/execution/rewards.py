@@ -92,9 +92,11 @@ class SectionTimeReward:
         self.section_length_m = float(section_length_m or 0.0)
         self.tick_s = float(tick_s)
         self._last_distance = 0.0
+        self._was_off_track = False
 
     def reset(self, observation: np.ndarray, info: Mapping[str, Any]) -> None:
         self._last_distance = _distance(info)
+        self._was_off_track = bool(info.get("off_track", False))
 
     def __call__(
         self,
@@ -109,8 +111,10 @@ class SectionTimeReward:
             distance - self._last_distance
         )
         self._last_distance = distance
-        if info.get("off_track", False):
+        off_track = bool(info.get("off_track", False))
+        if off_track and not self._was_off_track:
             reward -= self.off_track_penalty
+        self._was_off_track = off_track
         if info.get("finished", False):
             reward += self.finish_bonus
         elif (terminated or truncated) and self.unfinished_per_m > 0:
