@@ -114,3 +114,19 @@ def test_misspelt_key_is_one_line_error():
 
     with pytest.raises(ConfigError, match="unknown key 'sed'"):
         check_settings({"sed": 1})
+
+
+def test_demonstration_cache_key_follows_what_the_demonstrator_drives(compose_main):
+    """Whole laps ignore the section; ``laps: null`` drives the section, so it is in the key."""
+    from macrolab.experiment.pipeline import demonstration_key
+
+    def key(*overrides: str) -> str:
+        cfg = compose_main(*overrides)
+        return demonstration_key(
+            {k: cfg[k] for k in ("simulator", "demonstrator", "segmentation", "demo_seed")}
+        )
+
+    assert key("simulator.end_m=390") == key("simulator.end_m=810")  # laps: 2
+    assert key("simulator.end_m=390") != key("demonstrator.laps=1")
+    on_section = ("demonstrator.laps=null", "demonstrator.races=2")
+    assert key(*on_section, "simulator.end_m=390") != key(*on_section, "simulator.end_m=810")

@@ -126,18 +126,31 @@ class _NoTracker:
 
 
 # -- the stages ------------------------------------------------------------------------------
-def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bool = True) -> Any:
-    """The demonstration of this config, recorded once and cached (see the module doc)."""
-    from macrolab.demonstrations.collect import collect_demonstrations, simulator_for_laps
+def demonstration_key(settings: Mapping[str, Any]) -> str:
+    """The cache key of a config's demonstration: what the demonstrator actually drives.
+
+    A demonstrator that drives whole laps (``laps: N``) ignores the simulator's section, so
+    configs that differ only in the section share one demonstration; ``laps: null`` drives the
+    simulator's own episode, so there the section is part of the key.
+    """
+    from macrolab.demonstrations.collect import simulator_for_laps
 
     demonstrator = settings["demonstrator"]
-    laps = int(demonstrator.get("laps", 1) or 1)
-    key = fingerprint(
-        simulator_for_laps(settings["simulator"], laps),
+    laps = demonstrator.get("laps")
+    return fingerprint(
+        simulator_for_laps(settings["simulator"], None if laps is None else int(laps)),
         demonstrator,
         settings["segmentation"],
         settings["demo_seed"],
     )
+
+
+def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bool = True) -> Any:
+    """The demonstration of this config, recorded once and cached (see the module doc)."""
+    from macrolab.demonstrations.collect import collect_demonstrations
+
+    demonstrator = settings["demonstrator"]
+    key = demonstration_key(settings)
     folder = cache_dir / "demonstrations" / key
     with file_lock(cache_dir / "demonstrations" / f"{key}.lock"):
         return collect_demonstrations(
