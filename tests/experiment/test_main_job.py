@@ -8,6 +8,8 @@ compiled training, MLflow, ``macrolab-report`` and the notebook via nbclient.
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import subprocess
 import sys
@@ -163,3 +165,21 @@ def test_bad_override_is_one_line_before_any_work(tmp_path, override, message):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1] == message
     assert not list((tmp_path / "outputs").glob("cache/demonstrations/*/demo.csv.gz"))
+
+
+def test_one_job_on_a_primitives_file(tmp_path):
+    """A primitives CSV (no per-tick states) is a demonstration too: the demonstrator's section
+    metrics are NaN (there is nothing to cut a passage from), everything else is measured."""
+    from macrolab.apps.generate import example_csv
+
+    done = _run(
+        ["macrolab.apps.main", "hydra.mode=RUN", "macros=pbd", *TINY[2:], "demonstrator=file",
+         f"demonstrator.path={example_csv()}", "evaluation.beam_search.width=4"],
+        tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    (result,) = (tmp_path / "outputs" / "runs").glob("*/*/result.json")
+    metrics = json.loads(result.read_text())["metrics"]
+    assert metrics["demo/section_passages"] == 0 and math.isnan(metrics["demo/section_time_s"])
+    assert metrics["demo/primitives"] == 429 and metrics["macros/candidates"] > 0
+    assert metrics["macros/beam_section_time_s"] > 0 and metrics["eval/decisions"] > 0

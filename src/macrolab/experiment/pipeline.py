@@ -261,7 +261,8 @@ def section_reference(collected: Any, env: Any, *, zigzag_deadband: float) -> Se
     standing = start_m == 0.0 and float(getattr(base, "start_speed_mps", 0.0)) == 0.0
     passages: list[dict[str, np.ndarray]] = []
     times, flying = [], []
-    for race in collected.demo.races:
+    races = collected.demo.races if collected.demo is not None else []  # primitives only
+    for race in races:
         distance = race.distance_m
         t = race.state_times_s()[1:]
         lap = 0
