@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from importlib.resources import files
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from omegaconf import OmegaConf
 
 from macrolab import registry
 from macrolab.errors import ConfigError
@@ -113,9 +116,25 @@ def test_unfinished_term_charges_the_distance_left_on_the_last_tick():
         registry.build("reward", {"name": "time_only", "unfinished_per_m": 0.5})
 
 
-def test_reward_configs_build():
-    for name in ("section_time", "progress", "time_only"):
-        assert callable(registry.build("reward", {"name": name}))
+@pytest.mark.parametrize(
+    "name, parameters",
+    [
+        # time cost per 20 ms tick, progress per m, off-track penalty, finish bonus, unfinished/m
+        ("section_time", [0.02, 0.1, 150.0, 0.0, 0.0]),
+        ("progress", [0.0, 0.1, 100.0, 0.0, 0.0]),
+        ("time_only", [0.02, 0.0, 100.0, 0.0, 0.0]),
+    ],
+)
+def test_reward_configs_build_with_their_documented_defaults(name, parameters):
+    shipped = OmegaConf.to_container(
+        OmegaConf.load(str(files("macrolab.conf") / "reward" / f"{name}.yaml"))
+    )
+    for config in ({"name": name}, shipped):  # the class defaults and the shipped config agree
+        reward = registry.build("reward", config)
+        np.testing.assert_allclose(reward.compiled_parameters(), parameters)
+
+
+def test_reward_configs_refuse_a_negative_penalty():
     with pytest.raises(ConfigError, match="off_track_penalty must be >= 0"):
         registry.build("reward", {"name": "section_time", "off_track_penalty": -1})
 
@@ -221,3 +240,29 @@ def test_tilings_are_checked():
              "tilings": 7},
             feature_names=NAMES,
         )  # fmt: skip
+
+
+def test_shipped_quantile_config_fits_on_a_recorded_demonstration(tmp_path):
+    """``discretiser=quantile discretiser.demonstrations=demo.csv.gz`` as docs/execution.md
+    shows it: every feature the shipped config fits is one a demonstration file records."""
+    from macrolab.demonstrations.collect import collect_demonstrations
+    from macrolab.execution.training import train
+
+    from .test_paths_agree import SIMULATOR, driving_library
+
+    collected = collect_demonstrations(
+        {"name": "track_driving"}, {"name": "scripted", "races": 1, "laps": 1}, {},
+        seed=0, out_dir=tmp_path / "demo", progress=False,
+    )  # fmt: skip
+    shipped = OmegaConf.to_container(
+        OmegaConf.load(str(files("macrolab.conf") / "discretiser" / "quantile.yaml"))
+    )
+    shipped["demonstrations"] = str(collected.demo_path)
+    result = train(
+        simulator=SIMULATOR, discretiser=shipped, reward={"name": "section_time"},
+        learner={"name": "monte_carlo"}, library=driving_library(), seed=0,
+        training={"episodes": 2, "progress": False, "max_episode_s": 30.0},
+    )  # fmt: skip
+    speeds = np.concatenate([race.states["speed_mps"] for race in collected.demo.races])
+    quantiles = np.quantile(speeds, [0.2, 0.4, 0.6, 0.8])
+    np.testing.assert_allclose(result.discretiser.edges[3], quantiles, rtol=1e-6)

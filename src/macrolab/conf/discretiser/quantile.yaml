@@ -6,7 +6,7 @@ name: quantile
 features:
   progress_frac: {low: 0.0, high: 1.0, bins: 20}
   lateral_m: 5
-  heading_error_rad: 3
+  heading_error_rad: [-0.1, 0.1]   # fixed: demonstration files record no heading error
   speed_mps: 5
 demonstrations: null
 fit_episodes: 50
