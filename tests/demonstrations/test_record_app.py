@@ -180,7 +180,8 @@ def test_simulator_keys_the_demonstrator_sets_aside_are_still_checked(tmp_path, 
     assert not (tmp_path / "out").exists()
 
 
-def test_ctrl_c_keeps_the_finished_races_in_one_line_and_the_same_command_resumes(tmp_path):
+@pytest.mark.parametrize("with_output", [True, False], ids=["output", "timestamped-folder"])
+def test_ctrl_c_keeps_the_finished_races_in_one_line_and_says_how_to_resume(tmp_path, with_output):
     import os
     import signal
     import time
@@ -188,8 +189,10 @@ def test_ctrl_c_keeps_the_finished_races_in_one_line_and_the_same_command_resume
     out = tmp_path / "out"
     command = [
         sys.executable, "-m", "macrolab.apps.record", "demonstrator=scripted",
-        "demonstrator.races=30", "demonstrator.laps=1", "figures=false", f"output={out}",
+        "demonstrator.races=30", "demonstrator.laps=1", "figures=false",
     ]  # fmt: skip
+    if with_output:
+        command.append(f"output={out}")
     env = dict(os.environ, MPLBACKEND="Agg", SDL_VIDEODRIVER="dummy")
     process = subprocess.Popen(
         command,
@@ -202,7 +205,12 @@ def test_ctrl_c_keeps_the_finished_races_in_one_line_and_the_same_command_resume
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
-    while not (out / "demo.csv.gz").exists() and process.poll() is None:
+    while process.poll() is None:
+        if not with_output:  # the run's own timestamped folder
+            found = list((tmp_path / "outputs" / "record").glob("*/*/demo.csv.gz"))
+            out = found[0].parent if found else out
+        if (out / "demo.csv.gz").exists():
+            break
         assert time.monotonic() < deadline, "no race finished in 120 s"
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
@@ -210,6 +218,8 @@ def test_ctrl_c_keeps_the_finished_races_in_one_line_and_the_same_command_resume
     assert process.returncode == 130, err[-2000:]
     last = err.replace("\r", "\n").strip().splitlines()[-1]
     assert last.startswith("interrupted: ") and f"finished races kept in {out}" in last, err
+    resume = "the same command resumes" if with_output else f"add output={out} to the same command"
+    assert resume in last, last
     assert "Traceback" not in err
     kept = int(last.split()[1])
     assert kept >= 1

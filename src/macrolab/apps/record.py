@@ -123,8 +123,14 @@ def main(cfg: DictConfig) -> None:
         if kept == 0:
             remove_bookkeeping_only_run_dir()
         where = f" in {demo_path}" if kept else ""
+        # a run without output= gets a new timestamped folder each time: name the folder
+        resume = (
+            "the same command resumes"
+            if output or not kept
+            else f"add output={demo_path.parent} to the same command to resume"
+        )
         print(
-            f"interrupted: {kept} finished races kept{where}; the same command resumes",
+            f"interrupted: {kept} finished races kept{where}; {resume}",
             file=sys.stderr,
             flush=True,
         )
