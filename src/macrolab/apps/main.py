@@ -1,6 +1,6 @@
 """``macrolab``: the main job (the paper's comparison, one job per arm x seed).
 
-By default a Hydra multirun over ``macros=human_table1,pbd`` x 3 seeds on the joblib launcher;
+By default a Hydra multirun over ``macros=human_table1,pbd`` x 5 seeds on the joblib launcher;
 ``experiment=paper`` is the full experiment. See ``conf/config.yaml`` and ``docs/experiment.md``.
 """
 

@@ -1,7 +1,8 @@
 # @package _global_
 # Exploration sweep: epsilon-greedy on every decision (the default) against one explored state
-# per episode, and UCB1, both arms (docs/execution.md, "Learners"; measurements in
-# docs/experiment.md, "Can the PbD agent beat the demonstrator?").
+# per episode, both arms (docs/execution.md, "Learners"; measurements in docs/experiment.md,
+# "Can the PbD agent beat the demonstrator?"). UCB1 is not swept here: it is one override,
+# `learner.ucb_c=3 learner.epsilon_start=0`.
 #   macrolab sweep=exploration   |   macrolab experiment=paper sweep=exploration
 tracking:
   experiment: sweep-exploration

@@ -1,7 +1,8 @@
 # @package _global_
-# eps_Macro-Action sweep: how many PbD macros (K), human-defined as the reference.
-#   macrolab sweep=k                      # quick training (the main job's defaults)
-#   macrolab experiment=paper sweep=k     # 8,000 episodes per job
+# eps_Macro-Action sweep: how many PbD macros (K). The PbD arm only (K does not change the
+# human-defined library); its reference is the human-defined arm of the main job or the paper run.
+#   macrolab sweep=k                      # the main job's settings
+#   macrolab experiment=paper sweep=k     # the paper's settings
 tracking:
   experiment: sweep-k
 hydra:
