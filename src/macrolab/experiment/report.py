@@ -133,8 +133,9 @@ def load_curves(
             continue
         steps = np.array([m.step for m in history], dtype=np.int64)
         values = np.array([m.value for m in history], dtype=np.float64)
-        curve = np.full(int(steps.max()), np.nan)
-        curve[steps - 1] = values  # step = episode, counted from 1
+        counted = steps >= 1  # step = episode, counted from 1; a step 0 is no episode
+        curve = np.full(max(int(steps.max()), 0), np.nan)
+        curve[steps[counted] - 1] = values[counted]
         curves.setdefault(_group_name(record, group_by), []).append(curve)
     return curves
 

@@ -14,10 +14,10 @@ job into the next.
 Conventions (see ``docs/experiment.md``):
     tags: ``arm``, ``seed``, ``selector``, ``distance``, ``learner``, ``simulator`` (+ ``multirun``)
     params: the flattened composed config (``simulator.section.start_m`` ...), batched
-    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode;
+    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode + 1;
         ``eval/section_time_s``, ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``;
         ``demo/section_time_s``, the demonstrator's own time on the section
-    artifacts: ``config.yaml``, ``macros/library.json``, ``qtable/``, ``figures/``
+    artifacts: ``config.yaml``, ``macros/macro_library.json``, ``qtable/``, ``figures/``
 """
 
 from __future__ import annotations
