@@ -6,7 +6,6 @@ experiment, grouped by ``arm``. See ``conf/report.yaml`` for the options.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -14,6 +13,7 @@ from omegaconf import DictConfig
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import require_keys, to_container
 from macrolab.errors import ConfigError, MacrolabError
+from macrolab.files import atomic_save_figure
 
 REPORT_KEYS = (
     "paths",
@@ -62,14 +62,10 @@ def run_report(cfg: DictConfig) -> str:
     text = reporting.format_report(built)
     print(text, flush=True)
     out = Path(settings["output_dir"])
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.txt").write_text(text + "\n")
-    (out / "report.json").write_text(
-        json.dumps(reporting.report_dict(built), indent=2, default=str)
-    )
+    reporting.write_report_files(out, built, text)
     curves = reporting.load_curves(uri, records, group_by=group_by) if settings["curves"] else None
     figure = reporting.comparison_figure(built, curves)
-    figure.savefig(out / "comparison.png", dpi=120)
+    atomic_save_figure(out / "comparison.png", figure, dpi=120)
     print(f"(figure and table written to {out})", flush=True)
     return text
 

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from macrolab.files import atomic_save_figure  # noqa: E402
 from macrolab.primitives import Primitives  # noqa: E402
 from macrolab.units import normalised_to_device_array  # noqa: E402
 
@@ -65,7 +66,7 @@ def plot_race_traces(
     )
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        atomic_save_figure(path, fig, dpi=120)
     return fig
 
 
@@ -105,5 +106,5 @@ def plot_summary(
         ax_laps.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        atomic_save_figure(path, fig, dpi=120)
     return fig

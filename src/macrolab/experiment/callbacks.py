@@ -14,7 +14,6 @@ launching process (for joblib, submitit and ray alike):
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 from pathlib import Path
@@ -82,6 +81,7 @@ class TrackingCallback(Callback):
         if not self.report or not tracking or not tracking.get("enabled", True):
             return
         from macrolab.experiment import report as reporting
+        from macrolab.files import atomic_save_figure
 
         sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
         records = reporting.load_runs(tracking["uri"], tracking["experiment"], multirun=sweep_dir)
@@ -94,15 +94,11 @@ class TrackingCallback(Callback):
         text = reporting.format_report(built)
         print("\n" + text, flush=True)
         out = Path(sweep_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "report.txt").write_text(text + "\n")
-        (out / "report.json").write_text(
-            json.dumps(reporting.report_dict(built), indent=2, default=str)
-        )
+        reporting.write_report_files(out, built, text)
         try:
             curves = reporting.load_curves(tracking["uri"], records, group_by=self.group_by)
             figure = reporting.comparison_figure(built, curves)
-            figure.savefig(out / "comparison.png", dpi=120)
+            atomic_save_figure(out / "comparison.png", figure, dpi=120)
         except Exception as error:  # a figure must not hide the table
             log.warning("comparison figure not written: %s", error)
         print(f"(report written to {out}/report.txt; MLflow: {tracking['uri']})", flush=True)

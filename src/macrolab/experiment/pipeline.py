@@ -39,7 +39,7 @@ from macrolab import registry
 from macrolab.config import positive_int, require_keys, to_container
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
-from macrolab.files import atomic_write_text
+from macrolab.files import atomic_save_figure, atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -574,7 +574,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         seconds["total"] = time.perf_counter() - began
         tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
         summary = {"arm": arm, "seed": seed, "metrics": metrics, "seconds": seconds}
-        (out_dir / "result.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        atomic_write_text(
+            out_dir / "result.json", json.dumps(summary, indent=2, default=str) + "\n"
+        )
         tracker.log_artifact(out_dir / "result.json")
     return JobResult(arm, seed, metrics, tracker.run_id, out_dir, seconds)
 
@@ -603,7 +605,7 @@ def _draw_run_figures(
     demo_time = float(np.mean(reference.times_s)) if len(reference.times_s) else None
     try:
         fig = section_time_figure({arm: [curve]}, demonstrator_s=demo_time)
-        fig.savefig(folder / "fig5_section_time.png", dpi=110)
+        atomic_save_figure(folder / "fig5_section_time.png", fig, dpi=110)
         plt.close(fig)
         outline = track_outline(env)
         paths = {}
@@ -614,7 +616,7 @@ def _draw_run_figures(
         fig = paths_figure(outline, paths, section=section_marks(env),
                            zoom_to_section=bool(evaluation.get("fig6_zoom", True)),
                            title=f"Fig. 6: greedy path ({arm}) and the demonstrator's")  # fmt: skip
-        fig.savefig(folder / "fig6_paths.png", dpi=110)
+        atomic_save_figure(folder / "fig6_paths.png", fig, dpi=110)
         plt.close(fig)
     except Exception as error:  # figures never fail a run
         log.warning("Fig. 5/6 not drawn: %s", error)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -449,6 +450,17 @@ def report_dict(report: Report) -> dict[str, Any]:
     from dataclasses import asdict
 
     return asdict(report)
+
+
+def write_report_files(out: Path, report: Report, text: str) -> None:
+    """``report.txt`` (the printed table) and ``report.json`` in ``out``, each written whole."""
+    import json
+
+    from macrolab.files import atomic_write_text
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "report.txt", text + "\n")
+    atomic_write_text(out / "report.json", json.dumps(report_dict(report), indent=2, default=str))
 
 
 def comparison_figure(
