@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS
+from macrolab.units import DRIVING_MOVEMENTS
 
 
 @dataclass(frozen=True)
@@ -72,14 +72,3 @@ class Primitives:
             return np.zeros(1, np.int64)
         change = np.flatnonzero(np.diff(self.race)) + 1
         return np.concatenate(([0], change, [len(self)])).astype(np.int64)
-
-    def select_races(self, races: list[int]) -> Primitives:
-        """Only the rows of the given races."""
-        mask = np.isin(self.race, races)
-        return Primitives(
-            self.movement_names, self.movements[mask], self.duration_ms[mask], self.race[mask]
-        )
-
-    def duration_ticks(self) -> np.ndarray:
-        """Durations as float ticks (exact, not rounded), the time unit of Diff."""
-        return self.duration_ms.astype(np.float64) / TICK_MS

@@ -202,9 +202,6 @@ class TrackPlan:
     def line_point(self, s_m: float) -> np.ndarray:
         return self.points[self.index(s_m)]
 
-    def line_lateral(self, s_m: float) -> float:
-        return float(self.lateral[self.index(s_m)])
-
 
 class ScriptedDriver:
     """One driver: call :meth:`reset` at the start of a race, then :meth:`act` every tick."""

@@ -55,11 +55,6 @@ class MacroArrays:
     def n_macros(self) -> int:
         return len(self.offsets) - 1
 
-    def macro_ticks(self) -> np.ndarray:
-        """int64[K]: the full duration of each macro in ticks."""
-        cum = np.concatenate(([0], np.cumsum(self.ticks, dtype=np.int64)))
-        return cum[self.offsets[1:]] - cum[self.offsets[:-1]]
-
 
 def pack_for_simulator(
     library: Any, simulator_movements: Sequence[str], *, source: object = "macro library"

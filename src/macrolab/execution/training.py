@@ -43,7 +43,6 @@ from macrolab.execution.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
-from macrolab.execution.discretisers import GridDiscretiser
 from macrolab.execution.executor import (
     EpisodeRecord,
     MacroArrays,
@@ -923,10 +922,6 @@ def _path_csv(path: Mapping[str, np.ndarray]) -> str:
     for row in zip(*(path[c] for c in columns), strict=True):
         writer.writerow([f"{v:.6g}" for v in row])
     return buffer.getvalue()
-
-
-def is_grid(discretiser: Any) -> bool:
-    return isinstance(discretiser, GridDiscretiser)
 
 
 __all__ = [

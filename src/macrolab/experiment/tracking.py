@@ -257,10 +257,6 @@ class JobTracker:
         """Write text as an artifact file."""
         self.client.log_text(self.run_id, text, artifact_file)
 
-    def log_figure(self, figure: Any, artifact_file: str) -> None:
-        """Save a matplotlib figure as an artifact file."""
-        self.client.log_figure(self.run_id, figure, artifact_file)
-
 
 def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str, str]:
     """The conventional tags from a composed config (plain containers)."""
