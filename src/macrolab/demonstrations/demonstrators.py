@@ -126,6 +126,7 @@ class ScriptedDemonstrator:
                 "(use demonstrator=keyboard or demonstrator=file)"
             )
         races = list(previous)[: self.races]
+        self.discarded = 0  # attempts discarded by this call (resumed races' are not known)
         bar = tqdm(
             total=self.races,
             initial=len(races),
@@ -250,7 +251,8 @@ class FileDemonstrator:
     def demonstrate(self, make_env: MakeEnv | None = None, **_: Any) -> DemoSet | Primitives:
         if not self.path.is_file():
             raise DataFileError(self.path, "no such demo file or primitive CSV")
-        head = self.path.read_bytes()[:64]
+        with self.path.open("rb") as handle:
+            head = handle.read(64)
         if head[:2] == b"\x1f\x8b" or head.lstrip(b"\xef\xbb\xbf").startswith(
             f"# {FORMAT} ".encode()
         ):

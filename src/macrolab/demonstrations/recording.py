@@ -221,7 +221,9 @@ class RecordingWrapper(gym.Wrapper):
         self._last_progress: float | None = None
         self._last_info: dict[str, Any] = {}
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
         observation, info = self.env.reset(seed=seed, options=options)
         self._reset_buffers()
         self._recording = True
@@ -229,7 +231,7 @@ class RecordingWrapper(gym.Wrapper):
         self._last_info = dict(info)
         return observation, info
 
-    def step(self, action):
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         applied = np.clip(np.asarray(action, dtype=np.float64), self._low, self._high)
         observation, reward, terminated, truncated, info = self.env.step(applied.astype(np.float32))
         self._movements.append(applied.astype(np.float32))

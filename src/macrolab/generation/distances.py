@@ -504,7 +504,13 @@ class DTW(Distance):
         self.window_ticks = window_ticks
         self._window = -1 if window_ticks is None else int(window_ticks)
 
-    def pair(self, a_movements, a_duration_ms, b_movements, b_duration_ms) -> float:  # type: ignore[override]
+    def pair(
+        self,
+        a_movements: np.ndarray,
+        a_duration_ms: np.ndarray,
+        b_movements: np.ndarray,
+        b_duration_ms: np.ndarray,
+    ) -> float:
         return float(
             dtw_pair(
                 np.ascontiguousarray(a_movements, dtype=np.float32),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class TrackRenderer:
 
     def draw(
         self, x: float, y: float, heading: float, trail: Sequence[tuple[float, float]], caption: str
-    ):
+    ) -> Any:
         """A frame as a pygame Surface."""
         pygame = self.pygame
         frame = self.background.copy()
