@@ -90,8 +90,9 @@ class Simulator(Protocol):
     simulator has ``compiled_model()`` (a dict of arrays for the built-in bicycle model's
     compiled step, :mod:`macrolab.simulators.track_driving.compiled`; only ``track_driving``
     has one, and it must be noise-free), the discretiser is a ``GridDiscretiser``, the reward a
-    ``SectionTimeReward``, the learner a ``TabularLearner`` of a compiled kind, and the
-    movements are exactly ``steer, accel, brake`` (see
+    ``SectionTimeReward``, the learner a ``TabularLearner`` of a compiled kind, none of them a
+    subclass from outside macrolab that overrides a method, and the movements are exactly
+    ``steer, accel, brake`` (see
     ``macrolab.execution.compiled.unsupported_reason``). Anything else runs the generic
     executor, with the same semantics, one ``step`` per tick: a plugin simulator needs
     nothing beyond this protocol.

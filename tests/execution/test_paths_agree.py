@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from macrolab.errors import ConfigError
 from macrolab.generation.library import Macro, MacroLibrary
 
 SIMULATOR = {"name": "track_driving", "start_m": 0.0, "end_m": 180.0, "max_time_s": 30.0}
@@ -183,6 +184,60 @@ def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):
                    learner={"name": "monte_carlo"}, training={"episodes": 2, "progress": False},
                    library=driving_library(), seed=0)  # fmt: skip
     assert result.path_used == "generic"
+
+
+@pytest.fixture
+def forget_registrations():
+    """Drop what a test registers, so later tests see only the real parts."""
+    from macrolab import registry
+
+    registry.load_plugins()
+    saved = {kind: dict(registry.registry(kind)._components) for kind in registry.KINDS}
+    yield registry
+    for kind, components in saved.items():
+        registry.registry(kind)._components.clear()
+        registry.registry(kind)._components.update(components)
+
+
+def test_a_plugin_subclass_that_overrides_behaviour_runs_on_the_generic_path(
+    forget_registrations,
+):
+    """The compiled path runs a built-in's maths; a subclass's own methods must be called."""
+    from macrolab.execution.learners import MonteCarlo
+    from macrolab.execution.rewards import SectionTimeReward
+    from macrolab.execution.training import train
+
+    registry = forget_registrations
+
+    @registry.register("reward", "_test_zero")
+    class ZeroReward(SectionTimeReward):
+        def __call__(self, observation, action, info, terminated, truncated) -> float:
+            return 0.0
+
+    @registry.register("learner", "_test_frozen")
+    class FrozenMonteCarlo(MonteCarlo):
+        def end_episode(self, decisions) -> None:
+            return None
+
+    @registry.register("learner", "_test_patient")
+    class PatientMonteCarlo(MonteCarlo):  # only new defaults: still the built-in's maths
+        def __init__(self, gamma: float = 0.97, **kwargs) -> None:
+            super().__init__(gamma=gamma, **kwargs)
+
+    def run(reward, learner, path="auto"):
+        return train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=reward,
+                     learner=learner, training={"episodes": 4, "progress": False, "path": path},
+                     library=driving_library(), seed=0)  # fmt: skip
+
+    zero_reward = {"name": "_test_zero", "time_cost_per_s": 1.0, "progress_per_m": 1.0,
+                   "off_track_penalty": 10.0, "finish_bonus": 0.0}  # fmt: skip
+    zero = run(zero_reward, {"name": "monte_carlo"})
+    assert zero.path_used == "generic" and not zero.q.any()  # every return was 0
+    frozen = run(REWARD, {"name": "_test_frozen"})
+    assert frozen.path_used == "generic" and not frozen.visits.any()  # it never learnt
+    assert run(REWARD, {"name": "_test_patient"}).path_used == "compiled"
+    with pytest.raises(ConfigError, match="ZeroReward.__call__ overrides a built-in method"):
+        run(zero_reward, {"name": "monte_carlo"}, path="compiled")
 
 
 def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):

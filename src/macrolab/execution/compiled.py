@@ -55,9 +55,37 @@ def simulator_model(env: Any) -> dict[str, Any]:
     }
 
 
+def overridden_method(component: Any) -> str | None:
+    """The first method a subclass from outside macrolab overrides on a built-in component.
+
+    The compiled path runs the built-in's maths from its ``compiled_parameters()``, so a plugin
+    subclass that overrides behaviour (``__call__``, ``end_episode``, ...) must run on the generic
+    path, where its own methods are called; one that only changes ``__init__`` still compiles.
+    """
+    mro = type(component).__mro__
+    builtin = next((c for c in mro if c.__module__.startswith("macrolab.")), object)
+    watched = {
+        name
+        for name in dir(builtin)
+        if callable(getattr(builtin, name, None))
+        and (name == "__call__" or not name.startswith("_"))
+        and name != "compiled_parameters"
+    }
+    for cls in mro[: mro.index(builtin)]:
+        for name in cls.__dict__:
+            if name in watched:
+                return f"{cls.__name__}.{name}"
+    return None
+
+
 def unsupported_reason(setup: Any) -> str | None:
     """Why the compiled path cannot run this setup, or None when it can."""
     from macrolab.simulators.track_driving.env import TrackDrivingEnv
+
+    for component in (setup.discretiser, setup.reward, setup.learner):
+        method = overridden_method(component)
+        if method is not None:
+            return f"{method} overrides a built-in method (the compiled path runs the built-in's)"
 
     base = setup.env.unwrapped
     if not isinstance(base, TrackDrivingEnv):
