@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,41 @@ def test_scaling_changes_the_selection_not_the_macros(primitives):
 def test_bad_movement_scale(primitives, how, message):
     with pytest.raises(ConfigError, match=message):
         movement_divisors(primitives, how)
+
+
+@pytest.mark.parametrize(
+    "answer, message",
+    [
+        (lambda k: np.arange(k - 1, dtype=float), "returned float64[9]; expected 10 whole"),
+        (lambda k: np.zeros(k, np.int64), "returned 1 distinct candidates of 10"),
+        (lambda k: np.arange(k) - 1, "returned index -1; candidates are numbered 0.."),
+        (lambda k: list(range(k)), None),  # a plain list of distinct ints is a selection
+    ],
+    ids=["floats-short", "repeats", "negative", "list"],
+)
+def test_a_selectors_answer_is_checked_before_a_library_is_built(primitives, answer, message):
+    from macrolab import registry
+    from macrolab.errors import MacrolabError
+
+    registry.load_plugins()
+    saved = dict(registry.registry("selector")._components)
+
+    @registry.register("selector", "_test_answer")
+    class Answer:
+        def select(self, primitives, candidates, distance, k, rng):
+            return answer(k)
+
+    try:
+        run = lambda: generate_library(  # noqa: E731
+            primitives, k=10, eps_duration_ms=1500, distance=DIFF, selector={"name": "_test_answer"}
+        )
+        if message is None:
+            assert run().indices.tolist() == list(range(10))
+        else:
+            with pytest.raises(
+                MacrolabError, match=re.escape(f"selector '_test_answer' {message}")
+            ):
+                run()
+    finally:
+        registry.registry("selector")._components.clear()
+        registry.registry("selector")._components.update(saved)

@@ -99,6 +99,31 @@ def check_components(distance: Mapping[str, Any], selector: Mapping[str, Any]) -
     registry.check_config("selector", selector)
 
 
+def checked_selection(selection: Any, k: int, n_candidates: int, *, where: str) -> np.ndarray:
+    """A selector's answer as int64[k]: k distinct whole indices into the candidates.
+
+    A plugin selector that returns something else stops the run here, in one line, before a
+    library of wrong or repeated macros is written.
+    """
+    array = np.asarray(selection)
+    if array.shape != (k,) or not np.issubdtype(array.dtype, np.integer):
+        raise MacrolabError(
+            f"{where} returned {array.dtype}{list(array.shape)}; expected {k} whole candidate "
+            "indices (int64[k])"
+        )
+    if array.min() < 0 or array.max() >= n_candidates:
+        raise MacrolabError(
+            f"{where} returned index {int(array.min() if array.min() < 0 else array.max())}; "
+            f"candidates are numbered 0..{n_candidates - 1}"
+        )
+    if len(np.unique(array)) != k:
+        raise MacrolabError(
+            f"{where} returned {len(np.unique(array))} distinct candidates of {k}; "
+            "a library needs k different macros"
+        )
+    return array.astype(np.int64)
+
+
 def generate_library(
     primitives: Primitives,
     *,
@@ -142,8 +167,11 @@ def generate_library(
 
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
-    indices = np.asarray(
-        built_selector.select(compared, candidates, built_distance, k, rng), dtype=np.int64
+    indices = checked_selection(
+        built_selector.select(compared, candidates, built_distance, k, rng),
+        k,
+        len(candidates),
+        where=f"selector {selector_cfg['name']!r}",
     )
     seconds["select"] = time.perf_counter() - started
 
