@@ -384,6 +384,29 @@ def _require(condition: bool, message: str) -> None:
         raise ProtocolViolation(message)
 
 
+def plugin_checked(kind: str, name: str, check: Callable[[], Any]) -> Any:
+    """Run a conformance check on a plugin's component before any work, its failure in one line.
+
+    The apps call this for every plugin component they are about to use, so a wrong signature,
+    shape or range stops the run naming the component, instead of a traceback deep in training.
+    """
+    from macrolab.errors import MacrolabError
+
+    try:
+        return check()
+    except MacrolabError:
+        raise
+    except Exception as error:
+        lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+        # numba's typing errors open with the pipeline stage; the cause is a later line
+        telling = [line for line in lines if line.startswith(("Cannot", "No implementation"))]
+        detail = (telling or lines or [""])[0][:300]
+        raise MacrolabError(
+            f"{kind} {name!r} (a plugin) fails its protocol check: {type(error).__name__}: "
+            f"{detail} (macrolab.protocols.check_{kind} reproduces it with the full traceback)"
+        ) from error
+
+
 def check_distance(
     distance: Distance, primitives: Primitives, candidates: Candidates, *, rows: int = 5
 ) -> None:

@@ -174,6 +174,11 @@ def all_components() -> list[Component]:
     return [component for kind in KINDS for component in registry(kind)]
 
 
+def is_plugin(kind: str, name: str) -> bool:
+    """Whether the component ``name`` of ``kind`` comes from a plugin (not from macrolab)."""
+    return get(kind, name).provider != BUILTIN_PROVIDER
+
+
 def build(kind: str, config: Mapping[str, Any], **context: Any) -> Any:
     """Build a component from its config node (``name`` plus parameters).
 

@@ -186,28 +186,13 @@ def test_auto_picks_the_compiled_path_for_the_built_in_simulator(tmp_path):
     assert result.path_used == "generic"
 
 
-@pytest.fixture
-def forget_registrations():
-    """Drop what a test registers, so later tests see only the real parts."""
-    from macrolab import registry
-
-    registry.load_plugins()
-    saved = {kind: dict(registry.registry(kind)._components) for kind in registry.KINDS}
-    yield registry
-    for kind, components in saved.items():
-        registry.registry(kind)._components.clear()
-        registry.registry(kind)._components.update(components)
-
-
-def test_a_plugin_subclass_that_overrides_behaviour_runs_on_the_generic_path(
-    forget_registrations,
-):
+def test_a_plugin_subclass_that_overrides_behaviour_runs_on_the_generic_path(scratch_registry):
     """The compiled path runs a built-in's maths; a subclass's own methods must be called."""
     from macrolab.execution.learners import MonteCarlo
     from macrolab.execution.rewards import SectionTimeReward
     from macrolab.execution.training import train
 
-    registry = forget_registrations
+    registry = scratch_registry
 
     @registry.register("reward", "_test_zero")
     class ZeroReward(SectionTimeReward):

@@ -147,3 +147,56 @@ def test_resume_over_tilings_and_one_state_exploration_equals_uninterrupted(tmp_
     with pytest.raises(DataFileError, match="differs in: discretiser"):
         run(tmp_path, "other", resume=str(tmp_path / "first" / "checkpoint.npz"),
             learner=over["learner"])  # fmt: skip
+
+
+def test_a_broken_plugin_stops_in_one_line_before_training(tmp_path, scratch_registry):
+    """A plugin's conformance check runs before training: its failure names the component."""
+    from macrolab.errors import MacrolabError
+
+    registry = scratch_registry
+
+    @registry.register("reward", "_test_array_reward")
+    class ArrayReward:
+        def reset(self, observation, info) -> None:
+            return None
+
+        def __call__(self, observation, action, info, terminated, truncated):
+            return np.zeros(2)
+
+    @registry.register("reward", "_test_two_argument_reward")
+    class TwoArgumentReward(ArrayReward):
+        def __call__(self, observation, info):
+            return 0.0
+
+    @registry.register("discretiser", "_test_out_of_range")
+    class OutOfRange:
+        def __init__(self, feature_names) -> None:
+            self.n_states = 4
+
+        def __call__(self, observation) -> int:
+            return 99
+
+    @registry.register("learner", "_test_fixed_shape")
+    def fixed_shape(n_states: int, n_macros: int):
+        from macrolab.execution.learners import MonteCarlo
+
+        return MonteCarlo(n_states=3, n_macros=n_macros)  # ignores n_states
+
+    cases = [
+        ({"reward": {"name": "_test_array_reward"}},
+         "reward '_test_array_reward' (a plugin) fails its protocol check: ProtocolViolation: "
+         "reward must be a finite float, got array"),
+        ({"reward": {"name": "_test_two_argument_reward"}},
+         "reward '_test_two_argument_reward' (a plugin) fails its protocol check: TypeError: "),
+        ({"discretiser": {"name": "_test_out_of_range"}},
+         "discretiser '_test_out_of_range' (a plugin) fails its protocol check: "
+         "ProtocolViolation: states outside range(4): [99]"),
+        ({"learner": {"name": "_test_fixed_shape"}},
+         "learner '_test_fixed_shape' (a plugin) fails its protocol check: ProtocolViolation: "
+         "q has shape (3, 3)"),
+    ]  # fmt: skip
+    for parts, message in cases:
+        with pytest.raises(MacrolabError) as raised:
+            run(tmp_path, "broken", **parts)
+        assert str(raised.value).startswith(message) and "\n" not in str(raised.value)
+        assert not list((tmp_path / "broken").glob("*"))  # nothing written

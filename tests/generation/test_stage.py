@@ -78,36 +78,35 @@ def test_bad_movement_scale(primitives, how, message):
 @pytest.mark.parametrize(
     "answer, message",
     [
-        (lambda k: np.arange(k - 1, dtype=float), "returned float64[9]; expected 10 whole"),
-        (lambda k: np.zeros(k, np.int64), "returned 1 distinct candidates of 10"),
-        (lambda k: np.arange(k) - 1, "returned index -1; candidates are numbered 0.."),
-        (lambda k: list(range(k)), None),  # a plain list of distinct ints is a selection
+        (np.arange(9, dtype=float), "returned float64[9]; expected 10 whole"),
+        (np.zeros(10, np.int64), "returned 1 distinct candidates of 10"),
+        (np.arange(10) - 1, "returned index -1; candidates are numbered 0..49"),
+        (np.arange(41, 51), "returned index 50; candidates are numbered 0..49"),
     ],
-    ids=["floats-short", "repeats", "negative", "list"],
+    ids=["floats-short", "repeats", "negative", "past-the-end"],
 )
-def test_a_selectors_answer_is_checked_before_a_library_is_built(primitives, answer, message):
-    from macrolab import registry
+def test_a_selection_is_k_distinct_whole_indices(answer, message):
+    from macrolab.errors import MacrolabError
+    from macrolab.generation.stage import checked_selection
+
+    with pytest.raises(MacrolabError, match=re.escape(f"selector 'mine' {message}")):
+        checked_selection(answer, 10, 50, where="selector 'mine'")
+    assert checked_selection(list(range(10)), 10, 50, where="").dtype == np.int64
+
+
+def test_a_plugin_selector_is_checked_before_the_selection(primitives, scratch_registry):
     from macrolab.errors import MacrolabError
 
-    registry.load_plugins()
-    saved = dict(registry.registry("selector")._components)
+    registry = scratch_registry
 
-    @registry.register("selector", "_test_answer")
-    class Answer:
+    @registry.register("selector", "_test_repeats")
+    class Repeats:
         def select(self, primitives, candidates, distance, k, rng):
-            return answer(k)
+            return np.zeros(k, np.int64)
 
-    try:
-        run = lambda: generate_library(  # noqa: E731
-            primitives, k=10, eps_duration_ms=1500, distance=DIFF, selector={"name": "_test_answer"}
-        )
-        if message is None:
-            assert run().indices.tolist() == list(range(10))
-        else:
-            with pytest.raises(
-                MacrolabError, match=re.escape(f"selector '_test_answer' {message}")
-            ):
-                run()
-    finally:
-        registry.registry("selector")._components.clear()
-        registry.registry("selector")._components.update(saved)
+    with pytest.raises(MacrolabError, match=re.escape(
+        "selector '_test_repeats' (a plugin) fails its protocol check: ProtocolViolation: "
+        "selection repeats a candidate"
+    )):  # fmt: skip
+        generate_library(primitives, k=10, eps_duration_ms=1500, distance=DIFF,
+                         selector={"name": "_test_repeats"})  # fmt: skip

@@ -497,6 +497,41 @@ def _warn_if_crash_pays(reward: Any, max_episode_s: float) -> None:
         )
 
 
+def _check_plugins(setup: Setup, kinds: Sequence[str]) -> None:
+    """Run the conformance check of each plugin component among ``kinds`` (built-ins are
+    tested by the suite), so a broken plugin stops in one line before training."""
+    from macrolab import protocols
+
+    def name_of(kind: str) -> str | None:
+        node = setup.configs[kind]  # a simulator given as an env has no registered name
+        name = node.get("name") if isinstance(node, Mapping) else None
+        return name if isinstance(name, str) and registry.is_plugin(kind, name) else None
+
+    def observations() -> np.ndarray:
+        observation, _ = setup.env.reset(seed=setup.seed)
+        seen = [np.asarray(observation)]
+        idle = np.zeros(setup.env.action_space.shape, dtype=np.float32)
+        for _ in range(20):
+            observation, _, terminated, truncated, _ = setup.env.step(idle)
+            seen.append(np.asarray(observation))
+            if terminated or truncated:
+                break
+        return np.stack(seen)
+
+    checks = {
+        "simulator": lambda: protocols.check_simulator(setup.env, seed=setup.seed),
+        "reward": lambda: protocols.check_reward(setup.reward, setup.env, seed=setup.seed),
+        "discretiser": lambda: protocols.check_discretiser(setup.discretiser, observations()),
+        "learner": lambda: protocols.check_learner(
+            lambda **shape: registry.build("learner", setup.configs["learner"], **shape)
+        ),
+    }
+    for kind in kinds:
+        name = name_of(kind)
+        if name is not None:
+            protocols.plugin_checked(kind, name, checks[kind])
+
+
 def _fit_discretiser(setup: Setup) -> None:
     """Fit a discretiser that needs samples (quantile bins) before learning starts."""
     disc = setup.discretiser
@@ -732,8 +767,10 @@ def train(
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+    _check_plugins(setup, ("simulator", "reward"))
     _fit_discretiser(setup)
     setup.learner = _build_learner(setup)
+    _check_plugins(setup, ("discretiser", "learner"))
     rng = np.random.default_rng(setup.seed)
     curves = Curves.empty(settings.episodes, setup.macros.n_macros)
     evaluations: list[Evaluation] = []

@@ -99,6 +99,34 @@ def check_components(distance: Mapping[str, Any], selector: Mapping[str, Any]) -
     registry.check_config("selector", selector)
 
 
+def _check_plugins(
+    distance_cfg: Mapping[str, Any],
+    selector_cfg: Mapping[str, Any],
+    distance: Any,
+    selector: Any,
+    primitives: Primitives,
+    candidates: Candidates,
+    k: int,
+) -> None:
+    """Conformance checks of a plugin distance or selector on (a few of) the real candidates,
+    so a broken plugin stops in one line before the selection runs."""
+    from macrolab.protocols import check_distance, check_selector, plugin_checked
+
+    if registry.is_plugin("distance", str(distance_cfg["name"])) and len(candidates) >= 2:
+        plugin_checked(
+            "distance",
+            str(distance_cfg["name"]),
+            lambda: check_distance(distance, primitives, candidates, rows=3),
+        )
+    if registry.is_plugin("selector", str(selector_cfg["name"])):
+        few = candidates.subset(np.arange(min(len(candidates), 100)))
+        plugin_checked(
+            "selector",
+            str(selector_cfg["name"]),
+            lambda: check_selector(selector, primitives, few, distance, min(k, 5, len(few))),
+        )
+
+
 def checked_selection(selection: Any, k: int, n_candidates: int, *, where: str) -> np.ndarray:
     """A selector's answer as int64[k]: k distinct whole indices into the candidates.
 
@@ -164,6 +192,9 @@ def generate_library(
             f"no candidates: every primitive is longer than eps_duration_ms={eps_duration_ms:g}"
         )
     check_k(k, len(candidates))
+    _check_plugins(
+        distance_cfg, selector_cfg, built_distance, built_selector, compared, candidates, k
+    )
 
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
