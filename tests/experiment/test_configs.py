@@ -130,3 +130,30 @@ def test_demonstration_cache_key_follows_what_the_demonstrator_drives(compose_ma
     assert key("simulator.end_m=390") != key("demonstrator.laps=1")
     on_section = ("demonstrator.laps=null", "demonstrator.races=2")
     assert key(*on_section, "simulator.end_m=390") != key(*on_section, "simulator.end_m=810")
+
+
+@pytest.mark.parametrize(
+    "override, kind",
+    [
+        ("reward=time_only", "reward"),
+        ("discretiser=kmeans_vq", "discretiser"),  # macrolab-tslib's, the example plugin
+        ("learner=monte_carlo", "learner"),
+    ],
+)
+def test_the_main_jobs_tuned_values_apply_only_to_the_choices_they_are_for(
+    compose_main, override, kind
+):
+    """conf/tuned/<kind>/<choice>.yaml: any other choice, such as a plugin's, keeps its own
+    keys, so it composes and passes its config check on the main job."""
+    from macrolab import registry
+
+    if override == "discretiser=kmeans_vq" and "kmeans_vq" not in registry.registry(kind):
+        pytest.skip("macrolab-tslib is not installed")
+    node = OmegaConf.to_container(compose_main(override)[kind], resolve=True)
+    supplied = {"feature_names", "section_length_m", "n_states", "n_macros"}
+    registry.check_config(kind, node, supplied=supplied)
+    tuned = {"reward": "off_track_penalty", "discretiser": "tilings", "learner": "gamma"}[kind]
+    if override == "learner=monte_carlo":
+        assert node[tuned] == 0.99  # the main job's value for the built-in it tunes
+    else:
+        assert node.get(tuned) != {"reward": 25.0, "discretiser": 4}[kind]

@@ -25,6 +25,12 @@ defaults:
   - learner: monte_carlo
   - training: default
   - macros: pbd
+  # The main job's values for the built-in reward, discretiser and learner it uses (the
+  # progress reward with penalty 25, 4 tilings, gamma 0.99: why, in each file). A choice
+  # without a file there, such as a plugin's, keeps its own defaults.
+  - optional tuned/reward@reward: ${reward}
+  - optional tuned/discretiser@discretiser: ${discretiser}
+  - optional tuned/learner@learner: ${learner}
   - _self_
   - experiment: null
   - sweep: null
@@ -50,31 +56,6 @@ simulator:
   start_m: 0.0
   end_m: 390.0
   start_speed_mps: 0.0
-
-# The reward and the learner's discount (docs/experiment.md, "Why this reward"): metres gained
-# per tick, discounted by gamma = 0.99 per 20 ms tick (a horizon of about 2 s), and a penalty
-# for leaving the track. The Monte Carlo learner (Eq. 8) with an undiscounted time-cost reward
-# learns to drive slowly: exploration crashes make every fast state look bad in the average of
-# returns; a short horizon values the speed the next macros reach. For the same reason the
-# penalty is small (25, about one second of progress at speed): with 50 the PbD agent was 0.36 s
-# slower on held-out seeds 5-9 and one human-defined seed of ten left the track.
-reward:
-  progress_per_m: 1.0
-  off_track_penalty: 25.0
-
-# The state grid, as 4 offset copies (tile coding; docs/experiment.md, "How much is the training
-# stream?"): the plain grid aliases 0 and 10 m/s at the start, and what one cell learns is lost
-# on its neighbours. Over 3 training streams x 10 seeds, 4 tilings took the PbD arm from 16.06 s
-# (27 of 30 runs finished) to 15.67 s (30 of 30); the human-defined arm, already near what its
-# macros allow, stayed at 17.3 s. `discretiser.tilings=1` is the paper's plain Q-table.
-discretiser:
-  tilings: 4
-
-learner:
-  gamma: 0.99
-  epsilon_start: 0.2
-  epsilon_end: 0.0
-  epsilon_decay_episodes: 6000
 
 training:
   episodes: 8000
