@@ -157,3 +157,23 @@ def test_the_main_jobs_tuned_values_apply_only_to_the_choices_they_are_for(
         assert node[tuned] == 0.99  # the main job's value for the built-in it tunes
     else:
         assert node.get(tuned) != {"reward": 25.0, "discretiser": 4}[kind]
+
+
+def test_main_job_refuses_a_simulator_without_a_track_before_any_run(
+    compose_main, scratch_registry, tmp_path, monkeypatch
+):
+    from macrolab.errors import ConfigError
+    from macrolab.experiment.pipeline import run_job
+
+    from ..execution.corridor import Corridor
+
+    scratch_registry.register("simulator", "_test_corridor")(lambda **_: Corridor())
+    monkeypatch.chdir(tmp_path)
+    cfg = compose_main(
+        "simulator.name=_test_corridor",
+        f"paths.root_dir={tmp_path}",
+        f"paths.output_dir={tmp_path}",
+    )
+    with pytest.raises(ConfigError, match="simulator '_test_corridor' has no track or section"):
+        run_job(OmegaConf.create(_job(cfg)))
+    assert not (tmp_path / "outputs" / "mlflow.db").exists()  # no MLflow run was opened

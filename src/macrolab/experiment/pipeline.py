@@ -426,6 +426,14 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     tags = tr.run_tags(settings, multirun=multirun)
     if not pbd:  # the selection stage does not apply to a library file
         tags["selector"] = tags["distance"] = "none"
+    env = registry.build("simulator", settings["simulator"])
+    missing = [a for a in ("track", "section_length_m") if not hasattr(env.unwrapped, a)]
+    if missing:  # before the MLflow run opens: a user error leaves no failed run behind
+        raise ConfigError(
+            f"simulator {settings['simulator'].get('name')!r} has no {' or '.join(missing)}: "
+            "the main job compares paths on a track section (docs/experiment.md); "
+            "train on it with macrolab-train instead"
+        )
     tracking = settings["tracking"]
     tracker: Any = (
         tr.JobTracker(
@@ -448,7 +456,6 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         t0 = time.perf_counter()
         progress = bool(settings["training"].get("progress", True))
         collected = demonstrations(settings, cache_dir, progress=progress)
-        env = registry.build("simulator", settings["simulator"])
         reference = section_reference(collected, env, zigzag_deadband=deadband)
         seconds["demonstrate"] = time.perf_counter() - t0
         demo_metrics = {
