@@ -169,7 +169,7 @@ def test_summary_figure_numbers_races_with_whole_ticks(one_lap_demo):
     [
         ("simulator.laps=0", "simulator.laps must be a whole number >= 1"),
         ("simulator.section=nope", "no section 'nope'"),
-        ("simulator.start_m=5000", "start_m 5000.0 m runs past the end"),
+        ("simulator.start_m=5000", "start_m 5000.0 m is past the end"),
     ],
 )
 def test_simulator_keys_the_demonstrator_sets_aside_are_still_checked(tmp_path, override, message):

@@ -153,6 +153,9 @@ def test_submitit_local_launcher_runs_a_job(multirun):
     "override, message",
     [
         ("k=0", "error: k must be a whole number > 0, got 0"),
+        ("training.episodes=-5", "error: training.episodes must be a whole number > 0, got -5"),
+        ("learner.gamma=2", "error: learner.gamma must be in (0, 1], got 2"),
+        ("discretiser.tilings=0", "error: discretiser.grid.tilings must be an int >= 1, got 0"),
         (
             "evaluation.beam_search.ghost_mps=[25,-5]",
             "error: evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list "
@@ -165,6 +168,7 @@ def test_bad_override_is_one_line_before_any_work(tmp_path, override, message):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1] == message
     assert not list((tmp_path / "outputs").glob("cache/demonstrations/*/demo.csv.gz"))
+    assert not list((tmp_path / "outputs").glob("**/macro_library.json"))  # no macros either
 
 
 def test_one_job_on_a_primitives_file(tmp_path):

@@ -295,8 +295,9 @@ def test_human_window_opens_headless() -> None:
         (
             {"end_m": 2000.0},
             DataFileError,
-            r"simulator: end_m 2000.0 m runs past the end of the track",
+            r"simulator: end_m 2000.0 m is past the end of the track",
         ),
+        ({"end_m": -10.0}, DataFileError, r"simulator: end_m -10.0 m is before the start line"),
         ({"laps": 0}, ConfigError, r"simulator.laps must be a whole number >= 1"),
         ({"render_mode": "ascii"}, ConfigError, r"simulator.render_mode must be one of"),
         (

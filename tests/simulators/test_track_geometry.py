@@ -146,7 +146,7 @@ def test_a_hand_written_yaml_track_loads(tmp_path: Path) -> None:
         ),
         (
             ("width_m: 10", "width_m: 10\nsections: {late: {start_m: 100, end_m: 700}}"),
-            r"bad.yaml: section 'late': end_m 700.0 m runs past the end of the track \(0..525.66 m\)",
+            r"bad.yaml: section 'late': end_m 700.0 m is past the end of the track \(0..525.66 m\)",
         ),
         (
             ("width_m: 10", "width_m: 10\norientation: clockwise"),

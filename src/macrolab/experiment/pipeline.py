@@ -373,6 +373,24 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
     raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
 
 
+def preflight(settings: Mapping[str, Any], env: Any) -> None:
+    """Build every training part from its config once, and read a library file, so a bad value
+    stops the job in one line before any work: no demonstration, macros or MLflow run."""
+    from macrolab.execution.training import TrainingSettings
+
+    TrainingSettings.from_config(settings["training"])
+    base = env.unwrapped
+    section = float(base.section_length_m)
+    features = tuple(getattr(base, "feature_names", ()))
+    registry.build(
+        "discretiser", settings["discretiser"], feature_names=features, section_length_m=section
+    )
+    registry.build("reward", settings["reward"], section_length_m=section)
+    registry.build("learner", settings["learner"], n_states=1, n_macros=1)
+    if settings["macros"].get("source") == "file":
+        macro_library(settings, None)
+
+
 def _job_context() -> tuple[str | None, Path | None]:
     """(multirun id = the sweep folder, this job's folder) when running under Hydra."""
     from hydra.core.hydra_config import HydraConfig
@@ -434,6 +452,16 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             "the main job compares paths on a track section (docs/experiment.md); "
             "train on it with macrolab-train instead"
         )
+    preflight(settings, env)
+
+    # 1-2. demonstrations and the demonstrator on the section (before the MLflow run opens, so
+    # a bad demonstration file leaves no failed run behind)
+    t0 = time.perf_counter()
+    progress = bool(settings["training"].get("progress", True))
+    collected = demonstrations(settings, cache_dir, progress=progress)
+    reference = section_reference(collected, env, zigzag_deadband=deadband)
+    seconds["demonstrate"] = time.perf_counter() - t0
+
     tracking = settings["tracking"]
     tracker: Any = (
         tr.JobTracker(
@@ -452,12 +480,6 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         tracker.log_text(OmegaConf.to_yaml(OmegaConf.create(settings)), "config.yaml")
         tracker.set_tags({"output_dir": str(out_dir)})
 
-        # 1-2. demonstrations and the demonstrator on the section
-        t0 = time.perf_counter()
-        progress = bool(settings["training"].get("progress", True))
-        collected = demonstrations(settings, cache_dir, progress=progress)
-        reference = section_reference(collected, env, zigzag_deadband=deadband)
-        seconds["demonstrate"] = time.perf_counter() - t0
         demo_metrics = {
             tr.DEMO_SECTION_TIME: float(np.mean(reference.times_s))
             if len(reference.times_s)

@@ -191,9 +191,9 @@ class Track:
         length = self.length_m
         for key, value in (("start_m", start_m), ("end_m", end_m)):
             if not (0.0 <= value <= length + 1e-9):
+                beyond = "before the start line" if value < 0 else "past the end of the track"
                 raise DataFileError(
-                    self.source,
-                    f"{where}: {key} {value} m runs past the end of the track (0..{length:.2f} m)",
+                    self.source, f"{where}: {key} {value} m is {beyond} (0..{length:.2f} m)"
                 )
         if end_m > start_m:
             return end_m - start_m
