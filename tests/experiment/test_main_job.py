@@ -187,3 +187,32 @@ def test_one_job_on_a_primitives_file(tmp_path):
     assert metrics["demo/section_passages"] == 0 and math.isnan(metrics["demo/section_time_s"])
     assert metrics["demo/primitives"] == 429 and metrics["macros/candidates"] > 0
     assert metrics["macros/beam_section_time_s"] > 0 and metrics["eval/decisions"] > 0
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_a_job_is_one_line_and_the_run_is_killed_not_failed(tmp_path):
+    import signal
+    import time
+
+    env = dict(os.environ, MPLBACKEND="Agg", SDL_VIDEODRIVER="dummy", PYTHONWARNINGS="ignore")
+    env.pop("MACROLAB_ROOT", None)
+    command = [sys.executable, "-m", "macrolab.apps.main", "hydra.mode=RUN", "macros=human_table1",
+               *TINY, "training.episodes=100000", "evaluation.beam_search.enabled=false"]  # fmt: skip
+    process = subprocess.Popen(
+        command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob("outputs/runs/*/*/macro_library.json")):  # training begins
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.05)
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err[-2000:]
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("interrupted: interrupted after episode") and "Traceback" not in err
+    assert "training.resume=" in last  # how to continue
+    uri = tracking.sqlite_uri(tmp_path / "outputs" / "mlflow.db")
+    (record,) = report.load_runs(uri, "tiny", finished_only=False)
+    assert record.status == "KILLED"

@@ -7,10 +7,11 @@ By default a Hydra multirun over ``macros=human_table1,pbd`` x 5 seeds on the jo
 from __future__ import annotations
 
 import os
+import sys
 
 from omegaconf import DictConfig
 
-from macrolab.apps.hydra_app import hydra_app
+from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app
 
 # Jobs run side by side (joblib workers inherit this): one numba thread each, so workers x
 # threads never oversubscribe the cores. Set before numba is imported anywhere.
@@ -20,9 +21,14 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 @hydra_app("config")
 def main(cfg: DictConfig) -> dict[str, float]:
     """Run one job and return its metrics (Hydra keeps them in the job's return value)."""
+    from macrolab.execution.training import TrainingInterrupted
     from macrolab.experiment.pipeline import run_job
 
-    result = run_job(cfg)
+    try:
+        result = run_job(cfg)
+    except TrainingInterrupted as interrupted:  # Ctrl-C: the checkpoint is saved, the run KILLED
+        print(f"interrupted: {interrupted}", file=sys.stderr, flush=True)
+        raise SystemExit(INTERRUPTED_EXIT_CODE) from None
     time_s = result.metrics.get("eval/section_time_s")
     shown = f"{time_s:.3f} s" if time_s is not None else "did not finish"
     print(

@@ -185,8 +185,8 @@ class JobTracker:
     ) -> None:
         if exc_type is None:
             status = "FINISHED"
-        elif issubclass(exc_type, KeyboardInterrupt):
-            status = "KILLED"
+        elif issubclass(exc_type, KeyboardInterrupt) or exc_type.__name__ == "TrainingInterrupted":
+            status = "KILLED"  # Ctrl-C (training saved a checkpoint first)
         else:
             status = "FAILED"
         self.end(status)
