@@ -3,7 +3,9 @@
 Anything a user can cause (a bad file, an unknown component name, a wrong config key or value)
 raises :class:`MacrolabError` or a subclass. The command-line apps catch it through
 :func:`exit_on_user_error`, print ``error: <message>`` on one line to stderr and exit with
-status 2. Every other exception is a bug and keeps its traceback.
+status 2. So do errors of the machine or a service the user can fix (a folder that cannot be
+written, an MLflow URI or filter that is refused: :func:`environment_error`). Every other
+exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -45,6 +47,26 @@ class UnknownComponentError(MacrolabError):
     """A component name that no registry (built-in or plugin) provides."""
 
 
+def environment_error(error: BaseException) -> MacrolabError | None:
+    """An error of the machine or a service, not of macrolab, as a one-line user error.
+
+    A folder that cannot be written (``OSError`` naming a file), or an MLflow store or server
+    that refuses a URI or a filter: the user can fix these, so they get one line, not a
+    traceback. None for anything else, which is a bug and keeps its traceback.
+    """
+    if isinstance(error, OSError) and error.filename is not None:
+        target = f"{error.filename} -> {error.filename2}" if error.filename2 else error.filename
+        return DataFileError(target, error.strerror or type(error).__name__)
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    first = (lines[0] if lines else type(error).__name__)[:300]
+    package = type(error).__module__.split(".")[0]
+    if package == "mlflow":
+        return MacrolabError(f"MLflow: {first}")
+    if package in ("requests", "urllib3"):
+        return MacrolabError(f"cannot reach the tracking server: {first}")
+    return None
+
+
 def user_error_message(error: MacrolabError) -> str:
     """The one line printed for a user error (newlines folded so it stays one line)."""
     return "error: " + " ".join(str(error).split())
@@ -62,8 +84,11 @@ def exit_on_user_error(func: Callable[P, R]) -> Callable[P, R]:
     def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         try:
             return func(*args, **kwargs)
-        except MacrolabError as error:
-            print(user_error_message(error), file=sys.stderr, flush=True)
+        except Exception as error:
+            user_error = error if isinstance(error, MacrolabError) else environment_error(error)
+            if user_error is None:
+                raise
+            print(user_error_message(user_error), file=sys.stderr, flush=True)
             raise SystemExit(USER_ERROR_EXIT_CODE) from None
 
     return wrapper

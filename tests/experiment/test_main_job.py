@@ -108,6 +108,42 @@ def test_report_app_prints_the_same_table(multirun):
     assert (root / "outputs" / "reports" / "tiny" / "comparison.png").exists()
     missing = _run(["macrolab.apps.report", "tracking.experiment=nope"], root)
     assert missing.returncode == 2 and "error: no MLflow experiment 'nope'" in missing.stderr
+    for override, message in [
+        ("group_by=[colour]", "error: group_by: no run has 'colour'; group by a tag"),
+        ("filter='params.k = 40'", "error: MLflow: Expected a quoted string value"),
+    ]:
+        bad = _run(["macrolab.apps.report", "tracking.experiment=tiny", override], root)
+        assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].startswith(message)
+        assert "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["tracking=server", "tracking.uri=http://127.0.0.1:9"],
+         "error: tracking.uri http://127.0.0.1:9: no MLflow server answers"),
+        (["tracking.uri=foo://bar"], "error: tracking.uri 'foo://bar': expected sqlite:////"),
+        ([], "error: no MLflow database at "),
+    ],
+    ids=["server-down", "bad-scheme", "no-database"],
+)  # fmt: skip
+def test_report_on_a_store_that_is_not_there_is_one_line(tmp_path, overrides, message):
+    done = _run(["macrolab.apps.report", *overrides], tmp_path, timeout=60)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines()[-1].startswith(message)
+    assert not (tmp_path / "outputs").exists()  # no empty database, no report folder
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path):
+    from macrolab.apps.generate import example_csv
+
+    blocker = tmp_path / "taken"
+    blocker.write_text("a file where the output folder should go")
+    done = _run(["macrolab.apps.generate", f"input={example_csv()}", "k=3",
+                 f"output={blocker / 'library'}"], tmp_path)  # fmt: skip
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines()[-1] == f"error: {blocker / 'library'}: Not a directory"
+    assert "Traceback" not in done.stderr
 
 
 @pytest.mark.slow

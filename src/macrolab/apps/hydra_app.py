@@ -24,7 +24,12 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig
 
-from macrolab.errors import USER_ERROR_EXIT_CODE, MacrolabError, exit_on_user_error
+from macrolab.errors import (
+    USER_ERROR_EXIT_CODE,
+    MacrolabError,
+    environment_error,
+    exit_on_user_error,
+)
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
@@ -38,8 +43,9 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
         def task_leaving_nothing_on_error(cfg: DictConfig) -> Any:
             try:
                 return task(cfg)
-            except MacrolabError:
-                remove_bookkeeping_only_run_dir()
+            except Exception as error:
+                if isinstance(error, MacrolabError) or environment_error(error) is not None:
+                    remove_bookkeeping_only_run_dir()
                 raise
 
         hydra_main = hydra.main(

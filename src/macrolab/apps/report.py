@@ -38,6 +38,14 @@ def run_report(cfg: DictConfig) -> str:
     if not tracking.get("enabled", True) or not tracking.get("uri"):
         raise ConfigError("tracking is disabled (tracking=none): there are no runs to report")
     uri, experiment = tracking["uri"], tracking["experiment"]
+    from macrolab.experiment.tracking import sqlite_path
+
+    database = sqlite_path(uri)
+    if database is not None and not database.exists():  # MLflow would create an empty one
+        raise MacrolabError(
+            f"no MLflow database at {database}: run macrolab here first, or point "
+            "tracking.uri at the database or server that holds the runs"
+        )
     group_by = settings["group_by"]
     if isinstance(group_by, str):
         group_by = [group_by]
@@ -52,6 +60,12 @@ def run_report(cfg: DictConfig) -> str:
     if not records:
         where = f" of multirun {multirun}" if multirun else ""
         raise MacrolabError(f"no finished runs{where} in experiment {experiment!r} at {uri}")
+    for name in group_by:
+        if not any(record.key(name) != "?" for record in records):
+            raise ConfigError(
+                f"group_by: no run has {name!r}; group by a tag (arm, seed, selector, ...) or "
+                "params.<config key> (e.g. params.k)"
+            )
     built = reporting.build_report(
         records,
         experiment=experiment if not multirun else f"{experiment} ({multirun})",

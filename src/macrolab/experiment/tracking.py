@@ -95,10 +95,44 @@ def _store_lock(uri: str) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+#: the URI schemes of the tracking stores MLflow supports (``postgresql+psycopg2`` counts as
+#: ``postgresql``); a bare path would be MLflow's deprecated file store
+TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks", "file")
+_ANSWERING_SERVERS: set[str] = set()
+
+
+def check_server_answers(uri: str, *, timeout_s: float = 5.0) -> None:
+    """For an ``http(s)://`` tracking URI, one quick request, so a server that is down is one
+    line now rather than minutes of MLflow's retries and a traceback."""
+    import urllib.error
+    import urllib.request
+
+    if not uri.startswith(("http://", "https://")) or uri in _ANSWERING_SERVERS:
+        return
+    try:
+        urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout_s).close()
+    except urllib.error.HTTPError:
+        pass  # it answered (perhaps asking for credentials, which MLflow sends)
+    except (urllib.error.URLError, OSError) as error:
+        reason = getattr(error, "reason", error)
+        raise ConfigError(
+            f"tracking.uri {uri}: no MLflow server answers ({reason}); start one "
+            "(mlflow server ..., docs/experiment.md) or use the embedded tracking=sqlite"
+        ) from None
+    _ANSWERING_SERVERS.add(uri)
+
+
 def client(uri: str) -> Any:
     """An MlflowClient for ``uri`` (imported lazily: mlflow is slow to import)."""
     from mlflow import MlflowClient
 
+    scheme = urlparse(uri).scheme.split("+")[0]
+    if scheme not in TRACKING_SCHEMES:
+        raise ConfigError(
+            f"tracking.uri {uri!r}: expected sqlite:////abs/path.db, an http(s):// MLflow server "
+            f"or a database URL ({', '.join(TRACKING_SCHEMES)})"
+        )
+    check_server_answers(uri)
     return MlflowClient(tracking_uri=uri)
 
 
