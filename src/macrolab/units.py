@@ -38,6 +38,18 @@ def ms_to_ticks(duration_ms: np.ndarray | int) -> np.ndarray | int:
     return int(ticks) if ticks.ndim == 0 else ticks
 
 
+#: The values the paper's device scale can take: the wheel 40..60, the pedals up to 100 (at or
+#: below 50 is released; Table 1 writes 40).
+DEVICE_RANGES: dict[str, tuple[float, float]] = {
+    "steer": (
+        DEVICE_STEER_CENTRE - DEVICE_STEER_HALF_RANGE,
+        DEVICE_STEER_CENTRE + DEVICE_STEER_HALF_RANGE,
+    ),
+    "accel": (0.0, DEVICE_PEDAL_FULL),
+    "brake": (0.0, DEVICE_PEDAL_FULL),
+}
+
+
 def device_to_normalised(steer: float, accel: float, brake: float) -> tuple[float, float, float]:
     """Paper device scale to normalised units.
 

@@ -114,6 +114,9 @@ def test_the_shipped_human_defined_library_loads():
     assert len(MacroLibrary.load(path)) == 40
 
 
+DEVICE_HEAD = HAND_WRITTEN.split("  - name:")[0].replace(
+    "schema_version: 1", "schema_version: 1\nunits: device"
+)
 BAD_LIBRARIES = {
     "not-json": ('{"format": ', "not valid JSON"),
     "not-yaml": ("format: [unclosed\n", "not valid YAML"),
@@ -147,6 +150,18 @@ BAD_LIBRARIES = {
     "out-of-range": (
         HAND_WRITTEN.replace("steer: 1.0", "steer: 2.5"),
         "steer 2.5 is outside its range",
+    ),
+    "huge-duration": (
+        HAND_WRITTEN.replace("250]", "1000000000000]"),
+        "macros[1].primitives[0].duration_ms 1000000000000 is too large",
+    ),
+    "device-pedal-out-of-range": (
+        DEVICE_HEAD + "  - primitives: [[50, 120, 40, 250]]\n",
+        "macros[0].primitives[0].accel 120 is outside the device scale's range [0, 100]",
+    ),
+    "device-steer-out-of-range": (
+        DEVICE_HEAD + "  - primitives: [[75, 80, 40, 250]]\n",
+        "macros[0].primitives[0].steer 75 is outside the device scale's range [40, 60]",
     ),
     "unknown-key": (HAND_WRITTEN.replace("  - name: left", "  - nmae: left"), "unknown key 'nmae'"),
     "empty-primitives": (

@@ -41,7 +41,13 @@ from macrolab.errors import DataFileError
 from macrolab.files import atomic_write_text
 from macrolab.generation.candidates import Candidates
 from macrolab.primitives import Primitives
-from macrolab.units import DRIVING_MOVEMENTS, MOVEMENT_RANGES, device_to_normalised, ms_to_ticks
+from macrolab.units import (
+    DEVICE_RANGES,
+    DRIVING_MOVEMENTS,
+    MOVEMENT_RANGES,
+    device_to_normalised,
+    ms_to_ticks,
+)
 
 FORMAT_NAME = "macrolab-macro-library"
 SCHEMA_VERSION = 1
@@ -344,8 +350,18 @@ def _macro(path: Path, where: str, entry: Any, names: list[str], units: str) -> 
         d = values[-1]
         if d != int(d) or d <= 0:
             raise DataFileError(path, f"{at}.duration_ms is {d!r}, expected whole ms > 0")
+        if d > np.iinfo(np.int32).max:
+            raise DataFileError(path, f"{at}.duration_ms {int(d)} is too large")
         duration[i] = int(d)
         if units == "device":
+            for j, label in enumerate(names):
+                low, high = DEVICE_RANGES[label]
+                if not low <= movements[i, j] <= high:
+                    raise DataFileError(
+                        path,
+                        f"{at}.{label} {values[j]} is outside the device scale's range "
+                        f"[{low:g}, {high:g}] (units: device)",
+                    )
             movements[i] = device_to_normalised(*movements[i])
         for j, label in enumerate(names):
             if label in MOVEMENT_RANGES:
