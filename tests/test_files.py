@@ -35,3 +35,15 @@ def test_figure_is_a_png(tmp_path: Path) -> None:
     path = atomic_save_figure(tmp_path / "f.png", figure, dpi=50)
     plt.close(figure)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_written_file_has_the_usual_permissions(tmp_path: Path) -> None:
+    """0666 minus the umask, like any file the user's programs write (mkstemp's are 0600)."""
+    import os
+
+    old = os.umask(0o022)
+    try:
+        path = atomic_write_text(tmp_path / "shared.txt", "x")
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
