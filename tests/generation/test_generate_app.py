@@ -245,3 +245,22 @@ def test_command_line_precheck_reads_a_users_config_dir(tmp_path):
     assert command_line_error("generate", ["--config-dir", str(tmp_path / "no")]).startswith(
         "--config-dir "
     )
+
+
+@pytest.mark.parametrize(
+    "config, argv, message",
+    [
+        ("train", ["simulator.action_noise_std={steer:0.02}"],
+         "simulator.action_noise_std: the config has this mapping but no entry 'steer' in it; "
+         "to add entries, write ++simulator.action_noise_std={steer:0.02}"),
+        ("config", ["hydra.mode=RUNN"],
+         "hydra.mode=RUNN: Invalid value 'RUNN', expected one of [RUN, MULTIRUN]"),
+        ("generate", ["kk=3"],
+         "kk: no such key in the config (misspelt?); to add a new key, write +kk=3"),
+    ],
+    ids=["entry-in-a-mapping", "enum-value", "misspelt-key"],
+)  # fmt: skip
+def test_command_line_precheck_says_what_hydra_refused(config, argv, message):
+    from macrolab.apps.hydra_app import command_line_error
+
+    assert command_line_error(config, argv).startswith(message)

@@ -248,7 +248,18 @@ def _composition_error(error: Exception) -> str:
     )
     if override:
         key, suggestion = override.groups()
+        cause = getattr(error.__cause__, "full_key", None) or ""
+        if str(cause).startswith(key + "."):  # the key is there; its value adds entries to it
+            entry = str(cause)[len(key) + 1 :]
+            return (
+                f"{key}: the config has this mapping but no entry {entry!r} in it; to add "
+                f"entries, write +{suggestion} (or +{key}.{entry}=...)"
+            )
         return f"{key}: no such key in the config (misspelt?); to add a new key, write {suggestion}"
+    merging = re.match(r"Error merging override (\S+)", message)
+    if merging and error.__cause__ is not None:
+        reason = _first_lines(str(error.__cause__))
+        return f"{merging.group(1)}: {reason}"
     if message.startswith("Ambiguous value for argument"):
         line = message.splitlines()[0].split("'", 1)[-1].rstrip("'")
         return (
