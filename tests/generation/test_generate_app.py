@@ -264,3 +264,13 @@ def test_command_line_precheck_says_what_hydra_refused(config, argv, message):
     from macrolab.apps.hydra_app import command_line_error
 
     assert command_line_error(config, argv).startswith(message)
+
+
+def test_a_config_file_that_is_not_yaml_is_one_line(tmp_path):
+    from macrolab.apps.hydra_app import command_line_error
+
+    bad = tmp_path / "distance" / "bad.yaml"
+    bad.parent.mkdir()
+    bad.write_text("name: diff\nalpha: [0.1\n")
+    problem = command_line_error("generate", ["--config-dir", str(tmp_path), "distance=bad"])
+    assert problem.startswith(f"{bad}, line 3: not valid YAML: while parsing a flow sequence")

@@ -186,9 +186,25 @@ def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
         return _missing_config_error(error, parsed)
     except ConfigCompositionException as error:
         return _composition_error(error)
-    except Exception:  # noqa: BLE001 - not a command-line mistake: Hydra reports it
-        return None
+    except Exception as error:  # noqa: BLE001 - not a command-line mistake: Hydra reports it
+        return _yaml_error(error)
     return None
+
+
+def _yaml_error(error: BaseException) -> str | None:
+    """A config file that is not valid YAML (a plugin's, or one of ``--config-dir``), or None."""
+    import yaml
+
+    while error is not None and not isinstance(error, yaml.YAMLError):
+        error = error.__cause__ or error.__context__
+    if error is None:
+        return None
+    mark = getattr(error, "problem_mark", None)
+    where = f"{mark.name}, line {mark.line + 1}" if mark is not None else "a config file"
+    problem = " ".join(
+        part for part in (getattr(error, "context", None), getattr(error, "problem", None)) if part
+    )
+    return f"{where}: not valid YAML: {problem or error}"
 
 
 def _sweep_option_error(loader: Any, parsed: Sequence[Any]) -> str | None:
