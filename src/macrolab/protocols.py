@@ -43,9 +43,11 @@ CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
     "demonstrator": frozenset(),
     "distance": frozenset(),
     "selector": frozenset(),
-    # the simulator's observation feature names, in observation order
-    "discretiser": frozenset({"feature_names"}),
-    "reward": frozenset(),
+    # the simulator's observation feature names, in observation order; the section's length in m
+    # (None for a simulator without one), for bins given as fractions of the section
+    "discretiser": frozenset({"feature_names", "section_length_m"}),
+    # the section's length in m (None without one), for rewards that charge the distance left
+    "reward": frozenset({"section_length_m"}),
     # the discretiser's state count and the macro library's size
     "learner": frozenset({"n_states", "n_macros"}),
 }

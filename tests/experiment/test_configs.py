@@ -150,8 +150,9 @@ def test_the_main_jobs_tuned_values_apply_only_to_the_choices_they_are_for(
     if override == "discretiser=kmeans_vq" and "kmeans_vq" not in registry.registry(kind):
         pytest.skip("macrolab-tslib is not installed")
     node = OmegaConf.to_container(compose_main(override)[kind], resolve=True)
-    supplied = {"feature_names", "section_length_m", "n_states", "n_macros"}
-    registry.check_config(kind, node, supplied=supplied)
+    from macrolab.protocols import CONTEXT_PARAMETERS
+
+    registry.check_config(kind, node, supplied=CONTEXT_PARAMETERS[kind])
     tuned = {"reward": "off_track_penalty", "discretiser": "tilings", "learner": "gamma"}[kind]
     if override == "learner=monte_carlo":
         assert node[tuned] == 0.99  # the main job's value for the built-in it tunes

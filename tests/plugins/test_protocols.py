@@ -64,7 +64,12 @@ def test_component_built_from_its_config_satisfies_its_protocol(
         usable = [f for f in node["features"] if f in feature_names]
         if len(usable) < len(node["features"]):
             pytest.skip(f"{option} names features track_driving lacks")
-    values = {"feature_names": feature_names, "n_states": 4, "n_macros": 3}
+    values = {
+        "feature_names": feature_names,
+        "section_length_m": 390.0,
+        "n_states": 4,
+        "n_macros": 3,
+    }
     context = {key: values[key] for key in protocols.CONTEXT_PARAMETERS[kind]}
     built = registry.build(kind, node, **context)
     try:

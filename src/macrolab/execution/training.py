@@ -51,6 +51,7 @@ from macrolab.execution.executor import (
 )
 from macrolab.execution.learners import Decision, TabularLearner
 from macrolab.files import atomic_write_bytes, atomic_write_text
+from macrolab.protocols import CONTEXT_PARAMETERS
 
 PATHS = ("auto", "compiled", "generic")
 TRAINING_KEYS = {
@@ -398,11 +399,7 @@ def prepare(
     }
     settings = TrainingSettings.from_config(configs["training"])
     for kind in ("discretiser", "reward", "learner"):
-        registry.check_config(
-            kind,
-            configs[kind],
-            supplied={"feature_names", "section_length_m", "n_states", "n_macros"},
-        )
+        registry.check_config(kind, configs[kind], supplied=CONTEXT_PARAMETERS[kind])
     library_source = library if isinstance(library, str | Path) else "macro library"
     library = load_library(library)
     checkpoint = load_checkpoint(settings.resume) if settings.resume else None

@@ -40,6 +40,7 @@ from macrolab.config import positive_int, require_keys, to_container
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
 from macrolab.files import atomic_save_figure, atomic_write_text
+from macrolab.protocols import CONTEXT_PARAMETERS
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +69,6 @@ TOP_LEVEL_KEYS = (
 MACROS_KEYS = ("arm", "source", "path", "k", "eps_duration_ms", "movement_scale")
 EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom", "beam_search")
 #: Parameters the stages pass to components themselves (not set in config).
-_CONTEXT_KEYS = {"feature_names", "section_length_m", "n_states", "n_macros", "rng", "env"}
 
 
 @dataclass
@@ -431,7 +431,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     check_settings(settings)
     for kind in registry.KINDS:
         if isinstance(settings.get(kind), Mapping):
-            registry.check_config(kind, settings[kind], supplied=_CONTEXT_KEYS)
+            registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
     multirun, hydra_out = _job_context()
     out_dir = Path(settings["paths"].get("output_dir") or hydra_out or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
