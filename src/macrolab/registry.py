@@ -83,7 +83,8 @@ class Component:
     @property
     def summary(self) -> str:
         """The first line of the factory's docstring."""
-        doc = inspect.getdoc(self.factory) or ""
+        # the factory's own docstring: inspect.getdoc would show a base class's for a class
+        doc = inspect.cleandoc(self.factory.__doc__) if self.factory.__doc__ else ""
         return doc.splitlines()[0] if doc else ""
 
 

@@ -123,7 +123,7 @@ def check_configs(kinds: list[str]) -> int:
         sources = _plugin_config_sources()
         for kind in kinds:
             options = loader.get_group_options(kind)
-            configured = set()
+            configured, failed = set(), set()
             for option in options:
                 where = f"{kind}={option}" + sources.get(f"{kind}/{option}", "")
                 try:
@@ -136,17 +136,19 @@ def check_configs(kinds: list[str]) -> int:
                     )
                 except MacrolabError as error:
                     failures += 1
+                    failed.add(option)
                     print(f"error  {where}: {' '.join(str(error).split())}")
                     continue
                 except Exception as error:  # a YAML that Hydra cannot compose
                     failures += 1
+                    failed.add(option)
                     print(f"error  {where}: {type(error).__name__}: {' '.join(str(error).split())}")
                     continue
                 configured.add(component.name)
                 needs = f"; needs {', '.join(f'{key}=...' for key in required)}" if required else ""
                 print(f"ok     {where} -> {component.name} ({origin(component)}){needs}")
             for name in registry.registry(kind).names():
-                if name not in configured:
+                if name not in configured and name not in failed:
                     print(f"note   {kind} {name!r} has no config file {kind}/{name}.yaml")
     _print_warnings(caught)
     return USER_ERROR_EXIT_CODE if failures else 0
