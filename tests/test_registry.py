@@ -53,6 +53,14 @@ def test_register_build_and_check_parameters() -> None:
         registry.build("distance", {"name": "_test_scaled", "scael": 2.0})
     with pytest.raises(ConfigError, match="missing required key 'scale'"):
         registry.build("distance", {"name": "_test_scaled"})
+
+    @registry.register("distance", "_test_two_required")
+    def two_required(scale: float, shift: float, offset: float = 0.0) -> Scaled:
+        """Needs two keys."""
+        return Scaled(scale, offset)
+
+    with pytest.raises(ConfigError, match="missing required keys 'scale', 'shift'$"):
+        registry.build("distance", {"name": "_test_two_required"})  # both at once
     with pytest.raises(
         UnknownComponentError, match="unknown distance 'nope'; known distance names: .*_test_scaled"
     ):
@@ -125,7 +133,7 @@ def test_check_config_checks_without_building() -> None:
         registry.check_config(
             "learner", {"name": "_test_checked", "rat": 0.5}, supplied={"n_states", "n_macros"}
         )
-    with pytest.raises(ConfigError, match="missing required key 'n_states'"):
+    with pytest.raises(ConfigError, match="missing required keys 'n_states', 'n_macros'"):
         registry.check_config("learner", {"name": "_test_checked"})
     with pytest.raises(ConfigError, match="learner: missing 'name'"):
         registry.check_config("learner", {"rate": 0.5})

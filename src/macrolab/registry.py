@@ -243,12 +243,17 @@ def check_parameters(
         if key not in accepted:
             choices = ", ".join(sorted(set(accepted) - supplied)) or "(none)"
             raise ConfigError(f"{where}: unknown key {key!r}; accepted keys: {choices}")
-    for parameter in signature.parameters.values():
-        if parameter.kind not in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
-            continue
-        missing = parameter.name not in params and parameter.name not in supplied
-        if parameter.default is parameter.empty and missing:
-            raise ConfigError(f"{where}: missing required key {parameter.name!r}")
+    missing = [
+        parameter.name
+        for parameter in signature.parameters.values()
+        if parameter.kind in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY)
+        and parameter.default is parameter.empty
+        and parameter.name not in params
+        and parameter.name not in supplied
+    ]
+    if missing:  # every one at once, not one per run
+        keys = ", ".join(repr(name) for name in missing)
+        raise ConfigError(f"{where}: missing required key{'s' if len(missing) > 1 else ''} {keys}")
 
 
 def _accepted_parameters(factory: Callable[..., Any]) -> set[str] | None:
