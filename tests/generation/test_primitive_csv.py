@@ -136,3 +136,11 @@ def test_other_movement_names(tmp_path):
     p = read_primitive_csv(path, movement_names=("jump", "turn"))
     assert p.movement_names == ("jump", "turn")
     np.testing.assert_array_equal(p.movements, [[3.5, -7]])
+
+
+def test_a_gzip_file_is_named_as_such(tmp_path):
+    import gzip
+
+    path = write(tmp_path, gzip.compress(b"race,steer,accel,brake,duration_ms\n0,0,1,0,100\n"))
+    with pytest.raises(DataFileError, match="is gzip-compressed, not a primitive-action CSV"):
+        read_primitive_csv(path)

@@ -124,6 +124,12 @@ def _read_rows(path: Path) -> tuple[list[list[str]], list[str], list[int]]:
         raise DataFileError(
             path, "is empty; expected a header naming race, the movements and duration_ms"
         )
+    if raw[:2] == b"\x1f\x8b":  # gzip: most likely a demonstration's tick log
+        raise DataFileError(
+            path,
+            "is gzip-compressed, not a primitive-action CSV (a demo.csv.gz? its folder has the "
+            "primitives.csv segmented from it)",
+        )
     if b"\x00" in raw:
         raise DataFileError(path, "is binary, not a text CSV file")
     try:
