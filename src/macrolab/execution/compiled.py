@@ -63,7 +63,9 @@ def overridden_method(component: Any) -> str | None:
     path, where its own methods are called; one that only changes ``__init__`` still compiles.
     """
     mro = type(component).__mro__
-    builtin = next((c for c in mro if c.__module__.startswith("macrolab.")), object)
+    builtin = next((c for c in mro if c.__module__.startswith("macrolab.")), None)
+    if builtin is None:  # not a built-in at all: the type checks below decide
+        return None
     watched = {
         name
         for name in dir(builtin)

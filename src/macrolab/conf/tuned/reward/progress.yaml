@@ -1,5 +1,5 @@
-# The main job's values for reward=progress (config.yaml picks tuned/<kind>/<choice> when it exists;
-# any other reward, a plugin's too, keeps its own defaults).
+# The main job's values for reward=progress: config.yaml picks tuned/<kind>/<choice>
+# when it exists, so any other reward, a plugin's too, keeps its own defaults.
 # The reward (docs/experiment.md, "Why this reward"): metres gained per tick, discounted by the
 # learner's gamma = 0.99 per 20 ms tick (a horizon of about 2 s), and a penalty for leaving the
 # track. The Monte Carlo learner (Eq. 8) with an undiscounted time-cost reward learns to drive
