@@ -252,3 +252,13 @@ def test_ctrl_c_in_a_job_is_one_line_and_the_run_is_killed_not_failed(tmp_path):
     uri = tracking.sqlite_uri(tmp_path / "outputs" / "mlflow.db")
     (record,) = report.load_runs(uri, "tiny", finished_only=False)
     assert record.status == "KILLED"
+
+
+def test_a_bad_value_anywhere_in_a_sweep_stops_it_before_the_first_job(tmp_path):
+    done = _run(["macrolab.apps.main", *TINY, "seed=0,1", "training.episodes=40,-5"], tmp_path)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines()[-1] == (
+        "error: macros=human_table1 seed=0 training.episodes=-5: training.episodes must be a "
+        "whole number > 0, got -5"
+    )
+    assert not (tmp_path / "outputs").exists()  # no job ran, no database, no sweep folder

@@ -274,3 +274,12 @@ def test_a_config_file_that_is_not_yaml_is_one_line(tmp_path):
     bad.write_text("name: diff\nalpha: [0.1\n")
     problem = command_line_error("generate", ["--config-dir", str(tmp_path), "distance=bad"])
     assert problem.startswith(f"{bad}, line 3: not valid YAML: while parsing a flow sequence")
+
+
+def test_a_sweep_with_a_bad_value_stops_before_its_first_job(tmp_path):
+    from macrolab.apps.generate import settings_from_config
+    from macrolab.apps.hydra_app import command_line_error
+
+    problem = command_line_error("generate", ["-m", "k=3,0"], check_job=settings_from_config)
+    assert problem == "k=0: k must be a whole number > 0, got 0"
+    assert command_line_error("generate", ["-m", "k=3,5"], check_job=settings_from_config) is None

@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from macrolab.errors import (
     USER_ERROR_EXIT_CODE,
@@ -36,8 +36,15 @@ VERSION_BASE = "1.3"
 INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
 
 
-def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
-    """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``."""
+def hydra_app(
+    config_name: str, *, check_job: Callable[[DictConfig], Any] | None = None
+) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
+    """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``.
+
+    ``check_job(cfg)``, if given, validates one job's composed config without doing its work
+    (raising :class:`MacrolabError`); a multirun calls it on every job before the first starts,
+    so a bad value in the last job of a sweep stops the sweep at once, not after the others.
+    """
 
     def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
         def task_leaving_nothing_on_error(cfg: DictConfig) -> Any:
@@ -55,7 +62,7 @@ def hydra_app(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Calla
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
             try:
                 if cfg_passthrough is None:
-                    problem = command_line_error(config_name, sys.argv[1:])
+                    problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
                         print(f"error: {problem}", file=sys.stderr, flush=True)
                         raise SystemExit(USER_ERROR_EXIT_CODE)
@@ -120,7 +127,12 @@ def resolved(cfg: DictConfig) -> dict[str, Any]:
     return values
 
 
-def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
+def command_line_error(
+    config_name: str,
+    argv: Sequence[str],
+    *,
+    check_job: Callable[[DictConfig], Any] | None = None,
+) -> str | None:
     """One line saying what is wrong with the command-line overrides, or None.
 
     None also when the command line is not a plain run or multirun (``--help``, ``--info``,
@@ -180,7 +192,10 @@ def command_line_error(config_name: str, argv: Sequence[str]) -> str | None:
         )
         if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
             # Hydra composes each job later; the groups swept over are checked here
-            return _sweep_option_error(loader, parsed)
+            problem = _sweep_option_error(loader, parsed)
+            if problem is None and check_job is not None:
+                problem = _sweep_job_error(loader, name, cfg, overrides, check_job)
+            return problem
         loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
     except MissingConfigException as error:
         return _missing_config_error(error, parsed)
@@ -205,6 +220,70 @@ def _yaml_error(error: BaseException) -> str | None:
         part for part in (getattr(error, "context", None), getattr(error, "problem", None)) if part
     )
     return f"{where}: not valid YAML: {problem or error}"
+
+
+def _sweep_job_error(
+    loader: Any,
+    name: str,
+    cfg: DictConfig,
+    overrides: Sequence[str],
+    check_job: Callable[[DictConfig], Any],
+) -> str | None:
+    """The first swept value whose job config ``check_job`` refuses, as one line, or None.
+
+    The sweep is Hydra's basic sweeper's (``hydra.sweeper.params`` and the command line). Each
+    swept value is checked once, in a job with every other key at its first value: the sum of
+    the values, not their product (the main job's 10 jobs take 6 checks, about 0.3 s each).
+    """
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.utils import setup_globals
+    from hydra.types import RunMode
+    from omegaconf import open_dict, read_write
+
+    if "basic_sweeper" not in str(OmegaConf.select(cfg, "hydra.sweeper._target_", default="")):
+        return None  # another sweeper (optuna, ...) chooses its jobs as it goes
+    params = OmegaConf.select(cfg, "hydra.sweeper.params", default=None) or {}
+    swept = [f"{key}={value}" for key, value in params.items()] + list(overrides)
+    parsed = OverridesParser.create().parse_overrides(swept)
+    (product,) = BasicSweeper.split_arguments(parsed, None)
+    first = product[0]
+    jobs = [first] + [
+        first[:i] + [value] + first[i + 1 :]
+        for i in range(len(first))
+        for value in sorted({job[i] for job in product} - {first[i]})
+    ]
+    setup_globals()  # the ${hydra:...} and ${now:...} resolvers, as Hydra registers them
+    parser = OverridesParser.create()
+    base: DictConfig | None = None
+    for job in jobs:
+        changed = [parser.parse_override(o) for o, f in zip(job, first, strict=True) if o != f]
+        plain_value = (
+            base is not None
+            and len(changed) == 1
+            and changed[0].is_force_add() is False
+            and changed[0].input_line is not None
+            and not changed[0].key_or_group.startswith("hydra")
+            and not loader.repository.group_exists(changed[0].key_or_group)
+        )
+        if plain_value:  # composing takes ~0.3 s; a plain value is set on the first job's config
+            job_cfg = base.copy()
+            with read_write(job_cfg), open_dict(job_cfg):
+                OmegaConf.update(job_cfg, changed[0].key_or_group, changed[0].value(), merge=False)
+        else:
+            job_cfg = loader.load_configuration(name, job, run_mode=RunMode.RUN)
+            HydraConfig.instance().set_config(job_cfg)  # so ${hydra:...} resolves as in the job
+            with read_write(job_cfg.hydra), open_dict(job_cfg):  # Hydra sets it as a job starts
+                job_cfg.hydra.runtime.output_dir = os.path.abspath(job_cfg.hydra.run.dir)
+            base = job_cfg if base is None else base
+        HydraConfig.instance().set_config(job_cfg)
+        try:
+            check_job(job_cfg)
+        except MacrolabError as error:
+            which = " ".join(o for i, o in enumerate(job) if len({j[i] for j in product}) > 1)
+            return f"{which or ' '.join(job)}: {' '.join(str(error).split())}"
+    return None
 
 
 def _sweep_option_error(loader: Any, parsed: Sequence[Any]) -> str | None:

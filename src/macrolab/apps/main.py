@@ -6,8 +6,10 @@ By default a Hydra multirun over ``macros=human_table1,pbd`` x 5 seeds on the jo
 
 from __future__ import annotations
 
+import json
 import os
 import sys
+from typing import Any
 
 from omegaconf import DictConfig
 
@@ -18,7 +20,20 @@ from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
-@hydra_app("config")
+_CHECKED_SIMULATORS: dict[str, Any] = {}  # simulator config -> env, while a sweep is checked
+
+
+def _check_job(cfg: DictConfig) -> None:
+    """A job's config checked without its work (every job of a multirun, before the first)."""
+    from macrolab.apps.hydra_app import resolved
+    from macrolab.experiment.pipeline import checked_job
+
+    settings = resolved(cfg)
+    key = json.dumps(settings.get("simulator"), sort_keys=True, default=str)
+    _CHECKED_SIMULATORS[key] = checked_job(settings, env=_CHECKED_SIMULATORS.get(key))
+
+
+@hydra_app("config", check_job=_check_job)
 def main(cfg: DictConfig) -> dict[str, float]:
     """Run one job and return its metrics (Hydra keeps them in the job's return value)."""
     from macrolab.execution.training import TrainingInterrupted

@@ -373,6 +373,31 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
     raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
 
 
+def checked_job(settings: Mapping[str, Any], *, env: Any = None) -> Any:
+    """Check a job's settings without doing its work, and return its simulator.
+
+    Keys, values and every component's config, the simulator's track section, and (through
+    :func:`preflight`) each training part built once: a user error is one line before any
+    work, with nothing written (no demonstration, macros, run folder or MLflow run). A
+    multirun calls this on every job before the first one starts (passing ``env``, built for
+    an earlier job with the same simulator config, saves building it again).
+    """
+    check_settings(settings)
+    for kind in registry.KINDS:
+        if isinstance(settings.get(kind), Mapping):
+            registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
+    env = registry.build("simulator", settings["simulator"]) if env is None else env
+    missing = [a for a in ("track", "section_length_m") if not hasattr(env.unwrapped, a)]
+    if missing:
+        raise ConfigError(
+            f"simulator {settings['simulator'].get('name')!r} has no {' or '.join(missing)}: "
+            "the main job compares paths on a track section (docs/experiment.md); "
+            "train on it with macrolab-train instead"
+        )
+    preflight(settings, env)
+    return env
+
+
 def preflight(settings: Mapping[str, Any], env: Any) -> None:
     """Build every training part from its config once, and read a library file, so a bad value
     stops the job in one line before any work: no demonstration, macros or MLflow run."""
@@ -428,10 +453,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     seconds: dict[str, float] = {}
     settings = to_container(cfg)
     settings.pop("hydra", None)
-    check_settings(settings)
-    for kind in registry.KINDS:
-        if isinstance(settings.get(kind), Mapping):
-            registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
+    env = checked_job(settings)
     multirun, hydra_out = _job_context()
     out_dir = Path(settings["paths"].get("output_dir") or hydra_out or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -444,16 +466,6 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     tags = tr.run_tags(settings, multirun=multirun)
     if not pbd:  # the selection stage does not apply to a library file
         tags["selector"] = tags["distance"] = "none"
-    env = registry.build("simulator", settings["simulator"])
-    missing = [a for a in ("track", "section_length_m") if not hasattr(env.unwrapped, a)]
-    if missing:  # before the MLflow run opens: a user error leaves no failed run behind
-        raise ConfigError(
-            f"simulator {settings['simulator'].get('name')!r} has no {' or '.join(missing)}: "
-            "the main job compares paths on a track section (docs/experiment.md); "
-            "train on it with macrolab-train instead"
-        )
-    preflight(settings, env)
-
     # 1-2. demonstrations and the demonstrator on the section (before the MLflow run opens, so
     # a bad demonstration file leaves no failed run behind)
     t0 = time.perf_counter()
