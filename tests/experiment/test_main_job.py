@@ -239,10 +239,9 @@ def test_ctrl_c_in_a_job_is_one_line_and_the_run_is_killed_not_failed(tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob("outputs/runs/*/*/macro_library.json")):  # training begins
+    while not list(tmp_path.glob("outputs/runs/*/*/training/checkpoint.npz")):  # training runs
         assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
         time.sleep(0.05)
-    time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err[-2000:]
