@@ -17,7 +17,7 @@ def scratch_registry():
     the conformance checks over every component, see only the real parts)."""
     from macrolab import registry
 
-    registry.load_plugins()
+    registry.load_plugins()  # built-ins and plugins first, so the snapshot holds every real part
     saved = {kind: dict(registry.registry(kind)._components) for kind in registry.KINDS}
     yield registry
     for kind, components in saved.items():

@@ -12,15 +12,9 @@ from macrolab.errors import ConfigError, UnknownComponentError
 
 
 @pytest.fixture(autouse=True)
-def _forget_test_components():
-    """Drop what a test registers, so later tests (the conformance checks) see only real parts."""
-    registry.load_plugins()  # built-ins and plugins first, so the snapshot holds every real part
-    saved = {kind: dict(registry.registry(kind)._components) for kind in registry.KINDS}
+def _forget_test_components(scratch_registry):
+    """Every test here registers parts: drop them afterwards (tests/conftest.py)."""
     yield
-    for kind, components in saved.items():
-        current = registry.registry(kind)._components
-        current.clear()
-        current.update(components)
 
 
 def test_every_kind_has_a_registry() -> None:
