@@ -66,6 +66,9 @@ def test_reproducible_by_seed_and_resumed_from_the_folder(
     again = collect_demonstrations(section, demonstrator, None, 3, tmp_path / "a", progress=False)
     assert again.resumed_races == 2
     np.testing.assert_array_equal(again.primitives.movements, a.primitives.movements)
+    for fresh, cached in zip(a.demo.races, again.demo.races, strict=True):  # to the bit
+        for name, values in fresh.states.items():
+            np.testing.assert_array_equal(values, cached.states[name], err_msg=name)
     # an interrupted (shorter) collection is extended, not re-driven
     one = {**demonstrator, "races": 1}
     collect_demonstrations(section, one, None, 3, tmp_path / "b", progress=False)

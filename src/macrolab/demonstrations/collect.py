@@ -214,6 +214,9 @@ def collect_demonstrations(
         if not demo.races:
             raise DataFileError(demo_path, "the demonstration holds no finished race")
         written_demo = save_demo(demo, demo_path)
+        # what is on disk (6 decimals), so a fresh recording and a resumed or cached one give
+        # the same primitives and the same demonstrator metrics, to the bit
+        demo = load_demo(written_demo)
         primitives = segment_races(demo.races, options)
     primitives_path = out / PRIMITIVE_FILE
     write_primitive_csv(primitives_path, primitives)
