@@ -74,6 +74,16 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert_same_result(whole, resumed)
 
 
+def test_a_finished_run_continued_with_more_episodes_equals_the_longer_run(tmp_path):
+    """Ending on an evaluation episode (40 of eval_every 20), then continued to 60: the
+    periodic evaluation at 40 that the 60-episode run makes is there too."""
+    whole = run(tmp_path, "whole")
+    run(tmp_path, "short", episodes=40)
+    continued = run(tmp_path, "continued", resume=str(tmp_path / "short" / "checkpoint.npz"))
+    assert 40 in [e.episode for e in whole.evaluations]
+    assert_same_result(whole, continued)
+
+
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues_exactly(tmp_path):
     whole = run(tmp_path, "whole")
 

@@ -882,7 +882,13 @@ def _restore(
         )
         for item in checkpoint.header.get("evaluations", [])
     ]
-    return start, saved.truncated_to(start).grown(setup.settings.episodes), evaluations
+    settings = setup.settings
+    done = {evaluation.episode for evaluation in evaluations}
+    if 0 < start < settings.episodes and start % settings.eval_every == 0 and start not in done:
+        # a finished run's checkpoint is saved before its final evaluation: continued with more
+        # episodes, the run owes the periodic one an uninterrupted run makes here (its own rng)
+        evaluations.append(evaluate(setup, start))
+    return start, saved.truncated_to(start).grown(settings.episodes), evaluations
 
 
 def _save(
