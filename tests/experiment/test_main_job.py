@@ -261,3 +261,23 @@ def test_a_bad_value_anywhere_in_a_sweep_stops_it_before_the_first_job(tmp_path)
         "whole number > 0, got -5"
     )
     assert not (tmp_path / "outputs").exists()  # no job ran, no database, no sweep folder
+
+
+@pytest.mark.slow
+def test_a_resumed_job_logs_the_whole_curve_in_its_run(tmp_path):
+    """A job continued from a checkpoint (here a finished 40-episode one, taken to 60) holds
+    every episode and evaluation in its MLflow run, as an uninterrupted run does."""
+    base = ["macrolab.apps.main", "hydra.mode=RUN", "macros=human_table1", *TINY,
+            "evaluation.beam_search.enabled=false"]  # fmt: skip
+    first = _run(base, tmp_path)
+    assert first.returncode == 0, first.stderr[-2000:]
+    (checkpoint,) = tmp_path.glob("outputs/runs/*/*/training/checkpoint.npz")
+    more = _run([*base, "training.episodes=60", f"training.resume={checkpoint}"], tmp_path)
+    assert more.returncode == 0, more.stderr[-2000:]
+    uri = tracking.sqlite_uri(tmp_path / "outputs" / "mlflow.db")
+    records = report.load_runs(uri, "tiny", finished_only=False)
+    (resumed,) = [r for r in records if r.params.get("training.episodes") == "60"]
+    history = tracking.client(uri).get_metric_history(resumed.run_id, tracking.TRAIN_RETURN)
+    assert sorted(m.step for m in history) == list(range(1, 61))
+    evaluations = tracking.client(uri).get_metric_history(resumed.run_id, "eval/progress_completed")
+    assert sorted(m.step for m in evaluations) == [20, 40, 60]

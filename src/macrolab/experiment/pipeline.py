@@ -545,7 +545,12 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         # 4. training, every episode logged
         from macrolab.execution.training import train
 
+        logged_episodes: list[int] = []  # the first episode this run trains (0 unless resumed)
+        logged_evaluations: set[int] = set()
+
         def on_episode(m: Any) -> None:
+            if not logged_episodes:
+                logged_episodes.append(int(m.episode))
             step = int(m.episode) + 1
             tracker.log_metric(tr.TRAIN_RETURN, m.ret, step)
             tracker.log_metric(tr.TRAIN_OFF_TRACK, float(m.off_track), step)
@@ -553,6 +558,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
                 tracker.log_metric(tr.TRAIN_SECTION_TIME, m.section_time_s, step)
 
         def on_evaluation(ev: Any) -> None:
+            logged_evaluations.add(int(ev.episode))
             tracker.log_metric("eval/progress_section_time_s",
                                ev.section_time_s if ev.completed else math.nan, int(ev.episode))  # fmt: skip
             tracker.log_metric("eval/progress_completed", float(ev.completed), int(ev.episode))
@@ -571,6 +577,13 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             evaluation_callbacks=[on_evaluation],
         )
         seconds["train"] = time.perf_counter() - t0
+        # resumed from a checkpoint: the episodes and evaluations before it go into this run too,
+        # so it holds the whole curve, as an uninterrupted run does
+        for episode in range(logged_episodes[0] if logged_episodes else len(result.curves.ret)):
+            on_episode(result.curves.metrics(episode))
+        for evaluation in result.evaluations:
+            if int(evaluation.episode) not in logged_evaluations:
+                on_evaluation(evaluation)
         curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
         finished = np.isfinite(curve)
 
