@@ -581,9 +581,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         # so it holds the whole curve, as an uninterrupted run does
         for episode in range(logged_episodes[0] if logged_episodes else len(result.curves.ret)):
             on_episode(result.curves.metrics(episode))
-        for evaluation in result.evaluations:
-            if int(evaluation.episode) not in logged_evaluations:
-                on_evaluation(evaluation)
+        for restored in result.evaluations:
+            if int(restored.episode) not in logged_evaluations:
+                on_evaluation(restored)
         curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
         finished = np.isfinite(curve)
 
