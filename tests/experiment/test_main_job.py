@@ -157,6 +157,7 @@ def test_notebook_reproduces_table_and_figures(multirun, tmp_path):
         MACROLAB_EXPERIMENT="tiny",
         MACROLAB_NOTEBOOK_DIR=str(tmp_path),
     )
+    backend = os.environ.pop("MPLBACKEND", None)  # the kernel's own (inline), as in Jupyter
     try:
         notebook = nbformat.read(NOTEBOOK, as_version=4)
         NotebookClient(notebook, timeout=180, kernel_name="python3",
@@ -164,12 +165,19 @@ def test_notebook_reproduces_table_and_figures(multirun, tmp_path):
     finally:
         for key in ("MACROLAB_TRACKING_URI", "MACROLAB_EXPERIMENT", "MACROLAB_NOTEBOOK_DIR"):
             os.environ.pop(key, None)
+        if backend is not None:
+            os.environ["MPLBACKEND"] = backend
     text = "".join(
         output.get("text", "") for cell in notebook.cells for output in cell.get("outputs", [])
     )
     assert "macrolab report: tiny" in text
     for name in ("fig4_human.png", "fig4_pbd.png", "fig5.png", "fig6.png", "comparison.png"):
         assert (tmp_path / name).stat().st_size > 1000
+    shown = [
+        output for cell in notebook.cells for output in cell.get("outputs", [])
+        if "image/png" in output.get("data", {})
+    ]  # fmt: skip
+    assert len(shown) >= 5  # Figs. 4 (both arms), 5, 6 and the comparison, shown in the notebook
 
 
 @pytest.mark.slow

@@ -11,16 +11,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
+from macrolab.files import atomic_save_figure
+from macrolab.plotting import pyplot
+from macrolab.primitives import Primitives
+from macrolab.units import normalised_to_device_array
 
-from macrolab.files import atomic_save_figure  # noqa: E402
-from macrolab.primitives import Primitives  # noqa: E402
-from macrolab.units import normalised_to_device_array  # noqa: E402
+plt = pyplot()
+import matplotlib.ticker  # noqa: E402  (after the backend is chosen)
 
 DEVICE_LIMITS = {"steer": (38, 62), "accel": (48, 102), "brake": (48, 102)}
 LABELS = {"steer": "wheel $m^w$", "accel": "accelerator $m^a$", "brake": "brake $m^b$"}

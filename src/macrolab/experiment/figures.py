@@ -13,12 +13,9 @@ import numpy as np
 
 
 def _pyplot() -> Any:
-    import matplotlib
+    from macrolab.plotting import pyplot
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:

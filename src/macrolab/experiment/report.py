@@ -471,11 +471,9 @@ def comparison_figure(
     ``curves`` (group -> one per-episode section-time array per seed) adds the learning curves
     beside it, as the paper's Fig. 5.
     """
-    import matplotlib
+    from macrolab.plotting import pyplot
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     ncols = 2 if curves else 1
     fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), squeeze=False)
     ax = axes[0, 0]
