@@ -119,7 +119,8 @@ def existing_demo_conflict(
     before = earlier.metadata.get("demonstrator", {})
     name = before.get("name", "?") if isinstance(before, Mapping) else "?"
     return (
-        f"holds {len(earlier.races)} races recorded with other settings "
+        f"holds {len(earlier.races)} race{'s' if len(earlier.races) != 1 else ''} recorded "
+        "with other settings "
         f"(demonstrator {name}, seed {earlier.metadata.get('seed')})"
     )
 
