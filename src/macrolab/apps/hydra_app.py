@@ -42,8 +42,8 @@ def hydra_app(
     """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``.
 
     ``check_job(cfg)``, if given, validates one job's composed config without doing its work
-    (raising :class:`MacrolabError`); a multirun calls it on every job before the first starts,
-    so a bad value in the last job of a sweep stops the sweep at once, not after the others.
+    (raising :class:`MacrolabError`); a multirun calls it on each swept value before the first
+    job starts, so a bad value in the last job of a sweep stops the sweep at once.
     """
 
     def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
@@ -238,6 +238,7 @@ def _sweep_job_error(
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import OverrideType
     from hydra.core.utils import setup_globals
     from hydra.types import RunMode
     from omegaconf import open_dict, read_write
@@ -249,10 +250,12 @@ def _sweep_job_error(
     parsed = OverridesParser.create().parse_overrides(swept)
     (product,) = BasicSweeper.split_arguments(parsed, None)
     first = product[0]
+    values = [sorted({job[i] for job in product}) for i in range(len(first))]  # per position
     jobs = [first] + [
         first[:i] + [value] + first[i + 1 :]
-        for i in range(len(first))
-        for value in sorted({job[i] for job in product} - {first[i]})
+        for i, options in enumerate(values)
+        for value in options
+        if value != first[i]
     ]
     setup_globals()  # the ${hydra:...} and ${now:...} resolvers, as Hydra registers them
     parser = OverridesParser.create()
@@ -262,8 +265,7 @@ def _sweep_job_error(
         plain_value = (
             base is not None
             and len(changed) == 1
-            and changed[0].is_force_add() is False
-            and changed[0].input_line is not None
+            and changed[0].type == OverrideType.CHANGE
             and not changed[0].key_or_group.startswith("hydra")
             and not loader.repository.group_exists(changed[0].key_or_group)
         )
@@ -281,7 +283,7 @@ def _sweep_job_error(
         try:
             check_job(job_cfg)
         except MacrolabError as error:
-            which = " ".join(o for i, o in enumerate(job) if len({j[i] for j in product}) > 1)
+            which = " ".join(o for o, options in zip(job, values, strict=True) if len(options) > 1)
             return f"{which or ' '.join(job)}: {' '.join(str(error).split())}"
     return None
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib.ticker
 import numpy as np
 
 from macrolab.files import atomic_save_figure
@@ -19,7 +20,6 @@ from macrolab.primitives import Primitives
 from macrolab.units import normalised_to_device_array
 
 plt = pyplot()
-import matplotlib.ticker  # noqa: E402  (after the backend is chosen)
 
 DEVICE_LIMITS = {"steer": (38, 62), "accel": (48, 102), "brake": (48, 102)}
 LABELS = {"steer": "wheel $m^w$", "accel": "accelerator $m^a$", "brake": "brake $m^b$"}
