@@ -20,7 +20,7 @@ from macrolab.apps.hydra_app import INTERRUPTED_EXIT_CODE, hydra_app
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
-_CHECKED_SIMULATORS: dict[str, Any] = {}  # simulator config -> env, while a sweep is checked
+_CHECKED_SIMULATORS: dict[str, Any] = {}  # simulator config -> env, built once per process
 
 
 def _check_job(cfg: DictConfig) -> None:
