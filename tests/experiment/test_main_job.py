@@ -271,6 +271,27 @@ def test_a_bad_value_anywhere_in_a_sweep_stops_it_before_the_first_job(tmp_path)
     assert not (tmp_path / "outputs").exists()  # no job ran, no database, no sweep folder
 
 
+def test_a_bad_combination_of_swept_values_stops_the_sweep_before_its_first_job(monkeypatch):
+    """Each value is fine with the other key's first value; one pair of them is not."""
+    from macrolab.apps.hydra_app import command_line_error
+    from macrolab.apps.main import _check_job
+
+    sweep = [
+        "-m",
+        *TINY,
+        "discretiser.tilings=1,5",
+        "discretiser.features.progress_frac.bins=30,300",
+    ]
+    problem = command_line_error("config", sweep, check_job=_check_job)
+    assert problem == (
+        "macros=human_table1 seed=0 discretiser.tilings=5 discretiser.features.progress_frac.bins"
+        "=300: discretiser.grid: 5 tilings of 22500 cells make more state codes than an int64 "
+        "holds; use fewer tilings or bins"
+    )
+    monkeypatch.setattr("macrolab.apps.hydra_app.MAX_CHECKED_JOBS", 2)  # too big: each value once
+    assert command_line_error("config", sweep, check_job=_check_job) is None
+
+
 @pytest.mark.slow
 def test_a_resumed_job_logs_the_whole_curve_in_its_run(tmp_path):
     """A job continued from a checkpoint (here a finished 40-episode one, taken to 60) holds

@@ -15,6 +15,7 @@ skip it and see Hydra's own report.
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import sys
@@ -34,6 +35,15 @@ from macrolab.errors import (
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
 INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
+
+
+def _value_or(value: Any, default: Any) -> Any:
+    return default if value is None else value
+
+
+# ``hydra.run.dir: ${macrolab.value_or:${output},outputs/train/...}``: a run given ``output=``
+# keeps Hydra's bookkeeping (``.hydra/``, the log) beside its results, not in a stray folder.
+OmegaConf.register_new_resolver("macrolab.value_or", _value_or, replace=True)
 
 
 def hydra_app(
@@ -97,13 +107,13 @@ def remove_bookkeeping_only_run_dir() -> None:
         return
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
-    if not run_dir.is_dir():
+    cwd = Path.cwd().resolve()
+    if not run_dir.is_dir() or run_dir.resolve() == cwd:
         return
     own = {hydra_cfg.output_subdir, f"{hydra_cfg.job.name}.log"}
     if not all(entry.name in own for entry in run_dir.iterdir()):
         return
     shutil.rmtree(run_dir, ignore_errors=True)
-    cwd = Path.cwd().resolve()
     for parent in run_dir.resolve().parents:
         if parent == cwd or cwd not in parent.parents or any(parent.iterdir()):
             break
@@ -222,6 +232,13 @@ def _yaml_error(error: BaseException) -> str | None:
     return f"{where}: not valid YAML: {problem or error}"
 
 
+# Up to this many jobs, and this many distinct compositions among them, a multirun's every job
+# is checked before the first starts (composing takes ~0.3 s, a check ~0.06 s); a bigger sweep
+# has each swept value checked once instead.
+MAX_CHECKED_JOBS = 256
+MAX_CHECKED_COMPOSITIONS = 16
+
+
 def _sweep_job_error(
     loader: Any,
     name: str,
@@ -229,11 +246,14 @@ def _sweep_job_error(
     overrides: Sequence[str],
     check_job: Callable[[DictConfig], Any],
 ) -> str | None:
-    """The first swept value whose job config ``check_job`` refuses, as one line, or None.
+    """The first job of the sweep whose config ``check_job`` refuses, as one line, or None.
 
-    The sweep is Hydra's basic sweeper's (``hydra.sweeper.params`` and the command line). Each
-    swept value is checked once, in a job with every other key at its first value: the sum of
-    the values, not their product (the main job's 10 jobs take 6 checks, about 0.3 s each).
+    The sweep is Hydra's basic sweeper's (``hydra.sweeper.params`` and the command line). Jobs
+    that differ only in plain values (``seed=0,1,2``, ``k=10,40``) share one composition, with
+    the values set on a copy. Every job is checked, so a bad combination of two swept values is
+    found too, unless the sweep is bigger than ``MAX_CHECKED_JOBS`` jobs or
+    ``MAX_CHECKED_COMPOSITIONS`` compositions: then each swept value is checked once, in a job
+    with every other key at its first value (the sum of the values, not their product).
     """
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.hydra_config import HydraConfig
@@ -247,38 +267,52 @@ def _sweep_job_error(
         return None  # another sweeper (optuna, ...) chooses its jobs as it goes
     params = OmegaConf.select(cfg, "hydra.sweeper.params", default=None) or {}
     swept = [f"{key}={value}" for key, value in params.items()] + list(overrides)
-    parsed = OverridesParser.create().parse_overrides(swept)
-    (product,) = BasicSweeper.split_arguments(parsed, None)
+    parser = OverridesParser.create()
+    (product,) = BasicSweeper.split_arguments(parser.parse_overrides(swept), None)
     first = product[0]
     values = [sorted({job[i] for job in product}) for i in range(len(first))]  # per position
-    jobs = [first] + [
-        first[:i] + [value] + first[i + 1 :]
-        for i, options in enumerate(values)
-        for value in options
-        if value != first[i]
-    ]
-    setup_globals()  # the ${hydra:...} and ${now:...} resolvers, as Hydra registers them
-    parser = OverridesParser.create()
-    base: DictConfig | None = None
-    for job in jobs:
-        changed = [parser.parse_override(o) for o, f in zip(job, first, strict=True) if o != f]
-        plain_value = (
-            base is not None
-            and len(changed) == 1
-            and changed[0].type == OverrideType.CHANGE
-            and not changed[0].key_or_group.startswith("hydra")
-            and not loader.repository.group_exists(changed[0].key_or_group)
+    parsed = {text: parser.parse_override(text) for job in product for text in job}
+
+    def is_plain(text: str) -> bool:
+        override = parsed[text]
+        return (
+            override.type == OverrideType.CHANGE
+            and not override.key_or_group.startswith("hydra")
+            and not loader.repository.group_exists(override.key_or_group)
         )
-        if plain_value:  # composing takes ~0.3 s; a plain value is set on the first job's config
-            job_cfg = base.copy()
+
+    def structure(job: Sequence[str]) -> tuple[str, ...]:
+        return tuple(text for text in job if not is_plain(text))
+
+    jobs = product
+    if len(product) > MAX_CHECKED_JOBS or (
+        len({structure(job) for job in product}) > MAX_CHECKED_COMPOSITIONS
+    ):
+        jobs = [first] + [
+            first[:i] + [value] + first[i + 1 :]
+            for i, options in enumerate(values)
+            for value in options
+            if value != first[i]
+        ]
+    setup_globals()  # the ${hydra:...} and ${now:...} resolvers, as Hydra registers them
+    composed: dict[tuple[str, ...], tuple[DictConfig, list[str]]] = {}
+    for job in jobs:
+        if structure(job) in composed:  # composing takes ~0.3 s: plain values set on a copy
+            base, base_job = composed[structure(job)]
+            job_cfg = copy.deepcopy(base)
             with read_write(job_cfg), open_dict(job_cfg):
-                OmegaConf.update(job_cfg, changed[0].key_or_group, changed[0].value(), merge=False)
+                for text, base_text in zip(job, base_job, strict=True):
+                    if text != base_text:
+                        override = parsed[text]
+                        OmegaConf.update(
+                            job_cfg, override.key_or_group, override.value(), merge=False
+                        )
         else:
-            job_cfg = loader.load_configuration(name, job, run_mode=RunMode.RUN)
+            job_cfg = loader.load_configuration(name, list(job), run_mode=RunMode.RUN)
             HydraConfig.instance().set_config(job_cfg)  # so ${hydra:...} resolves as in the job
             with read_write(job_cfg.hydra), open_dict(job_cfg):  # Hydra sets it as a job starts
                 job_cfg.hydra.runtime.output_dir = os.path.abspath(job_cfg.hydra.run.dir)
-            base = job_cfg if base is None else base
+            composed[structure(job)] = (job_cfg, list(job))
         HydraConfig.instance().set_config(job_cfg)
         try:
             check_job(job_cfg)
