@@ -30,3 +30,23 @@ def test_a_refused_run_leaves_nothing_behind(app: str, tmp_path: Path) -> None:
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert "Traceback" not in result.stderr
     assert list(tmp_path.rglob("*")) == []
+
+
+@pytest.mark.parametrize("app", ["train", "generate", "record"])
+def test_output_holds_the_runs_own_hydra_folder(app: str, tmp_path: Path) -> None:
+    """With ``output=`` Hydra's bookkeeping goes beside the results, not to a stray folder."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    import macrolab.apps.hydra_app  # noqa: F401  (registers the run folder's resolver)
+
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+            given = compose(app, [f"output={tmp_path}"], return_hydra_config=True).hydra
+            default = compose(app, [], return_hydra_config=True).hydra
+    finally:
+        GlobalHydra.instance().clear()
+    assert given.run.dir == str(tmp_path)
+    assert default.run.dir.startswith(f"outputs/{app}/")
+    assert given.job.name == app  # the log is <app>.log

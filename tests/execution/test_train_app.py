@@ -106,6 +106,9 @@ def test_cli_refuses_a_checkpoint_from_another_config(tmp_path, library_file):
     assert again.returncode == 2
     assert "another configuration (differs in: learner)" in again.stderr
     assert len(again.stderr.strip().splitlines()) == 1
+    # Hydra's bookkeeping went into output=, and the refused run's folder is gone
+    assert (tmp_path / "a" / ".hydra" / "config.yaml").is_file()
+    assert not (tmp_path / "b").exists() and not (tmp_path / "outputs").exists()
 
 
 def test_cli_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, library_file):

@@ -84,6 +84,7 @@ evaluation:
 hydra:
   mode: MULTIRUN
   job:
+    name: macrolab
     chdir: false
     env_set:
       # numba threads x joblib workers must not oversubscribe the cores (the callback also

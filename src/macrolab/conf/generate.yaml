@@ -29,11 +29,12 @@ figure_max_macros: null
 
 hydra:
   run:
-    dir: outputs/generate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${macrolab.value_or:${output},outputs/generate/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
     dir: outputs/generate-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: generate
     chdir: false
   help:
     app_name: macrolab-generate

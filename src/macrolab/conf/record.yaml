@@ -21,9 +21,10 @@ eps_duration_ms: 1500
 
 hydra:
   run:
-    dir: outputs/record/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${macrolab.value_or:${output},outputs/record/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
     dir: outputs/record-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: record
     chdir: false

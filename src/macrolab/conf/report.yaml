@@ -26,4 +26,5 @@ hydra:
   run:
     dir: ${output_dir}
   job:
+    name: report
     chdir: false

@@ -19,9 +19,10 @@ output: null
 
 hydra:
   run:
-    dir: outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${macrolab.value_or:${output},outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
     dir: outputs/train-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: train
     chdir: false
