@@ -50,3 +50,30 @@ def test_output_holds_the_runs_own_hydra_folder(app: str, tmp_path: Path) -> Non
     assert given.run.dir == str(tmp_path)
     assert default.run.dir.startswith(f"outputs/{app}/")
     assert given.job.name == app  # the log is <app>.log
+
+
+VALID = {
+    "config": ["hydra.mode=RUN"],
+    "config multirun": [],
+    "generate": [],
+    "train": ["library=pkg://macrolab.conf/macro_libraries/human_table1.yaml"],
+    "record": ["demonstrator=scripted"],
+    "report": [],
+}
+
+
+@pytest.mark.parametrize("app", sorted(VALID))
+def test_a_run_folder_that_cannot_be_made_is_one_line(
+    app: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Hydra makes its run folder before any macrolab code runs; the pre-check names why not."""
+    from macrolab.apps.hydra_app import command_line_error
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "outputs").write_text("a file where the run folders would go")
+    problem = command_line_error(app.split()[0], VALID[app])
+    assert problem is not None
+    assert problem.startswith(f"{tmp_path / 'outputs'}: not a folder, so Hydra cannot make its")
+    (tmp_path / "outputs").unlink()
+    assert command_line_error(app.split()[0], VALID[app]) is None
+    assert list(tmp_path.iterdir()) == []  # the check makes nothing

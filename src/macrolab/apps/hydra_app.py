@@ -205,14 +205,42 @@ def command_line_error(
             problem = _sweep_option_error(loader, parsed)
             if problem is None and check_job is not None:
                 problem = _sweep_job_error(loader, name, cfg, overrides, check_job)
-            return problem
-        loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+            return problem or _run_folder_error(cfg, multirun=True)
+        cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+        return _run_folder_error(cfg, multirun=False)
     except MissingConfigException as error:
         return _missing_config_error(error, parsed)
     except ConfigCompositionException as error:
         return _composition_error(error)
     except Exception as error:  # noqa: BLE001 - not a command-line mistake: Hydra reports it
         return _yaml_error(error)
+    return None
+
+
+def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
+    """Why Hydra could not make its run (or multirun: sweep) folder, or None.
+
+    Hydra makes it before any task code runs, and would end with a traceback.
+    """
+    from pathlib import Path
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import setup_globals
+
+    setup_globals()
+    HydraConfig.instance().set_config(cfg)
+    try:
+        folder = Path(str(cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir)).absolute()
+    except Exception:  # noqa: BLE001 - an interpolation Hydra will report in its own words
+        return None
+    for existing in (folder, *folder.parents):
+        if not existing.exists():
+            continue
+        if not existing.is_dir():
+            return f"{existing}: not a folder, so Hydra cannot make its run folder {folder}"
+        if not os.access(existing, os.W_OK | os.X_OK):
+            return f"{existing}: cannot write here, so Hydra cannot make its run folder {folder}"
+        return None
     return None
 
 
