@@ -52,9 +52,9 @@ def macro_figure(
     rows = math.ceil(count / columns)
     height = 1.45 * rows + 0.9
     figure = Figure(figsize=(1.9 * columns + 0.6, height))
-    grid = figure.subplots(rows, columns, sharex=True, sharey=True, squeeze=False)
-    axes = np.atleast_1d(grid).ravel()
-    axes[0].xaxis.set_major_locator(MaxNLocator(4))
+    # Same limits on every axis instead of sharex/sharey: matplotlib's shared axes cost
+    # O(K^2) (15 s of 16 for K = 120).
+    axes = np.atleast_1d(figure.subplots(rows, columns, squeeze=False)).ravel()
     figure.subplots_adjust(
         left=0.05, right=0.99, bottom=0.55 / height, top=1 - 0.75 / height, wspace=0.12, hspace=0.45
     )
@@ -71,14 +71,15 @@ def macro_figure(
         axis.axhline(0.0, color="0.8", lw=0.5, zorder=0)
         axis.set_xlim(0, longest)
         axis.set_ylim(-1.1, 1.1)
-        axis.tick_params(labelsize=6, length=2)
+        axis.xaxis.set_major_locator(MaxNLocator(4))
         axis.set_yticks([-1.0, 0.0, 1.0])
+        bottom = k >= len(macros) - columns  # no macro below it
+        axis.tick_params(labelsize=6, length=2, labelbottom=bottom, labelleft=k % columns == 0)
+        if bottom:
+            axis.set_xlabel("time (s)", fontsize=7)
         axis.set_title(_label(k, macro), fontsize=6.5)
     for axis in axes[len(macros) :]:
         axis.set_visible(False)
-    for axis in axes[max(0, len(macros) - columns) :]:
-        axis.set_xlabel("time (s)", fontsize=7)
-        axis.xaxis.set_tick_params(labelbottom=True)
     # heading and legend in the top 0.4 inch, whatever the figure's height (the first row's
     # titles start below it)
     figure.legend(
