@@ -27,6 +27,19 @@ def test_unknown_kind_names_the_known_ones() -> None:
         registry.registry("nope")
 
 
+def test_a_component_without_a_docstring_has_no_summary_of_its_base(scratch_registry) -> None:
+    """``macrolab-components`` lists a subclass's own docstring, never its base class's."""
+
+    class Base:
+        """The base's docstring."""
+
+    @scratch_registry.register("distance", "_test_undocumented")
+    class Undocumented(Base):
+        pass
+
+    assert scratch_registry.get("distance", "_test_undocumented").summary == ""
+
+
 def test_register_build_and_check_parameters() -> None:
     with registry.provider("test-suite"):
 
