@@ -117,16 +117,18 @@ def test_cli_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, library_file)
 
     out = tmp_path / "run"
     args = [f"library={library_file}", "simulator.end_m=150.0", "training.episodes=100000",
-            "training.path=generic", "training.progress=false", f"output={out}"]  # fmt: skip
+            "training.checkpoint_every=5", "training.path=generic", "training.progress=false",
+            f"output={out}"]  # fmt: skip
     process = subprocess.Popen(
         [sys.executable, "-m", "macrolab.apps.train", *args],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "MPLBACKEND": "Agg"},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as from a terminal
     )  # fmt: skip
     deadline = time.monotonic() + 120
-    while not out.exists() and time.monotonic() < deadline:  # training has started
-        time.sleep(0.2)
-    time.sleep(1.0)
+    while not (out / "checkpoint.npz").exists():  # training runs
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr

@@ -142,7 +142,9 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path):
     done = _run(["macrolab.apps.generate", f"input={example_csv()}", "k=3",
                  f"output={blocker / 'library'}"], tmp_path)  # fmt: skip
     assert done.returncode == 2, done.stderr[-2000:]
-    assert done.stderr.strip().splitlines()[-1] == f"error: {blocker / 'library'}: Not a directory"
+    assert done.stderr.strip().splitlines()[-1] == (
+        f"error: {blocker}: not a folder, so Hydra cannot make its run folder {blocker / 'library'}"
+    )
     assert "Traceback" not in done.stderr
 
 
