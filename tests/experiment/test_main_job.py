@@ -106,15 +106,46 @@ def test_report_app_prints_the_same_table(multirun):
     assert any(line.startswith("human") for line in table)
     assert "16.032" in shown.stdout
     assert (root / "outputs" / "reports" / "tiny" / "comparison.png").exists()
-    missing = _run(["macrolab.apps.report", "tracking.experiment=nope"], root)
-    assert missing.returncode == 2 and "error: no MLflow experiment 'nope'" in missing.stderr
-    for override, message in [
-        ("group_by=[colour]", "error: group_by: no run has 'colour'; group by a tag"),
-        ("filter='params.k = 40'", "error: MLflow: Expected a quoted string value"),
-    ]:
-        bad = _run(["macrolab.apps.report", "tracking.experiment=tiny", override], root)
-        assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].startswith(message)
-        assert "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["tracking.experiment=nope"], "error: no MLflow experiment 'nope'"),
+        (["group_by=[colour]"], "error: group_by: no run has 'colour'; group by a tag"),
+        (["filter='params.k = 40'"], "error: MLflow: Expected a quoted string value"),
+    ],
+    ids=["no-experiment", "group-by", "filter"],
+)
+def test_report_on_runs_it_cannot_group_or_find_is_one_line(
+    multirun, overrides, message, monkeypatch, capsys
+):
+    """The report app's task in this process (its command line is tested above)."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    from macrolab.apps.report import run_report
+    from macrolab.errors import exit_on_user_error
+
+    root, _ = multirun
+    monkeypatch.chdir(root)
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+            cfg = compose(
+                "report", ["tracking.experiment=tiny", *overrides], return_hydra_config=True
+            )
+        HydraConfig.instance().set_config(cfg)  # as Hydra does for a job (${hydra:runtime.cwd})
+    finally:
+        GlobalHydra.instance().clear()
+    job = OmegaConf.masked_copy(cfg, [key for key in cfg if key != "hydra"])  # the task's view
+    with pytest.raises(SystemExit) as ended:
+        exit_on_user_error(run_report)(job)
+    assert ended.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message), lines
 
 
 @pytest.mark.parametrize(
