@@ -47,8 +47,8 @@ def test_output_holds_the_runs_own_hydra_folder(app: str, tmp_path: Path) -> Non
             default = compose(app, [], return_hydra_config=True).hydra
     finally:
         GlobalHydra.instance().clear()
-    assert given.run.dir == str(tmp_path)
-    assert default.run.dir.startswith(f"outputs/{app}/")
+    assert given.run.dir == str(tmp_path) and given.output_subdir.startswith(".hydra/20")
+    assert default.run.dir.startswith(f"outputs/{app}/") and default.output_subdir == ".hydra"
     assert given.job.name == app  # the log is <app>.log
 
 

@@ -102,13 +102,15 @@ def test_cli_refuses_a_checkpoint_from_another_config(tmp_path, library_file):
     assert first.returncode == 0, first.stderr
     checkpoint = tmp_path / "a" / "checkpoint.npz"
     again = cli([f"library={library_file}", *SHORT, "learner=q_learning",
-                 f"training.resume={checkpoint}", f"output={tmp_path / 'b'}"], tmp_path)  # fmt: skip
+                 f"training.resume={checkpoint}", f"output={tmp_path / 'a'}"], tmp_path)  # fmt: skip
     assert again.returncode == 2
     assert "another configuration (differs in: learner)" in again.stderr
     assert len(again.stderr.strip().splitlines()) == 1
-    # Hydra's bookkeeping went into output=, and the refused run's folder is gone
-    assert (tmp_path / "a" / ".hydra" / "config.yaml").is_file()
-    assert not (tmp_path / "b").exists() and not (tmp_path / "outputs").exists()
+    # Hydra's bookkeeping goes into output=, one .hydra/<date>_<time>/ per run; the refused
+    # run's is gone, the first run's config is kept, and no stray outputs/train/ folder is made
+    (config,) = (tmp_path / "a" / ".hydra").glob("*/config.yaml")
+    assert "monte_carlo" in config.read_text()
+    assert not (tmp_path / "outputs").exists()
 
 
 def test_cli_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, library_file):

@@ -37,13 +37,14 @@ VERSION_BASE = "1.3"
 INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
 
 
-def _value_or(value: Any, default: Any) -> Any:
-    return default if value is None else value
+def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
+    return if_null if value is None else if_given
 
 
-# ``hydra.run.dir: ${macrolab.value_or:${output},outputs/train/...}``: a run given ``output=``
-# keeps Hydra's bookkeeping (``.hydra/``, the log) beside its results, not in a stray folder.
-OmegaConf.register_new_resolver("macrolab.value_or", _value_or, replace=True)
+# ``hydra.run.dir: ${macrolab.if_given:${output},${output},outputs/train/...}``: a run given
+# ``output=`` keeps Hydra's bookkeeping (its config, its log) beside its results, not in a stray
+# folder; ``hydra.output_subdir`` gives each run there its own ``.hydra/<date>_<time>/``.
+OmegaConf.register_new_resolver("macrolab.if_given", _if_given, replace=True)
 
 
 def hydra_app(
@@ -91,11 +92,13 @@ def hydra_app(
 
 
 def remove_bookkeeping_only_run_dir() -> None:
-    """Remove this run's Hydra folder if it holds only Hydra's own bookkeeping.
+    """Remove what Hydra wrote for this run when the run is refused or saved nothing.
 
     Called after a user error (and by apps on an interrupt with nothing saved), so a refused
-    run leaves no output behind. Multirun folders are kept: other jobs share them. Emptied
-    parent folders up to the working directory go too.
+    run leaves no output behind: its copy of the config (``.hydra/``), an empty log, then the
+    run folder and its parents up to the working directory if they are left empty. A folder
+    given as ``output=`` keeps what earlier runs wrote there. Multirun folders are kept:
+    other jobs share them.
     """
     import shutil
     from pathlib import Path
@@ -107,17 +110,25 @@ def remove_bookkeeping_only_run_dir() -> None:
         return
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
-    cwd = Path.cwd().resolve()
-    if not run_dir.is_dir() or run_dir.resolve() == cwd:
+    if not run_dir.is_dir():
         return
-    own = {hydra_cfg.output_subdir, f"{hydra_cfg.job.name}.log"}
-    if not all(entry.name in own for entry in run_dir.iterdir()):
-        return
-    shutil.rmtree(run_dir, ignore_errors=True)
-    for parent in run_dir.resolve().parents:
-        if parent == cwd or cwd not in parent.parents or any(parent.iterdir()):
-            break
-        parent.rmdir()
+    if hydra_cfg.output_subdir is not None:
+        config_copy = run_dir / str(hydra_cfg.output_subdir)
+        shutil.rmtree(config_copy, ignore_errors=True)
+        _remove_empty_folders(config_copy.parent, up_to=run_dir)  # .hydra/ if it held only this
+    log = run_dir / f"{hydra_cfg.job.name}.log"
+    if log.is_file() and log.stat().st_size == 0:
+        log.unlink()
+    _remove_empty_folders(run_dir, up_to=Path.cwd())
+
+
+def _remove_empty_folders(folder: Any, *, up_to: Any) -> None:
+    """Remove ``folder`` and its parents while they are empty, stopping at ``up_to``."""
+    up_to = up_to.resolve()
+    for current in (folder.resolve(), *folder.resolve().parents):
+        if current == up_to or up_to not in current.parents or any(current.iterdir()):
+            return
+        current.rmdir()
 
 
 def resolved(cfg: DictConfig) -> dict[str, Any]:

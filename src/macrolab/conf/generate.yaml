@@ -28,8 +28,10 @@ figure_file: macros.png
 figure_max_macros: null
 
 hydra:
+  # with output= each run keeps its config in <output>/.hydra/<date>_<time>/
+  output_subdir: ${macrolab.if_given:${output},.hydra/${now:%Y-%m-%d_%H-%M-%S},.hydra}
   run:
-    dir: ${macrolab.value_or:${output},outputs/generate/${now:%Y-%m-%d}/${now:%H-%M-%S}}
+    dir: ${macrolab.if_given:${output},${output},outputs/generate/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
     dir: outputs/generate-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}

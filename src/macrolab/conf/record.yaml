@@ -20,8 +20,10 @@ figures: true
 eps_duration_ms: 1500
 
 hydra:
+  # with output= each run keeps its config in <output>/.hydra/<date>_<time>/
+  output_subdir: ${macrolab.if_given:${output},.hydra/${now:%Y-%m-%d_%H-%M-%S},.hydra}
   run:
-    dir: ${macrolab.value_or:${output},outputs/record/${now:%Y-%m-%d}/${now:%H-%M-%S}}
+    dir: ${macrolab.if_given:${output},${output},outputs/record/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
     dir: outputs/record-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
