@@ -44,7 +44,13 @@ def driving_library() -> MacroLibrary:
 
 
 def both_paths(
-    tmp_path, learner, episodes=24, discretiser=DISCRETISER, simulator=SIMULATOR, reward=REWARD
+    tmp_path,
+    learner,
+    episodes=24,
+    discretiser=DISCRETISER,
+    simulator=SIMULATOR,
+    reward=REWARD,
+    training=None,
 ):
     from macrolab.execution.training import train
 
@@ -63,6 +69,7 @@ def both_paths(
                 "path": path,
                 "progress": False,
                 "block_episodes": 5,
+                **(training or {}),
             },  # fmt: skip
             library=driving_library(),
             seed=11,
@@ -132,6 +139,36 @@ def test_paths_agree_over_several_tilings(tmp_path, learner):
     assert generic.q.shape[0] == 3 * 6 * 3 * 3  # three stacked tables
     assert generic.curves.ticks.sum() > 1000
     assert_same_training(generic, compiled)
+
+
+@pytest.mark.parametrize("tilings", [1, 3])
+def test_paths_agree_on_guided_episodes_which_drive_the_guide(tmp_path, tilings):
+    """Guided episodes drive the searched sequence, the same on both paths, and it finishes."""
+    from macrolab.execution.training import guided_episodes
+
+    learner = {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.5}
+    generic, compiled = both_paths(
+        tmp_path, learner, discretiser={**DISCRETISER, "tilings": tilings},
+        training={"guide_share": 0.3},
+    )  # fmt: skip
+    assert_same_training(generic, compiled)
+    guided = guided_episodes(11, 0, 24, 0.3)
+    assert 0 < guided.sum() < 24
+    times = generic.curves.section_time_s[guided]
+    assert np.isfinite(times).all() and np.ptp(times) == 0.0  # the one guide, every time
+    assert (generic.curves.decisions[guided] == generic.curves.decisions[guided][0]).all()
+
+
+def test_a_guide_that_cannot_finish_is_one_line_before_any_episode():
+    from macrolab.errors import MacrolabError
+    from macrolab.execution.training import train
+
+    standing = MacroLibrary(("steer", "accel", "brake"), [driving_library().macros[3]])  # brake
+    with pytest.raises(MacrolabError, match="the guide's search found no macro sequence"):
+        train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
+              learner={"name": "monte_carlo"},
+              training={"episodes": 3, "progress": False, "guide_share": 0.5},
+              library=standing, seed=0)  # fmt: skip
 
 
 def test_paths_agree_when_the_car_drives_on_off_the_track(tmp_path):

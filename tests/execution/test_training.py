@@ -25,6 +25,8 @@ LEARNER = {"name": "monte_carlo", "epsilon_start": 0.5, "epsilon_end": 0.05,
 def run(tmp_path, name, *, episodes=60, checkpoint_every=20, resume=None, callbacks=(), **over):
     training = {"episodes": episodes, "eval_every": 20, "checkpoint_every": checkpoint_every,
                 "max_episode_s": 2.0, "progress": False, "resume": resume}  # fmt: skip
+    if "guide_share" in over:
+        training["guide_share"] = over.pop("guide_share")
     return train(
         simulator=over.pop("env", None) or Corridor(goal=10.0),
         discretiser=over.pop("discretiser", DISCRETISER),
@@ -121,6 +123,10 @@ def test_bad_input_is_one_line_before_work(tmp_path):
     with pytest.raises(ConfigError, match="training.path"):
         train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
               training={"path": "fast"}, library=corridor_library(MACROS), seed=0)  # fmt: skip
+    with pytest.raises(ConfigError, match=r"training.guide_share must be a number in \[0, 1\]"):
+        run(tmp_path, "z", guide_share=1.5)
+    with pytest.raises(ConfigError, match="guide_share needs the built-in track_driving"):
+        run(tmp_path, "w", guide_share=0.1)  # the corridor cannot copy its states
 
 
 def test_compiled_path_is_refused_for_a_simulator_it_cannot_compile(tmp_path):

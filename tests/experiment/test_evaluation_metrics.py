@@ -92,6 +92,32 @@ def test_a_search_finds_a_finish_that_the_env_reproduces(search):
     assert info["finished"] and np.isclose(info["section_time_s"], found.section_time_s)
 
 
+def test_a_stationary_search_runs_one_macro_per_learner_state():
+    """With ``state_code`` the beam keeps only sequences a policy over those states can drive."""
+    from macrolab.execution.executor import MacroExecutor, pack_for_simulator
+    from macrolab.experiment.library_search import learner_state_code
+
+    env = registry.build("simulator", SHORT_SECTION)
+    library = table1_library()
+    features = {"progress_frac": {"low": 0.0, "high": 1.0, "bins": 4}, "speed_mps": [15.0]}
+    grid = registry.build(
+        "discretiser", {"name": "grid", "features": features},
+        feature_names=env.unwrapped.feature_names, section_length_m=150.0,
+    )  # fmt: skip
+    found = best_beam_search(env, library, width=8, state_code=learner_state_code(env, grid))
+    assert found is not None and found.section_time_s is not None
+    macros = pack_for_simulator(library, env.unwrapped.movement_names)
+    reward = registry.build("reward", {"name": "progress"}, section_length_m=150.0)
+    replay = iter(found.macros)
+    record = MacroExecutor(env, macros, grid, reward).run_episode(lambda _s: next(replay))
+    assert record.finished and np.isclose(record.section_time_s, found.section_time_s)
+    chosen: dict[int, int] = {}
+    for decision in record.decisions:
+        assert chosen.setdefault(decision.state, decision.macro) == decision.macro
+    free = best_beam_search(env, library, width=8)
+    assert free.section_time_s <= found.section_time_s  # the constraint can only cost time
+
+
 def test_the_cell_search_finishes_where_a_beam_loses_every_finishing_state():
     # On the whole paper section a narrow beam keeps only fast states, and none of them makes
     # the first bend; the cell search keeps a slow state per cell and gets round.

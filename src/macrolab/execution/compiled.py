@@ -245,6 +245,9 @@ def run_episodes(
     first_episode: int,
     epsilons: np.ndarray,
     rng: Any,
+    # guided episodes: guided[i] drives the guide sequence (then chooses as usual)
+    guided: np.ndarray,
+    guide: np.ndarray,
     # macros
     movements: np.ndarray,
     primitive_ticks: np.ndarray,
@@ -308,6 +311,7 @@ def run_episodes(
     total_ticks = 0
     for i in range(len(epsilons)):
         epsilon = epsilons[i]
+        forced = guided[i]
         sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
         sim.observe(state_arr, segments, track_info, course, obs)
         state = _state_code(
@@ -323,7 +327,9 @@ def run_episodes(
         deviated = False
         while True:
             key = state % n_tile_states  # one_state_per_episode: the first grid's cell
-            if one_state_per_episode and episode_choice[key] >= 0:
+            if forced and n_dec < len(guide):
+                macro = guide[n_dec]
+            elif one_state_per_episode and episode_choice[key] >= 0:
                 macro = episode_choice[key]
             elif (
                 one_state_per_episode and not deviated and epsilon > 0.0 and rng.random() < epsilon
@@ -470,9 +476,17 @@ class CompiledRunner:
         kind, gamma, alpha, first_visit = setup.learner.compiled_parameters()
         self.learner_parameters = (int(kind), float(gamma), float(alpha), bool(first_visit))
         self.visit_stamp = np.full(setup.learner.q.shape, -1, dtype=np.int64)
+        guide = setup.guide if setup.guide is not None else np.zeros(0, dtype=np.int64)
+        self.guide = np.ascontiguousarray(guide, dtype=np.int64)
 
     def run(
-        self, first: int, count: int, epsilons: np.ndarray, rng: np.random.Generator, curves: Any
+        self,
+        first: int,
+        count: int,
+        epsilons: np.ndarray,
+        rng: np.random.Generator,
+        curves: Any,
+        guided: np.ndarray,
     ) -> int:
         setup, model = self.setup, self.model
         learner = setup.learner
@@ -488,6 +502,8 @@ class CompiledRunner:
             first,
             np.ascontiguousarray(epsilons, dtype=np.float64),
             rng,
+            np.ascontiguousarray(guided, dtype=np.bool_),
+            self.guide,
             self.movements,
             self.ticks,
             self.offsets,

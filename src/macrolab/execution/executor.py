@@ -55,6 +55,10 @@ class MacroArrays:
     def n_macros(self) -> int:
         return len(self.offsets) - 1
 
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(movements, ticks, offsets)``, as ``MacroLibrary.packed`` gives them."""
+        return self.movements, self.ticks, self.offsets
+
 
 def pack_for_simulator(
     library: Any, simulator_movements: Sequence[str], *, source: object = "macro library"

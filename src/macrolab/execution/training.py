@@ -35,7 +35,7 @@ from tqdm.auto import tqdm
 
 from macrolab import registry
 from macrolab.config import positive_int, positive_number, require_keys, to_container
-from macrolab.errors import ConfigError
+from macrolab.errors import ConfigError, MacrolabError
 from macrolab.execution.checkpoint import (
     Checkpoint,
     check_fingerprint,
@@ -63,6 +63,7 @@ TRAINING_KEYS = {
     "progress",
     "resume",
     "block_episodes",
+    "guide_share",
 }
 #: Training keys that do not change the learning result (left out of the fingerprint).
 RESULT_NEUTRAL_KEYS = (
@@ -105,6 +106,9 @@ class TrainingSettings:
         progress: show a progress bar.
         resume: a checkpoint file to continue from, or None.
         block_episodes: episodes per call into the compiled loop (Ctrl-C is noticed between).
+        guide_share: the share of training episodes that drive the guide (0: none, the paper's
+            method): the fastest macro sequence a search finds that a policy over the learner's
+            states can follow (docs/experiment.md, "Guided exploration").
     """
 
     episodes: int = 8000
@@ -115,6 +119,7 @@ class TrainingSettings:
     progress: bool = True
     resume: str | None = None
     block_episodes: int = 100
+    guide_share: float = 0.0
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any] | None) -> TrainingSettings:
@@ -125,6 +130,10 @@ class TrainingSettings:
         for key in ("episodes", "eval_every", "checkpoint_every", "block_episodes"):
             positive_int(values, key, where="training")
         positive_number(values, "max_episode_s", where="training")
+        share = values["guide_share"]
+        if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
+            raise ConfigError(f"training.guide_share must be a number in [0, 1], got {share!r}")
+        values["guide_share"] = float(share)
         if values["path"] not in PATHS:
             raise ConfigError(
                 f"training.path must be one of {', '.join(PATHS)}, got {values['path']!r}"
@@ -134,11 +143,14 @@ class TrainingSettings:
         return cls(**values)
 
     def fingerprint_view(self) -> dict[str, Any]:
-        return {
+        view = {
             key: getattr(self, key)
             for key in sorted(TRAINING_KEYS)
             if key not in RESULT_NEUTRAL_KEYS
         }
+        if not self.guide_share:  # unguided runs keep the fingerprint they had before the option
+            del view["guide_share"]
+        return view
 
 
 @dataclass(frozen=True)
@@ -352,12 +364,55 @@ class Setup:
     max_episode_ticks: int
     configs: dict[str, Any]
     checkpoint: Checkpoint | None = None
+    guide: np.ndarray | None = None  # int64 macro sequence of guided episodes (guide_share > 0)
 
 
 def episode_seed(seed: int, episode: int, *stream: int) -> int:
     """The simulator reset seed of one training episode (independent of where a run resumed)."""
     entropy = [seed, *stream, episode]
     return int(np.random.SeedSequence(entropy).generate_state(1, np.uint32)[0])
+
+
+GUIDE_STREAM = 0x6D1DE  # episode_seed stream of the guided-episode draws
+
+
+def guided_episodes(seed: int, first: int, count: int, share: float) -> np.ndarray:
+    """Which of episodes ``first .. first+count-1`` drive the guide (independent of resumes)."""
+    if share <= 0.0:
+        return np.zeros(count, dtype=np.bool_)
+    draws = [episode_seed(seed, e, GUIDE_STREAM) / 2.0**32 for e in range(first, first + count)]
+    return np.asarray(draws) < share
+
+
+def guide_sequence(setup: Setup) -> np.ndarray:
+    """The macro sequence guided episodes drive: the fastest stationary one a search finds.
+
+    Stationary: it runs the same macro every time it is in the same learner state, so a
+    greedy policy can follow it, and Monte Carlo learns its returns as they are
+    (``library_search.best_beam_search`` with ``state_code``).
+
+    Raises:
+        ConfigError: the simulator is not the built-in one (the search copies its states).
+        MacrolabError: the search found no sequence that finishes the section.
+    """
+    # The search lives with the experiment's "what the macros allow" metric.
+    from macrolab.experiment.library_search import best_beam_search, learner_state_code
+
+    code = learner_state_code(setup.env, setup.discretiser)
+    if code is None:
+        raise ConfigError(
+            "training.guide_share needs the built-in track_driving simulator (the guide's search "
+            f"copies its states), not {type(setup.env.unwrapped).__name__}"
+        )
+    found = best_beam_search(
+        setup.env, setup.macros, max_time_s=setup.settings.max_episode_s, state_code=code
+    )
+    if found is None or found.section_time_s is None:
+        raise MacrolabError(
+            "training.guide_share: the guide's search found no macro sequence a policy over "
+            "these states can drive to the end of the section; set training.guide_share=0"
+        )
+    return np.asarray(found.macros, dtype=np.int64)
 
 
 def evaluation_rng(seed: int, episodes_done: int) -> np.random.Generator:
@@ -623,9 +678,19 @@ class GenericRunner:
         self.block_episodes = 1
 
     def run(
-        self, first: int, count: int, epsilons: np.ndarray, rng: np.random.Generator, curves: Curves
+        self,
+        first: int,
+        count: int,
+        epsilons: np.ndarray,
+        rng: np.random.Generator,
+        curves: Curves,
+        guided: np.ndarray,
     ) -> int:
-        """Run episodes ``first .. first+count-1`` into ``curves``; return ticks simulated."""
+        """Run episodes ``first .. first+count-1`` into ``curves``; return ticks simulated.
+
+        ``guided[i]``: episode ``first + i`` drives ``setup.guide`` (then the learner's choice,
+        should the guide end before the episode does).
+        """
         learner = self.setup.learner
         start_episode = getattr(learner, "start_episode", None)  # optional in the protocol
         ticks = 0
@@ -634,15 +699,30 @@ class GenericRunner:
             epsilon = float(epsilons[i])
             if start_episode is not None:
                 start_episode()
+
+            def choose(state: int, eps: float = epsilon) -> int:
+                return learner.choose(state, rng, eps)
+
+            if guided[i]:
+                choose = _following(self.setup.guide, choose)
             record = self.executor.run_episode(
-                lambda s, eps=epsilon: learner.choose(s, rng, eps),
-                seed=episode_seed(self.setup.seed, e),
-                on_decision=learner.observe,
+                choose, seed=episode_seed(self.setup.seed, e), on_decision=learner.observe
             )
             learner.end_episode(record.decisions)
             _store(curves, e, record, epsilon)
             ticks += record.ticks
         return ticks
+
+
+def _following(sequence: Any, then: Callable[[int], int]) -> Callable[[int], int]:
+    """A policy that runs ``sequence`` macro by macro, then chooses by ``then``."""
+    decisions = iter([int(macro) for macro in sequence])
+
+    def choose(state: int) -> int:
+        macro = next(decisions, None)
+        return then(state) if macro is None else macro
+
+    return choose
 
 
 def _store(curves: Curves, e: int, record: EpisodeRecord, epsilon: float) -> None:
@@ -768,6 +848,8 @@ def train(
     _fit_discretiser(setup)
     setup.learner = _build_learner(setup)
     _check_plugins(setup, ("discretiser", "learner"))
+    if settings.guide_share > 0:
+        setup.guide = guide_sequence(setup)
     rng = np.random.default_rng(setup.seed)
     curves = Curves.empty(settings.episodes, setup.macros.n_macros)
     evaluations: list[Evaluation] = []
@@ -798,7 +880,8 @@ def train(
             )
             epsilons = setup.learner.epsilon.values(e, end - e)
             began = time.perf_counter()
-            ticks_done += runner.run(e, end - e, epsilons, rng, curves)
+            guided = guided_episodes(setup.seed, e, end - e, settings.guide_share)
+            ticks_done += runner.run(e, end - e, epsilons, rng, curves, guided)
             wall += time.perf_counter() - began
             for episode in range(e, end):
                 metrics = curves.metrics(episode)

@@ -28,7 +28,7 @@ Built-in simulator only (it needs the compiled step to copy states); others retu
 from __future__ import annotations
 
 import heapq
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,12 +100,17 @@ def beam_search_section_time(
     max_decisions: int = 200,
     max_time_s: float = 60.0,
     patience: int = 20,
+    state_code: Callable[[np.ndarray], int] | None = None,
 ) -> SearchResult | None:
     """Best section time reachable with ``library`` on ``env``'s section (None if unsupported).
 
     States older than ``max_time_s`` (the learner's episode limit) are dropped, and the search
     stops when the furthest state has not got further for ``patience`` decisions: both bound it
     when no sequence finishes.
+
+    ``state_code`` (a simulator state -> the learner's state, see :func:`learner_state_code`)
+    keeps only sequences a policy over those states can drive: once a sequence has run a macro
+    in a state, it runs the same macro whenever it is in that state again.
     """
     problem = _problem(env, library)
     if problem is None:
@@ -113,11 +118,21 @@ def beam_search_section_time(
     n_macros = problem.n_macros
     beam_states = problem.start[None, :].copy()
     sequences: list[list[int]] = [[]]
+    choices: list[dict[int, int]] = [{}]  # per sequence: state -> its macro (with state_code)
     best_time, best_seq, expanded = None, [], 0
     furthest, stalled = -np.inf, 0
     for _ in range(max_decisions):
         after, status = problem.expand(beam_states)
         expanded += len(status)
+        codes: list[int] = []
+        if state_code is not None:  # a macro other than the state's own is not a policy's
+            codes = [state_code(state) for state in beam_states]
+            allowed = np.ones(len(status), dtype=bool)
+            for i, code in enumerate(codes):
+                if code in choices[i]:
+                    allowed[i * n_macros : (i + 1) * n_macros] = False
+                    allowed[i * n_macros + choices[i][code]] = True
+            status = np.where(allowed, status, sim.OFF_TRACK)
         finished = np.flatnonzero(status == sim.FINISHED)
         if len(finished):
             times = after[finished, sim.S_FINISH_TIME]
@@ -132,7 +147,10 @@ def beam_search_section_time(
         score = after[running, sim.S_PROGRESS] - ghost_mps * after[running, sim.S_TIME]
         keep = running[np.argsort(-score, kind="stable")[:width]]
         beam_states = after[keep]
-        sequences = [[*sequences[row // n_macros], row % n_macros] for row in keep.tolist()]
+        rows = keep.tolist()
+        if state_code is not None:
+            choices = [{**choices[r // n_macros], codes[r // n_macros]: r % n_macros} for r in rows]
+        sequences = [[*sequences[row // n_macros], row % n_macros] for row in rows]
         reach = float(beam_states[:, sim.S_PROGRESS].max())
         furthest, stalled = (reach, 0) if reach > furthest + 1e-6 else (furthest, stalled + 1)
         if stalled >= patience:
@@ -179,6 +197,7 @@ def best_beam_search(
     ghost_mps: Sequence[float] = (20.0, 25.0, 30.0),
     max_decisions: int = 200,
     max_time_s: float = 60.0,
+    state_code: Callable[[np.ndarray], int] | None = None,
 ) -> SearchResult | None:
     """The fastest finish of :func:`beam_search_section_time` over several ghost paces."""
     best: SearchResult | None = None
@@ -186,7 +205,7 @@ def best_beam_search(
     for pace in ghost_mps:
         found = beam_search_section_time(
             env, library, width=width, ghost_mps=pace, max_decisions=max_decisions,
-            max_time_s=max_time_s,
+            max_time_s=max_time_s, state_code=state_code,
         )  # fmt: skip
         if found is None:
             return None
@@ -261,6 +280,26 @@ def cell_search_section_time(
             sequences.append([*sequences[index], row])
             heapq.heappush(frontier, (f, len(states) - 1))
     return SearchResult(best_time, best_seq, expanded, "cells")
+
+
+def learner_state_code(env: Any, discretiser: Any) -> Callable[[np.ndarray], int] | None:
+    """A compiled simulator state -> the state code ``discretiser`` gives its observation.
+
+    The observation is the one the env returns there (float32, clipped to its space), so the
+    code is the one the learner sees. None when the simulator is not the built-in one.
+    """
+    base = env.unwrapped
+    if not hasattr(base, "compiled_arrays"):
+        return None
+    segments, info, _, course = base.compiled_arrays()
+    space = base.observation_space
+    observation = np.empty(space.shape[0])
+
+    def code(state: np.ndarray) -> int:
+        sim.observe(state, segments, info, course, observation)
+        return int(discretiser(np.clip(observation.astype(np.float32), space.low, space.high)))
+
+    return code
 
 
 def library_allows(

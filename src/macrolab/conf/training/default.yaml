@@ -7,3 +7,4 @@ path: auto              # auto: compiled (numba) when the parts allow it, else g
 progress: true          # progress bar
 resume: null            # a checkpoint.npz to continue from (same config and seed)
 block_episodes: 100     # episodes per call into the compiled loop (Ctrl-C is noticed between)
+guide_share: 0.0        # share of episodes that drive the guide, a searched policy-consistent macro sequence (0: the paper's exploration; docs/experiment.md)
