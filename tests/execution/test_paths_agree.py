@@ -154,6 +154,8 @@ def test_paths_agree_on_guided_episodes_which_drive_the_guide(tmp_path, tilings)
     assert_same_training(generic, compiled)
     guided = guided_episodes(11, 0, 24, 0.3)
     assert 0 < guided.sum() < 24
+    np.testing.assert_array_equal(generic.guided, guided)
+    np.testing.assert_array_equal(guided_episodes(11, 5, 19, 0.3), guided[5:])  # resume-proof
     times = generic.curves.section_time_s[guided]
     assert np.isfinite(times).all() and np.ptp(times) == 0.0  # the one guide, every time
     assert (generic.curves.decisions[guided] == generic.curves.decisions[guided][0]).all()

@@ -20,6 +20,7 @@ SWEEPS = (
     "demonstrator_skill",
     "demo_seed",
     "max_duration",
+    "guide",
 )
 
 
@@ -82,6 +83,20 @@ def test_paper_experiment(compose_main):
     assert cfg.hydra.sweeper.params.macros == "human_table1,pbd"
     assert _count(cfg.hydra.sweeper.params.seed) == 10
     assert "joblib" in cfg.hydra.launcher._target_
+
+
+def test_guided_paper_experiment_is_the_paper_experiment_plus_the_guide(compose_main):
+    paper, guided = (
+        _job(compose_main("experiment=paper")),
+        _job(compose_main("experiment=paper_guided")),
+    )
+    assert paper["training"]["guide_share"] == 0.0 and guided["training"]["guide_share"] == 0.05
+    assert guided["tracking"]["experiment"] == "paper-guided"
+    for job in (paper, guided):
+        for key in ("training", "tracking", "description"):
+            job.pop(key)
+    assert paper == guided
+    assert compose_main("experiment=paper_guided").hydra.sweeper.params.seed == "range(0,10)"
 
 
 @pytest.mark.parametrize("name", ["human_table1", "pbd", "file"])

@@ -330,6 +330,8 @@ class TrainingResult:
         wall_s: wall-clock seconds of training in this call (not counting evaluation).
         ticks_per_s: simulated ticks per wall-clock second of training in this call.
         files: name -> path of what was written to ``out_dir``.
+        guided: bool[episodes], the episodes that drove the guide (``training.guide_share``),
+            not the learner's choices.
     """
 
     q: np.ndarray
@@ -343,6 +345,7 @@ class TrainingResult:
     wall_s: float
     ticks_per_s: float
     files: dict[str, Path] = field(default_factory=dict)
+    guided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
 
 
 EpisodeCallback = Callable[[EpisodeMetrics], None]
@@ -917,6 +920,7 @@ def train(
         episodes=settings.episodes,
         wall_s=wall,
         ticks_per_s=ticks_done / wall if wall > 0 else float("nan"),
+        guided=guided_episodes(setup.seed, 0, settings.episodes, settings.guide_share),
     )
     if out is not None:
         result.files = write_results(out, setup, result)

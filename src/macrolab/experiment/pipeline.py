@@ -584,7 +584,10 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         for restored in result.evaluations:
             if int(restored.episode) not in logged_evaluations:
                 on_evaluation(restored)
+        # the learner's own episodes: guided ones (training.guide_share) drove the guide
         curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
+        if len(result.guided) == len(curve):
+            curve = curve[~result.guided]
         finished = np.isfinite(curve)
 
         # 5. greedy evaluation
@@ -610,6 +613,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
                 "train/last1000_completion_rate": float(finished[-1000:].mean())
                 if len(curve)
                 else math.nan,
+                "train/guided_episodes": float(result.guided.sum()),
                 "train/wall_s": float(result.wall_s),
                 "train/ticks_per_s": float(result.ticks_per_s),
             }
