@@ -95,8 +95,8 @@ def remove_bookkeeping_only_run_dir() -> None:
     """Remove what Hydra wrote for this run when the run is refused or saved nothing.
 
     Called after a user error (and by apps on an interrupt with nothing saved), so a refused
-    run leaves no output behind: its copy of the config (``.hydra/``), an empty log, then the
-    run folder and its parents up to the working directory if they are left empty. A folder
+    run leaves no output behind: its copy of the config (``.hydra/``), its log if empty or all
+    that is left, then the run folder and its parents up to the working directory if empty. A folder
     given as ``output=`` keeps what earlier runs wrote there. Multirun folders are kept:
     other jobs share them.
     """
@@ -117,8 +117,8 @@ def remove_bookkeeping_only_run_dir() -> None:
         shutil.rmtree(config_copy, ignore_errors=True)
         _remove_empty_folders(config_copy.parent, up_to=run_dir)  # .hydra/ if it held only this
     log = run_dir / f"{hydra_cfg.job.name}.log"
-    if log.is_file() and log.stat().st_size == 0:
-        log.unlink()
+    if log.is_file() and (log.stat().st_size == 0 or list(run_dir.iterdir()) == [log]):
+        log.unlink()  # empty, or all that is left of the run
     _remove_empty_folders(run_dir, up_to=Path.cwd())
 
 
