@@ -853,6 +853,7 @@ def train(
     _check_plugins(setup, ("discretiser", "learner"))
     if settings.guide_share > 0:
         setup.guide = guide_sequence(setup)
+    guided = guided_episodes(setup.seed, 0, settings.episodes, settings.guide_share)
     rng = np.random.default_rng(setup.seed)
     curves = Curves.empty(settings.episodes, setup.macros.n_macros)
     evaluations: list[Evaluation] = []
@@ -883,8 +884,7 @@ def train(
             )
             epsilons = setup.learner.epsilon.values(e, end - e)
             began = time.perf_counter()
-            guided = guided_episodes(setup.seed, e, end - e, settings.guide_share)
-            ticks_done += runner.run(e, end - e, epsilons, rng, curves, guided)
+            ticks_done += runner.run(e, end - e, epsilons, rng, curves, guided[e:end])
             wall += time.perf_counter() - began
             for episode in range(e, end):
                 metrics = curves.metrics(episode)
@@ -920,7 +920,7 @@ def train(
         episodes=settings.episodes,
         wall_s=wall,
         ticks_per_s=ticks_done / wall if wall > 0 else float("nan"),
-        guided=guided_episodes(setup.seed, 0, settings.episodes, settings.guide_share),
+        guided=guided,
     )
     if out is not None:
         result.files = write_results(out, setup, result)
