@@ -27,9 +27,13 @@ def test_stadium_with_entities_and_mixed_units() -> None:
 
 def test_spiral_turn_is_laid_in_steps() -> None:
     track = read_torcs_xml(FIXTURES / "spiral_turn.xml")
-    radii = [s.radius_m for s in track.segments[1:]]
-    assert radii == pytest.approx([45.0, 55.0, 65.0, 75.0])
-    assert track.length_m == pytest.approx(50 + (40 + 80) / 2 * math.pi / 2)
+    """TORCS (track4.cpp): equal-length steps, radii 40 .. 80 evenly, arcs adding up to 90 deg."""
+    pieces = track.segments[1:]
+    assert [s.radius_m for s in pieces] == pytest.approx([40.0, 160 / 3, 200 / 3, 80.0])
+    assert sum(s.arc_rad for s in pieces) == pytest.approx(math.pi / 2)
+    assert len({round(s.length_m, 9) for s in pieces}) == 1
+    step = math.pi / 2 / sum(1 / r for r in (40.0, 160 / 3, 200 / 3, 80.0))
+    assert track.length_m == pytest.approx(50 + 4 * step)
 
 
 TEMPLATE = """<?xml version="1.0" encoding="UTF-8"?>

@@ -1,6 +1,8 @@
-"""Check and inspect a track: ``python -m macrolab.tracks e_track_5`` or a .yaml / TORCS .xml.
+"""Check and inspect a track: ``python -m macrolab.tracks e_track_5``, an installed TORCS track
+by name (``aalborg``) or a .yaml / TORCS .xml file.
 
-Prints the track's length, width, orientation, closure and segments (one line each); with
+Prints the track's length, width, orientation, closure and segments (one line each, with the
+height and banking at each piece's start); with
 ``--png out.png`` also draws its map. A bad track file gets one line naming file and segment.
 """
 
@@ -15,9 +17,20 @@ from macrolab.errors import exit_on_user_error
 from macrolab.tracks.geometry import load_track
 
 
-@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    """Entry point."""
+    """Entry point: print the track; a closed pipe (``| head``) ends it quietly."""
+    try:
+        _main(argv)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # the reader went away: no traceback, and none at exit when Python flushes stdout
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        raise SystemExit(141) from None  # 128 + SIGPIPE, as other Unix tools
+
+
+@exit_on_user_error
+def _main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m macrolab.tracks", description=__doc__)
     parser.add_argument("track", help="built-in track name or path to a .yaml / .xml file")
     parser.add_argument("--png", help="write the track map to this PNG file")
@@ -33,13 +46,17 @@ def main(argv: list[str] | None = None) -> None:
         f"{math.degrees(turn_rad):.3g} deg"
     )
     print(
-        f"  {'segment':<12} {'type':<4} {'start m':>9} {'length m':>9} {'radius m':>9} {'arc deg':>8}"
+        f"  {'segment':<12} {'type':<4} {'start m':>9} {'length m':>9} {'radius m':>9} "
+        f"{'arc deg':>8} {'z m':>7} {'bank deg':>8}"
     )
     s = 0.0
     for seg in track.segments:
         radius = f"{seg.radius_m:9.2f}" if seg.type != "str" else f"{'':>9}"
         arc = f"{math.degrees(seg.arc_rad):8.2f}" if seg.type != "str" else f"{'':>8}"
-        print(f"  {seg.name:<12} {seg.type:<4} {s:9.2f} {seg.length_m:9.2f} {radius} {arc}")
+        print(
+            f"  {seg.name:<12} {seg.type:<4} {s:9.2f} {seg.length_m:9.2f} {radius} {arc} "
+            f"{seg.z_start_m:7.2f} {math.degrees(seg.bank_start_rad):8.2f}"
+        )
         s += seg.length_m
     for section in track.sections.values():
         print(f"  section {section.name}: {section.start_m:g} m -> {section.end_m:g} m")

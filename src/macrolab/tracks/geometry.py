@@ -40,6 +40,11 @@ class Segment:
 
     ``type`` is TORCS's: ``str`` (straight), ``lft`` (arc turning left, anticlockwise),
     ``rgt`` (arc turning right). For arcs ``length_m`` is ``radius_m * arc_rad``.
+
+    The rest is kept as data, read from TORCS files and ignored by the flat simulators: the
+    centreline's height at the piece's start and end (``z_*_m``), the banking there (``bank_*``,
+    rad, positive: the left edge higher), and the widths of the sides beyond the track's edges
+    (``side_widths_m``: left start, left end, right start, right end), which vary per segment.
     """
 
     name: str
@@ -47,6 +52,11 @@ class Segment:
     length_m: float
     radius_m: float = 0.0
     arc_rad: float = 0.0
+    z_start_m: float = 0.0
+    z_end_m: float = 0.0
+    bank_start_rad: float = 0.0
+    bank_end_rad: float = 0.0
+    side_widths_m: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     @classmethod
     def straight(cls, name: str, length_m: float) -> Segment:
@@ -374,7 +384,8 @@ def builtin_track_names() -> list[str]:
 
 
 def resolve_track_path(track: str | Path) -> Path:
-    """A track name (``e_track_5``) or a path to a ``.yaml`` / ``.xml`` file, as a path."""
+    """A track name (built-in ``e_track_5``, or an installed TORCS track such as ``aalborg``) or a
+    path to a ``.yaml`` / ``.xml`` file, as a path."""
     text = str(track)
     if text.endswith((".yaml", ".yml", ".xml")) or "/" in text or "\\" in text:
         path = Path(text).expanduser()
@@ -383,9 +394,21 @@ def resolve_track_path(track: str | Path) -> Path:
         return path
     candidate = resources.files(TRACK_PACKAGE) / TRACK_FOLDER / f"{text}.yaml"
     if not candidate.is_file():
+        from macrolab.tracks.torcs_xml import torcs_track_files
+
+        installed = torcs_track_files()
+        if text in installed:
+            return installed[text]
         known = ", ".join(builtin_track_names())
+        torcs = (
+            f"; or an installed TORCS track: {', '.join(sorted(installed))}"
+            if installed
+            else "; TORCS tracks by name once TORCS's data is installed"
+        )
         raise DataFileError(
-            text, f"unknown track; built-in tracks: {known} (or give a path to a .yaml/.xml file)"
+            text,
+            f"unknown track; built-in tracks: {known} (or give a path to a .yaml/.xml file)"
+            + torcs,
         )
     return Path(str(candidate))
 
