@@ -60,7 +60,16 @@ def test_main_job_defaults_are_a_quick_multirun_of_both_arms(compose_main):
     assert cfg.k == 40 and cfg.eps_duration_ms == 1500 and cfg.macros.arm == "pbd"
     assert cfg.macros.k == 40  # the short override reaches the PbD arm
     assert cfg.training.episodes == 8000  # fewer is not faithful (docs/experiment.md)
-    assert cfg.simulator.start_m == 0.0 and cfg.simulator.end_m == 390.0
+    # E-Track 5's own default section (conf/tracks/e_track_5.yaml): 0 -> 390 m
+    assert cfg.simulator.section == "default" and cfg.simulator.end_m is None
+    from macrolab.simulators.common import track_section
+    from macrolab.tracks import load_track
+
+    assert track_section(load_track(cfg.simulator.track), "default", 0.0, None, 1) == (
+        0.0,
+        390.0,
+        390.0,
+    )
     job = _job(cfg)
     job["paths"]["root_dir"] = "/x"
     job["paths"]["output_dir"] = "/x/out"

@@ -291,7 +291,11 @@ def test_human_window_opens_headless() -> None:
             r"simulator.car: unknown key 'mass'; accepted keys: .*mass_kg",
         ),
         ({"car": {"mu": -1}}, ConfigError, r"simulator.car.mu must be > 0"),
-        ({"section": "nope"}, DataFileError, r"no section 'nope'; known sections: first_half"),
+        (
+            {"section": "nope"},
+            DataFileError,
+            r"no section 'nope'; known sections: default, first_half",
+        ),
         (
             {"end_m": 2000.0},
             DataFileError,

@@ -49,12 +49,16 @@ eps_duration_ms: 1500
 # The arm this job belongs to (a tag in MLflow): human | pbd | whatever macros.arm says.
 arm: ${macros.arm}
 
-# The section: from the start line (standing start, as a TORCS race) to 390 m, through s1 and
-# the whole first left turn t1 into the right turn t2; the scripted demonstrator drives it in
-# about 15 s, like the paper's 15 s section (docs/experiment.md).
+# The section: the track's own `default` section, from a standing start on the start line (as a
+# TORCS race). On E-Track 5 that is 0 -> 390 m, through s1 and the whole first left turn t1 into
+# the right turn t2, which the scripted demonstrator drives in about 15 s, like the paper's 15 s
+# section (conf/tracks/e_track_5.yaml, docs/experiment.md); on a track whose file names no
+# default it is computed: the start line through the first corner and 60 m beyond
+# (docs/tracks.md). An explicit simulator.end_m=<m> replaces it.
 simulator:
+  section: default
   start_m: 0.0
-  end_m: 390.0
+  end_m: null
   start_speed_mps: 0.0
 
 training:

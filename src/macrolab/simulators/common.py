@@ -8,6 +8,7 @@ a fix to, say, the noise config or the lap clock reaches all three.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import fields
@@ -24,8 +25,10 @@ from macrolab.simulators.track_driving.compiled import (
     STATUS_NAMES,
     TIMEOUT,
 )
-from macrolab.tracks import Track
+from macrolab.tracks import DEFAULT_SECTION, Track
 from macrolab.units import TICK_S
+
+log = logging.getLogger(__name__)
 
 #: Keys of ``start_noise_std``, in the order :func:`draw_start_noise` returns them.
 START_NOISE_NAMES: tuple[str, ...] = ("lateral_m", "speed_mps", "heading_rad")
@@ -79,17 +82,45 @@ def resolve_max_time_s(max_time_s: Any, section_length_m: float) -> float:
     return float(max_time_s)
 
 
+#: E-Track 5's default section ends here (conf/tracks/e_track_5.yaml, ``default``).
+E_TRACK_5_END_M = 390.0
+
+
+def _warn_e_track_5_end(track: Track, start_m: float, end_m: float) -> None:
+    corners = track.corners()
+    inside = [i for i, c in enumerate(corners) if c.start_m <= end_m <= c.end_m]
+    where = f"inside its corner {inside[0] + 1}" if inside else "outside its corners"
+    own = track.section(DEFAULT_SECTION)
+    log.warning(
+        "simulator.end_m %g m is E-Track 5's section end; on %s it ends %s (after %d corners); "
+        "this track's own section is simulator.section=default (%g -> %g m)",
+        end_m,
+        track.name,
+        where,
+        sum(c.end_m <= end_m for c in corners),
+        own.start_m,
+        own.end_m,
+    )
+
+
 def track_section(
     track: Track, section: str | None, start_m: float, end_m: float | None, laps: int
 ) -> tuple[float, float | None, float]:
     """``(start_m, end_m, section_length_m)`` of an episode on a macrolab track.
 
-    A named ``section`` overrides ``start_m`` / ``end_m``; ``end_m=None`` means ``laps`` whole
-    laps from ``start_m`` (closed tracks only).
+    A named ``section`` overrides ``start_m`` / ``end_m``, except ``default`` (the track's own
+    default section, :meth:`~macrolab.tracks.Track.section`), which yields to an explicit
+    ``end_m``; ``end_m=None`` means ``laps`` whole laps from ``start_m`` (closed tracks only).
+    E-Track 5's section end (390 m from the start line) given on another track gets a one-line
+    warning saying where it ends there.
     """
+    if section == DEFAULT_SECTION and end_m is not None:
+        section = None
     if section is not None:
         named = track.section(str(section))
         start_m, end_m = named.start_m, named.end_m
+    elif end_m is not None and float(end_m) == E_TRACK_5_END_M and track.name != "E-Track 5":
+        _warn_e_track_5_end(track, float(start_m), float(end_m))
     if end_m is None:
         check_laps(laps)
         if not track.closed:

@@ -6,6 +6,8 @@ or TORCS ``.xml`` file loads that. The compiled kernels over the same geometry a
 """
 
 from macrolab.tracks.geometry import (
+    DEFAULT_SECTION,
+    Corner,
     Section,
     Segment,
     Track,
@@ -16,6 +18,8 @@ from macrolab.tracks.geometry import (
 )
 
 __all__ = [
+    "DEFAULT_SECTION",
+    "Corner",
     "Section",
     "Segment",
     "Track",

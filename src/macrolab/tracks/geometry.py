@@ -90,6 +90,31 @@ class Section:
     end_m: float
 
 
+#: The name of the section an episode drives by default (``simulator.section: default``): the
+#: track file's own ``default`` section if it names one, else :meth:`Track.default_section`.
+DEFAULT_SECTION = "default"
+#: What counts as a corner (:meth:`Track.corners`): consecutive arcs turning one way, each of
+#: radius at most this (wider bends are driven flat out, like straights) ...
+CORNER_MAX_RADIUS_M = 400.0
+#: ... that turn at least this much together (a kink is not a corner).
+CORNER_MIN_TURN_DEG = 20.0
+#: The computed default section: from the start line through this many corners ...
+DEFAULT_SECTION_CORNERS = 1
+#: ... and this far past the last one's exit (E-Track 5's own default ends 58.7 m past t1).
+DEFAULT_SECTION_RUN_OUT_M = 60.0
+
+
+@dataclass(frozen=True)
+class Corner:
+    """A corner: ``start_m`` .. ``end_m`` along the track, turning ``direction`` by ``turn_rad``."""
+
+    start_m: float
+    end_m: float
+    direction: str
+    turn_rad: float
+    min_radius_m: float
+
+
 @dataclass(frozen=True)
 class TrackPosition:
     """Where a point is relative to the track (see :meth:`Track.project`)."""
@@ -292,14 +317,73 @@ class Track:
         return left, right
 
     def section(self, name: str) -> Section:
-        """A named section of this track, or an error listing the known ones."""
-        try:
+        """A named section of this track (``default``: see :meth:`default_section`), or an
+        error listing the known ones."""
+        if name in self.sections:
             return self.sections[name]
-        except KeyError:
-            known = ", ".join(sorted(self.sections)) or "(none)"
-            raise DataFileError(
-                self.source, f"no section {name!r}; known sections: {known}"
-            ) from None
+        if name == DEFAULT_SECTION:
+            return self.default_section()
+        known = ", ".join(sorted({*self.sections, DEFAULT_SECTION}))
+        raise DataFileError(self.source, f"no section {name!r}; known sections: {known}")
+
+    def corners(
+        self,
+        *,
+        max_radius_m: float = CORNER_MAX_RADIUS_M,
+        min_turn_deg: float = CORNER_MIN_TURN_DEG,
+    ) -> list[Corner]:
+        """The corners in order from the start line: runs of consecutive arcs that turn the same
+        way with radii up to ``max_radius_m`` and turn at least ``min_turn_deg`` together."""
+        found: list[Corner] = []
+        run: list[int] = []
+
+        def close() -> None:
+            if run:
+                turn = sum(self.segments[i].arc_rad for i in run)
+                if math.degrees(turn) >= min_turn_deg:
+                    start = float(self._table[run[0], kernels.SEG_START])
+                    last = self._table[run[-1]]
+                    found.append(
+                        Corner(
+                            start,
+                            float(last[kernels.SEG_START] + last[kernels.SEG_LENGTH]),
+                            self.segments[run[0]].type,
+                            turn,
+                            min(self.segments[i].radius_m for i in run),
+                        )
+                    )
+                run.clear()
+
+        for i, seg in enumerate(self.segments):
+            cornering = seg.type != "str" and seg.radius_m <= max_radius_m
+            if not cornering or (run and self.segments[run[-1]].type != seg.type):
+                close()
+            if cornering:
+                run.append(i)
+        close()
+        return found
+
+    def default_section(
+        self,
+        corners: int = DEFAULT_SECTION_CORNERS,
+        run_out_m: float = DEFAULT_SECTION_RUN_OUT_M,
+    ) -> Section:
+        """From the start line through the first ``corners`` corners and ``run_out_m`` beyond
+        the last one's exit (capped at one lap): the section of a track whose file names none.
+
+        A heuristic of ours, in track terms, so that a track gets a section of its own rather
+        than E-Track 5's 390 m; a track without corners gets one lap.
+        """
+        found = self.corners()
+        if corners < 1:
+            raise DataFileError(self.source, f"section corners must be >= 1, got {corners}")
+        if not found:
+            return Section(DEFAULT_SECTION, 0.0, 0.0 if self.closed else self.length_m)
+        exit_m = found[min(corners, len(found)) - 1].end_m
+        end = min(exit_m + run_out_m, self.length_m)
+        if self.closed and end >= self.length_m - 1e-6:
+            end = 0.0
+        return Section(DEFAULT_SECTION, 0.0, end)
 
 
 def _build_arrays(

@@ -23,9 +23,15 @@ segments:
   - {name: t6-1, type: lft, radius_m: 100, arc_deg: 66.25}
   - {name: t6-2, type: lft, radius_m: 100, arc_deg: 66.25}
   - {name: s3, type: str, length_m: 100}
-# Named stretches an episode can be set to (simulator.section=<name>); examples, not the paper's
-# (the paper does not say where its 15 s section lies).
+# Named stretches an episode can be set to (simulator.section=<name>). `default` is the section
+# every experiment drives unless told otherwise (simulator.section: default): from the start line
+# (standing start) to 390 m, through s1 and the whole first left turn t1 and 58.7 m into the
+# right turn t2, which the scripted demonstrator drives in about 15 s, like the paper's 15 s
+# section. The paper does not say where its section lies: this one is our choice, for E-Track 5
+# only; a track whose file names no `default` gets one computed in track terms (start line
+# through the first corner and 60 m beyond, Track.default_section). The others are examples.
 sections:
+  default: {start_m: 0.0, end_m: 390.0}          # s1, t1, into t2: E-Track 5's experiment section
   first_half: {start_m: 0.0, end_m: 810.865}     # s1 .. end of t3 ... to the middle of s2
   second_half: {start_m: 810.865, end_m: 0.0}    # middle of s2 .. through t4-t6 .. s3 to the line
   t1_to_t3: {start_m: 50.0, end_m: 710.865}      # mid s1 to end of t3: the first left-right-left
