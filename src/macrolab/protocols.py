@@ -44,8 +44,9 @@ CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
     "distance": frozenset(),
     "selector": frozenset(),
     # the simulator's observation feature names, in observation order; the section's length in m
-    # (None for a simulator without one), for bins given as fractions of the section
-    "discretiser": frozenset({"feature_names", "section_length_m"}),
+    # (None for a simulator without one), for bins given as fractions of the section; how the
+    # track compares with E-Track 5 (simulators.common.track_scales), for track-relative bins
+    "discretiser": frozenset({"feature_names", "section_length_m", "track_scales"}),
     # the section's length in m (None without one), for rewards that charge the distance left
     "reward": frozenset({"section_length_m"}),
     # the discretiser's state count and the macro library's size

@@ -5,8 +5,10 @@ Tabular learners need a finite state set. A simulator exposes its observation as
 the bins into one index in ``range(n_states)`` (row-major: the last feature varies fastest).
 
 - ``grid``: bin edges from config, per feature either an explicit list of interior edges
-  (``[-3, -1, 1, 3]`` makes 5 bins) or a uniform spec ``{low, high, bins}`` (values outside
-  ``low..high`` fall into the end bins).
+  (``[-3, -1, 1, 3]`` makes 5 bins), a uniform spec ``{low, high, bins}`` (values outside
+  ``low..high`` fall into the end bins), or track-relative edges ``{edges, scale}``: E-Track 5's
+  edges scaled by the track's half width or its section's grip-limited corner speed relative
+  to E-Track 5's (so exactly the written edges on E-Track 5).
 - ``quantile``: the same grid, but a feature given as a bin count is binned at the quantiles of
   sample observations (equal-frequency bins), fitted before training on the demonstrator's
   own driving (``demonstrations: <demo file>``) or on rollouts of the random macro policy.
@@ -50,15 +52,45 @@ def _check_features(
     return index
 
 
+#: What a track-relative spec ``{edges, scale}`` may scale by (see :func:`parse_edges`).
+TRACK_SCALES: tuple[str, ...] = ("half_width", "corner_speed")
+
+
 def parse_edges(
-    kind: str, name: str, spec: Any, section_length_m: float | None = None
+    kind: str,
+    name: str,
+    spec: Any,
+    section_length_m: float | None = None,
+    track_scales: Mapping[str, float] | None = None,
 ) -> np.ndarray:
-    """Interior bin edges from a list, or from ``{low, high, bins}`` (uniform).
+    """Interior bin edges from a list, from ``{low, high, bins}`` (uniform), or from
+    ``{edges, scale}`` (track-relative).
 
     In a uniform spec ``low`` / ``high`` may be ``section``: the simulator's section length
     (``section_length_m``), so progress bins follow whatever section the simulator drives.
+    ``{edges: [...], scale: half_width | corner_speed}`` gives E-Track 5's edges, multiplied by
+    how this track compares with E-Track 5 (``track_scales``, from
+    :func:`macrolab.simulators.common.track_scales`: 1.0 on E-Track 5).
     """
     where = f"discretiser.{kind}.features.{name}"
+    if isinstance(spec, Mapping) and "scale" in spec:
+        if set(spec) != {"edges", "scale"}:
+            raise ConfigError(
+                f"{where}: a track-relative spec needs exactly edges, scale; got {dict(spec)}"
+            )
+        scale = spec["scale"]
+        if scale not in TRACK_SCALES:
+            raise ConfigError(
+                f"{where}: scale must be one of {', '.join(TRACK_SCALES)}, got {scale!r}"
+            )
+        if not track_scales or scale not in track_scales:
+            raise ConfigError(
+                f"{where}: scale {scale!r} needs a simulator with a macrolab track "
+                "(track_driving or pymunk); give plain edges for this one"
+            )
+        factor = float(track_scales[scale])
+        edges = parse_edges(kind, name, list(spec["edges"]), section_length_m)
+        return edges if factor == 1.0 else edges * factor
     if isinstance(spec, Mapping):
         unknown = set(spec) - {"low", "high", "bins"}
         if unknown or not {"low", "high", "bins"} <= set(spec):
@@ -202,11 +234,12 @@ def grid(
     feature_names: Sequence[str],
     section_length_m: float | None = None,
     tilings: int = 1,
+    track_scales: Mapping[str, float] | None = None,
 ) -> GridDiscretiser:
     """Product grid over named observation features, bin edges from config."""
     return GridDiscretiser(
         {
-            name: parse_edges("grid", name, spec, section_length_m)
+            name: parse_edges("grid", name, spec, section_length_m, track_scales)
             for name, spec in features.items()
         },
         feature_names,
@@ -232,6 +265,7 @@ class QuantileDiscretiser(GridDiscretiser):
         fit_episodes: int,
         section_length_m: float | None = None,
         tilings: int = 1,
+        track_scales: Mapping[str, float] | None = None,
     ) -> None:
         self.fitted_bins: dict[str, int] = {}
         fixed: dict[str, np.ndarray] = {}
@@ -242,7 +276,7 @@ class QuantileDiscretiser(GridDiscretiser):
                 self.fitted_bins[name] = spec
                 fixed[name] = np.zeros(0)
             else:
-                fixed[name] = parse_edges("quantile", name, spec, section_length_m)
+                fixed[name] = parse_edges("quantile", name, spec, section_length_m, track_scales)
         super().__init__(fixed, feature_names, tilings)
         self.demonstrations = demonstrations
         self.fit_episodes = int(fit_episodes)
@@ -279,8 +313,15 @@ def quantile(
     fit_episodes: int = 50,
     section_length_m: float | None = None,
     tilings: int = 1,
+    track_scales: Mapping[str, float] | None = None,
 ) -> QuantileDiscretiser:
     """Grid with equal-frequency bins fitted on the demonstrations (or random-macro rollouts)."""
     return QuantileDiscretiser(
-        features, feature_names, demonstrations, fit_episodes, section_length_m, tilings
+        features,
+        feature_names,
+        demonstrations,
+        fit_episodes,
+        section_length_m,
+        tilings,
+        track_scales,
     )

@@ -472,11 +472,14 @@ def prepare(
         )
     macros = pack_for_simulator(library, movement_names, source=library_source)
     section = getattr(base, "section_length_m", None)
+    from macrolab.simulators.common import track_scales
+
     disc = registry.build(
         "discretiser",
         configs["discretiser"],
         feature_names=feature_names,
         section_length_m=None if section is None else float(section),
+        track_scales=track_scales(env),
     )
     rew = registry.build(
         "reward",

@@ -407,8 +407,14 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
     base = env.unwrapped
     section = float(base.section_length_m)
     features = tuple(getattr(base, "feature_names", ()))
+    from macrolab.simulators.common import track_scales
+
     registry.build(
-        "discretiser", settings["discretiser"], feature_names=features, section_length_m=section
+        "discretiser",
+        settings["discretiser"],
+        feature_names=features,
+        section_length_m=section,
+        track_scales=track_scales(env),
     )
     registry.build("reward", settings["reward"], section_length_m=section)
     registry.build("learner", settings["learner"], n_states=1, n_macros=1)

@@ -82,6 +82,62 @@ def resolve_max_time_s(max_time_s: Any, section_length_m: float) -> float:
     return float(max_time_s)
 
 
+#: The track the grid discretiser's track-relative bin edges are written for: E-Track 5, half
+#: width 10 m, its bends R100, driven by the default car (mu 1.2: sqrt(mu g R) = 34.3 m/s).
+REFERENCE_HALF_WIDTH_M = 10.0
+REFERENCE_CORNER_RADIUS_M = 100.0
+REFERENCE_MU = 1.2
+GRAVITY_MPS2 = 9.81
+
+
+def corner_speed_mps(mu: float, radius_m: float) -> float:
+    """The grip-limited speed of a steady bend: ``sqrt(mu g R)`` (no downforce, flat)."""
+    return math.sqrt(mu * GRAVITY_MPS2 * radius_m)
+
+
+def section_min_radius_m(track: Track, start_m: float, length_m: float) -> float:
+    """The tightest arc radius on ``length_m`` of track from ``start_m`` (the whole track's
+    tightest when the stretch has no arc; inf for a track of straights)."""
+    table, _ = track.arrays()
+    radii = []
+    for i, seg in enumerate(track.segments):
+        if seg.type == "str":
+            continue
+        a = float(table[i, 0]) - start_m  # SEG_START relative to the section start
+        for lap_offset in (0.0, track.length_m, -track.length_m):
+            lo = a + lap_offset
+            if lo < length_m and lo + seg.length_m > 0.0:
+                radii.append(seg.radius_m)
+                break
+    return min(radii) if radii else track.min_radius_m
+
+
+def track_scales(env: Any) -> dict[str, float]:
+    """How this simulator's track and section compare with E-Track 5's, for track-relative bins.
+
+    ``half_width``: the track's half width over E-Track 5's 10 m. ``corner_speed``: the
+    grip-limited speed ``sqrt(mu g R)`` of the section's tightest bend with this car, over
+    E-Track 5's (R100, mu 1.2). Both are exactly 1.0 on E-Track 5 with the default car, so its
+    bins stay the numbers written in conf/discretiser/grid.yaml. Empty for a simulator without a
+    macrolab track.
+    """
+    base = getattr(env, "unwrapped", env)
+    track = getattr(base, "track", None)
+    if not isinstance(track, Track):
+        return {}
+    start = float(getattr(base, "start_m", 0.0))
+    length = float(getattr(base, "section_length_m", track.length_m))
+    car = getattr(base, "car", None)
+    mu = float(getattr(car, "mu", REFERENCE_MU) or REFERENCE_MU)
+    radius = section_min_radius_m(track, start, length)
+    reference = corner_speed_mps(REFERENCE_MU, REFERENCE_CORNER_RADIUS_M)
+    corner = corner_speed_mps(mu, radius) if math.isfinite(radius) else 2.0 * reference
+    return {
+        "half_width": track.half_width_m / REFERENCE_HALF_WIDTH_M,
+        "corner_speed": corner / reference,
+    }
+
+
 #: E-Track 5's default section ends here (conf/tracks/e_track_5.yaml, ``default``).
 E_TRACK_5_END_M = 390.0
 
