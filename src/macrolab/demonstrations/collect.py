@@ -75,6 +75,21 @@ def simulator_for_laps(simulator_cfg: Mapping[str, Any], laps: int | None) -> di
     return node
 
 
+ATTEMPT_KEYS: tuple[str, ...] = ("attempts", "discarded_attempts", "off_track_attempts")
+
+
+def _attempts_of(metadata: Mapping[str, Any], races: int) -> dict[str, int]:
+    """The attempt counts an earlier demo file recorded for its ``races`` races."""
+    counts = {}
+    for key in ATTEMPT_KEYS:
+        value = metadata.get(key)
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+            counts[key] = value
+    if counts and "attempts" not in counts:  # a file from before attempts were counted
+        counts["attempts"] = races + counts.get("discarded_attempts", 0)
+    return counts
+
+
 def _fingerprint(*parts: Any) -> str:
     text = json.dumps(parts, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -184,6 +199,7 @@ def collect_demonstrations(
         return meta
 
     previous: list[RaceLog] = []
+    earlier_attempts: dict[str, int] = {}
     if resume and demo_path.exists():
         try:
             earlier = load_demo(demo_path)
@@ -194,9 +210,18 @@ def collect_demonstrations(
             track_info.update(
                 {k: earlier.metadata.get(k) for k in ("track", "track_length_m", "dt_ms")}
             )
+            earlier_attempts = _attempts_of(earlier.metadata, len(previous))
+
+    def attempts_so_far() -> dict[str, int]:
+        """The resumed races' attempt counts plus this call's (a cached demonstration keeps the
+        counts it was recorded with)."""
+        live = getattr(demonstrator, "attempt_counts", None)
+        if live is None:
+            return {}
+        return {key: earlier_attempts.get(key, 0) + value for key, value in live().items()}
 
     def save_so_far(races: list[RaceLog]) -> None:
-        save_demo(DemoSet(races, metadata()), demo_path)
+        save_demo(DemoSet(races, metadata(attempts_so_far())), demo_path)
 
     result = demonstrator.demonstrate(
         make_env, seed=seed, previous=previous, on_race=save_so_far, progress=progress
@@ -210,7 +235,7 @@ def collect_demonstrations(
         if demonstrator_node.get("name") in ("file", "telemetry"):
             meta = {**demo.metadata, "demonstrator": demonstrator_node, "fingerprint": fingerprint}
         else:
-            meta = metadata(demo.metadata)
+            meta = metadata({**demo.metadata, **attempts_so_far()})
         demo = DemoSet(demo.races, meta)
         if not demo.races:
             raise DataFileError(demo_path, "the demonstration holds no finished race")

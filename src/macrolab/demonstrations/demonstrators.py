@@ -29,7 +29,7 @@ from tqdm.auto import tqdm
 
 from macrolab.demonstrations.demofile import FORMAT, DemoSet, load_demo
 from macrolab.demonstrations.recording import RaceLog, RecordingWrapper
-from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+from macrolab.demonstrations.scripted import SHIPPED, DriverProfile, ScriptedDriver
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.primitives import Primitives
 from macrolab.registry import register
@@ -55,29 +55,36 @@ def race_seed(seed: int, race: int, attempt: int = 0) -> int:
 
 @register("demonstrator", "scripted")
 class ScriptedDemonstrator:
-    """A scripted human-like driver: reaction delay, noisy quantised held inputs, skill."""
+    """A scripted human-like driver: reaction delay, noisy quantised held inputs, skill.
+
+    Defaults: conf/demonstrator/scripted.yaml, the one source of them. An attempt that leaves
+    the track, or does not finish in ``max_race_s``, is discarded and the race driven again:
+    :attr:`discarded` and :attr:`off_track` count them (in the demo's metadata as
+    ``discarded_attempts`` / ``off_track_attempts`` / ``attempts``)."""
 
     def __init__(
         self,
-        races: int = 10,
-        laps: int | None = 2,
-        max_attempts: int = 5,
-        max_race_s: float = 600.0,
-        skill: float = 0.8,
-        reaction_ms: float | None = None,
-        hold_median_ms: float | None = None,
-        hold_min_ms: float = 100.0,
-        hold_max_ms: float = 1500.0,
-        steer_noise: float | None = None,
-        pedal_noise: float | None = None,
-        speed_noise_mps: float | None = None,
-        steer_step: float = 0.1,
-        pedal_step: float = 0.1,
-        corner_grip: float | None = None,
-        brake_grip: float | None = None,
-        line_width: float | None = None,
-        edge_margin_m: float = 2.5,
-        lookahead_s: float = 0.9,
+        races: int = SHIPPED["races"],
+        laps: int | None = SHIPPED["laps"],
+        max_attempts: int = SHIPPED["max_attempts"],
+        max_race_s: float = SHIPPED["max_race_s"],
+        skill: float = SHIPPED["skill"],
+        reaction_ms: float | None = SHIPPED["reaction_ms"],
+        hold_median_ms: float | None = SHIPPED["hold_median_ms"],
+        hold_min_ms: float = SHIPPED["hold_min_ms"],
+        hold_max_ms: float = SHIPPED["hold_max_ms"],
+        steer_noise: float | None = SHIPPED["steer_noise"],
+        pedal_noise: float | None = SHIPPED["pedal_noise"],
+        speed_noise_mps: float | None = SHIPPED["speed_noise_mps"],
+        steer_step: float = SHIPPED["steer_step"],
+        pedal_step: float = SHIPPED["pedal_step"],
+        corner_grip: float | None = SHIPPED["corner_grip"],
+        brake_grip: float | None = SHIPPED["brake_grip"],
+        line_width: float | None = SHIPPED["line_width"],
+        limit_grip: float | None = SHIPPED["limit_grip"],
+        limit_brake: float | None = SHIPPED["limit_brake"],
+        edge_margin_m: float = SHIPPED["edge_margin_m"],
+        lookahead_s: float = SHIPPED["lookahead_s"],
     ) -> None:
         self.races = _check_count("races", races)
         self.laps = _check_laps(laps)
@@ -103,10 +110,22 @@ class ScriptedDemonstrator:
             corner_grip=corner_grip,
             brake_grip=brake_grip,
             line_width=line_width,
+            limit_grip=limit_grip,
+            limit_brake=limit_brake,
             edge_margin_m=edge_margin_m,
             lookahead_s=lookahead_s,
         )
         self.discarded = 0
+        self.off_track = 0
+        self.attempts = 0
+
+    def attempt_counts(self) -> dict[str, int]:
+        """Attempts driven by the last :meth:`demonstrate` call, and how many were discarded."""
+        return {
+            "attempts": self.attempts,
+            "discarded_attempts": self.discarded,
+            "off_track_attempts": self.off_track,
+        }
 
     def demonstrate(
         self,
@@ -126,7 +145,8 @@ class ScriptedDemonstrator:
                 "(use demonstrator=keyboard or demonstrator=file)"
             )
         races = list(previous)[: self.races]
-        self.discarded = 0  # attempts discarded by this call (resumed races' are not known)
+        # attempts of this call (the caller adds those of resumed races: collect.py)
+        self.discarded = self.off_track = self.attempts = 0
         bar = tqdm(
             total=self.races,
             initial=len(races),
@@ -144,10 +164,11 @@ class ScriptedDemonstrator:
         finally:
             bar.close()
             env.close()
-        return DemoSet(races, {"discarded_attempts": self.discarded})
+        return DemoSet(races, dict(self.attempt_counts()))
 
     def _drive_race(self, env: RecordingWrapper, seed: int, race: int) -> RaceLog:
         for attempt in range(self.max_attempts):
+            self.attempts += 1
             rng = np.random.default_rng(race_seed(seed, race, attempt))
             driver = ScriptedDriver(env, self.profile, rng)
             _, info = env.reset(seed=race_seed(seed, race, attempt) % (2**31))
@@ -165,6 +186,7 @@ class ScriptedDemonstrator:
             if log.finished and not log.off_track:
                 return log
             self.discarded += 1
+            self.off_track += int(log.off_track)
         raise MacrolabError(
             f"the scripted driver did not finish race {race} in {self.max_attempts} attempts "
             f"(off the track or too slow); lower demonstrator.skill or check the simulator"

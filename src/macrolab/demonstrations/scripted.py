@@ -35,6 +35,23 @@ from macrolab.errors import ConfigError, MacrolabError
 from macrolab.units import MOVEMENT_RANGES, TICK_MS
 
 GRAVITY = 9.81
+
+
+def _shipped_defaults() -> dict[str, Any]:
+    """The driver's defaults: ``conf/demonstrator/scripted.yaml``, the one source of them (the
+    Python signatures below take theirs from it, so tests drive the driver users get)."""
+    from importlib import resources
+
+    import yaml
+
+    text = (resources.files("macrolab.conf") / "demonstrator" / "scripted.yaml").read_text()
+    values = yaml.safe_load(text)
+    values.pop("name", None)
+    return values
+
+
+#: conf/demonstrator/scripted.yaml, read once.
+SHIPPED: dict[str, Any] = _shipped_defaults()
 # parameters that are durations, noise levels or distances: a negative one is a mistake
 NON_NEGATIVE = frozenset(
     {
@@ -54,23 +71,27 @@ NON_NEGATIVE = frozenset(
 
 @dataclass(frozen=True)
 class DriverProfile:
-    """The scripted driver's parameters; ``None`` means "from skill" (see :meth:`resolved`)."""
+    """The scripted driver's parameters; ``None`` means "from skill" (see :meth:`resolved`).
 
-    skill: float = 0.8
-    reaction_ms: float | None = None
-    hold_median_ms: float | None = None
-    hold_min_ms: float = 100.0
-    hold_max_ms: float = 1500.0
-    steer_noise: float | None = None
-    pedal_noise: float | None = None
-    speed_noise_mps: float | None = None
-    steer_step: float = 0.02
-    pedal_step: float = 0.1
-    corner_grip: float | None = None
-    brake_grip: float | None = None
-    line_width: float | None = None
-    edge_margin_m: float = 2.5
-    lookahead_s: float = 0.9
+    Defaults: conf/demonstrator/scripted.yaml (:data:`SHIPPED`)."""
+
+    skill: float = SHIPPED["skill"]
+    reaction_ms: float | None = SHIPPED["reaction_ms"]
+    hold_median_ms: float | None = SHIPPED["hold_median_ms"]
+    hold_min_ms: float = SHIPPED["hold_min_ms"]
+    hold_max_ms: float = SHIPPED["hold_max_ms"]
+    steer_noise: float | None = SHIPPED["steer_noise"]
+    pedal_noise: float | None = SHIPPED["pedal_noise"]
+    speed_noise_mps: float | None = SHIPPED["speed_noise_mps"]
+    steer_step: float = SHIPPED["steer_step"]
+    pedal_step: float = SHIPPED["pedal_step"]
+    corner_grip: float | None = SHIPPED["corner_grip"]
+    brake_grip: float | None = SHIPPED["brake_grip"]
+    line_width: float | None = SHIPPED["line_width"]
+    limit_grip: float | None = SHIPPED["limit_grip"]
+    limit_brake: float | None = SHIPPED["limit_brake"]
+    edge_margin_m: float = SHIPPED["edge_margin_m"]
+    lookahead_s: float = SHIPPED["lookahead_s"]
     wheelbase_m: float | None = None
     steer_lock_rad: float | None = None
     grip_mu: float | None = None
@@ -92,6 +113,8 @@ class DriverProfile:
                 raise ConfigError(f"demonstrator.{field.name} must be >= 0, got {value!r}")
         if not 0.0 <= self.skill <= 1.0:
             raise ConfigError(f"demonstrator.skill must be in [0, 1], got {self.skill!r}")
+        if self.limit_grip is not None and not 0 < self.limit_grip <= 2.0:
+            raise ConfigError(f"demonstrator.limit_grip must be in (0, 2], got {self.limit_grip!r}")
         if not 20 <= self.hold_min_ms <= self.hold_max_ms:
             raise ConfigError(
                 "demonstrator.hold_min_ms must be >= 20 and <= hold_max_ms, got "
@@ -101,7 +124,7 @@ class DriverProfile:
             value = getattr(self, name)
             if not 0 < value <= 1:
                 raise ConfigError(f"demonstrator.{name} must be in (0, 1], got {value!r}")
-        for name in ("corner_grip", "brake_grip", "line_width"):
+        for name in ("corner_grip", "brake_grip", "line_width", "limit_brake"):
             value = getattr(self, name)
             if value is not None and not 0 < value <= 1.0:
                 raise ConfigError(f"demonstrator.{name} must be in (0, 1], got {value!r}")
@@ -127,6 +150,8 @@ class DriverProfile:
             corner_grip=pick(self.corner_grip, 0.70 + 0.15 * s),
             brake_grip=pick(self.brake_grip, 0.55 + 0.25 * s),
             line_width=pick(self.line_width, 0.45 + 0.35 * s),
+            limit_grip=pick(self.limit_grip, 1.0 + 0.25 * s),
+            limit_brake=pick(self.limit_brake, 0.5 + 0.5 * s),
             edge_margin_m=self.edge_margin_m,
             lookahead_s=self.lookahead_s,
             wheelbase_m=self.wheelbase_m,
@@ -183,6 +208,20 @@ class TrackPlan:
                 v[i] = min(v[i], math.sqrt(ahead * ahead + 2.0 * brake_a * self.step_m))
         self.speed = v
         self.curvature = line_curvature
+        # the limit: the speed past which the driver sees he is too fast for what is coming
+        # (the grip he would dare at most, and the braking he can surely make), looked up
+        # ahead; it overrides his pedals only where he is past it (never on E-Track 5 with the
+        # default driver: tests/demonstrations/test_any_track_driver.py)
+        limit_corner_a = profile.limit_grip * mu * GRAVITY
+        limit_brake_a = profile.limit_brake * mu * GRAVITY
+        limit = np.minimum(np.sqrt(limit_corner_a / np.maximum(tightest, 1e-6)), 90.0)
+        for _ in range(3):
+            for i in range(n - 1, -1, -1):
+                ahead = limit[(i + 1) % n]
+                limit[i] = min(
+                    limit[i], math.sqrt(ahead * ahead + 2.0 * limit_brake_a * self.step_m)
+                )
+        self.limit = limit
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
@@ -198,6 +237,13 @@ class TrackPlan:
 
     def curvature_at(self, s_m: float) -> float:
         return float(self.curvature[self.index(s_m)])
+
+    def limit_speed(self, from_m: float, to_m: float) -> float:
+        """The lowest limit speed over ``from_m .. to_m`` (see ``limit`` in ``__init__``)."""
+        i, j = self.index(from_m), self.index(to_m)
+        if j >= i:
+            return float(self.limit[i : j + 1].min())
+        return float(min(self.limit[i:].min(), self.limit[: j + 1].min()))
 
     def line_point(self, s_m: float) -> np.ndarray:
         return self.points[self.index(s_m)]
@@ -237,6 +283,7 @@ class ScriptedDriver:
         self.last_steer_change_ms = -1e9
         self.last_pedal_change_ms = -1e9
         self.segment_hint = -1
+        self.limit_ticks = 0  # ticks past the limit speed (the override braked)
         self._last_xy: tuple[float, float] | None = None
         self._heading = 0.0
         if info:
@@ -351,7 +398,22 @@ class ScriptedDriver:
         urgent = (error < -4.0 and self.brake == 0.0) or (
             danger and (self.accel > 0.3 or self.brake > 0)
         )
-        if now >= self.next_pedal_ms or (urgent and since_pedal >= p.hold_min_ms):
+        # past the limit for what is coming within the reaction time: brake hard, now
+        too_fast = speed > self.plan.limit_speed(seen["s"], seen["s"] + 5.0)
+        if too_fast:
+            self.limit_ticks += 1
+            if since_pedal >= p.hold_min_ms or self.brake == 0.0:
+                # as hard as the wheel allows: braking with the wheel turned spins the car
+                bend = abs(self.plan.curvature_at(seen["s"])) > 1.0 / 400.0
+                most = 0.3 if bend else 0.8
+                hard = _quantise(
+                    max(0.1, most - 2.0 * abs(self.steer)), p.pedal_step, MOVEMENT_RANGES["brake"]
+                )
+                if (0.0, hard) != (self.accel, self.brake):
+                    self.accel, self.brake = 0.0, hard
+                    self.last_pedal_change_ms = now
+                self.next_pedal_ms = now + p.hold_min_ms
+        elif now >= self.next_pedal_ms or (urgent and since_pedal >= p.hold_min_ms):
             noise = p.pedal_noise * self.rng.standard_normal()
             # people misjudge their speed a little at every decision
             error += p.speed_noise_mps * self.rng.standard_normal()

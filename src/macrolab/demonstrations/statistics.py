@@ -24,12 +24,14 @@ class DemoStatistics:
     alternations_per_lap: float
     candidates_per_race: list[int]
     eps_duration_ms: float
+    attempts: dict[str, int] | None = None
 
     def lines(self) -> list[str]:
         """A one-screen summary."""
         laps = [t for race in self.lap_times_s for t in race]
         out = [
-            f"races: {self.races}, laps completed: {self.laps_completed}",
+            f"races: {self.races}, laps completed: {self.laps_completed}"
+            + (f", {attempts_line(self.attempts)}" if self.attempts else ""),
         ]
         if laps:
             out.append(
@@ -50,6 +52,28 @@ class DemoStatistics:
             f"{self.candidates_per_race} (the paper: 2,034 from one race)",
         ]
         return out
+
+
+def attempts_line(counts: dict[str, int]) -> str:
+    """``discarded attempts: 2 of 12 (2 off the track)``."""
+    return (
+        f"discarded attempts: {counts.get('discarded_attempts', 0)} of "
+        f"{counts.get('attempts', '?')} ({counts.get('off_track_attempts', 0)} off the track)"
+    )
+
+
+def attempt_metrics(demo: DemoSet | None) -> dict[str, float]:
+    """``demo/discarded_attempts`` and ``demo/off_track_rate`` (off-track attempts / attempts)
+    of a scripted demonstration; empty for one that does not count its attempts."""
+    meta = demo.metadata if demo is not None else {}
+    if "discarded_attempts" not in meta:
+        return {}
+    attempts = float(meta.get("attempts") or 0)
+    off_track = float(meta.get("off_track_attempts", 0) or 0)
+    return {
+        "demo/discarded_attempts": float(meta["discarded_attempts"]),
+        "demo/off_track_rate": off_track / attempts if attempts else float("nan"),
+    }
 
 
 def pedal_alternations(movements: np.ndarray, names: tuple[str, ...]) -> int:
@@ -97,4 +121,11 @@ def demo_statistics(
         alternations_per_lap=float(sum(alternations) / laps) if laps else float("nan"),
         candidates_per_race=counts,
         eps_duration_ms=float(eps_duration_ms),
+        attempts={
+            k: int(demo.metadata[k])
+            for k in ("attempts", "discarded_attempts", "off_track_attempts")
+            if k in demo.metadata
+        }
+        if demo is not None and "discarded_attempts" in demo.metadata
+        else None,
     )

@@ -512,6 +512,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         }
         if len(reference.flying_times_s):
             demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
+        from macrolab.demonstrations.statistics import attempt_metrics
+
+        demo_metrics.update(attempt_metrics(collected.demo))  # demo/discarded_attempts, ...
         metrics.update(demo_metrics)
         tracker.log_metrics(demo_metrics)
         tracker.log_text(_path_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv")

@@ -1,0 +1,111 @@
+"""The scripted driver on any track: its limit, its shipped defaults, its discarded attempts."""
+
+from __future__ import annotations
+
+import gzip
+import json
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from macrolab import registry
+from macrolab.demonstrations.collect import collect_demonstrations
+from macrolab.demonstrations.demonstrators import ScriptedDemonstrator, race_seed
+from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+from macrolab.demonstrations.statistics import attempt_metrics, demo_statistics
+
+S_BEND = """width_m: 10
+orientation: clockwise
+segments:
+  - {name: s1, type: str, length_m: 150}
+  - {name: r1, type: rgt, radius_m: 30, arc_deg: 90}
+  - {name: l1, type: lft, radius_m: 30, arc_deg: 90}
+  - {name: s2, type: str, length_m: 120}
+  - {name: r2, type: rgt, radius_m: 60, arc_deg: 180}
+  - {name: s3, type: str, length_m: 330}
+  - {name: r3, type: rgt, radius_m: 90, arc_deg: 180}
+"""
+
+
+def test_the_shipped_yaml_is_the_one_source_of_the_defaults() -> None:
+    shipped = yaml.safe_load(
+        (resources.files("macrolab.conf") / "demonstrator" / "scripted.yaml").read_text()
+    )
+    demonstrator = ScriptedDemonstrator()
+    assert demonstrator.profile == DriverProfile()
+    assert DriverProfile().steer_step == shipped["steer_step"] == 0.02
+    for key, value in shipped.items():
+        if key in ("name", "races", "laps", "max_attempts", "max_race_s"):
+            continue
+        assert getattr(demonstrator.profile, key) == value, key
+    assert (demonstrator.races, demonstrator.laps) == (shipped["races"], shipped["laps"])
+
+
+def _drive(env, race: int, profile: DriverProfile) -> tuple[ScriptedDriver, dict]:
+    driver = ScriptedDriver(env, profile, np.random.default_rng(race_seed(0, race, 0)))
+    _, info = env.reset(seed=race_seed(0, race, 0) % (2**31))
+    driver.reset(info)
+    for _ in range(200_000):
+        _, _, terminated, truncated, info = env.step(driver.act())
+        driver.observe(info)
+        if terminated or truncated:
+            break
+    return driver, info
+
+
+def test_on_e_track_5_the_limit_never_binds() -> None:
+    """The limit (brake hard when past it) is never reached by the default driver on E-Track 5,
+    so its default demonstration is what it was before the limit existed (to the bit). Three
+    races of the default demonstration's ten (seed 0) here; docs/tracks.md has all ten."""
+    env = registry.build("simulator", {"name": "track_driving", "laps": 2})
+    for race in (0, 5, 9):
+        driver, info = _drive(env, race, DriverProfile())
+        assert info["finished"] and not info["off_track"]
+        assert driver.limit_ticks == 0
+    env.close()
+
+
+def test_narrow_clockwise_s_bend_track_is_driven_without_discards(tmp_path) -> None:
+    """The issue's case: 10 m wide, clockwise, an R30 S-bend (6 of 16 attempts used to fail)."""
+    track = tmp_path / "s_bend.yaml"
+    track.write_text(S_BEND)
+    collected = collect_demonstrations(
+        {"name": "track_driving", "track": str(track)},
+        {"name": "scripted", "races": 4, "laps": 1},
+        None,
+        seed=0,
+        out_dir=tmp_path / "demo",
+        progress=False,
+    )
+    assert collected.demo.metadata["discarded_attempts"] == 0
+    assert collected.demo.metadata["attempts"] == 4
+    assert attempt_metrics(collected.demo) == {
+        "demo/discarded_attempts": 0.0,
+        "demo/off_track_rate": 0.0,
+    }
+    line = demo_statistics(collected.primitives, collected.demo).lines()[0]
+    assert "discarded attempts: 0 of 4 (0 off the track)" in line
+
+
+def test_a_cached_demonstration_keeps_its_discarded_attempts(tmp_path) -> None:
+    """Resuming (the main job's cache) keeps the counts the demo was recorded with."""
+    simulator = {"name": "track_driving", "section": None, "end_m": None}
+    demonstrator = {"name": "scripted", "races": 1, "laps": 1}
+    first = collect_demonstrations(
+        simulator, demonstrator, None, seed=1, out_dir=tmp_path, progress=False
+    )
+    assert first.demo.metadata["attempts"] == 1
+    # as if the recording had discarded two attempts (one off the track) before this race
+    path = tmp_path / "demo.csv.gz"
+    lines = gzip.decompress(path.read_bytes()).decode().split("\n")
+    meta = json.loads(lines[1][1:])
+    meta.update({"attempts": 3, "discarded_attempts": 2, "off_track_attempts": 1})
+    lines[1] = "# " + json.dumps(meta)
+    path.write_bytes(gzip.compress("\n".join(lines).encode()))
+    cached = collect_demonstrations(
+        simulator, demonstrator, None, seed=1, out_dir=tmp_path, progress=False
+    )
+    assert cached.resumed_races == 1
+    assert cached.demo.metadata["discarded_attempts"] == 2
+    assert attempt_metrics(cached.demo)["demo/off_track_rate"] == 1 / 3
