@@ -150,7 +150,7 @@ class DriverProfile:
             corner_grip=pick(self.corner_grip, 0.70 + 0.15 * s),
             brake_grip=pick(self.brake_grip, 0.55 + 0.25 * s),
             line_width=pick(self.line_width, 0.45 + 0.35 * s),
-            limit_grip=pick(self.limit_grip, 1.0 + 0.25 * s),
+            limit_grip=pick(self.limit_grip, 0.9 + 0.25 * s),
             limit_brake=pick(self.limit_brake, 0.5 + 0.5 * s),
             edge_margin_m=self.edge_margin_m,
             lookahead_s=self.lookahead_s,
@@ -158,6 +158,17 @@ class DriverProfile:
             steer_lock_rad=self.steer_lock_rad,
             grip_mu=self.grip_mu,
         )
+
+
+#: From this width up (E-Track 5's) the driver uses his full share of the grip.
+ROOMY_WIDTH_M = 20.0
+
+
+def narrow_track_caution(width_m: float, skill: float) -> float:
+    """The share of his usual grip a driver dares on a track ``width_m`` wide: 1 from 20 m up,
+    down to ``1 - (0.35 - 0.15 skill)`` on a track with no room at all (a heuristic of ours)."""
+    room = min(max(width_m / ROOMY_WIDTH_M, 0.0), 1.0)
+    return 1.0 if room >= 1.0 else 1.0 - (0.35 - 0.15 * skill) * (1.0 - room)
 
 
 class TrackPlan:
@@ -201,6 +212,12 @@ class TrackPlan:
         tightest = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
         corner_a = profile.corner_grip * mu * GRAVITY
         brake_a = profile.brake_grip * mu * GRAVITY
+        # a narrower track leaves less room to run wide: the driver dares less of the grip
+        # (exactly 1 from E-Track 5's 20 m up; the less skilled, the more he keeps back)
+        caution = narrow_track_caution(track.width_m, profile.skill)
+        if caution != 1.0:
+            corner_a *= caution
+            brake_a *= caution
         v = np.minimum(np.sqrt(corner_a / np.maximum(tightest, 1e-6)), 90.0)
         for _ in range(3):  # braking before each bend, around the closed loop
             for i in range(n - 1, -1, -1):
@@ -214,6 +231,9 @@ class TrackPlan:
         # default driver: tests/demonstrations/test_any_track_driver.py)
         limit_corner_a = profile.limit_grip * mu * GRAVITY
         limit_brake_a = profile.limit_brake * mu * GRAVITY
+        if caution != 1.0:
+            limit_corner_a *= caution
+            limit_brake_a *= caution
         limit = np.minimum(np.sqrt(limit_corner_a / np.maximum(tightest, 1e-6)), 90.0)
         for _ in range(3):
             for i in range(n - 1, -1, -1):

@@ -428,9 +428,14 @@ def format_report(report: Report) -> str:
                 )
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
-        lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+        finished = {g.group: len(g.section_times) for g in report.groups}
+        lines.append(
+            "comparison: not made: it needs both arms (human, pbd) with >= 2 finished runs each "
+            f"(finished: human {finished.get('human', 0)}, pbd {finished.get('pbd', 0)}); no "
+            "improvement or p-value is given from fewer"
+        )
         pbd = next((g for g in report.groups if g.group == "pbd"), None)
-        if pbd is not None and np.isfinite(pbd.vs_demonstrator_pct):
+        if pbd is not None and len(pbd.section_times) >= 2 and np.isfinite(pbd.vs_demonstrator_pct):
             lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
     lines.append(
         "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "

@@ -18,7 +18,7 @@ corner_grip: null       # share of the tyres' grip used in bends: 0.70 + 0.15 * 
 brake_grip: null        # share of the grip used to brake: 0.55 + 0.25 * skill
 line_width: null        # share of the usable half-width the racing line uses: 0.45 + 0.35 * skill
 limit_grip: null        # its limit: past the speed this share of grip allows in the bend ahead ...
-limit_brake: null       # ... or braking at this share, it brakes hard at once: 1.0 + 0.25 * skill,
+limit_brake: null       # ... or braking at this share, it brakes hard at once: 0.9 + 0.25 * skill,
                         # 0.5 + 0.5 * skill (never reached on E-Track 5 at the default skill)
 edge_margin_m: 2.5      # the line keeps this far from the edge
 lookahead_s: 0.9        # the driver looks this far ahead (seconds at the current speed)

@@ -1,0 +1,49 @@
+# @package _global_
+# The comparison on several tracks (issue 16): both arms x 3 seeds on each track of the list,
+# each on that track's own default section (its file's `default`, else the start line through its
+# first corner and 60 m beyond: docs/tracks.md), with state bins scaled to the track
+# (conf/discretiser/grid.yaml) and the scripted demonstrator's 10 races x 2 laps of that track.
+#   macrolab experiment=tracks                                   # the list below
+#   macrolab experiment=tracks 'hydra.sweeper.params.simulator\.track=aalborg,e-track-2'
+# One table per track and a summary across tracks (macrolab.experiment.tracks).
+# The list: E-Track 5 (the track every choice of this project was tuned on) and four TORCS road
+# tracks that nothing was tuned on (held out): g-track-2, corkscrew, e-track-6 and alpine-2, on
+# which the scripted driver finishes its 10 races x 2 laps without a discarded attempt
+# (docs/tracks.md). TORCS's tracks by name need TORCS's data (Debian: torcs-data).
+defaults:
+  - override /simulator: track_driving
+  - override /demonstrator: scripted
+
+description: "Human-defined vs PbD macros on several tracks (each on its own default section)"
+
+tracking:
+  experiment: tracks
+
+simulator:
+  track: e_track_5
+  section: default
+  start_m: 0.0
+  end_m: null
+  start_speed_mps: 0.0
+
+demonstrator:
+  races: 10
+  laps: 2
+
+evaluation:
+  beam_search:
+    enabled: false   # its ghost paces (20-30 m/s) are E-Track 5's; off here (and it saves time)
+
+hydra:
+  sweeper:
+    params:
+      simulator.track: e_track_5,g-track-2,corkscrew,e-track-6,alpine-2
+      macros: human_table1,pbd
+      seed: range(0,3)
+  sweep:
+    subdir: ${hydra.job.num}_${simulator.track}_${arm}_seed${seed}
+  callbacks:
+    macrolab_tracking:
+      _target_: macrolab.experiment.tracks.TracksCallback
+      report: true
+      group_by: [arm]
