@@ -3,7 +3,7 @@ by name (``aalborg``) or a .yaml / TORCS .xml file.
 
 Prints the track's length, width, orientation, closure and segments (one line each, with the
 height and banking at each piece's start); with
-``--png out.png`` also draws its map. A bad track file gets one line naming file and segment.
+``--png out.png`` also draws its map (the default section's ends marked). A bad track file gets one line naming file and segment.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import os
 import sys
 
 from macrolab.errors import exit_on_user_error
-from macrolab.tracks.geometry import load_track
+from macrolab.tracks.geometry import DEFAULT_SECTION, load_track
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -60,13 +60,20 @@ def _main(argv: list[str] | None = None) -> None:
         s += seg.length_m
     for section in track.sections.values():
         print(f"  section {section.name}: {section.start_m:g} m -> {section.end_m:g} m")
+    if DEFAULT_SECTION not in track.sections:
+        default = track.section(DEFAULT_SECTION)
+        print(
+            f"  section {DEFAULT_SECTION} (computed: start line through the first corner + 60 m): "
+            f"{default.start_m:g} m -> {default.end_m:.1f} m"
+        )
     if args.png:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
         import pygame
 
         from macrolab.simulators.track_driving.rendering import TrackRenderer
 
-        renderer = TrackRenderer(track, args.size)
+        default = track.section(DEFAULT_SECTION)  # marked on the map
+        renderer = TrackRenderer(track, args.size, section_marks_m=[default.start_m, default.end_m])
         x, y, heading = track.pose_at(0.0)
         frame = renderer.draw(x, y, heading, [], track.name)
         pygame.image.save(frame, args.png)
