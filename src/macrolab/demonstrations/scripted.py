@@ -218,6 +218,11 @@ class TrackPlan:
         if caution != 1.0:
             corner_a *= caution
             brake_a *= caution
+            # and no room to widen a short tight bend: the centreline's own curvature counts
+            centre = np.abs(curvature)
+            padded = np.concatenate((centre[-half:], centre, centre[:half]))
+            centre = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
+            tightest = np.maximum(tightest, centre)
         v = np.minimum(np.sqrt(corner_a / np.maximum(tightest, 1e-6)), 90.0)
         for _ in range(3):  # braking before each bend, around the closed loop
             for i in range(n - 1, -1, -1):

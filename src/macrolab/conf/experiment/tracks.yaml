@@ -7,7 +7,7 @@
 #   macrolab experiment=tracks 'hydra.sweeper.params.simulator\.track=aalborg,e-track-2'
 # One table per track and a summary across tracks (macrolab.experiment.tracks).
 # The list: E-Track 5 (the track every choice of this project was tuned on) and four TORCS road
-# tracks that nothing was tuned on (held out): g-track-2, corkscrew, e-track-6 and alpine-2, on
+# tracks that nothing was tuned on (held out): g-track-2, corkscrew, alpine-2 and g-track-1, on
 # which the scripted driver finishes its 10 races x 2 laps without a discarded attempt
 # (docs/tracks.md). TORCS's tracks by name need TORCS's data (Debian: torcs-data).
 defaults:
@@ -37,7 +37,7 @@ evaluation:
 hydra:
   sweeper:
     params:
-      simulator.track: e_track_5,g-track-2,corkscrew,e-track-6,alpine-2
+      simulator.track: e_track_5,g-track-2,corkscrew,alpine-2,g-track-1
       macros: human_table1,pbd
       seed: range(0,3)
   sweep:
