@@ -67,6 +67,7 @@ def test_component_built_from_its_config_satisfies_its_protocol(
     values = {
         "feature_names": feature_names,
         "section_length_m": 390.0,
+        "track_scales": {"half_width": 1.0, "corner_speed": 1.0},  # E-Track 5's
         "n_states": 4,
         "n_macros": 3,
     }
