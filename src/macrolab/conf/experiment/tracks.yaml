@@ -7,9 +7,10 @@
 #   macrolab experiment=tracks 'hydra.sweeper.params.simulator\.track=aalborg,e-track-2'
 # One table per track and a summary across tracks (macrolab.experiment.tracks).
 # The list: E-Track 5 (the track every choice of this project was tuned on) and four TORCS road
-# tracks that nothing was tuned on (held out): g-track-2, corkscrew, alpine-2 and g-track-1, on
-# which the scripted driver finishes its 10 races x 2 laps without a discarded attempt
-# (docs/tracks.md). TORCS's tracks by name need TORCS's data (Debian: torcs-data).
+# tracks that nothing was tuned on (held out): g-track-2, corkscrew, alpine-2 and g-track-1,
+# road tracks on which the scripted driver left the track in none of 3 test races; in the 10
+# races x 2 laps it discards 1 attempt on g-track-2 and on alpine-2 (docs/tracks.md). 3 seeds,
+# not 10, to fit a few hours on 2 cores. TORCS's tracks by name need torcs-data.
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
