@@ -1,0 +1,1 @@
+"""Hydra configs of macrolab-torcs: simulator=torcs, experiment=paper_torcs."""
