@@ -142,7 +142,10 @@ class TorcsEnv(gym.Env):
                 f"(results-only); use null, got {render_mode!r}"
             )
         self.render_mode = None
-        for key, value in (("start_speed_mps", start_speed_mps), ("start_lateral_m", start_lateral_m)):
+        for key, value in (
+            ("start_speed_mps", start_speed_mps),
+            ("start_lateral_m", start_lateral_m),
+        ):
             if value != 0:
                 raise ConfigError(
                     f"simulator.{key}: TORCS's starting grid is a standing start on the "
@@ -219,7 +222,9 @@ class TorcsEnv(gym.Env):
         self._seg_start = np.array([s.start_m for s in segments])
         self._seg_curvature = np.array(
             [
-                0.0 if s.type == "str" or s.radius_m <= 0 else (1.0 if s.type == "lft" else -1.0) / s.radius_m
+                0.0
+                if s.type == "str" or s.radius_m <= 0
+                else (1.0 if s.type == "lft" else -1.0) / s.radius_m
                 for s in segments
             ]
         )

@@ -72,8 +72,7 @@ class Installation:
             if name not in tracks:
                 known = ", ".join(sorted(tracks)) or "none"
                 raise TorcsMissing(
-                    f"TORCS has no track {name!r} under {self.data_dir / 'tracks'}; "
-                    f"tracks: {known}"
+                    f"TORCS has no track {name!r} under {self.data_dir / 'tracks'}; tracks: {known}"
                 )
             category = tracks[name]
         path = self.data_dir / "tracks" / category / name / f"{name}.xml"
@@ -86,7 +85,9 @@ class Installation:
         path = self.data_dir / "cars" / car / f"{car}.xml"
         if not path.is_file():
             cars = sorted(p.name for p in (self.data_dir / "cars").iterdir() if p.is_dir())
-            raise TorcsMissing(f"TORCS has no car {car!r} ({path} missing); cars: {', '.join(cars)}")
+            raise TorcsMissing(
+                f"TORCS has no car {car!r} ({path} missing); cars: {', '.join(cars)}"
+            )
         return path
 
 

@@ -14,6 +14,7 @@ kernel to kill TORCS when the process that started it dies (``PR_SET_PDEATHSIG``
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -84,9 +85,7 @@ class TrackInfo:
     segments: tuple[TrackSegment, ...]
 
 
-def race_xml(
-    *, track: str, category: str, distance_to_start_m: float, laps: int = 10000
-) -> str:
+def race_xml(*, track: str, category: str, distance_to_start_m: float, laps: int = 10000) -> str:
     """A results-only practice race of one macrolab_scr car, listed twice.
 
     Two identical races let the robot restart in-process: it resets the engine's race counter
@@ -164,10 +163,8 @@ def _kill_group(process: subprocess.Popen, folder: str | None) -> None:
             os.killpg(process.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             process.kill()
-        try:
+        with contextlib.suppress(subprocess.TimeoutExpired):  # else the kernel reaps it
             process.wait(timeout=5)
-        except subprocess.TimeoutExpired:  # pragma: no cover - a zombie the kernel will reap
-            pass
     if folder is not None:
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -247,7 +244,8 @@ class TorcsProcess:
             env.update(
                 HOME=str(home),
                 LD_LIBRARY_PATH=os.pathsep.join(
-                    p for p in (str(self.installation.shared_lib_dir), env.get("LD_LIBRARY_PATH"))
+                    p
+                    for p in (str(self.installation.shared_lib_dir), env.get("LD_LIBRARY_PATH"))
                     if p
                 ),
                 MACROLAB_TORCS_CLIENT_PORT=str(self.sock.getsockname()[1]),

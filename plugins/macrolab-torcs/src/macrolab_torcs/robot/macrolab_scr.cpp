@@ -13,7 +13,8 @@
  *    state as an SCR sensor string, extended with SI fields ("(time t)" is TORCS's game clock),
  *    then WAITS for the client's action: the simulation never runs ahead of the client;
  *  - an action is the SCR action string "(accel a)(brake b)(steer s)[(gear g)(clutch c)]";
- *    without "(gear" the robot shifts itself (automatic gearbox);
+ *    without "(gear" the robot shifts itself and works the clutch (automatic gearbox, with
+ *    the launch clutch of TORCS's bt robot);
  *  - "(meta 1)" (SCR) or "(restart)" restarts the race inside the process: the race is ended
  *    from here and the engine's race counter is reset so its state machine runs the race again
  *    (track stays loaded, car and robot are reloaded);
@@ -56,6 +57,8 @@
 #define SENSOR_RANGE 200.0
 #define SHIFT 0.9
 #define SHIFT_MARGIN 4.0
+#define CLUTCH_SPEED 5.0
+#define CLUTCH_FULL_MAX_TIME 2.0
 #define PAGE_SEGMENTS 400
 
 /* ---- state that survives the robot's unload/reload (the module is -z nodelete) ---------- */
@@ -65,6 +68,7 @@ static int g_have_client = 0;
 static int g_scr_client = 0;       /* an SCR client (init string): send range sensors */
 static double g_timeout_s = 600.0; /* no message for this long: the client is gone, exit */
 static float g_angles[N_TRACK_SENSORS];
+static double g_clutch_time = 0.0; /* the launch clutch's clock (automatic mode) */
 static int g_ending = 0;           /* 1: restarting, 2: quitting (race ends at this tick) */
 static tTrack *g_track = NULL;
 static char g_out[65000];
@@ -328,6 +332,34 @@ static int automatic_gear(tCarElt *car)
     return car->_gear;
 }
 
+/* The launch clutch of TORCS's bt robot: slipped in first gear so the engine stays near half
+   its red line while the car gets going, engaged fully within 2 s; out in the higher gears. */
+static double automatic_clutch(tCarElt *car, int gear)
+{
+    if (gear > 1) {
+        g_clutch_time = 0.0;
+        return 0.0;
+    }
+    double drpm = car->_enginerpm - car->_enginerpmRedLine / 2.0;
+    g_clutch_time = fmin(CLUTCH_FULL_MAX_TIME, g_clutch_time);
+    double clutch_t = (CLUTCH_FULL_MAX_TIME - g_clutch_time) / CLUTCH_FULL_MAX_TIME;
+    if (gear == 1 && car->_accelCmd > 0.0) {
+        g_clutch_time += RCM_MAX_DT_ROBOTS;
+    }
+    if (drpm <= 0) {
+        return clutch_t;
+    }
+    if (gear != 1) {
+        g_clutch_time = 0.0;
+        return 0.0;
+    }
+    double omega = car->_enginerpmRedLine / car->_gearRatio[gear + car->_gearOffset];
+    double radius = car->_wheelRadius(2);
+    double speed_ratio = (CLUTCH_SPEED + fmax(0.0, car->_speed_x)) / fabs(radius * omega);
+    double clutch_r = fmax(0.0, 1.0 - speed_ratio * 2.0 * drpm / car->_enginerpmRedLine);
+    return fmin(clutch_t, clutch_r);
+}
+
 static void end_race(tSituation *s, int quit)
 {
     tRmInfo *re = engine();
@@ -404,8 +436,13 @@ static void drive(int index, tCarElt *car, tSituation *s)
         car->_accelCmd = (float)fmin(fmax(accel, 0.0), 1.0);
         car->_brakeCmd = (float)fmin(fmax(brake, 0.0), 1.0);
         car->_steerCmd = (float)fmin(fmax(steer, -1.0), 1.0);
-        car->_clutchCmd = (float)fmin(fmax(clutch, 0.0), 1.0);
-        car->_gearCmd = field(g_in, "(gear", &gear) ? (int)gear : automatic_gear(car);
+        if (field(g_in, "(gear", &gear)) { /* an SCR client drives its own gearbox */
+            car->_gearCmd = (int)gear;
+            car->_clutchCmd = (float)fmin(fmax(clutch, 0.0), 1.0);
+        } else { /* automatic: the robot shifts and works the clutch */
+            car->_gearCmd = automatic_gear(car);
+            car->_clutchCmd = (float)automatic_clutch(car, car->_gearCmd);
+        }
         return;
     }
 }
@@ -428,6 +465,7 @@ static void new_race(int index, tCarElt *car, tSituation *s)
     (void)car;
     (void)s;
     g_ending = 0;
+    g_clutch_time = 0.0;
 }
 
 static void end_of_race(int index, tCarElt *car, tSituation *s)

@@ -1,0 +1,185 @@
+"""TORCS in the loop: one scripted lap of E-Track 5, restarts, determinism, no leaks, the track.
+
+Every test here runs a real TORCS 1.3.7 (seconds of it, not minutes); they skip when TORCS or
+the robot is missing, and fail instead under MACROLAB_REQUIRE_TORCS=1 (CI).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+from macrolab.protocols import check_simulator
+from macrolab.tracks import load_track
+from macrolab.tracks.torcs_xml import read_torcs_xml
+
+from macrolab_torcs.env import TorcsEnv
+from macrolab_torcs.leaks import torcs_pids, udp_port_open
+from macrolab_torcs.process import TorcsError, TorcsProcess
+
+#: The scripted driver's lap of E-Track 5 on TORCS (skill 0.8, seeds 0-9): 46.26-47.43 s,
+#: measured with benchmarks/bench_torcs.py --laps 10 (docs/torcs.md); the band adds 1 s.
+LAP_BAND_S = (45.2, 48.5)
+
+
+@pytest.fixture()
+def env(torcs_installation):
+    environment = TorcsEnv(track="e_track_5", laps=1, installation=torcs_installation)
+    yield environment
+    environment.close()
+
+
+def test_scripted_driver_drives_one_lap(env):
+    before = torcs_pids()
+    observation, info = env.reset(seed=0)
+    assert info["progress_m"] == pytest.approx(0.0, abs=0.05)  # the grid put at the line
+    pid = env.torcs.pid
+    driver = ScriptedDriver(env, DriverProfile(), np.random.default_rng(0))
+    driver.reset(info)
+    times = [info["time_s"]]
+    for _ in range(5000):
+        observation, _, terminated, truncated, info = env.step(driver.act())
+        driver.observe(info)
+        times.append(info["time_s"])
+        if terminated or truncated:
+            break
+    assert info["status"] == "finished", info["status"]
+    assert not info["off_track"]
+    assert len(info["lap_times_s"]) == 1
+    lap = info["lap_times_s"][0]
+    assert LAP_BAND_S[0] <= lap <= LAP_BAND_S[1], lap
+    assert info["section_time_s"] == pytest.approx(lap)
+    # game time from TORCS: ticks of 20 or 22 ms, never a count of 20 ms ticks
+    ticks = np.round(np.diff(times) * 1000).astype(int)
+    assert set(ticks) <= {20, 22}, sorted(set(ticks))
+    assert 20.0 < np.mean(np.diff(times)) * 1000 < 21.5
+
+    # restart in the same process: back on the grid, clocks at zero
+    _, info = env.reset(seed=1)
+    assert env.torcs.pid == pid
+    assert info["progress_m"] == pytest.approx(0.0, abs=0.05)
+    assert info["time_s"] == 0.0 and info["lap_times_s"] == []
+
+    # close: no torcs-bin of ours left, both UDP ports free
+    client_port = env.torcs.sock.getsockname()[1]
+    server_port = env.torcs.server[1]
+    env.close()
+    assert pid not in torcs_pids()
+    assert torcs_pids() <= before
+    assert not udp_port_open(client_port) and not udp_port_open(server_port)
+
+
+def test_same_actions_same_result(torcs_installation):
+    """Two runs of one macro sequence end at the same position: after an in-process restart,
+    and in a fresh TORCS."""
+    rng = np.random.default_rng(7)
+    macros = [(rng.uniform(-0.3, 0.3), rng.uniform(0.3, 1.0), 0.0, int(rng.integers(5, 40)))]
+    macros += [(0.05, 0.0, 0.6, 15), (0.0, 1.0, 0.0, 100)]
+
+    def drive(environment: TorcsEnv) -> tuple[float, float, float]:
+        _, info = environment.reset(seed=0)
+        for steer, accel, brake, ticks in macros:
+            for _ in range(ticks):
+                _, _, terminated, truncated, info = environment.step([steer, accel, brake])
+        return info["torcs_x"], info["torcs_y"], info["progress_m"]
+
+    first = TorcsEnv(installation=torcs_installation)
+    second = TorcsEnv(installation=torcs_installation)
+    try:
+        a, b = drive(first), drive(first)
+        c = drive(second)
+    finally:
+        first.close()
+        second.close()
+    assert a == b == c
+    assert a[2] > 20.0  # it went somewhere
+
+
+def test_follows_the_simulator_protocol(env):
+    check_simulator(env, steps=60)
+
+
+def test_track_length_matches_the_importer(torcs_installation):
+    xml = torcs_installation.track_xml("e-track-5")
+    with TorcsProcess("e-track-5", installation=torcs_installation) as torcs:
+        torcs.start()
+        info = torcs.track_info()
+    imported = read_torcs_xml(xml)
+    assert info.length_m == pytest.approx(imported.length_m, abs=0.01)
+    assert info.length_m == pytest.approx(load_track("e_track_5").length_m, abs=0.01)
+    assert sum(s.length_m for s in info.segments) == pytest.approx(info.length_m, abs=0.01)
+    assert info.width_m == pytest.approx(2 * imported.half_width_m)
+    # per named piece of the XML: TORCS's sub-segments add up to the importer's segment
+    by_name: dict[str, float] = {}
+    for segment in info.segments:
+        by_name[segment.name] = by_name.get(segment.name, 0.0) + segment.length_m
+    for segment in imported.segments:
+        if segment.name in by_name:
+            assert by_name[segment.name] == pytest.approx(segment.length_m, abs=0.01), segment
+
+
+def test_torcs_death_is_one_clear_error_and_reset_recovers(env):
+    env.reset(seed=0)
+    env.step([0.0, 1.0, 0.0])
+    pid = env.torcs.pid
+    os.kill(pid, signal.SIGKILL)
+    with pytest.raises(TorcsError, match=r"TORCS exited \(code -9\) while it was asked to step"):
+        for _ in range(10):
+            env.step([0.0, 1.0, 0.0])
+    assert env.torcs is None and pid not in torcs_pids()
+    _, info = env.reset(seed=0)
+    assert env.torcs.pid != pid
+    _, _, _, _, info = env.step([0.0, 1.0, 0.0])
+    assert info["speed_mps"] >= 0.0
+
+
+def test_an_exception_in_the_loop_leaves_nothing(torcs_installation):
+    environment = TorcsEnv(installation=torcs_installation)
+    environment.reset(seed=0)
+    pid = environment.torcs.pid
+    with pytest.raises(Exception, match="action must be 3 finite numbers"):
+        environment.step([float("nan"), 0.0, 0.0])
+    # a bad action is refused before TORCS sees it; TORCS is still there for the next step
+    assert environment.torcs.pid == pid
+    environment.close()
+    assert pid not in torcs_pids()
+
+
+CHILD = """
+import sys
+from macrolab_torcs.env import TorcsEnv
+env = TorcsEnv()
+env.reset(seed=0)
+print(env.torcs.pid, flush=True)
+while True:
+    _, _, terminated, truncated, _ = env.step([0.0, 0.3, 0.0])
+    if terminated or truncated:
+        env.reset()
+"""
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "sigkill"])
+def test_no_torcs_left_when_python_is_interrupted_or_killed(torcs_installation, how):
+    import subprocess
+    import sys
+    import time
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        pid = int(child.stdout.readline())
+        assert pid in torcs_pids()
+        time.sleep(0.3)  # well inside the lockstep loop
+        child.send_signal(how)
+        child.wait(timeout=20)
+        deadline = time.monotonic() + 5
+        while pid in torcs_pids() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pid not in torcs_pids()
+    finally:
+        child.kill()
+        child.wait()
