@@ -1,0 +1,57 @@
+# @package _global_
+# The paper's experiment on TORCS 1.3.7 (plugin macrolab-torcs), sized to finish in a few
+# hours on 2 cores:
+#   macrolab experiment=paper_torcs
+# What experiment=paper does (E-Track 5; the scripted driver demonstrates 10 races x 2 laps,
+# here on TORCS; PbD = 40 macros by Maximin over Diff against the 40 human-defined ones of
+# Table 1; Monte Carlo on the section from the start line to 390 m, standing start), with
+# 2,000 episodes per run (the paper: 8,000) and 3 seeds per arm: 2 arms x 3 seeds = 6 jobs,
+# 2 at a time, each with its own TORCS. Measured wall time: docs/torcs.md. 2,000 episodes is
+# NOT the paper's budget: on the built-in simulator the PbD arm overtakes the human-defined
+# one only after 5,000 episodes (docs/experiment.md); this config shows the pipeline on
+# TORCS and the early learning curves, not the paper's end point. The full budget:
+#   macrolab experiment=paper simulator=torcs      (docs/torcs.md has its measured wall time)
+defaults:
+  - override /simulator: torcs
+  - override /demonstrator: scripted
+  - override /distance: diff
+  - override /selector: maximin
+  - override /learner: monte_carlo
+
+description: "Sung & Cho's comparison on TORCS 1.3.7: 40 human-defined vs 40 PbD macros, 2,000 MC episodes, E-Track 5"
+
+tracking:
+  experiment: paper_torcs
+
+simulator:
+  track: e_track_5
+  start_m: 0.0
+  end_m: 390.0
+  start_speed_mps: 0.0
+
+demonstrator:
+  races: 10
+  laps: 2
+
+k: 40
+eps_duration_ms: 1500
+
+learner:
+  # the paper's schedule scaled to the shorter run: epsilon reaches its floor at 3/4 of it,
+  # as experiment=paper's 6,000 of 8,000
+  epsilon_decay_episodes: 1500
+
+training:
+  episodes: 2000
+  eval_every: 250
+  checkpoint_every: 500
+
+evaluation:
+  beam_search:
+    enabled: false   # the macro-sequence searches run on the built-in simulator only
+
+hydra:
+  sweeper:
+    params:
+      macros: human_table1,pbd
+      seed: range(0,3)
