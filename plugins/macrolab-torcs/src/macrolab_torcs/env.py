@@ -22,7 +22,9 @@ rewards, the scripted demonstrator and the learners work unchanged. What differs
 from __future__ import annotations
 
 import math
+import os
 import re
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,8 +45,30 @@ from macrolab_torcs.process import TorcsError, TorcsProcess, TrackInfo
 
 MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
 TOP_SPEED_BOUND_MPS = 120.0  # no TORCS road car goes faster; bounds the speed features
+#: The fields of the robot's state the env reads (a state without one of them is an error).
+STATE_FIELDS = (
+    "time",
+    "distFromStart",
+    "toMiddle",
+    "yawError",
+    "vx",
+    "vy",
+    "yawRate",
+    "wheelAngle",
+    "width",
+    "x",
+    "y",
+)
 #: TORCS's length and macrolab's may differ by this much before the env refuses the pair.
 LENGTH_TOLERANCE_M = 1.0
+
+
+class TorcsPhysicsWarning(UserWarning):
+    """TORCS's physics diverged (a non-finite state); the episode was truncated there."""
+
+
+def _finite(state: dict[str, float]) -> bool:
+    return all(math.isfinite(state.get(name, math.nan)) for name in STATE_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -184,6 +208,7 @@ class TorcsEnv(gym.Env):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
         self.torcs: TorcsProcess | None = None
+        self.physics_failures = 0  # episodes cut short by a non-finite TORCS state
         self.torcs_track_info: TrackInfo | None = None
         self._fresh = False  # the process has just started: its first state is unused
         self._state: dict[str, float] = {}
@@ -254,6 +279,10 @@ class TorcsEnv(gym.Env):
         except BaseException:
             self.close()
             raise
+        if not _finite(state):
+            message = self.torcs.last_message[:300] if self.torcs else b""
+            self.close()
+            raise TorcsError(f"TORCS's first state of a race is not finite: {message!r}")
         self._reset_clocks()
         self._take(state, first=True)
         return self._observe(), self._info_dict()
@@ -285,11 +314,41 @@ class TorcsEnv(gym.Env):
         except BaseException:
             self.close()
             raise
+        if not _finite(state):
+            self._actions.append((steer, accel, brake))
+            return self._physics_failure()
+        self._actions.append((steer, accel, brake))
         before = self._progress
         self._take(state, first=False)
         reward = float(self._progress - before)
         terminated, truncated = common.terminated_truncated(self._status)
         return self._observe(), reward, terminated, truncated, self._info_dict()
+
+    def _physics_failure(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """TORCS's simuv2 sent NaN: end the episode as truncated, at the last finite state.
+
+        TORCS's physics occasionally diverges (measured: docs/torcs.md); that is the
+        simulator failing, not the driver, so the episode is cut short (``truncated``, status
+        ``timeout``, ``info["torcs_physics_failure"]``), not scored as leaving the track. The
+        next ``reset()`` restarts the race, which reloads the car.
+        """
+        self.physics_failures += 1
+        folder = os.environ.get("MACROLAB_TORCS_FAILURE_DIR")
+        if folder:  # the episode's actions, to replay the divergence (bug reports, tests)
+            Path(folder).mkdir(parents=True, exist_ok=True)
+            name = f"torcs_failure_{os.getpid()}_{self.physics_failures}.npy"
+            np.save(Path(folder) / name, np.asarray(self._actions, dtype=np.float64))
+        if self.physics_failures == 1:
+            warnings.warn(
+                "TORCS's physics sent a non-finite state; the episode is truncated there "
+                "(counted in env.unwrapped.physics_failures)",
+                TorcsPhysicsWarning,
+                stacklevel=3,
+            )
+        self._status = TIMEOUT
+        info = self._info_dict()
+        info["torcs_physics_failure"] = True
+        return self._observe(), 0.0, False, True, info
 
     def render(self) -> None:
         """Results-only TORCS has no window; there is nothing to render."""
@@ -305,6 +364,7 @@ class TorcsEnv(gym.Env):
     # -- internals -----------------------------------------------------------------------
 
     def _reset_clocks(self) -> None:
+        self._actions: list[tuple[float, float, float]] = []  # this episode's, after noise
         self._progress = 0.0
         self._last_dfs = 0.0
         self._t0 = 0.0
@@ -409,6 +469,7 @@ class TorcsEnv(gym.Env):
             speed_mps=math.hypot(float(state["vx"]), float(state["vy"])),
         )
         info["distance_m"] = self._progress
+        info["torcs_physics_failure"] = False
         info["torcs_time_s"] = float(state["time"])
         info["torcs_lap_times_s"] = list(self._torcs_laps)
         info["torcs_x"] = float(state["x"])
