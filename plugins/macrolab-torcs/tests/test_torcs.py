@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from macrolab.protocols import check_simulator
 from macrolab.tracks import load_track
 from macrolab.tracks.torcs_xml import read_torcs_xml
 
-from macrolab_torcs.env import TorcsEnv
+from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 from macrolab_torcs.leaks import torcs_pids, udp_port_open
 from macrolab_torcs.process import TorcsError, TorcsProcess
 
@@ -150,7 +151,7 @@ def test_an_exception_in_the_loop_leaves_nothing(torcs_installation):
 
 CHILD = """
 import sys
-from macrolab_torcs.env import TorcsEnv
+from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 env = TorcsEnv()
 env.reset(seed=0)
 print(env.torcs.pid, flush=True)
@@ -183,3 +184,28 @@ def test_no_torcs_left_when_python_is_interrupted_or_killed(torcs_installation, 
     finally:
         child.kill()
         child.wait()
+
+
+def test_a_physics_divergence_truncates_the_episode_and_reset_recovers(env):
+    """TORCS's simuv2 diverges to NaN for a car standing braked in gear for a while (its
+    driven wheels oscillate through the differential): recorded in a training run on this
+    machine (783 ticks of macros, the section 0-390 m) and replayed here."""
+    actions = np.load(Path(__file__).parent / "data" / "physics_divergence_actions.npy")
+    section = TorcsEnv(start_m=0.0, end_m=390.0, installation=env.installation)
+    try:
+        section.reset(seed=0)
+        with pytest.warns(TorcsPhysicsWarning, match="non-finite state"):
+            ticks = 0
+            for action in actions:
+                observation, reward, terminated, truncated, info = section.step(action)
+                ticks += 1
+                if terminated or truncated:
+                    break
+        assert ticks == len(actions)
+        assert truncated and not terminated and info["torcs_physics_failure"]
+        assert info["status"] == "timeout" and reward == 0.0
+        assert np.all(np.isfinite(observation)) and section.physics_failures == 1
+        observation, info = section.reset(seed=0)  # the restart reloads the car
+        assert np.all(np.isfinite(observation)) and not info["torcs_physics_failure"]
+    finally:
+        section.close()

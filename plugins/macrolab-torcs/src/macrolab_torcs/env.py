@@ -208,7 +208,7 @@ class TorcsEnv(gym.Env):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
         self.torcs: TorcsProcess | None = None
-        self.physics_failures = 0  # episodes cut short by a non-finite TORCS state
+        self._physics_failures = 0  # episodes cut short by a non-finite TORCS state
         self.torcs_track_info: TrackInfo | None = None
         self._fresh = False  # the process has just started: its first state is unused
         self._state: dict[str, float] = {}
@@ -324,6 +324,15 @@ class TorcsEnv(gym.Env):
         terminated, truncated = common.terminated_truncated(self._status)
         return self._observe(), reward, terminated, truncated, self._info_dict()
 
+    @property
+    def physics_failures(self) -> int:
+        """Episodes this env cut short because TORCS sent a non-finite state.
+
+        A property, not an attribute: training fingerprints a simulator by its public
+        attributes, and a counter must not change that identity.
+        """
+        return self._physics_failures
+
     def _physics_failure(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """TORCS's simuv2 sent NaN: end the episode as truncated, at the last finite state.
 
@@ -332,13 +341,13 @@ class TorcsEnv(gym.Env):
         ``timeout``, ``info["torcs_physics_failure"]``), not scored as leaving the track. The
         next ``reset()`` restarts the race, which reloads the car.
         """
-        self.physics_failures += 1
+        self._physics_failures += 1
         folder = os.environ.get("MACROLAB_TORCS_FAILURE_DIR")
         if folder:  # the episode's actions, to replay the divergence (bug reports, tests)
             Path(folder).mkdir(parents=True, exist_ok=True)
-            name = f"torcs_failure_{os.getpid()}_{self.physics_failures}.npy"
+            name = f"torcs_failure_{os.getpid()}_{self._physics_failures}.npy"
             np.save(Path(folder) / name, np.asarray(self._actions, dtype=np.float64))
-        if self.physics_failures == 1:
+        if self._physics_failures == 1:
             warnings.warn(
                 "TORCS's physics sent a non-finite state; the episode is truncated there "
                 "(counted in env.unwrapped.physics_failures)",
