@@ -79,7 +79,15 @@ def cell(p: tuple[float, float] | None) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument(
+        "--car",
+        nargs="*",
+        default=[],
+        help="built-in car parameters for the open-loop replay, e.g. power_w=269600 mu=2.396 "
+        "(fit_car.py's fit)",
+    )
     args = parser.parse_args()
+    car = {key: float(value) for key, value in (item.split("=", 1) for item in args.car)}
     for run in args.runs:
         cfg_sim = OmegaConf.to_container(OmegaConf.load(run / ".hydra" / "config.yaml"))[
             "simulator"
@@ -101,18 +109,22 @@ def main() -> None:
                 time = f"{ev.section_time_s:.3f} s" if ev.completed else "did not finish"
                 metres = ev.path.get("progress_m", [math.nan])[-1] if ev.path else math.nan
                 print(
-                    f"{run.name} [{cfg['arm']} seed {cfg['seed']}] greedy on {name:8s}: {time}, "
+                    f"{run.name} [{cfg['macros']['arm']} seed {cfg['seed']}] greedy on {name:8s}: {time}, "
                     f"{ev.decisions} decisions, {metres:.0f} m, off track {ev.off_track}"
                 )
             sequence = results["built-in"].macros
-            a, b = replay(builtin, sequence), replay(torcs, sequence)
+            replayed = builtin
+            if car:
+                replayed, _ = setup_for(run, {**cfg_sim, "car": {**cfg_sim.get("car", {}), **car}})
+            a, b = replay(replayed, sequence), replay(torcs, sequence)
             rows = []
             for t in np.arange(2.0, 20.1, 2.0):
                 pa, pb = at(a, t), at(b, t)
                 if pa is None and pb is None:
                     break
                 rows.append(f"  t={t:4.1f} s  built-in {cell(pa)}   TORCS {cell(pb)}")
-            print(f"  the built-in greedy macro sequence ({len(sequence)} macros) on both:")
+            fitted = f" (built-in car with {car})" if car else ""
+            print(f"  the built-in greedy macro sequence ({len(sequence)} macros) on both{fitted}:")
             print("\n".join(rows))
             for name, trace in (("built-in", a), ("TORCS", b)):
                 end = trace["section_time_s"]
@@ -121,6 +133,8 @@ def main() -> None:
                     + (f" in {end:.3f} s" if end is not None else f" at {trace['p'][-1]:.0f} m")
                 )
         finally:
+            if car:
+                replayed.env.close()
             builtin.env.close()
             torcs.env.close()
 
