@@ -34,7 +34,8 @@ def test_paper_torcs_composes_with_its_documented_size():
     cfg = compose_main("experiment=paper_torcs")
     assert cfg.simulator.name == "torcs"
     assert cfg.tracking.experiment == "paper_torcs"
-    assert cfg.training.episodes == 2000
+    assert cfg.training.episodes == 4000
+    assert cfg.learner.epsilon_decay_episodes == 3000
     sweep = cfg.hydra.sweeper.params if "hydra" in cfg else None
     assert sweep is None or "macros" in sweep
 

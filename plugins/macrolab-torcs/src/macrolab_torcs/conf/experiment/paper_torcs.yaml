@@ -5,11 +5,13 @@
 # What experiment=paper does (E-Track 5; the scripted driver demonstrates 10 races x 2 laps,
 # here on TORCS; PbD = 40 macros by Maximin over Diff against the 40 human-defined ones of
 # Table 1; Monte Carlo on the section from the start line to 390 m, standing start), with
-# 2,000 episodes per run (the paper: 8,000) and 3 seeds per arm: 2 arms x 3 seeds = 6 jobs,
-# 2 at a time, each with its own TORCS. Measured wall time: docs/torcs.md. 2,000 episodes is
-# NOT the paper's budget: on the built-in simulator the PbD arm overtakes the human-defined
-# one only after 5,000 episodes (docs/experiment.md); this config shows the pipeline on
-# TORCS and the early learning curves, not the paper's end point. The full budget:
+# 4,000 episodes per run (the paper: 8,000) and 3 seeds per arm: 2 arms x 3 seeds = 6 jobs,
+# 2 at a time, each with its own TORCS: 24,000 episodes, about 40 min on an idle 2-core
+# machine and about 3 h on this shared one (extrapolated from a measured 1,000-episode job:
+# docs/torcs.md). 4,000 episodes is NOT the paper's budget: on the built-in simulator the PbD
+# arm overtakes the human-defined one only after 5,000 (docs/experiment.md), and on TORCS no
+# episode of the first 1,000 finished the section; this config runs the paper's pipeline on
+# TORCS and its learning curves, not the paper's end point. The full budget:
 #   macrolab experiment=paper simulator=torcs      (docs/torcs.md has its measured wall time)
 defaults:
   - override /simulator: torcs
@@ -18,7 +20,7 @@ defaults:
   - override /selector: maximin
   - override /learner: monte_carlo
 
-description: "Sung & Cho's comparison on TORCS 1.3.7: 40 human-defined vs 40 PbD macros, 2,000 MC episodes, E-Track 5"
+description: "Sung & Cho's comparison on TORCS 1.3.7: 40 human-defined vs 40 PbD macros, 4,000 MC episodes, E-Track 5"
 
 tracking:
   experiment: paper_torcs
@@ -39,11 +41,11 @@ eps_duration_ms: 1500
 learner:
   # the paper's schedule scaled to the shorter run: epsilon reaches its floor at 3/4 of it,
   # as experiment=paper's 6,000 of 8,000
-  epsilon_decay_episodes: 1500
+  epsilon_decay_episodes: 3000
 
 training:
-  episodes: 2000
-  eval_every: 250
+  episodes: 4000
+  eval_every: 500
   checkpoint_every: 500
 
 evaluation:
