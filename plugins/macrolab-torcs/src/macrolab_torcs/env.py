@@ -21,6 +21,7 @@ rewards, the scripted demonstrator and the learners work unchanged. What differs
 
 from __future__ import annotations
 
+import bisect
 import math
 import os
 import re
@@ -244,22 +245,20 @@ class TorcsEnv(gym.Env):
             )
         self.torcs_track_info = info
         segments = info.segments
-        self._seg_start = np.array([s.start_m for s in segments])
-        self._seg_curvature = np.array(
-            [
-                0.0
-                if s.type == "str" or s.radius_m <= 0
-                else (1.0 if s.type == "lft" else -1.0) / s.radius_m
-                for s in segments
-            ]
-        )
+        self._seg_start = [s.start_m for s in segments]
+        self._seg_curvature = [
+            0.0
+            if s.type == "str" or s.radius_m <= 0
+            else (1.0 if s.type == "lft" else -1.0) / s.radius_m
+            for s in segments
+        ]
 
     def curvature_at(self, s_m: float) -> float:
         """Signed curvature (1/m, positive left) of TORCS's segment at ``s_m`` from the line."""
         assert self.torcs_track_info is not None
         s = s_m % self.torcs_track_info.length_m
-        i = int(np.searchsorted(self._seg_start, s, side="right")) - 1
-        return float(self._seg_curvature[max(i, 0)])
+        i = bisect.bisect_right(self._seg_start, s) - 1
+        return self._seg_curvature[max(i, 0)]
 
     # -- gymnasium API -------------------------------------------------------------------
 

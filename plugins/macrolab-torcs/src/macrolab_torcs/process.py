@@ -40,7 +40,8 @@ STEP_TIMEOUT_S = 10.0
 #: The robot exits when its client has been silent this long (s): a safety net only.
 ROBOT_TIMEOUT_S = 600.0
 
-_FIELD = re.compile(rb"\((\w+) ([^()]*)\)")
+#: A scalar field of a state, ``(name number)``; list fields (values with spaces) never match.
+_FIELD = re.compile(rb"\((\w+) ([-+\d.eEnaif]+)\)")
 _SEGMENT = re.compile(rb"\(seg (\d+) (\w+) (\S+) (\S+) (\S+) (\S+) (\S+) ([^()]*)\)")
 
 
@@ -50,11 +51,7 @@ class TorcsError(MacrolabError):
 
 def parse_state(message: bytes) -> dict[str, float]:
     """An SCR state string as ``{field: value}`` (scalar fields only; lists are skipped)."""
-    state: dict[str, float] = {}
-    for name, value in _FIELD.findall(message):
-        if b" " not in value:
-            state[name.decode()] = float(value)
-    return state
+    return {name.decode(): float(value) for name, value in _FIELD.findall(message)}
 
 
 def action_text(steer: float, accel: float, brake: float) -> bytes:
