@@ -19,7 +19,7 @@ from macrolab.tracks.torcs_xml import read_torcs_xml
 
 from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 from macrolab_torcs.leaks import torcs_pids, udp_port_open
-from macrolab_torcs.process import TorcsError, TorcsProcess
+from macrolab_torcs.process import TorcsError, TorcsProcess, parse_state
 
 #: The scripted driver's lap of E-Track 5 on TORCS (skill 0.8, seeds 0-9): 46.26-47.43 s,
 #: measured with benchmarks/bench_torcs.py --laps 10 (docs/torcs.md); the band adds 1 s.
@@ -209,3 +209,46 @@ def test_a_physics_divergence_truncates_the_episode_and_reset_recovers(env):
         assert np.all(np.isfinite(observation)) and not info["torcs_physics_failure"]
     finally:
         section.close()
+
+
+def test_an_scr_client_drives_it_as_the_scr_server(torcs_installation):
+    """SCR compatibility: SCR(init ...) on the server port, ***identified***, the SCR sensor
+    string (with range sensors), actions with their own gear, and (meta 1) to restart."""
+    import socket
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    torcs = TorcsProcess("e-track-5", installation=torcs_installation)
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.settimeout(20)
+    try:
+        torcs.start(scr_port=port)
+        angles = " ".join(str(a) for a in range(-90, 91, 10))
+        client.settimeout(0.5)
+        for _ in range(40):  # as snakeoil does: send init until TORCS is up and answers
+            client.sendto(f"SCR(init {angles})".encode(), ("127.0.0.1", port))
+            try:
+                reply = client.recvfrom(65536)[0]
+                break
+            except TimeoutError:
+                continue
+        assert reply == b"***identified***"
+        client.settimeout(20)
+        message = client.recvfrom(65536)[0]
+        state = parse_state(message)
+        ranges = [float(v) for v in message.split(b"(track ")[1].split(b")")[0].split()]
+        assert len(ranges) == 19 and 9.0 < ranges[0] < 11.0 and 9.0 < ranges[-1] < 11.0
+        start = state["distRaced"]
+        for _ in range(100):
+            client.sendto(b"(accel 1)(brake 0)(gear 1)(steer 0)(clutch 0)(focus 0)(meta 0)",
+                          ("127.0.0.1", port))  # fmt: skip
+            state = parse_state(client.recvfrom(65536)[0])
+        assert state["gear"] == 1 and state["distRaced"] > start + 5.0  # its gear, not ours
+        client.sendto(b"(meta 1)", ("127.0.0.1", port))
+        restarted = parse_state(client.recvfrom(65536)[0])
+        assert restarted["distRaced"] == pytest.approx(start, abs=0.01)
+    finally:
+        client.close()
+        torcs.close()

@@ -212,8 +212,12 @@ class TorcsProcess:
     def pid(self) -> int | None:
         return None if self.process is None else self.process.pid
 
-    def start(self) -> dict[str, float]:
-        """Start TORCS; returns the first state of the race (the car on the grid)."""
+    def start(self, *, scr_port: int | None = None) -> dict[str, float]:
+        """Start TORCS; returns the first state of the race (the car on the grid).
+
+        With ``scr_port`` TORCS is an SCR server for another client instead (snakeoil,
+        gym_torcs): it waits on that UDP port for ``SCR(init ...)``; returns ``{}``.
+        """
         self.close()
         folder = tempfile.mkdtemp(prefix="macrolab-torcs-")
         self.folder = folder
@@ -235,8 +239,6 @@ class TorcsProcess:
                     distance_to_start_m=self.distance_to_start_m,
                 )
             )
-            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.sock.bind(("127.0.0.1", 0))
             env = dict(os.environ)
             env.update(
                 HOME=str(home),
@@ -245,10 +247,16 @@ class TorcsProcess:
                     for p in (str(self.installation.shared_lib_dir), env.get("LD_LIBRARY_PATH"))
                     if p
                 ),
-                MACROLAB_TORCS_CLIENT_PORT=str(self.sock.getsockname()[1]),
                 MACROLAB_TORCS_PARENT_PID=str(os.getpid()),
                 MACROLAB_TORCS_TIMEOUT_S=str(ROBOT_TIMEOUT_S),
             )
+            if scr_port is None:
+                self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                self.sock.bind(("127.0.0.1", 0))
+                env["MACROLAB_TORCS_CLIENT_PORT"] = str(self.sock.getsockname()[1])
+            else:  # an SCR server: any SCR client connects to this port with SCR(init ...)
+                env.pop("MACROLAB_TORCS_CLIENT_PORT", None)
+                env["MACROLAB_TORCS_PORT"] = str(int(scr_port))
             self.log_path = home / "torcs.log"
             with open(self.log_path, "wb") as log:
                 self.process = subprocess.Popen(
@@ -274,6 +282,8 @@ class TorcsProcess:
                 )
             self._finalizer = weakref.finalize(self, _kill_group, self.process, folder)
             self._finalizer.atexit = True
+            if scr_port is not None:
+                return {}
             message, self.server = self._receive(STARTUP_TIMEOUT_S, "start")
             return parse_state(message)
         except BaseException:

@@ -174,6 +174,24 @@ static int receive(void)
     }
 }
 
+/* SCR clients repeat their init until they hear back; while TORCS was loading, several may
+   have queued up. Answer one: each answer is a state, and lockstep allows one per action. */
+static void drop_queued_inits(void)
+{
+    char peek[128];
+    for (;;) {
+        ssize_t n = recv(g_sock, peek, sizeof(peek) - 1, MSG_PEEK | MSG_DONTWAIT);
+        if (n <= 0) {
+            return;
+        }
+        peek[n] = '\0';
+        if (strncmp(peek, "SCR", 3) != 0 && strstr(peek, "(init") == NULL) {
+            return;
+        }
+        recv(g_sock, g_in, sizeof(g_in) - 1, MSG_DONTWAIT);
+    }
+}
+
 static int field(const char *text, const char *name, double *value)
 {
     const char *at = strstr(text, name);
@@ -399,6 +417,7 @@ static void drive(int index, tCarElt *car, tSituation *s)
         receive();
         if (strncmp(g_in, "SCR", 3) == 0 || strstr(g_in, "(init") != NULL) {
             g_scr_client = 1;
+            drop_queued_inits();
             send_text("***identified***", 16);
             n = state_text(car, s);
             send_text(g_out, n);
