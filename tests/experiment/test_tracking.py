@@ -6,7 +6,10 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from macrolab.experiment import tracking
 from macrolab.experiment.tracking import JobTracker, flatten, sqlite_path, sqlite_uri
@@ -91,3 +94,52 @@ def test_run_tags_from_config():
         "simulator": "track_driving",
         "multirun": "/x",
     }
+
+
+@given(
+    st.lists(st.one_of(st.floats(-1e6, 1e6), st.just(math.nan)), max_size=300),
+    st.integers(1, 50),
+)
+@settings(max_examples=60, deadline=None)
+def test_curve_points_are_window_means_of_the_finite_values(values, points):
+    steps, means = tracking.curve_points(values, points=points)
+    n = len(values)
+    assert len(steps) <= points and np.all(np.diff(steps) > 0) and np.isfinite(means).all()
+    window = max(1, math.ceil(n / points)) if n else 1
+    expected = []
+    for start in range(0, n, window):
+        part = [v for v in values[start : start + window] if np.isfinite(v)]
+        if part:
+            expected.append((min(start + window, n), float(np.mean(part))))
+    assert [int(s) for s in steps] == [s for s, _ in expected]
+    assert np.allclose(means, [m for _, m in expected], rtol=1e-9, atol=1e-6)
+
+
+def test_short_curves_are_logged_every_episode():
+    steps, means = tracking.curve_points([3.0, math.nan, 1.0], points=200)
+    assert steps.tolist() == [1, 3] and means.tolist() == [3.0, 1.0]
+
+
+def test_a_new_store_is_a_copy_of_the_migrated_template(tmp_path, monkeypatch):
+    """The schema migrations run once per machine (here: per cache folder); each new database
+    is a copy, which MLflow opens as its own (the Default experiment added, runs logged)."""
+    monkeypatch.setenv("MACROLAB_CACHE_DIR", str(tmp_path / "cache"))
+    first, second = tmp_path / "a" / "mlflow.db", tmp_path / "b" / "mlflow.db"
+    tracking.create_sqlite_store(first)
+    (template,) = (tmp_path / "cache").glob("mlflow-*-empty.db")
+    stamp = template.stat().st_mtime_ns
+    tracking.create_sqlite_store(second)
+    assert template.stat().st_mtime_ns == stamp  # not made again
+    assert first.read_bytes() == second.read_bytes() == template.read_bytes()
+    assert not list(tmp_path.glob("*/.*partial"))  # nothing half written left
+    uri = sqlite_uri(second)
+    with JobTracker(uri, "exp", run_name="r") as t:
+        t.log_curve(tracking.TRAIN_RETURN, np.arange(1000.0), points=10)
+    client = tracking.client(uri)
+    assert {e.name for e in client.search_experiments()} == {"Default", "exp"}
+    history = client.get_metric_history(t.run_id, tracking.TRAIN_RETURN)
+    assert sorted(m.step for m in history) == list(range(100, 1001, 100))
+    run = client.get_run(t.run_id)
+    assert 0 < run.data.metrics[tracking.MLFLOW_SECONDS] < 60
+    tracking.create_sqlite_store(second)  # an existing store is left as it is
+    assert client.get_run(t.run_id).info.status == "FINISHED"

@@ -3,8 +3,10 @@
 Configured in ``conf/config.yaml`` under ``hydra.callbacks.macrolab_tracking``. It runs in the
 launching process (for joblib, submitit and ray alike):
 
-* ``on_multirun_start``: creates the SQLite database and the MLflow experiment once, before any
-  parallel job can race on a fresh database; caps numba's threads per job so that joblib
+* ``on_multirun_start``: creates the SQLite database once (a copy of a migrated template, see
+  :func:`macrolab.experiment.tracking.create_sqlite_store`), before any parallel job can race
+  on a fresh database, without importing mlflow (the jobs create the experiment under a file
+  lock); caps numba's threads per job so that joblib
   workers x numba threads do not oversubscribe the cores (``NUMBA_NUM_THREADS``, inherited by
   the workers the launcher starts afterwards).
 * ``on_multirun_end``: reads this multirun's runs back from MLflow (tag ``multirun`` = the sweep
@@ -66,14 +68,15 @@ class TrackingCallback(Callback):
         os.environ.setdefault("MKL_NUM_THREADS", str(threads))
 
     def _prepare(self, config: DictConfig) -> None:
-        from macrolab.experiment.tracking import prepare_store
+        from macrolab.errors import ConfigError
+        from macrolab.experiment.tracking import prepare_database
 
         tracking = _resolved(config, "tracking")
         if not tracking or not tracking.get("enabled", True):
             return
-        prepare_store(
-            tracking["uri"], tracking["experiment"], artifact_root=tracking.get("artifact_root")
-        )
+        if not tracking.get("experiment"):
+            raise ConfigError("tracking.experiment must be a non-empty name")
+        prepare_database(tracking["uri"])
 
     # -- after -----------------------------------------------------------------------------
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:

@@ -145,15 +145,30 @@ def demonstration_key(settings: Mapping[str, Any]) -> str:
     )
 
 
+#: written beside a cached demonstration once it is complete: the demonstration is then read,
+#: never driven or rewritten again (other jobs read it without waiting for the lock)
+DEMONSTRATION_DONE = "complete.json"
+
+
 def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bool = True) -> Any:
-    """The demonstration of this config, recorded once and cached (see the module doc)."""
+    """The demonstration of this config, recorded once and cached (see the module doc).
+
+    A demonstration read from a user's file (a demonstrator with a ``path``) is collected
+    again each time, as that file may have changed; any other is read from the cache once
+    complete.
+    """
     from macrolab.demonstrations.collect import collect_demonstrations
 
     demonstrator = settings["demonstrator"]
     key = demonstration_key(settings)
     folder = cache_dir / "demonstrations" / key
+    cacheable = "path" not in demonstrator
+    if cacheable and (folder / DEMONSTRATION_DONE).is_file():
+        return _cached_demonstration(folder, settings["segmentation"])
     with file_lock(cache_dir / "demonstrations" / f"{key}.lock"):
-        return collect_demonstrations(
+        if cacheable and (folder / DEMONSTRATION_DONE).is_file():
+            return _cached_demonstration(folder, settings["segmentation"])
+        collected = collect_demonstrations(
             settings["simulator"],
             demonstrator,
             settings["segmentation"],
@@ -161,6 +176,22 @@ def demonstrations(settings: Mapping[str, Any], cache_dir: Path, *, progress: bo
             out_dir=folder,
             progress=progress,
         )
+        if cacheable and collected.demo is not None:
+            atomic_write_text(folder / DEMONSTRATION_DONE, json.dumps({"key": key}) + "\n")
+        return collected
+
+
+def _cached_demonstration(folder: Path, segmentation: Mapping[str, Any] | None) -> Any:
+    """A complete cached demonstration, read: what collecting it again returns, to the bit
+    (``collect_demonstrations`` segments the demo file it has written and read back)."""
+    from macrolab.demonstrations.collect import DEMO_FILE, PRIMITIVE_FILE, Collected
+    from macrolab.demonstrations.demofile import load_demo
+    from macrolab.demonstrations.segmentation import SegmentationOptions, segment_races
+
+    demo = load_demo(folder / DEMO_FILE)
+    options = SegmentationOptions.from_config(dict(segmentation or {}))
+    primitives = segment_races(demo.races, options)
+    return Collected(demo, primitives, folder / DEMO_FILE, folder / PRIMITIVE_FILE, len(demo.races))
 
 
 def library_beam_search(
@@ -201,6 +232,36 @@ def library_beam_search(
                   "cell": cell}  # fmt: skip
         atomic_write_text(path, json.dumps(result))
         return result
+
+
+def library_content(library: Any) -> str:
+    """A hash of what a library's macros are (movements, durations, names), not its metadata:
+    every seed of a deterministic selector (Maximin) gives the same one."""
+    movements, ticks, offsets = library.packed()
+    content = hashlib.sha256(json.dumps(list(library.movement_names)).encode())
+    for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
+        content.update(np.ascontiguousarray(part).tobytes())
+    return content.hexdigest()
+
+
+def macro_figure(
+    library: Any, path: Path, cache_dir: Path, *, title: str, max_macros: int = 16
+) -> None:
+    """Fig. 4 of ``library`` at ``path``: drawn once per library content and title (seconds),
+    then copied from ``cache_dir/figures/`` for every job with the same macros."""
+    import shutil
+
+    from macrolab.generation.figures import plot_macros
+
+    key = fingerprint(library_content(library), title, max_macros)
+    cached = cache_dir / "figures" / f"fig4_{key}.png"
+    if not cached.is_file():
+        with file_lock(cache_dir / "figures" / f"fig4_{key}.lock"):
+            if not cached.is_file():
+                plot_macros(library, cached, max_macros=max_macros, title=title)
+    partial = path.with_name(f".{path.name}.partial")
+    shutil.copyfile(cached, partial)
+    partial.replace(path)
 
 
 BEAM_SEARCH_KEYS = ("enabled", "width", "ghost_mps", "cell")
@@ -535,27 +596,16 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         figures = out_dir / "figures"
         figures.mkdir(exist_ok=True)
         try:
-            from macrolab.generation.figures import plot_macros
-
-            plot_macros(library, figures / "fig4_macros.png", max_macros=16,
-                        title=f"Fig. 4: 16 of the {len(library)} {arm} macros")  # fmt: skip
+            macro_figure(library, figures / "fig4_macros.png", cache_dir,
+                         title=f"Fig. 4: 16 of the {len(library)} {arm} macros")  # fmt: skip
         except Exception as error:  # figures never fail a run
             log.warning("Fig. 4 not drawn: %s", error)
 
-        # 4. training, every episode logged
+        # 4. training; the curves are logged once it ends (tr.CURVE_POINTS points each; every
+        # episode is in the curves artifact)
         from macrolab.execution.training import train
 
-        logged_episodes: list[int] = []  # the first episode this run trains (0 unless resumed)
         logged_evaluations: set[int] = set()
-
-        def on_episode(m: Any) -> None:
-            if not logged_episodes:
-                logged_episodes.append(int(m.episode))
-            step = int(m.episode) + 1
-            tracker.log_metric(tr.TRAIN_RETURN, m.ret, step)
-            tracker.log_metric(tr.TRAIN_OFF_TRACK, float(m.off_track), step)
-            if m.finished:
-                tracker.log_metric(tr.TRAIN_SECTION_TIME, m.section_time_s, step)
 
         def on_evaluation(ev: Any) -> None:
             logged_evaluations.add(int(ev.episode))
@@ -573,14 +623,17 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             library=library,
             seed=seed,
             out_dir=out_dir / "training",
-            callbacks=[on_episode],
             evaluation_callbacks=[on_evaluation],
         )
         seconds["train"] = time.perf_counter() - t0
-        # resumed from a checkpoint: the episodes and evaluations before it go into this run too,
-        # so it holds the whole curve, as an uninterrupted run does
-        for episode in range(logged_episodes[0] if logged_episodes else len(result.curves.ret)):
-            on_episode(result.curves.metrics(episode))
+        # the whole curve (a run resumed from a checkpoint holds the episodes before it too, as
+        # an uninterrupted run does), and the evaluations restored from a checkpoint
+        curves = result.curves
+        tracker.log_curve(tr.TRAIN_RETURN, curves.ret)
+        tracker.log_curve(tr.TRAIN_OFF_TRACK, curves.off_track.astype(np.float64))
+        tracker.log_curve(
+            tr.TRAIN_SECTION_TIME, np.where(curves.finished, curves.section_time_s, np.nan)
+        )
         for restored in result.evaluations:
             if int(restored.episode) not in logged_evaluations:
                 on_evaluation(restored)

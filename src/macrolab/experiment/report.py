@@ -125,20 +125,58 @@ def load_curves(
     metric: str = tracking.TRAIN_SECTION_TIME,
     group_by: Sequence[str] = ("arm",),
 ) -> dict[str, list[np.ndarray]]:
-    """Per-episode curves by group: one float64 array per run, NaN where nothing was logged."""
+    """Per-episode curves by group: one float64 array per run, NaN where nothing was measured.
+
+    Every episode, from the run's curves artifact (:data:`tracking.CURVES_ARTIFACT`); a run
+    without one (logged by other code) gives its metric history (the logged points).
+    """
     mlflow_client = tracking.client(uri)
     curves: dict[str, list[np.ndarray]] = {}
     for record in records:
-        history = mlflow_client.get_metric_history(record.run_id, metric)
-        if not history:
-            continue
-        steps = np.array([m.step for m in history], dtype=np.int64)
-        values = np.array([m.value for m in history], dtype=np.float64)
-        counted = steps >= 1  # step = episode, counted from 1; a step 0 is no episode
-        curve = np.full(max(int(steps.max()), 0), np.nan)
-        curve[steps[counted] - 1] = values[counted]
-        curves.setdefault(_group_name(record, group_by), []).append(curve)
+        curve = _artifact_curve(mlflow_client, record.run_id, metric)
+        if curve is None:
+            curve = _history_curve(mlflow_client, record.run_id, metric)
+        if curve is not None:
+            curves.setdefault(_group_name(record, group_by), []).append(curve)
     return curves
+
+
+#: the per-episode curves artifact's array behind each curve metric (NaN where not finished)
+_CURVE_ARRAYS = {
+    tracking.TRAIN_SECTION_TIME: "section_time_s",
+    tracking.TRAIN_RETURN: "ret",
+    tracking.TRAIN_OFF_TRACK: "off_track",
+}
+
+
+def _artifact_curve(mlflow_client: Any, run_id: str, metric: str) -> np.ndarray | None:
+    import tempfile
+
+    name = _CURVE_ARRAYS.get(metric)
+    folder, _, file_name = tracking.CURVES_ARTIFACT.rpartition("/")
+    if name is None or file_name not in {
+        Path(a.path).name for a in mlflow_client.list_artifacts(run_id, folder)
+    }:
+        return None
+    with tempfile.TemporaryDirectory() as scratch:
+        local = mlflow_client.download_artifacts(run_id, tracking.CURVES_ARTIFACT, scratch)
+        with np.load(local) as arrays:
+            values = np.asarray(arrays[name], dtype=np.float64)
+            if name == "section_time_s":
+                values = np.where(arrays["finished"], values, np.nan)
+    return values
+
+
+def _history_curve(mlflow_client: Any, run_id: str, metric: str) -> np.ndarray | None:
+    history = mlflow_client.get_metric_history(run_id, metric)
+    if not history:
+        return None
+    steps = np.array([m.step for m in history], dtype=np.int64)
+    values = np.array([m.value for m in history], dtype=np.float64)
+    counted = steps >= 1  # step = episode, counted from 1; a step 0 is no episode
+    curve = np.full(max(int(steps.max()), 0), np.nan)
+    curve[steps[counted] - 1] = values[counted]
+    return curve
 
 
 @dataclass(frozen=True)

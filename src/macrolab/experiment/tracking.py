@@ -14,22 +14,31 @@ job into the next.
 Conventions (see ``docs/experiment.md``):
     tags: ``arm``, ``seed``, ``selector``, ``distance``, ``learner``, ``simulator`` (+ ``multirun``)
     params: the flattened composed config (``simulator.section.start_m`` ...), batched
-    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode + 1;
-        ``eval/section_time_s``, ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``;
-        ``demo/section_time_s``, the demonstrator's own time on the section
-    artifacts: ``config.yaml``, ``macros/macro_library.json``, ``qtable/``, ``figures/``
+    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track``: the curves at a
+        resolution MLflow's charts draw, one point per window of episodes (about
+        :data:`CURVE_POINTS` a run; the mean over the window, step = its last episode, counted
+        from 1; every episode when there are fewer); ``eval/section_time_s``,
+        ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``; ``demo/section_time_s``,
+        the demonstrator's own time on the section
+    artifacts: ``config.yaml``, ``macros/macro_library.json``, ``qtable/``, ``figures/``, and
+        the full per-episode curves, ``training/curves.npz`` (and ``.csv``), which the report and
+        the notebook read
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import math
 import os
+import shutil
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
+
+import numpy as np
 
 from macrolab.errors import ConfigError
 
@@ -42,6 +51,15 @@ EVAL_COMPLETED = "eval/completed"
 EVAL_LATERAL_DEV = "eval/lateral_dev_m"
 EVAL_ZIGZAG = "eval/zigzag"
 DEMO_SECTION_TIME = "demo/section_time_s"
+#: Seconds a job spent in MLflow (store, run, params, metrics, artifacts; not its import).
+MLFLOW_SECONDS = "time/mlflow_s"
+
+#: The full per-episode curves of a run (every episode), as an artifact.
+CURVES_ARTIFACT = "training/curves.npz"
+#: About how many points a logged training curve has: MLflow's charts draw a few hundred
+#: points (they sample longer histories), and logging all 8,000 episodes of three curves took
+#: 4 s of a job's 46 s; the full curves are the artifact above.
+CURVE_POINTS = 200
 
 #: The tags every run carries (values taken from the composed config).
 RUN_TAGS = ("arm", "seed", "selector", "distance", "learner", "simulator")
@@ -95,6 +113,77 @@ def _store_lock(uri: str) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def store_template_dir() -> Path:
+    """Where the migrated empty MLflow database is kept, once per machine and MLflow version.
+
+    ``MACROLAB_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/macrolab`` (``~/.cache/macrolab``).
+    """
+    base = os.environ.get("MACROLAB_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "macrolab"
+    )
+    return Path(base)
+
+
+def _migrate_empty_store(db: Path) -> None:
+    """Create MLflow's tables in a new SQLite file (all migrations; no experiment yet)."""
+    import sqlalchemy
+    from mlflow.store.db.utils import _initialize_tables
+
+    engine = sqlalchemy.create_engine(sqlite_uri(db))
+    try:
+        _initialize_tables(engine)
+    finally:
+        engine.dispose()
+
+
+def _store_template() -> Path | None:
+    """The migrated empty database of this MLflow version (made once), or None if it cannot be
+    kept (a read-only cache folder): then each new store is migrated in place."""
+    from importlib.metadata import version
+
+    folder = store_template_dir()
+    template = folder / f"mlflow-{version('mlflow')}-empty.db"
+    if template.is_file():
+        return template
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / (template.name + ".lock"), "a") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            if not template.is_file():
+                partial = template.with_name(f".{template.name}.{os.getpid()}.partial")
+                try:
+                    _migrate_empty_store(partial)
+                    os.replace(partial, template)
+                finally:
+                    partial.unlink(missing_ok=True)
+    except OSError:
+        return None
+    return template
+
+
+def create_sqlite_store(db: Path) -> None:
+    """Make ``db`` a migrated, empty MLflow database if there is none (call under the lock).
+
+    A fresh database costs seconds of MLflow's schema migrations, so they run once per machine
+    (:func:`store_template_dir`) and every new store is a copy. The copy is written beside
+    ``db`` and renamed onto it, so ``db`` is never half written; MLflow adds its Default
+    experiment when it first opens it, as it does for a store it creates itself.
+    """
+    if db.is_file() and db.stat().st_size > 0:
+        return
+    db.parent.mkdir(parents=True, exist_ok=True)
+    partial = db.with_name(f".{db.name}.{os.getpid()}.partial")
+    try:
+        template = _store_template()
+        if template is not None:
+            shutil.copyfile(template, partial)
+        else:
+            _migrate_empty_store(partial)
+        os.replace(partial, db)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
 #: the URI schemes of the tracking stores MLflow supports (``postgresql+psycopg2`` counts as
 #: ``postgresql``); a bare path would be MLflow's deprecated file store
 TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks", "file")
@@ -126,6 +215,12 @@ def client(uri: str) -> Any:
     """An MlflowClient for ``uri`` (imported lazily: mlflow is slow to import)."""
     from mlflow import MlflowClient
 
+    check_uri(uri)
+    return MlflowClient(tracking_uri=uri)
+
+
+def check_uri(uri: str) -> None:
+    """A one-line ConfigError for a tracking URI MLflow cannot use or a server that is down."""
     scheme = urlparse(uri).scheme.split("+")[0]
     if scheme not in TRACKING_SCHEMES:
         raise ConfigError(
@@ -133,7 +228,17 @@ def client(uri: str) -> Any:
             f"or a database URL ({', '.join(TRACKING_SCHEMES)})"
         )
     check_server_answers(uri)
-    return MlflowClient(tracking_uri=uri)
+
+
+def prepare_database(uri: str) -> None:
+    """Before a multirun: the SQLite database made (a copy of the template, under the lock), or
+    the server checked. Cheap, and without importing mlflow once the template exists; each job
+    then finds or creates the experiment (:func:`prepare_store`, under the same lock)."""
+    check_uri(uri)
+    db = sqlite_path(uri)
+    if db is not None:
+        with _store_lock(uri):
+            create_sqlite_store(db)
 
 
 def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None) -> str:
@@ -147,6 +252,9 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
     from mlflow.exceptions import MlflowException
 
     with _store_lock(uri):
+        db = sqlite_path(uri)
+        if db is not None:
+            create_sqlite_store(db)
         mlflow_client = client(uri)
         found = mlflow_client.get_experiment_by_name(experiment)
         if found is not None:
@@ -185,9 +293,10 @@ def _param_value(value: str) -> str:
 class JobTracker:
     """One MLflow run for one job: tags, params, buffered metrics, artifacts.
 
-    Metrics are buffered and sent with ``log_batch`` (1,000 per request), so 8,000 episodes of
-    three curves cost 24 requests, not 24,000. Use as a context manager: the run ends FINISHED,
-    or FAILED (and KILLED on Ctrl-C) with the buffer flushed either way.
+    Metrics are buffered and sent with ``log_batch`` (1,000 per request) when the run ends.
+    Use as a context manager: the run ends FINISHED, or FAILED (and KILLED on Ctrl-C) with the
+    buffer flushed either way. ``seconds`` is the time spent in MLflow so far (its import not
+    counted); the run logs it as ``time/mlflow_s`` when it ends (all but that last flush).
     """
 
     def __init__(
@@ -200,15 +309,30 @@ class JobTracker:
         artifact_root: str | None = None,
         flush_every: int = 5000,
     ) -> None:
+        import mlflow.entities  # noqa: F401 - imports are not MLflow's time per job
+
+        if sqlite_path(uri) is not None:
+            import mlflow.store.tracking.sqlalchemy_store  # noqa: F401
+
+        self.seconds = 0.0
         self.uri = uri
-        self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
-        self.client = client(uri)
-        clean_tags = {key: str(value) for key, value in (tags or {}).items() if value is not None}
-        run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
-        self.run_id: str = run.info.run_id
         self._metrics: list[Any] = []
         self._flush_every = flush_every
         self._ended = False
+        with self._timed():
+            self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
+            self.client = client(uri)
+            clean_tags = {k: str(v) for k, v in (tags or {}).items() if v is not None}
+            run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
+        self.run_id: str = run.info.run_id
+
+    @contextlib.contextmanager
+    def _timed(self) -> Iterator[None]:
+        began = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds += time.perf_counter() - began
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> JobTracker:
@@ -231,6 +355,7 @@ class JobTracker:
             return
         self._ended = True
         try:
+            self.log_metric(MLFLOW_SECONDS, self.seconds)
             self.flush()
         finally:
             self.client.set_terminated(self.run_id, status=status)
@@ -241,8 +366,10 @@ class JobTracker:
         from mlflow.entities import RunTag
 
         items = [RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items()]
-        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-            self.client.log_batch(self.run_id, tags=items[start : start + _MAX_PARAMS_PER_BATCH])
+        with self._timed():
+            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
+                self.client.log_batch(self.run_id, tags=batch)
 
     def log_params(self, params: Mapping[str, Any]) -> None:
         """Log params (nested mappings are flattened), 100 per request, values cut to 6,000 chars."""
@@ -250,8 +377,10 @@ class JobTracker:
 
         flat = flatten(params)
         items = [Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())]
-        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-            self.client.log_batch(self.run_id, params=items[start : start + _MAX_PARAMS_PER_BATCH])
+        with self._timed():
+            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
+                self.client.log_batch(self.run_id, params=batch)
 
     def log_metric(self, key: str, value: float, step: int = 0) -> None:
         """Buffer one metric value (sent at ``flush_every`` values or at the end)."""
@@ -271,25 +400,63 @@ class JobTracker:
         for offset, value in enumerate(values):
             self.log_metric(key, float(value), first_step + offset)
 
+    def log_curve(self, key: str, values: Any, *, points: int = CURVE_POINTS) -> int:
+        """Buffer a per-episode curve at about ``points`` points (see :func:`curve_points`);
+        return how many. The full curve belongs in an artifact (:data:`CURVES_ARTIFACT`)."""
+        steps, means = curve_points(values, points=points)
+        now = int(time.time() * 1000)
+        from mlflow.entities import Metric
+
+        self._metrics.extend(
+            Metric(key, float(v), now, int(s)) for s, v in zip(steps, means, strict=True)
+        )
+        if len(self._metrics) >= self._flush_every:
+            self.flush()
+        return len(steps)
+
     def flush(self) -> None:
         """Send buffered metrics."""
         pending, self._metrics = self._metrics, []
-        for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
-            self.client.log_batch(
-                self.run_id, metrics=pending[start : start + _MAX_METRICS_PER_BATCH]
-            )
+        with self._timed():
+            for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
+                batch = pending[start : start + _MAX_METRICS_PER_BATCH]
+                self.client.log_batch(self.run_id, metrics=batch)
 
     def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
         """Copy a file (or a whole folder) into the run's artifacts."""
         path = Path(path)
-        if path.is_dir():
-            self.client.log_artifacts(self.run_id, str(path), artifact_path)
-        else:
-            self.client.log_artifact(self.run_id, str(path), artifact_path)
+        with self._timed():
+            if path.is_dir():
+                self.client.log_artifacts(self.run_id, str(path), artifact_path)
+            else:
+                self.client.log_artifact(self.run_id, str(path), artifact_path)
 
     def log_text(self, text: str, artifact_file: str) -> None:
         """Write text as an artifact file."""
-        self.client.log_text(self.run_id, text, artifact_file)
+        with self._timed():
+            self.client.log_text(self.run_id, text, artifact_file)
+
+
+def curve_points(values: Any, *, points: int = CURVE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, values) of a per-episode curve at about ``points`` points.
+
+    Episodes are taken in windows of ``ceil(n / points)`` (1: every episode); a point is the
+    mean of the window's finite values (NaN = not measured in that episode, such as the section
+    time of an episode that did not finish), at step = the window's last episode counted from
+    1. A window without a finite value gives no point, so no NaN is logged.
+    """
+    data = np.asarray(values, dtype=np.float64).ravel()
+    n = len(data)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    window = max(1, math.ceil(n / max(1, int(points))))
+    starts = np.arange(0, n, window)
+    finite = np.isfinite(data)
+    sums = np.add.reduceat(np.where(finite, data, 0.0), starts)
+    counts = np.add.reduceat(finite.astype(np.int64), starts)
+    steps = np.minimum(starts + window, n)
+    kept = counts > 0
+    return steps[kept].astype(np.int64), sums[kept] / counts[kept]
 
 
 def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str, str]:
