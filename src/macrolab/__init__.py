@@ -8,7 +8,12 @@ configs (``conf/``), runs are tracked in MLflow.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
+
+try:  # one version source: pyproject.toml's [project] version, as installed
+    __version__ = version("macrolab")
+except PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 
 #: gymnasium ids of the built-in simulators and their entry points (imported on ``make``).

@@ -2,12 +2,17 @@
 #   macrolab-train library=outputs/generate/.../macro_library.json
 #   macrolab-train library=pkg://macrolab.conf/macro_libraries/human_table1.yaml learner=q_learning
 #   macrolab-train library=lib.json training.episodes=2000 training.resume=path/to/checkpoint.npz
+# The same components and tuned values as the main job (config.yaml), so a library trained
+# here learns as it does in `macrolab` (tests/test_apps.py checks the two agree).
 defaults:
   - simulator: track_driving
   - discretiser: grid
-  - reward: section_time
+  - reward: progress
   - learner: monte_carlo
   - training: default
+  - optional tuned/reward@reward: ${reward}
+  - optional tuned/discretiser@discretiser: ${discretiser}
+  - optional tuned/learner@learner: ${learner}
   - _self_
 
 # The macro library: a file written by macrolab-generate, a hand-written YAML library, or

@@ -15,14 +15,11 @@ import matplotlib.ticker
 import numpy as np
 
 from macrolab.files import atomic_save_figure
-from macrolab.plotting import pyplot
+from macrolab.plotting import DEVICE_LIMITS, MOVEMENT_COLOURS, device_scale, pyplot
+from macrolab.plotting import MOVEMENT_LABELS as LABELS
 from macrolab.primitives import Primitives
-from macrolab.units import normalised_to_device_array
 
 plt = pyplot()
-
-DEVICE_LIMITS = {"steer": (38, 62), "accel": (48, 102), "brake": (48, 102)}
-LABELS = {"steer": "wheel $m^w$", "accel": "accelerator $m^a$", "brake": "brake $m^b$"}
 
 
 def plot_race_traces(
@@ -44,18 +41,14 @@ def plot_race_traces(
     durations = primitives.duration_ms[rows] / 1000.0
     start = np.concatenate(([0.0], np.cumsum(durations)))
     names = primitives.movement_names
-    device = (
-        normalised_to_device_array(movements)
-        if tuple(names[:3]) == ("steer", "accel", "brake")
-        else movements
-    )
+    device, on_device = device_scale(names, movements)
     fig, axes = plt.subplots(len(names), 1, figsize=(11, 1.9 * len(names) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
     for j, (axis, name) in enumerate(zip(axes, names, strict=True)):
         values = np.append(device[:, j], device[-1, j])
-        axis.step(start, values, where="post", lw=0.8, color=f"C{j}")
+        axis.step(start, values, where="post", lw=0.8, color=MOVEMENT_COLOURS.get(name, f"C{j}"))
         axis.set_ylabel(LABELS.get(name, name))
-        if name in DEVICE_LIMITS:
+        if on_device and name in DEVICE_LIMITS:
             axis.set_ylim(*DEVICE_LIMITS[name])
         axis.grid(alpha=0.3)
     axes[-1].set_xlabel("time (s)")

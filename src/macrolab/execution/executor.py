@@ -115,6 +115,35 @@ class EpisodeRecord:
     path: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
+@dataclass(frozen=True)
+class MacroStep:
+    """What running one macro did (:meth:`MacroExecutor.run_macro`).
+
+    Attributes:
+        observation: the observation after the macro's last tick.
+        info: the simulator's ``info`` after that tick.
+        reward: the macro's reward, ``sum gamma^i r_i`` over its ticks (the executor's gamma).
+        ret: ``ret_before`` plus the undiscounted sum of its per-tick rewards, added tick by
+            tick (so an episode's running return is the same float as one running sum).
+        ticks: ticks run (fewer than the macro's length when the episode ended inside it).
+        terminated: the simulator terminated (finished or left the track).
+        truncated: cut by a time limit (the simulator's or ``max_episode_ticks``).
+    """
+
+    observation: Any
+    info: dict[str, Any]
+    reward: float
+    ret: float
+    ticks: int
+    terminated: bool
+    truncated: bool
+
+    @property
+    def ended(self) -> bool:
+        """The episode ended during this macro."""
+        return self.terminated or self.truncated
+
+
 class MacroExecutor:
     """Runs episodes of macros on a gymnasium simulator (see module doc).
 
@@ -158,10 +187,8 @@ class MacroExecutor:
         record_path: bool = False,
     ) -> EpisodeRecord:
         """Run one episode; ``choose(state) -> macro`` is the policy, ``on_decision`` sees each."""
-        env, reward = self.env, self.reward
-        movements_ticks, offsets = self.macros.ticks, self.macros.offsets
-        observation, info = env.reset(seed=seed)
-        reward.reset(observation, info)
+        observation, info = self.env.reset(seed=seed)
+        self.reward.reset(observation, info)
         state = int(self.discretiser(observation))
         usage = np.zeros(self.macros.n_macros, dtype=np.int64)
         decisions: list[Decision] = []
@@ -169,40 +196,21 @@ class MacroExecutor:
             {column: [] for column in PATH_COLUMNS} if record_path else None
         )
         ret, t = 0.0, 0
-        terminated = truncated = False
-        limit = self.max_episode_ticks
         while True:
             macro = int(choose(state))
             usage[macro] += 1
-            macro_reward, discount, tau = 0.0, 1.0, 0
-            ended = False
-            for p in range(offsets[macro], offsets[macro + 1]):
-                action = self._actions[p]
-                for _ in range(int(movements_ticks[p])):
-                    observation, _, terminated, truncated, info = env.step(action)
-                    t += 1
-                    if limit is not None and t >= limit and not terminated:
-                        truncated = True
-                    r = float(reward(observation, action, info, terminated, truncated))
-                    macro_reward += discount * r
-                    discount *= self.gamma
-                    ret += r
-                    tau += 1
-                    if path is not None:
-                        self._record(path, t, info, action)
-                    if terminated or truncated:
-                        ended = True
-                        break
-                if ended:
-                    break
+            step = self.run_macro(macro, t, ret, path=path)
+            t += step.ticks
+            ret = step.ret
+            observation, info = step.observation, step.info
             next_state = int(self.discretiser(observation))
             decision = Decision(
-                state, macro, macro_reward, tau, next_state, bool(terminated), bool(truncated)
+                state, macro, step.reward, step.ticks, next_state, step.terminated, step.truncated
             )
             decisions.append(decision)
             if on_decision is not None:
                 on_decision(decision)
-            if ended:
+            if step.ended:
                 break
             state = next_state
         finished = bool(info.get("finished", False))
@@ -212,12 +220,56 @@ class MacroExecutor:
             ret=ret,
             ticks=t,
             finished=finished,
-            off_track=bool(terminated and not finished and info.get("off_track", False)),
-            truncated=bool(truncated and not terminated),
+            off_track=bool(step.terminated and not finished and info.get("off_track", False)),
+            truncated=bool(step.truncated and not step.terminated),
             section_time_s=section_time,
             macro_usage=usage,
             path=None if path is None else {k: np.asarray(v) for k, v in path.items()},
         )
+
+    def run_macro(
+        self,
+        macro: int,
+        ticks_before: int = 0,
+        ret_before: float = 0.0,
+        *,
+        path: dict[str, list[float]] | None = None,
+    ) -> MacroStep:
+        """Run one macro from the simulator's current state: each primitive held for its ticks.
+
+        ``ticks_before`` is how many ticks the episode has run (for ``max_episode_ticks``,
+        which cuts the macro and truncates), ``ret_before`` its return so far; the reward collector must have been reset with
+        the episode. This is the one place a macro is executed on a gymnasium simulator: the
+        executor's episodes and :class:`macrolab.wrappers.MacroActions` both step through it.
+        """
+        env, reward = self.env, self.reward
+        movements_ticks, offsets = self.macros.ticks, self.macros.offsets
+        limit = self.max_episode_ticks
+        t = ticks_before
+        macro_reward, ret, discount, tau = 0.0, float(ret_before), 1.0, 0
+        terminated = truncated = False
+        observation: Any = None
+        info: dict[str, Any] = {}
+        for p in range(offsets[macro], offsets[macro + 1]):
+            action = self._actions[p]
+            for _ in range(int(movements_ticks[p])):
+                observation, _, terminated, truncated, info = env.step(action)
+                t += 1
+                if limit is not None and t >= limit and not terminated:
+                    truncated = True
+                r = float(reward(observation, action, info, terminated, truncated))
+                macro_reward += discount * r
+                discount *= self.gamma
+                ret += r
+                tau += 1
+                if path is not None:
+                    self._record(path, t, info, action)
+                if terminated or truncated:
+                    return MacroStep(
+                        observation, info, macro_reward, ret, tau, bool(terminated),
+                        bool(truncated),
+                    )  # fmt: skip
+        return MacroStep(observation, info, macro_reward, ret, tau, False, False)
 
     def _record(
         self, path: dict[str, list[float]], t: int, info: dict[str, Any], action: np.ndarray

@@ -6,6 +6,7 @@ All functions take plain arrays, so the notebook can draw them from MLflow data.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -39,40 +40,112 @@ def running_mean(values: np.ndarray, window: int) -> np.ndarray:
         return np.where(n > 0, (sums - lagged_sums) / np.maximum(n, 1), np.nan)
 
 
+def mean_band(
+    per_seed: Sequence[np.ndarray], window: int, *, level: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(mean, low, high, n)`` per episode over seeds of each seed's trailing mean.
+
+    Each seed's curve is its trailing mean over ``window`` completed episodes
+    (:func:`running_mean`); at each episode the mean is taken over the seeds that have one
+    (``n``), and the band is Student's t interval of that mean at ``level`` (NaN with fewer
+    than two seeds).
+    """
+    from scipy import stats
+
+    length = max((len(c) for c in per_seed), default=0)
+    smoothed = np.full((len(per_seed), length), np.nan)
+    for i, curve in enumerate(per_seed):
+        smoothed[i, : len(curve)] = running_mean(np.asarray(curve, dtype=np.float64), window)
+    n = np.isfinite(smoothed).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: no seed has one yet
+        mean = np.nanmean(smoothed, axis=0) if len(per_seed) else np.zeros(0)
+        sd = np.nanstd(smoothed, axis=0, ddof=1) if len(per_seed) else np.zeros(0)
+        t = stats.t.ppf(0.5 + level / 2, np.maximum(n - 1, 1))
+        half = np.where(n >= 2, t * sd / np.sqrt(np.maximum(n, 1)), np.nan)
+    return mean, mean - half, mean + half, n
+
+
 def plot_section_time_curves(
     ax: Any,
     curves: Mapping[str, Sequence[np.ndarray]],
     *,
     window: int = 100,
     demonstrator_s: float | None = None,
+    dots: bool = True,
 ) -> None:
-    """Section time of each completed training episode, one colour per arm (the paper's Fig. 5).
+    """Section time per learning episode, per arm: the mean over seeds and its 95% band (the
+    paper's Fig. 5, over seeds).
 
-    ``curves`` maps an arm to one array per seed (NaN where the episode did not finish). Dots
-    are single completed episodes, lines the trailing mean over ``window`` completed episodes.
+    ``curves`` maps an arm to one array per seed (NaN where the episode did not finish). Lines
+    are the mean over seeds of each seed's trailing mean over ``window`` completed episodes,
+    bands Student's t 95% interval of that mean (none from one seed); dots are single
+    completed episodes. The y axis spans the bands from a quarter of training on, so the
+    seconds where the arms differ fill it (dots above it are counted in the legend). An arm
+    with no completed episode says so on the figure.
     """
     colours = {"human": "tab:blue", "pbd": "tab:orange"}
+    shown: list[np.ndarray] = []
+    above: dict[str, int] = {}
+    notes: list[str] = []
     for i, (arm, per_seed) in enumerate(curves.items()):
         colour = colours.get(arm, f"C{i + 2}")
-        for j, curve in enumerate(per_seed):
-            curve = np.asarray(curve, dtype=np.float64)
-            episodes = np.arange(1, len(curve) + 1)
-            done = np.isfinite(curve)
-            ax.plot(episodes[done], curve[done], ".", ms=1.5, alpha=0.15, color=colour)
-            ax.plot(
-                episodes,
-                running_mean(curve, window),
-                color=colour,
-                lw=1.2,
-                alpha=0.9,
-                label=arm if j == 0 else None,
+        per_seed = [np.asarray(c, dtype=np.float64) for c in per_seed]
+        finished = [int(np.isfinite(c).sum()) for c in per_seed]
+        if not any(finished):
+            episodes = max((len(c) for c in per_seed), default=0)
+            notes.append(
+                f"{arm}: no training episode finished the section "
+                f"({episodes} episodes x {len(per_seed)} seed{'s' if len(per_seed) != 1 else ''})"
             )
+            ax.plot([], [], color=colour, lw=1.6, label=f"{arm}: none finished")
+            continue
+        mean, low, high, n = mean_band(per_seed, window)
+        episodes = np.arange(1, len(mean) + 1)
+        if dots:
+            for curve in per_seed:
+                done = np.isfinite(curve)
+                ax.plot(np.flatnonzero(done) + 1, curve[done], ".", ms=1.0, alpha=0.06,
+                        color=colour, rasterized=True)  # fmt: skip
+        seeds = len(per_seed)
+        never = sum(1 for f in finished if f == 0)
+        label = f"{arm} (mean of {seeds} seed{'s' if seeds != 1 else ''}"
+        label += f"; {never} never finished)" if never else ")"
+        ax.plot(episodes, mean, color=colour, lw=1.6, label=label, zorder=3)
+        if np.isfinite(low).any():
+            ax.fill_between(episodes, low, high, color=colour, alpha=0.35, lw=0, zorder=2)
+        skip = len(mean) // 4
+        lows = np.where(np.isfinite(low), low, mean)[skip:]
+        highs = np.where(np.isfinite(high), high, mean)[skip:]
+        shown.append(np.concatenate((lows[np.isfinite(lows)], highs[np.isfinite(highs)])))
+        above[arm] = 0
     if demonstrator_s is not None and np.isfinite(demonstrator_s):
         ax.axhline(demonstrator_s, ls="--", color="gray", label="demonstrator")
+        shown.append(np.array([demonstrator_s]))
+    values = np.concatenate(shown) if shown else np.zeros(0)
+    longest = max((len(c) for per_seed in curves.values() for c in per_seed), default=0)
+    if longest:
+        ax.set_xlim(0, longest + 1)
+    if len(values):
+        low, high = float(np.min(values)), float(np.max(values))
+        pad = max(0.15 * (high - low), 0.05 if above else 2.0)
+        ax.set_ylim(low - pad, high + pad)
+        top = high + pad
+        for arm, per_seed in curves.items():
+            if arm in above:
+                above[arm] = int(sum(int((np.asarray(c) > top).sum()) for c in per_seed))
+        hidden = sum(above.values())
+        if dots and hidden:
+            ax.plot([], [], ".", color="0.5", label=f"single episodes ({hidden:,} above the axis)")
+    if notes:
+        ax.text(0.5, 0.5, "\n".join(notes), transform=ax.transAxes, ha="center", va="center",
+                fontsize=9, color="tab:red", wrap=True,
+                bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.9})  # fmt: skip
     ax.set_xlabel("learning episode")
     ax.set_ylabel("section time of completed episodes [s]")
-    ax.set_title(f"Fig. 5: section time per episode (lines: mean of {window})")
-    ax.legend(fontsize=8)
+    ax.set_title(f"Fig. 5: section time per episode (mean of {window}, 95% band over seeds)",
+                 fontsize=10)  # fmt: skip
+    ax.legend(fontsize=7, loc="upper right")
 
 
 def section_time_figure(
