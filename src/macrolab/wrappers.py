@@ -29,7 +29,9 @@ episode (finished or off the track), ``truncated`` at the simulator's time limit
 from __future__ import annotations
 
 import importlib.resources
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -37,7 +39,7 @@ import numpy as np
 from gymnasium import spaces
 
 from macrolab import registry
-from macrolab.errors import ConfigError
+from macrolab.errors import ConfigError, MacrolabError
 from macrolab.execution.executor import MacroExecutor, pack_for_simulator
 
 #: The reward the main job (``macrolab``, ``conf/config.yaml``) chooses; a test checks the two
@@ -175,3 +177,74 @@ def macro_env(
 
     env = build_simulator(dict(simulator or {"name": "track_driving"}))
     return MacroActions(env, library, **kwargs)
+
+
+def record_video(
+    simulator: Mapping[str, Any],
+    library: Any,
+    macros: Sequence[int],
+    folder: str | os.PathLike[str],
+    *,
+    seed: int | None,
+    max_episode_s: float | None = None,
+    name_prefix: str = "evaluation",
+) -> tuple[Path, dict[str, Any]]:
+    """Film one episode: the simulator built from ``simulator`` with ``render_mode="rgb_array"``
+    under gymnasium's ``RecordVideo`` (a frame per tick), driven by ``macros`` in turn.
+
+    Replaying an evaluation's macro sequence with its reset ``seed`` films that evaluation
+    (the simulators are deterministic given the seed; the returned ``info`` of the last tick
+    shows it finished in the same time). Returns the MP4 and that ``info``. Needs moviepy
+    (``pip install -e ".[video]"``).
+    """
+    from gymnasium.wrappers import RecordVideo
+
+    from macrolab.execution.training import build_simulator
+
+    try:
+        import moviepy  # noqa: F401  (RecordVideo needs it; say so before any work)
+    except ImportError:
+        raise MacrolabError('video needs moviepy: pip install -e ".[video]"') from None
+    folder = Path(folder)
+    config = {**dict(simulator), "render_mode": "rgb_array"}
+    base = build_simulator(config)
+    fps = int(round(1000.0 / float(getattr(base.unwrapped, "tick_ms", 20))))
+    base.metadata = {**base.metadata, "render_fps": fps}
+    filmed = RecordVideo(
+        base, str(folder), episode_trigger=lambda episode: True, name_prefix=name_prefix,
+        disable_logger=True,
+    )  # fmt: skip
+    env = MacroActions(filmed, library, max_episode_s=max_episode_s)
+    _, info = env.reset(seed=seed)
+    for macro in macros:
+        _, _, terminated, truncated, info = env.step(int(macro))
+        if terminated or truncated:
+            break
+    filmed.close()
+    videos = sorted(folder.glob(f"{name_prefix}*.mp4"))
+    if not videos:
+        raise MacrolabError(f"{folder}: RecordVideo wrote no video")
+    return videos[-1], info
+
+
+def film_evaluation(
+    settings: Mapping[str, Any], library: Any, result: Any, folder: str | os.PathLike[str]
+) -> Path:
+    """Film a training run's final greedy evaluation (``tracking.video=true`` in the main job):
+    :func:`record_video` replaying its macros from its reset seed, checked to end the same."""
+    from macrolab.execution.training import TrainingSettings, episode_seed
+
+    final = result.final
+    training = TrainingSettings.from_config(settings.get("training"))
+    video, info = record_video(
+        settings["simulator"], library, final.macros, folder,
+        seed=episode_seed(int(settings["seed"]), int(final.episode)),
+        max_episode_s=training.max_episode_s,
+    )  # fmt: skip
+    filmed = info.get("section_time_s") if info.get("finished") else None
+    wanted = final.section_time_s if final.completed else None
+    if filmed != wanted:
+        raise MacrolabError(
+            f"the filmed episode ended otherwise ({filmed}) than the evaluation ({wanted})"
+        )
+    return video

@@ -93,7 +93,8 @@ def summary(result: TrainingResult, library: Path) -> str:
         if hasattr(result.discretiser, "features")
         else f"states       {result.q.shape[0]}",
         f"episodes     {result.episodes} on the {result.path_used} path, "
-        f"{result.wall_s:.1f} s, {result.ticks_per_s:,.0f} ticks/s",
+        f"{int(curves.ticks.sum()):,} simulator ticks, {result.wall_s:.1f} s, "
+        f"{result.ticks_per_s:,.0f} ticks/s",
         f"finished     {int(finished)} of {len(curves.ret)} training episodes"
         + (f", best {best:.3f} s" if finished else ""),
         f"greedy eval  {time_text}, {final.decisions} decisions",

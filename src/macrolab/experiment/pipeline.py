@@ -625,6 +625,15 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         for name, path in result.files.items():
             if Path(path).exists():
                 tracker.log_artifact(path, "qtable" if name == "q_table" else "training")
+        if tracking.get("video", False):  # tracking.video=true: film the greedy evaluation
+            from macrolab.wrappers import film_evaluation
+
+            try:
+                tracker.log_artifact(
+                    film_evaluation(settings, library, result, out_dir / "video"), "video"
+                )
+            except Exception as error:  # like the figures, a video never fails a run
+                log.warning("no video of the evaluation: %s", error)
 
         # 6. figures for this run
         _draw_run_figures(figures, arm, curve, final.path, reference, env, evaluation)

@@ -3,3 +3,6 @@ enabled: false
 uri: ""
 experiment: quickstart
 artifact_root: null
+# Film the final greedy evaluation (gymnasium RecordVideo, needs pip install -e ".[video]") and
+# log the MP4 as the run's artifact video/.
+video: false

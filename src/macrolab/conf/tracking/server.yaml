@@ -6,3 +6,6 @@ uri: ${oc.env:MLFLOW_TRACKING_URI,http://127.0.0.1:5000}
 experiment: quickstart
 # null = the server decides (its --artifacts-destination / --default-artifact-root).
 artifact_root: null
+# Film the final greedy evaluation (gymnasium RecordVideo, needs pip install -e ".[video]") and
+# log the MP4 as the run's artifact video/.
+video: false

@@ -8,3 +8,6 @@ uri: sqlite:///${paths.outputs_dir}/mlflow.db
 experiment: quickstart
 # Where artifacts go; null = beside the database (outputs/mlartifacts).
 artifact_root: null
+# Film the final greedy evaluation (gymnasium RecordVideo, needs pip install -e ".[video]") and
+# log the MP4 as the run's artifact video/.
+video: false

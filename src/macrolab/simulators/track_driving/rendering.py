@@ -113,7 +113,10 @@ class TrackRenderer:
     def rgb_array(self, *args, **kwargs) -> np.ndarray:
         """A frame as uint8[H, W, 3]."""
         frame = self.draw(*args, **kwargs)
-        return np.ascontiguousarray(np.transpose(self.pygame.surfarray.array3d(frame), (1, 0, 2)))
+        width, height = frame.get_size()
+        # one copy of the pixels in row order (surfarray gives columns first, then a transpose)
+        pixels = self.pygame.image.tobytes(frame, "RGB")
+        return np.frombuffer(pixels, np.uint8).reshape(height, width, 3).copy()
 
     def show(self, *args, fps: int = 50, **kwargs) -> None:
         """Show a frame in the window (opened on first use), at most ``fps`` frames a second."""
