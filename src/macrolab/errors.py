@@ -10,6 +10,7 @@ exception is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import errno
 import functools
 import sys
 from collections.abc import Callable
@@ -19,6 +20,7 @@ P = ParamSpec("P")
 R = TypeVar("R")
 
 USER_ERROR_EXIT_CODE = 2
+_DISK_FULL = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})  # as macrolab.files has it
 
 
 class MacrolabError(Exception):
@@ -54,6 +56,13 @@ def environment_error(error: BaseException) -> MacrolabError | None:
     that refuses a URI or a filter: the user can fix these, so they get one line, not a
     traceback. None for anything else, which is a bug and keeps its traceback.
     """
+    if isinstance(error, OSError) and error.errno in _DISK_FULL:
+        where = f" writing {error.filename}" if error.filename is not None else ""
+        if error.errno == errno.EFBIG:
+            return MacrolabError(
+                f"file size limit reached{where} (EFBIG: ulimit -f, or the file system's largest file)"
+            )
+        return MacrolabError(f"no space left on device{where}")
     if isinstance(error, OSError) and error.filename is not None:
         target = f"{error.filename} -> {error.filename2}" if error.filename2 else error.filename
         return DataFileError(target, error.strerror or type(error).__name__)

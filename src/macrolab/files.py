@@ -1,14 +1,21 @@
 """Writing output files so that a crash or Ctrl-C never leaves a half-written one.
 
 Every writer goes through a temporary file in the target's folder, then ``os.replace`` (atomic
-on one file system): a reader sees the old file or the new one, never a part.
+on one file system): a reader sees the old file or the new one, never a part. The temporary
+file's name carries the writer's process id (``.<name>.<pid>.<random>.tmp``), so the next write
+into the same folder removes what a killed writer left (:func:`sweep_stale_temp_files`). A full
+disk (``ENOSPC``, or ``EFBIG`` past ``ulimit -f``) is raised naming the file, so the apps say
+it in one line.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import re
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
@@ -21,11 +28,68 @@ def _umask() -> int:
     return mask
 
 
+#: errors of a full disk or a file size limit; ``write()`` raises them without a file name
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+_TEMP_NAME = re.compile(
+    r"^\.(?P<name>.+?)\.(?:(?P<pid>\d+)\.)?[A-Za-z0-9_]{6,}\.tmp(?:-journal|-wal|-shm)?$"
+)
+#: a temporary file without a process id (older macrolab) is stale after this long
+UNTAGGED_TEMP_STALE_S = 3600.0
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's process
+    return True
+
+
+def sweep_stale_temp_files(folder: str | os.PathLike[str], name: str | None = None) -> list[Path]:
+    """Remove the temporary files that killed writers left in ``folder`` (of ``name`` only if
+    given): those whose writer process is gone, or untagged ones older than an hour."""
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    now = time.time()
+    for entry in entries:
+        match = _TEMP_NAME.match(entry.name)
+        if match is None or (name is not None and match["name"] != name):
+            continue
+        pid = match["pid"]
+        try:
+            if pid is not None:
+                if int(pid) == os.getpid() or _alive(int(pid)):
+                    continue
+            elif now - entry.stat(follow_symlinks=False).st_mtime < UNTAGGED_TEMP_STALE_S:
+                continue
+            if entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except OSError:
+            continue  # gone already, or not ours to remove
+    return removed
+
+
+def with_file_name(error: OSError, path: str | os.PathLike[str]) -> OSError:
+    """``error`` naming ``path`` if it names no file (``write()``'s ENOSPC/EFBIG do not)."""
+    if error.filename is None and error.errno is not None:
+        return OSError(error.errno, error.strerror or os.strerror(error.errno), os.fspath(path))
+    return error
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]) -> Path:
     """Call ``write(handle)`` on a temporary file beside ``path``, then move it into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    sweep_stale_temp_files(path.parent)
+    fd, temp = tempfile.mkstemp(
+        prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent
+    )
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
@@ -33,9 +97,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], write: Callable[[IO[bytes]]
             os.fsync(handle.fileno())
         os.chmod(temp, 0o666 & ~_umask())  # mkstemp makes it private; a file is made 0666 - umask
         os.replace(temp, path)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(OSError):
             os.unlink(temp)
+        if isinstance(error, OSError) and error.filename is None:
+            raise with_file_name(error, path) from None
         raise
     return path
 

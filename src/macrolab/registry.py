@@ -254,6 +254,27 @@ def check_parameters(
     if missing:  # every one at once, not one per run
         keys = ", ".join(repr(name) for name in missing)
         raise ConfigError(f"{where}: missing required key{'s' if len(missing) > 1 else ''} {keys}")
+    for key, value in params.items():
+        parameter = signature.parameters.get(key)
+        if parameter is not None and not _fits_number(parameter, value):
+            raise ConfigError(f"{where}.{key} must be a number, got {value!r}")
+
+
+_NUMBER_ANNOTATIONS = {"float", "int", "float | None", "int | None", "int | float"}
+
+
+def _fits_number(parameter: inspect.Parameter, value: Any) -> bool:
+    """False when ``parameter`` takes a number (by its annotation, or a numeric default) and
+    ``value`` is not one (``reward.off_track_penalty=abc``): one line, not a TypeError later."""
+    annotation = parameter.annotation
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    default = parameter.default
+    numeric_default = isinstance(default, int | float) and not isinstance(default, bool)
+    if text not in _NUMBER_ANNOTATIONS and not numeric_default:
+        return True
+    if value is None:
+        return "None" in text or default is None
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _accepted_parameters(factory: Callable[..., Any]) -> set[str] | None:

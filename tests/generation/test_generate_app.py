@@ -162,6 +162,21 @@ def test_command_line_user_error_is_one_line_and_writes_nothing(tmp_path, args, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
 
 
+def test_a_refused_run_keeps_the_folders_the_user_made(tmp_path):
+    """output= a folder the user made (empty, inside another one they made): a refused run
+    removes only what it made itself (Hydra's .hydra/ and log), never the user's folders."""
+    (tmp_path / "bad.csv").write_text("race,steer,accel,brake,duration_ms\n0,abc,0,0,100\n")
+    (tmp_path / "parent" / "myout").mkdir(parents=True)
+    done = cli(["input=bad.csv", "output=parent/myout"], cwd=tmp_path)
+    assert done.returncode == 2 and done.stderr.startswith("error: "), done.stderr
+    assert (tmp_path / "parent" / "myout").is_dir()
+    assert list((tmp_path / "parent" / "myout").iterdir()) == []
+    # and the folders a refused run made itself are gone
+    done = cli(["input=bad.csv", "output=made/by/run"], cwd=tmp_path)
+    assert done.returncode == 2
+    assert not (tmp_path / "made").exists()
+
+
 @pytest.mark.slow
 def test_installed_wheel_runs_from_another_directory(tmp_path):
     """A non-editable install (wheel into a plain folder) finds its configs and example data."""

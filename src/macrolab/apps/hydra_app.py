@@ -36,6 +36,11 @@ CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
 INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
 
+# The deepest folder on the way to this run's folder that existed before Hydra made the run
+# folder (set when the command line is checked): a refused run removes empty folders only below
+# it, so it never removes a folder the user made (``mkdir -p parent/out; ... output=parent/out``).
+_EXISTING_BEFORE_RUN: list[Any] = []
+
 
 def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
     return if_null if value is None else if_given
@@ -72,6 +77,7 @@ def hydra_app(
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
             try:
+                _EXISTING_BEFORE_RUN.clear()
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
@@ -119,16 +125,25 @@ def remove_bookkeeping_only_run_dir() -> None:
     log = run_dir / f"{hydra_cfg.job.name}.log"
     if log.is_file() and (log.stat().st_size == 0 or list(run_dir.iterdir()) == [log]):
         log.unlink()  # empty, or all that is left of the run
-    _remove_empty_folders(run_dir, up_to=Path.cwd())
+    existed = _EXISTING_BEFORE_RUN[-1] if _EXISTING_BEFORE_RUN else run_dir
+    _remove_empty_folders(run_dir, up_to=Path(existed))
 
 
 def _remove_empty_folders(folder: Any, *, up_to: Any) -> None:
-    """Remove ``folder`` and its parents while they are empty, stopping at ``up_to``."""
+    """Remove ``folder`` and its parents while they are empty, stopping at ``up_to`` (kept)."""
     up_to = up_to.resolve()
     for current in (folder.resolve(), *folder.resolve().parents):
         if current == up_to or up_to not in current.parents or any(current.iterdir()):
             return
         current.rmdir()
+
+
+def _existing_folder_on_the_way(folder: Any) -> Any:
+    """The deepest of ``folder`` and its parents that exists now."""
+    for existing in (folder, *folder.parents):
+        if existing.exists():
+            return existing
+    return folder.anchor
 
 
 def resolved(cfg: DictConfig) -> dict[str, Any]:
@@ -244,6 +259,7 @@ def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
         folder = Path(str(cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir)).absolute()
     except Exception:  # noqa: BLE001 - an interpolation Hydra will report in its own words
         return None
+    _EXISTING_BEFORE_RUN.append(_existing_folder_on_the_way(folder))
     for existing in (folder, *folder.parents):
         if not existing.exists():
             continue

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.bounded import GZIP_ERRORS, TooLarge, gunzip, loads_json, read_bytes
 from macrolab.demonstrations.recording import STATE_FIELDS, RaceLog
 from macrolab.errors import DataFileError
 from macrolab.files import atomic_write_bytes
@@ -190,16 +191,24 @@ def _json_default(value: Any) -> Any:
 
 
 def _read_text(path: Path) -> str:
+    """The file's text, gunzipped if it is gzip, within :mod:`macrolab.bounded`'s size cap."""
+
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path)
     except FileNotFoundError:
         raise DataFileError(path, "no such demo file") from None
+    except IsADirectoryError:
+        raise DataFileError(path, "is a folder, expected a demo file") from None
+    except TooLarge as error:
+        raise DataFileError(path, f"{error}; expected a demo file") from None
     except OSError as error:
         raise DataFileError(path, f"cannot read: {error.strerror or error}") from None
     if raw[:2] == b"\x1f\x8b":
         try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as error:
+            raw = gunzip(raw)
+        except TooLarge as error:
+            raise DataFileError(path, f"gzip data {error}") from None
+        except GZIP_ERRORS as error:
             raise DataFileError(path, f"gzip data is damaged or truncated ({error})") from None
     try:
         return raw.decode("utf-8-sig")
@@ -254,8 +263,11 @@ def load_demo(path: str | Path) -> DemoSet:
 def _parse_metadata(path: Path, line: str) -> dict[str, Any]:
     if not line.startswith("#"):
         raise DataFileError(path, "line 2 should be '# {metadata as JSON}'", row=2)
+
     try:
-        metadata = json.loads(line[1:])
+        metadata = loads_json(line[1:])
+    except TooLarge as error:
+        raise DataFileError(path, f"metadata {error}", row=2) from None
     except json.JSONDecodeError as error:
         raise DataFileError(path, f"metadata is not valid JSON ({error.msg})", row=2) from None
     if not isinstance(metadata, dict):
@@ -270,17 +282,56 @@ def _parse_metadata(path: Path, line: str) -> dict[str, Any]:
         if key not in metadata:
             raise DataFileError(path, f"metadata has no {key!r}", row=2)
     dt = metadata["dt_ms"]
-    if isinstance(dt, bool) or not isinstance(dt, int) or dt <= 0:
-        raise DataFileError(path, f"metadata dt_ms must be a whole number > 0, got {dt!r}", row=2)
+    if isinstance(dt, bool) or not isinstance(dt, int) or not 0 < dt <= 60_000:
+        raise DataFileError(
+            path, f"metadata dt_ms must be a whole number of ms in 1..60000, got {dt!r}", row=2
+        )
     names = metadata["movement_names"]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise DataFileError(path, "metadata movement_names must be a list of names", row=2)
+    if len(set(names)) != len(names) or not all(names):
+        raise DataFileError(path, "metadata movement_names must be distinct names", row=2)
     races = metadata["races"]
     if not isinstance(races, list) or not all(
-        isinstance(r, dict) and isinstance(r.get("n_ticks"), int) for r in races
+        isinstance(r, dict)
+        and isinstance(r.get("n_ticks"), int)
+        and not isinstance(r.get("n_ticks"), bool)
+        and r["n_ticks"] >= 0
+        for r in races
     ):
         raise DataFileError(path, "metadata races must be a list of {n_ticks: int, ...}", row=2)
+    for r, race in enumerate(races):
+        _check_race_entry(path, r, race)
+    length = metadata.get("track_length_m")
+    if length is not None and not (_is_number(length) and 0 < length < 1e9):
+        raise DataFileError(
+            path, f"metadata track_length_m must be a number > 0 or null, got {length!r}", row=2
+        )
     return metadata
+
+
+def _is_number(value: Any) -> bool:
+    """A finite int or float, not a bool (JSON's numbers, as a demo file's fields hold them)."""
+    return (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and abs(value) < 1e300
+        and np.isfinite(float(value))
+    )
+
+
+def _check_race_entry(path: Path, r: int, race: dict[str, Any]) -> None:
+    """One ``metadata.races[r]`` entry: the types that loading it relies on."""
+    where = f"metadata races[{r}]"
+    times = race.get("lap_times_s", [])
+    if not isinstance(times, list) or not all(_is_number(t) for t in times):
+        raise DataFileError(path, f"{where}.lap_times_s must be a list of numbers", row=2)
+    start = race.get("start") or {}
+    if not isinstance(start, dict) or not all(_is_number(v) for v in start.values()):
+        raise DataFileError(path, f"{where}.start must map state names to numbers", row=2)
+    for key in ("finished", "off_track"):
+        if not isinstance(race.get(key, False), bool):
+            raise DataFileError(path, f"{where}.{key} must be true or false", row=2)
 
 
 def _parse_table(path: Path, lines: list[str], columns: list[str], first_row: int) -> np.ndarray:

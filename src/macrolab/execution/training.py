@@ -35,12 +35,14 @@ from tqdm.auto import tqdm
 
 from macrolab import registry
 from macrolab.config import positive_int, positive_number, require_keys, to_container
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.execution.checkpoint import (
     Checkpoint,
+    check_against,
     check_fingerprint,
     fingerprint_part,
     load_checkpoint,
+    restore_rng,
     save_checkpoint,
 )
 from macrolab.execution.executor import (
@@ -501,7 +503,7 @@ def prepare(
     if checkpoint is not None:
         check_fingerprint(settings.resume, checkpoint, fingerprint)
         if getattr(disc, "needs_fit", False):
-            disc.load_spec(checkpoint.header["discretiser"])
+            _load_discretiser_spec(settings.resume, disc, checkpoint.header.get("discretiser"))
     configs["simulator"] = simulator_config
     # The learner is built once the discretiser is fitted (its state count may change).
     setup = Setup(
@@ -518,6 +520,18 @@ def prepare(
         checkpoint=checkpoint,
     )
     return setup
+
+
+def _load_discretiser_spec(path: Any, disc: Any, spec: Any) -> None:
+    """Restore a fitted discretiser from a checkpoint; a damaged spec is one line."""
+    try:
+        if not isinstance(spec, dict):
+            raise TypeError(spec)
+        disc.load_spec(spec)
+    except (TypeError, ValueError, KeyError, IndexError) as error:
+        raise DataFileError(
+            path, f"its fitted discretiser (header 'discretiser') does not fit: {error}"
+        ) from None
 
 
 def _env_identity(env: gym.Env) -> dict[str, Any]:
@@ -944,15 +958,26 @@ def _restore(
 ) -> tuple[int, Curves, list[Evaluation]]:
     checkpoint = setup.checkpoint
     assert checkpoint is not None
-    setup.learner.load_state_dict(checkpoint.arrays)
-    rng.bit_generator.state = checkpoint.rng_state
-    saved = Curves.from_arrays(checkpoint.arrays)
     start = checkpoint.episode
+    expected = {
+        **setup.learner.state_dict(),
+        **Curves.empty(start, setup.macros.n_macros).arrays(),
+    }
+    check_against(
+        setup.settings.resume,
+        checkpoint,
+        expected,
+        episodes=setup.settings.episodes,
+        n_macros=setup.macros.n_macros,
+    )
     if start > setup.settings.episodes:
         raise ConfigError(
             f"training.episodes={setup.settings.episodes} is fewer than the {start} episodes "
             f"already in checkpoint {setup.settings.resume}"
         )
+    restore_rng(setup.settings.resume, rng, checkpoint.rng_state)
+    setup.learner.load_state_dict(checkpoint.arrays)
+    saved = Curves.from_arrays(checkpoint.arrays)
     evaluations = [
         Evaluation(
             episode=int(item["episode"]),

@@ -136,6 +136,75 @@ def client(uri: str) -> Any:
     return MlflowClient(tracking_uri=uri)
 
 
+def sqlite_store_problem(db: Path) -> str | None:
+    """What is wrong with an existing SQLite tracking store, or None if it looks whole.
+
+    Not an SQLite file, damaged pages (``PRAGMA quick_check``), no MLflow schema, or a
+    migration that stopped half-way (alembic's ``_alembic_tmp_*`` tables left behind, as a full
+    disk leaves them) each give one sentence; cheap (milliseconds for a store of many runs).
+    """
+    import sqlite3
+
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as connection:
+            (check,) = connection.execute("PRAGMA quick_check").fetchone()
+            tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
+    except sqlite3.DatabaseError as error:
+        return f"is not a readable SQLite database ({error})"
+    if check != "ok":
+        return f"is damaged (SQLite: {' '.join(str(check).split())[:120]})"
+    half = sorted(name for name in tables if name.startswith("_alembic_tmp_"))
+    if half:
+        return f"was left half-migrated (table {half[0]} from an interrupted schema upgrade)"
+    if tables and "alembic_version" not in tables:
+        return "is an SQLite database but not an MLflow tracking store"
+    return None
+
+
+def create_sqlite_store(uri: str) -> None:
+    """Make sure an ``sqlite:`` tracking store is whole: create it atomically, or check it.
+
+    A missing database is created and migrated to MLflow's schema in a temporary file beside
+    it, then moved into place with ``os.replace``: so on a full disk (or a kill) the store is
+    either whole or absent, never half-migrated. An existing one is checked
+    (:func:`sqlite_store_problem`), and a damaged one stops with one line saying what to do.
+    Call it under :func:`_store_lock`. Servers and other databases: nothing to do.
+    """
+    from macrolab.errors import MacrolabError
+
+    db = sqlite_path(uri)
+    if db is None:
+        return
+    if db.exists():
+        problem = sqlite_store_problem(db)
+        if problem is not None:
+            raise MacrolabError(
+                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
+                "again for a new store, or point tracking.uri at another one"
+            )
+        return
+    from macrolab.files import sweep_stale_temp_files
+
+    db.parent.mkdir(parents=True, exist_ok=True)
+    sweep_stale_temp_files(db.parent, db.name)
+    temp = db.with_name(f".{db.name}.{os.getpid()}.migrating.tmp")  # files.py's pattern
+    try:
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+        store = SqlAlchemyStore(sqlite_uri(temp), (db.parent / "mlartifacts").as_uri())
+        store.engine.dispose()
+        os.replace(temp, db)
+    except BaseException as error:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        if isinstance(error, Exception) and not isinstance(error, OSError):
+            reason = " ".join(str(getattr(error, "orig", None) or error).split())[:200]
+            if "full" in reason or "disk" in reason:
+                raise OSError(28, "No space left on device", str(db)) from None
+            raise MacrolabError(f"cannot create the tracking store {db}: {reason}") from None
+        raise
+
+
 def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None) -> str:
     """Create the tracking database (if SQLite) and the experiment once; return its id.
 
@@ -147,6 +216,7 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
     from mlflow.exceptions import MlflowException
 
     with _store_lock(uri):
+        create_sqlite_store(uri)
         mlflow_client = client(uri)
         found = mlflow_client.get_experiment_by_name(experiment)
         if found is not None:

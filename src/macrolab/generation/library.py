@@ -37,6 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from macrolab.bounded import TooLarge, loads_json, loads_yaml, read_bytes
 from macrolab.errors import DataFileError
 from macrolab.files import atomic_write_text
 from macrolab.generation.candidates import Candidates
@@ -52,6 +53,7 @@ from macrolab.units import (
 FORMAT_NAME = "macrolab-macro-library"
 SCHEMA_VERSION = 1
 UNITS = ("normalised", "device")
+MAX_NUMBER = 1e15  # any movement or duration past this is a damaged file, not a macro
 
 
 @dataclass
@@ -224,8 +226,10 @@ class MacroLibrary:
 
 
 def _parse(path: Path) -> Any:
+    """The file's document, read within :mod:`macrolab.bounded`'s limits."""
+
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_bytes(path).decode("utf-8-sig")
     except FileNotFoundError:
         raise DataFileError(path, "no such file") from None
     except IsADirectoryError:
@@ -234,19 +238,25 @@ def _parse(path: Path) -> Any:
         raise DataFileError(
             path, "is not UTF-8 text; expected a macro library (JSON or YAML)"
         ) from None
+    except TooLarge as error:
+        raise DataFileError(path, f"{error}; expected a macro library") from None
     except OSError as error:
         raise DataFileError(path, f"cannot be read: {error.strerror}") from None
     if not text.strip():
         raise DataFileError(path, "is empty; expected a macro library (JSON or YAML)")
     if path.suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
-            return json.loads(text)
+            return loads_json(text)
+        except TooLarge as error:
+            raise DataFileError(path, f"{error}; expected a macro library") from None
         except json.JSONDecodeError as error:
             raise DataFileError(path, f"is not valid JSON: {error.msg}", row=error.lineno) from None
     import yaml
 
     try:
-        return yaml.safe_load(text)
+        return loads_yaml(text)
+    except TooLarge as error:
+        raise DataFileError(path, f"{error}; expected a macro library") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         row = mark.line + 1 if mark is not None else None
@@ -343,9 +353,12 @@ def _macro(path: Path, where: str, entry: Any, names: list[str], units: str) -> 
             if (
                 isinstance(value, bool)
                 or not isinstance(value, int | float)
+                or (isinstance(value, int) and abs(value) > MAX_NUMBER)
                 or not math.isfinite(value)
+                or abs(value) > MAX_NUMBER
             ):
-                raise DataFileError(path, f"{at}.{label} is {value!r}, expected a finite number")
+                shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:40] + "..."
+                raise DataFileError(path, f"{at}.{label} is {shown}, expected a finite number")
         movements[i] = values[:-1]
         d = values[-1]
         if d != int(d) or d <= 0:

@@ -10,8 +10,8 @@ One row per primitive action (the paper's Eq. 1), a header naming the columns::
 - Columns are found by header name, in any order; the header must name ``race``,
   ``duration_ms`` and every movement (by default ``steer``, ``accel``, ``brake``). Other columns
   (a timestamp, a comment) are ignored.
-- ``race``: a whole number >= 0 naming the demonstration run. Rows of one race are contiguous
-  and races appear in increasing order (candidates never span two races).
+- ``race``: a whole number 0..2,147,483,647 (int32) naming the demonstration run. Rows of one
+  race are contiguous and races appear in increasing order (candidates never span two races).
 - Movements in normalised units (0 = no input), inside :data:`macrolab.units.MOVEMENT_RANGES`
   for names listed there; finite numbers for any other movement name.
 - ``duration_ms``: whole milliseconds > 0 (``480`` or ``480.0``).
@@ -77,6 +77,14 @@ def read_primitive_csv(
     if bad.size:
         raise DataFileError(
             path, f"race must be a whole number >= 0, got {race[bad[0]]}", row=line_numbers[bad[0]]
+        )
+    bad = np.flatnonzero(race > np.iinfo(np.int32).max)
+    if bad.size:  # stored as int32: a larger id would wrap to another race's (or a negative) id
+        raise DataFileError(
+            path,
+            f"race {rows[bad[0]][columns[RACE_COLUMN]].strip()} is too large "
+            f"(race ids are whole numbers 0..{np.iinfo(np.int32).max})",
+            row=line_numbers[bad[0]],
         )
     bad = np.flatnonzero(duration <= 0)
     if bad.size:
