@@ -25,7 +25,7 @@ from typing import Any
 
 MAX_DEPTH = 64  # nesting of lists and mappings; a macro library needs 5
 MAX_INT_DIGITS = 40  # a 128-bit seed has 39 digits
-MAX_NODES = 5_000_000  # values in one parsed document (after YAML aliases are followed)
+MAX_NODES = 1_000_000  # values in one parsed document, YAML aliases counted each time used
 MAX_FILE_BYTES = 256 * 1024**2  # a file read whole, and a gzip file's expanded size
 
 
@@ -108,22 +108,40 @@ def loads_json(
 
 
 def count_nodes(value: Any, limit: int = MAX_NODES) -> int:
-    """How many values ``value`` holds, following shared references (YAML aliases) each time.
+    """How many values ``value`` holds, a shared list (a YAML alias) counted each time it is used.
 
-    Iterative, so depth costs no stack; raises :class:`TooLarge` past ``limit``.
+    Each distinct list or mapping is visited once (its count is remembered), so an alias bomb
+    costs its size on disk, not its expanded size; iterative, so depth costs no stack. Raises
+    :class:`TooLarge` past ``limit``, or for a list that contains itself (``&a [*a]``).
     """
-    count, stack = 0, [value]
+    counts: dict[int, int] = {}
+    open_ids: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(value, False)]
     while stack:
-        item = stack.pop()
-        count += 1
-        if count > limit:
-            raise TooLarge(f"holds more than {limit:,} values (aliases repeating a list?)")
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list | tuple):
-            stack.extend(item)
-    return count
+        item, children_done = stack.pop()
+        if not isinstance(item, dict | list | tuple):
+            continue
+        key = id(item)
+        children = [*item.keys(), *item.values()] if isinstance(item, dict) else list(item)
+        if children_done:
+            total = 1 + sum(counts.get(id(child), 1) for child in children)
+            if total > limit:
+                raise TooLarge(f"holds more than {limit:,} values (aliases repeating a list?)")
+            counts[key] = total
+            open_ids.discard(key)
+            continue
+        if key in counts:
+            continue
+        if key in open_ids:
+            raise TooLarge("has a list or mapping that contains itself")
+        open_ids.add(key)
+        stack.append((item, True))
+        for child in children:
+            if isinstance(child, dict | list | tuple):
+                if id(child) in open_ids:
+                    raise TooLarge("has a list or mapping that contains itself")
+                stack.append((child, False))
+    return counts.get(id(value), 1)
 
 
 def loads_yaml(text: str, *, max_depth: int = MAX_DEPTH) -> Any:
@@ -159,6 +177,8 @@ def _yaml_depth_bound(text: str) -> int:
 
 
 def _check_ints(value: Any, digits: int = MAX_INT_DIGITS) -> None:
+    """Refuse an integer of more than ``digits`` digits anywhere (each shared list once)."""
+    seen: set[int] = set()
     stack = [value]
     while stack:
         item = stack.pop()
@@ -166,8 +186,6 @@ def _check_ints(value: Any, digits: int = MAX_INT_DIGITS) -> None:
             if item.bit_length() > digits * 3.33:  # bits per decimal digit: log2(10)
                 about = int(item.bit_length() * 0.30103)  # no str(): hex has no digit limit
                 raise TooLarge(f"has an integer of about {about:,} digits (at most {digits})")
-        elif isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list | tuple):
-            stack.extend(item)
+        elif isinstance(item, dict | list | tuple) and id(item) not in seen:
+            seen.add(id(item))
+            stack.extend([*item.keys(), *item.values()] if isinstance(item, dict) else item)

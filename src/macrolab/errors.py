@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import errno
 import functools
+import re
 import sys
 from collections.abc import Callable
 from typing import ParamSpec, TypeVar
@@ -20,6 +21,7 @@ P = ParamSpec("P")
 R = TypeVar("R")
 
 USER_ERROR_EXIT_CODE = 2
+_LONG_TOKEN = re.compile(r"(\S{60})\S{140,}")
 _DISK_FULL = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})  # as macrolab.files has it
 
 
@@ -39,6 +41,7 @@ class DataFileError(MacrolabError):
 
     def __init__(self, path: object, problem: str, *, row: int | None = None) -> None:
         where = f"{path}" if row is None else f"{path}, row {row}"
+        problem = _LONG_TOKEN.sub(r"\1...", problem)  # a 5,000-digit cell, shown in 60
         super().__init__(f"{where}: {problem}")
         self.path = path
         self.row = row

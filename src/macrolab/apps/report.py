@@ -38,13 +38,19 @@ def run_report(cfg: DictConfig) -> str:
     if not tracking.get("enabled", True) or not tracking.get("uri"):
         raise ConfigError("tracking is disabled (tracking=none): there are no runs to report")
     uri, experiment = tracking["uri"], tracking["experiment"]
-    from macrolab.experiment.tracking import sqlite_path
+    from macrolab.experiment.tracking import sqlite_path, sqlite_store_problem
 
     database = sqlite_path(uri)
     if database is not None and not database.exists():  # MLflow would create an empty one
         raise MacrolabError(
             f"no MLflow database at {database}: run macrolab here first, or point "
             "tracking.uri at the database or server that holds the runs"
+        )
+    problem = None if database is None else sqlite_store_problem(database)
+    if problem is not None:
+        raise MacrolabError(
+            f"tracking store {database} {problem}, so it has no runs to report; move it aside "
+            f"(mv {database} {database}.damaged) and point tracking.uri at a whole store"
         )
     group_by = settings["group_by"]
     if isinstance(group_by, str):
