@@ -77,3 +77,42 @@ def test_a_run_folder_that_cannot_be_made_is_one_line(
     (tmp_path / "outputs").unlink()
     assert command_line_error(app.split()[0], VALID[app]) is None
     assert list(tmp_path.iterdir()) == []  # the check makes nothing
+
+
+def test_import_macrolab_leaves_gymnasium_until_it_is_used():
+    """``import macrolab`` does not import gymnasium (0.5 s a command), yet the ids are there the
+    moment gymnasium is imported, whichever of its modules comes first."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, macrolab; assert 'gymnasium' not in sys.modules, 'imported'\n"
+        "import gymnasium.spaces, gymnasium\n"
+        "print(gymnasium.spec('macrolab/TrackDriving-v0').entry_point)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "macrolab.simulators.track_driving.env:TrackDrivingEnv"
+
+
+def test_help_lists_every_config_group_as_hydra_does():
+    """``--help`` shares one copy of the config repository between Hydra's ~150 listings (7 of
+    its 9 s); what it prints is what Hydra alone prints (``--hydra-help`` lists every group)."""
+    import subprocess
+    import sys
+
+    def output(code: str) -> str:
+        done = subprocess.run(
+            [sys.executable, "-c", code, "--hydra-help"], capture_output=True, text=True,
+            timeout=120,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        return done.stdout
+
+    ours = output("from macrolab.apps.generate import main; main()")
+    hydra_alone = output(
+        "import hydra; from macrolab.apps.hydra_app import CONFIG_PATH, VERSION_BASE\n"
+        "hydra.main(version_base=VERSION_BASE, config_path=CONFIG_PATH, "
+        "config_name='generate')(lambda cfg: None)()"
+    )
+    assert "hydra/launcher: " in ours and ours == hydra_alone

@@ -8,7 +8,10 @@ configs (``conf/``), runs are tracked in MLflow.
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 try:  # one version source: pyproject.toml's [project] version, as installed
     __version__ = version("macrolab")
@@ -38,4 +41,35 @@ def _register_gymnasium_envs() -> None:
             gymnasium.register(id=env_id, entry_point=entry_point)
 
 
-_register_gymnasium_envs()
+class _RegisterWhenGymnasiumIsImported:
+    """An import hook: registers the ids the moment gymnasium is first imported.
+
+    Importing gymnasium takes about 0.5 s, which a command that never makes an env (``--help``,
+    ``macrolab-report``) should not pay; any code that makes one imports gymnasium first.
+    """
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
+        if name != "gymnasium":
+            return None
+        import importlib.util
+
+        with contextlib.suppress(ValueError):
+            sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        loader = getattr(spec, "loader", None)
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        execute = loader.exec_module
+
+        def exec_module(module: Any) -> None:
+            execute(module)
+            _register_gymnasium_envs()
+
+        loader.exec_module = exec_module
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    _register_gymnasium_envs()
+else:
+    sys.meta_path.insert(0, _RegisterWhenGymnasiumIsImported())

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from omegaconf import DictConfig
@@ -29,15 +29,11 @@ from macrolab.errors import ConfigError, DataFileError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
 from macrolab.generation.primitive_csv import read_primitive_csv
-from macrolab.generation.stage import (
-    MOVEMENT_SCALES,
-    GenerationResult,
-    check_components,
-    generate_library,
-    movement_divisors,
-)
 from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS
+
+if TYPE_CHECKING:  # the stage imports numba (about 1 s): not for --help
+    from macrolab.generation.stage import GenerationResult
 
 KEYS = {
     "input",
@@ -80,6 +76,8 @@ def example_csv() -> Path:
 
 def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSettings:
     """Validate a composed ``generate`` config (keys, ranges, components, input) before work."""
+    from macrolab.generation.stage import MOVEMENT_SCALES, check_components, movement_divisors
+
     values = resolved(cfg)
     require_keys(values, KEYS)
     k = positive_int(values, "k")
@@ -148,6 +146,8 @@ def run(
     settings: GenerateSettings, output_dir: Path, *, echo: Callable[[str], None] = print
 ) -> GenerationResult:
     """Read, generate, select, write the library and figure, print the summary."""
+    from macrolab.generation.stage import generate_library
+
     started = time.perf_counter()
     primitives = read_primitive_csv(settings.input, settings.movement_names)
     read_s = time.perf_counter() - started

@@ -78,6 +78,8 @@ def hydra_app(
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
             try:
                 _EXISTING_BEFORE_RUN.clear()
+                if cfg_passthrough is None and _asks_for_help(sys.argv[1:]):
+                    _share_one_config_repository()
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
@@ -95,6 +97,32 @@ def hydra_app(
         return entry
 
     return decorator
+
+
+def _asks_for_help(argv: Sequence[str]) -> bool:
+    return any(arg in ("--help", "-h", "--hydra-help") for arg in argv)
+
+
+def _share_one_config_repository() -> None:
+    """For ``--help`` only: Hydra lists the config groups with one ``get_group_options`` call
+    per group and kind (about 150 here), each of which deep-copies the whole config repository
+    first (45 ms each, 7 of the 9 s ``macrolab --help`` took). Listing only reads, so one copy
+    serves them all. The process prints the help and exits; no job runs in it."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    original = ConfigLoaderImpl._parse_overrides_and_create_caching_repo
+    if getattr(original, "_macrolab_shared", False):
+        return
+    made: dict[tuple[Any, ...], Any] = {}
+
+    def shared(self: Any, config_name: str | None, overrides: list[str]) -> Any:
+        key = (id(self), config_name, tuple(overrides))
+        if key not in made:
+            made[key] = original(self, config_name, overrides)
+        return made[key]
+
+    shared._macrolab_shared = True  # type: ignore[attr-defined]
+    ConfigLoaderImpl._parse_overrides_and_create_caching_repo = shared  # type: ignore[method-assign]
 
 
 def remove_bookkeeping_only_run_dir() -> None:
