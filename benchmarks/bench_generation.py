@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_generation.py                 # default run, ~1-2 minutes
     .venv/bin/python benchmarks/bench_generation.py --kmedoids-sweep  # largest N in 60 s (long)
     .venv/bin/python benchmarks/bench_generation.py --dtw-large       # + maximin/dtw at 200k
+    .venv/bin/python benchmarks/bench_generation.py --kmedoids-scale  # CLARA at 200k vs FasterPAM
 
 1. Paper scale: one race (~600 primitives, ~2,000 candidates), K = 40, maximin + diff.
 2. 200,000 candidates (~100 races), K = 40, maximin + diff, against the obvious vectorised
@@ -10,6 +11,9 @@
    broadcast per selection step); the two selections are asserted identical.
 3. k-medoids: our compiled float32 distance matrix beside the kmedoids package's FasterPAM on
    it, for growing N; with --kmedoids-sweep, N grows until matrix + FasterPAM exceed 60 s.
+4. With --kmedoids-scale: selector=kmedoids at 200,000 candidates (CLARA, the default above
+   25,000), its time and peak memory in a process of its own (target 60 s, 2 GB), and at
+   20,000 its loss beside FasterPAM's on the full matrix (both losses summed over all 20,000).
 
 Numba compilation is excluded (everything is warmed up first). Single thread throughout.
 Times are the best of several runs where a run is short (paper scale: 20; 200k: 3).
@@ -175,6 +179,55 @@ def kmedoids_scale(sizes: list[int], budget_s: float | None) -> None:
         print(f"   largest N finishing in {budget_s:g} s: {largest:,}" if largest else "   none")
 
 
+def clara_child(n: int) -> None:
+    """Section 4's measured process: selector=kmedoids (method auto: CLARA) at N candidates."""
+    import resource
+
+    from macrolab.generation.selectors import KMedoids
+
+    primitives = synthetic_driving_primitives(n_races=100, seed=0)
+    candidates = generate_candidates(primitives, EPS_MS)
+    candidates = candidates.subset(np.arange(min(n, len(candidates))))
+    selector = KMedoids(progress=False)
+    started = time.perf_counter()
+    selector.select(primitives, candidates, Diff(), K, np.random.default_rng(0))
+    took = time.perf_counter() - started
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    info = selector.last_info
+    print(
+        f"   N={len(candidates):,}: {info['method']} ({info.get('draws', 1)} samples of "
+        f"{info.get('sample', len(candidates)):,}) {took:6.2f} s, peak memory of the process "
+        f"{peak:,.0f} MiB  (target 60 s, 2 GB; matrix {info['matrix_s']:.1f} s, FasterPAM "
+        f"{info['fasterpam_s']:.1f} s, loss {info.get('loss_s', 0.0):.1f} s)"
+    )
+
+
+def kmedoids_at_scale(n_large: int, n_compare: int) -> None:
+    import subprocess
+
+    from macrolab.generation.selectors import KMedoids, medoid_loss
+
+    print(f"4. selector=kmedoids at scale, K={K}, diff (load {os.getloadavg()[0]:.1f})")
+    subprocess.run([sys.executable, __file__, "--clara-child", str(n_large)], check=True)
+    primitives = synthetic_driving_primitives(n_races=100, seed=0)
+    candidates = generate_candidates(primitives, EPS_MS).subset(np.arange(n_compare))
+    spans = Spans.from_candidates(primitives, candidates)
+    diff = Diff()
+    rows = []
+    for method in ("exact", "clara"):
+        selector = KMedoids(method=method, progress=False)
+        took, medoids = timed(
+            lambda s=selector: s.select(primitives, candidates, diff, K, np.random.default_rng(0))
+        )
+        rows.append((method, took, medoid_loss(spans, diff, medoids)))
+    (_, exact_s, exact_loss), (_, clara_s, clara_loss) = rows
+    print(
+        f"   N={n_compare:,}: FasterPAM on the full matrix {exact_s:6.1f} s, loss "
+        f"{exact_loss:,.1f}; CLARA {clara_s:6.1f} s, loss {clara_loss:,.1f}: "
+        f"{clara_loss / exact_loss:.4f}x FasterPAM's loss, {exact_s / clara_s:.1f}x faster"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--candidates", type=int, default=200_000, help="large-scale N")
@@ -189,7 +242,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--dtw-large", action="store_true", help="also time maximin + dtw at the large scale"
     )
+    parser.add_argument(
+        "--kmedoids-scale",
+        action="store_true",
+        help="selector=kmedoids at 200,000 candidates, and its loss against FasterPAM at 20,000",
+    )
+    parser.add_argument("--clara-child", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.clara_child:
+        clara_child(args.clara_child)
+        return 0
+    if args.kmedoids_scale:
+        kmedoids_at_scale(args.candidates, 20_000)
+        return 0
     paper_scale()
     large_scale(args.candidates, args.dtw_large)
     if args.kmedoids_sweep:

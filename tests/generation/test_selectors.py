@@ -158,3 +158,49 @@ def test_kmedoids_bound_never_exceeds_the_machines_memory(rng, monkeypatch):
     candidates = generate_candidates(primitives, 400)
     with pytest.raises(MacrolabError, match="90% of this machine's"):
         KMedoids(progress=False).select(primitives, candidates, DIFF, 3, rng)
+
+
+def test_clara_is_close_to_fasterpam_and_reproducible(rng):
+    """CLARA (samples of 150 of over 800 candidates) against FasterPAM on the full matrix: K
+    distinct medoids, the same for the same seed, and a loss within 10% of FasterPAM's."""
+    from macrolab.generation.selectors import medoid_loss
+
+    primitives = random_primitives(rng, 400, n_races=2, max_ticks=10)
+    candidates = generate_candidates(primitives, 500)
+    spans = Spans.from_candidates(primitives, candidates)
+    assert len(candidates) > 800
+
+    def clara(seed):
+        return KMedoids(method="clara", clara_sample=150, clara_draws=4, progress=False).select(
+            primitives, candidates, DIFF, 8, np.random.default_rng(seed)
+        )
+
+    got = clara(2)
+    assert len(set(got.tolist())) == 8 and got.tolist() == clara(2).tolist()
+    exact = KMedoids(progress=False).select(
+        primitives, candidates, DIFF, 8, np.random.default_rng(2)
+    )
+    assert medoid_loss(spans, DIFF, got) <= 1.10 * medoid_loss(spans, DIFF, exact)
+    # auto: exact up to exact_max_n, CLARA above
+    auto = KMedoids(exact_max_n=100, clara_sample=150, clara_draws=4, progress=False)
+    assert auto.select(primitives, candidates, DIFF, 8, np.random.default_rng(2)).tolist() == (
+        got.tolist()
+    )
+    assert auto.last_info["method"] == "clara" and auto.last_info["sample"] == 150
+    with pytest.raises(ConfigError, match="selector.method"):
+        registry.build("selector", {"name": "kmedoids", "method": "fast"})
+
+
+def test_kmedoids_does_not_import_scikit_learn():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from macrolab.generation.selectors import _import_kmedoids\n"
+        "km = _import_kmedoids(); m = np.array([[0, 1, 2], [1, 0, 1], [2, 1, 0]], np.float32)\n"
+        "print(sorted(km.fasterpam(m, 1, random_state=0).medoids.tolist()), 'sklearn' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["[1]", "False"]
