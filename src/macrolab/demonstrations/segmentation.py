@@ -36,10 +36,13 @@ from typing import Any
 import numba
 import numpy as np
 
+from macrolab.compiling import announce
 from macrolab.config import to_container
 from macrolab.errors import ConfigError
 from macrolab.primitives import Primitives
 from macrolab.units import DEVICE_QUANTUM, DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
+
+announce()  # one line on stderr if this process compiles a kernel
 
 SEGMENTATION_KEYS = ("name", "quantisation", "tolerance", "min_duration_ms", "max_duration_ms")
 

@@ -23,10 +23,13 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from macrolab.compiling import announce
 from macrolab.execution.discretisers import GridDiscretiser
 from macrolab.execution.learners import MONTE_CARLO, Q_LEARNING, TabularLearner
 from macrolab.execution.rewards import SectionTimeReward
 from macrolab.simulators.track_driving import compiled as sim
+
+announce()  # one line on stderr if this process compiles a kernel
 
 #: Episode outcome codes in ``out_status``.
 ENDED_RUNNING = 0  # not used for finished episodes

@@ -35,8 +35,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from macrolab.compiling import announce
 from macrolab.simulators.track_driving import compiled as sim
 from macrolab.simulators.track_driving.car import top_speed_mps
+
+announce()  # one line on stderr if this process compiles a kernel
 
 
 @dataclass(frozen=True)

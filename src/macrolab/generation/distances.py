@@ -56,10 +56,13 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
+from macrolab.compiling import announce
 from macrolab.generation.candidates import Candidates
 from macrolab.primitives import Primitives
 from macrolab.registry import register
 from macrolab.units import TICK_MS
+
+announce()  # one line on stderr if this process compiles a kernel
 
 
 @dataclass(frozen=True)
@@ -189,6 +192,7 @@ def _progress(total: int, label: str, enabled: bool) -> Any:
     return tqdm(total=total, desc=label, unit="row", leave=False, delay=2.0)
 
 
+# not cache=True: it takes a plugin's compiled kernel as an argument, which numba cannot cache
 @numba.njit
 def _generic_fill_row(kernel, movements, duration, start, stop, i, first, out):  # pragma: no cover
     a0, a1 = start[i], stop[i]

@@ -26,6 +26,10 @@ import math
 import numpy as np
 from numba import njit
 
+from macrolab.compiling import announce
+
+announce()  # one line on stderr if this process compiles a kernel
+
 SEG_START = 0
 SEG_LENGTH = 1
 SEG_CURVATURE = 2

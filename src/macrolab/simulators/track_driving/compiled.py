@@ -64,6 +64,7 @@ import math
 import numpy as np
 from numba import njit
 
+from macrolab.compiling import announce
 from macrolab.simulators.track_driving.car import (
     CAR_BLEND_SPEED,
     CAR_BRAKE_FRONT_SHARE,
@@ -93,6 +94,8 @@ from macrolab.simulators.track_driving.car import (
 from macrolab.tracks import kernels
 from macrolab.tracks.geometry import Track
 from macrolab.units import TICK_S
+
+announce()  # one line on stderr if this process compiles a kernel
 
 # -- status codes returned by step_tick ---------------------------------------------------
 RUNNING = 0
