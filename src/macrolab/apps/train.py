@@ -18,14 +18,16 @@ import math
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
 from macrolab.config import require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError
-from macrolab.execution.training import TrainingInterrupted, TrainingResult, train
+
+if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for --help
+    from macrolab.execution.training import TrainingResult
 
 KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
 INTERRUPTED_EXIT_CODE = 130
@@ -53,6 +55,8 @@ def run(
     echo: Callable[[str], None] = print,
 ) -> TrainingResult:
     """Validate the composed ``train`` config, train, write results, print a summary."""
+    from macrolab.execution.training import train
+
     values = to_container(cfg)
     values.pop("hydra", None)
     require_keys(values, KEYS)
@@ -106,6 +110,8 @@ def summary(result: TrainingResult, library: Path) -> str:
 @hydra_app("train")
 def _task(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
+
+    from macrolab.execution.training import TrainingInterrupted
 
     try:
         run(cfg, HydraConfig.get().runtime.output_dir)
