@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/bench_generation.py --kmedoids-sweep  # largest N in 60 s (long)
     .venv/bin/python benchmarks/bench_generation.py --dtw-large       # + maximin/dtw at 200k
     .venv/bin/python benchmarks/bench_generation.py --kmedoids-scale  # CLARA at 200k vs FasterPAM
+    .venv/bin/python benchmarks/bench_generation.py --command         # macrolab-generate at 200k
 
 1. Paper scale: one race (~600 primitives, ~2,000 candidates), K = 40, maximin + diff.
 2. 200,000 candidates (~100 races), K = 40, maximin + diff, against the obvious vectorised
@@ -11,6 +12,10 @@
    broadcast per selection step); the two selections are asserted identical.
 3. k-medoids: our compiled float32 distance matrix beside the kmedoids package's FasterPAM on
    it, for growing N; with --kmedoids-sweep, N grows until matrix + FasterPAM exceed 60 s.
+5. With --command: ``macrolab-generate`` as a user runs it (a process: start-up, reading the
+   CSV, checks, selection, the library file and the Fig. 4 figure) on the 100 synthetic races
+   (about 210,000 candidates), cold (an empty numba cache) and warm, against the naive NumPy
+   selection (tick matrix + selection) in the same run.
 4. With --kmedoids-scale: selector=kmedoids at 200,000 candidates (CLARA, the default above
    25,000), its time and peak memory in a process of its own (target 60 s, 2 GB), and at
    20,000 its loss beside FasterPAM's on the full matrix (both losses summed over all 20,000).
@@ -228,6 +233,54 @@ def kmedoids_at_scale(n_large: int, n_compare: int) -> None:
     )
 
 
+def whole_command() -> None:
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from macrolab.generation.primitive_csv import write_primitive_csv
+
+    primitives = synthetic_driving_primitives(n_races=100, seed=0)
+    candidates = generate_candidates(primitives, EPS_MS)
+    app = Path(sys.executable).parent / "macrolab-generate"
+    print(
+        f"5. macrolab-generate as a command, {len(candidates):,} candidates, K={K}, "
+        f"maximin + diff, figure included (load {os.getloadavg()[0]:.1f})"
+    )
+    with tempfile.TemporaryDirectory() as scratch:
+        csv = Path(scratch) / "races.csv"
+        write_primitive_csv(csv, primitives)
+        walls = {}
+        for name, cache in (("cold", Path(scratch) / "numba"), ("warm", Path(scratch) / "numba")):
+            out = Path(scratch) / name
+            began = time.perf_counter()
+            subprocess.run(
+                [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"],
+                check=True,
+                capture_output=True,
+                env={**os.environ, "NUMBA_CACHE_DIR": str(cache)},
+            )
+            walls[name] = time.perf_counter() - began
+            assert (out / "macros.png").is_file() and (out / "macro_library.json").is_file()
+    build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
+    naive_s, _ = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
+    del matrix
+    spans = Spans.from_candidates(primitives, candidates)
+    diff = Diff()
+    maximin_select(spans, diff, 2)
+    select_s, _ = timed(lambda: maximin_select(spans, diff, K), 3)
+    baseline = build_s + naive_s
+    print(
+        f"   naive NumPy: tick matrix {build_s:.2f} s + selection {naive_s:.2f} s = {baseline:.2f} s"
+    )
+    for name, wall in walls.items():
+        print(f"   command, {name:4s} numba cache: {wall:6.2f} s  ratio {baseline / wall:5.1f}x"
+              "  (target >= 10x warm)")  # fmt: skip
+    print(
+        f"   in-process selection {select_s:.3f} s  ratio {baseline / select_s:5.1f}x  (target >= 30x)"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--candidates", type=int, default=200_000, help="large-scale N")
@@ -248,12 +301,18 @@ def main(argv: list[str] | None = None) -> int:
         help="selector=kmedoids at 200,000 candidates, and its loss against FasterPAM at 20,000",
     )
     parser.add_argument("--clara-child", type=int, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--command", action="store_true", help="macrolab-generate at 200k, cold and warm"
+    )
     args = parser.parse_args(argv)
     if args.clara_child:
         clara_child(args.clara_child)
         return 0
     if args.kmedoids_scale:
         kmedoids_at_scale(args.candidates, 20_000)
+        return 0
+    if args.command:
+        whole_command()
         return 0
     paper_scale()
     large_scale(args.candidates, args.dtw_large)

@@ -15,6 +15,7 @@ skip it and see Hydra's own report.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import re
@@ -251,9 +252,17 @@ def command_line_error(
         loader = ConfigLoaderImpl(config_search_path=search_path)
         if "name" not in JobRuntime.instance().conf:
             JobRuntime.instance().set("name", name)
-        cfg = loader.load_configuration(
-            name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
-        )
+        cfg = None
+        if not args.multirun and not any(o.is_sweep_override() for o in parsed):
+            # composed once, as the run will be (a plain run composed it twice, 0.3-3 s each)
+            with contextlib.suppress(Exception):  # a multirun config may leave a group to its sweep
+                cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+            if cfg is not None and cfg.hydra.mode != RunMode.MULTIRUN:
+                return _run_folder_error(cfg, multirun=False)
+        if cfg is None:
+            cfg = loader.load_configuration(
+                name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
+            )
         if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
             # Hydra composes each job later; the groups swept over are checked here
             problem = _sweep_option_error(loader, parsed)
