@@ -88,10 +88,14 @@ def startup() -> None:
 
 def _job_figures(folder: Path) -> tuple[list[float], list[float]]:
     """(seconds per job, MLflow seconds per job) of the multirun in ``folder``."""
-    totals = [
-        json.loads(path.read_text())["seconds"]["total"]
-        for path in folder.glob("outputs/multirun/*/*/*/result.json")
-    ]
+    results = [json.loads(p.read_text()) for p in folder.glob("outputs/multirun/*/*/*/result.json")]
+    totals = [result["seconds"]["total"] for result in results]
+    evaluated = sorted(
+        (r["arm"], r["seed"], r["metrics"].get("eval/section_time_s")) for r in results
+    )
+    print("   eval/section_time_s per run: " + ", ".join(
+        f"{arm} {seed} {'-' if t is None else f'{t:.6f}'}" for arm, seed, t in evaluated
+    ))  # fmt: skip
     mlflow_s: list[float] = []
     db = folder / "outputs" / "mlflow.db"
     if db.is_file():

@@ -347,7 +347,8 @@ def _param_value(value: str) -> str:
 class JobTracker:
     """One MLflow run for one job: tags, params, buffered metrics, artifacts.
 
-    Metrics are buffered and sent with ``log_batch`` (1,000 per request) when the run ends.
+    Params, tags and metrics are buffered and sent with ``log_batch`` (up to 1,000 entries a
+    request) when the run ends.
     Use as a context manager: the run ends FINISHED, or FAILED (and KILLED on Ctrl-C) with the
     buffer flushed either way. ``seconds`` is the time spent in MLflow so far (its import not
     counted); the run logs it as ``time/mlflow_s`` when it ends (all but that last flush).
@@ -371,6 +372,8 @@ class JobTracker:
         self.seconds = 0.0
         self.uri = uri
         self._metrics: list[Any] = []
+        self._params: list[Any] = []
+        self._tags: list[Any] = []
         self._flush_every = flush_every
         self._ended = False
         with self._timed():
@@ -416,25 +419,20 @@ class JobTracker:
 
     # -- logging ---------------------------------------------------------------------------
     def set_tags(self, tags: Mapping[str, Any]) -> None:
-        """Set (or overwrite) run tags."""
+        """Set (or overwrite) run tags (buffered: sent with the metrics)."""
         from mlflow.entities import RunTag
 
-        items = [RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items()]
-        with self._timed():
-            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
-                self.client.log_batch(self.run_id, tags=batch)
+        self._tags.extend(RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items())
 
     def log_params(self, params: Mapping[str, Any]) -> None:
-        """Log params (nested mappings are flattened), 100 per request, values cut to 6,000 chars."""
+        """Log params (nested mappings are flattened; values cut to 6,000 chars), buffered: sent
+        with the metrics, in as few requests as MLflow's batch limits allow."""
         from mlflow.entities import Param
 
         flat = flatten(params)
-        items = [Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())]
-        with self._timed():
-            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
-                self.client.log_batch(self.run_id, params=batch)
+        self._params.extend(
+            Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())
+        )
 
     def log_metric(self, key: str, value: float, step: int = 0) -> None:
         """Buffer one metric value (sent at ``flush_every`` values or at the end)."""
@@ -469,12 +467,19 @@ class JobTracker:
         return len(steps)
 
     def flush(self) -> None:
-        """Send buffered metrics."""
-        pending, self._metrics = self._metrics, []
+        """Send what is buffered: each request up to 100 params, 100 tags and 1,000 entries in
+        all (MLflow's limits), so a job's whole run is two or three requests (one SQLite
+        transaction each)."""
+        params, self._params = self._params, []
+        tags, self._tags = self._tags, []
+        metrics, self._metrics = self._metrics, []
         with self._timed():
-            for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
-                batch = pending[start : start + _MAX_METRICS_PER_BATCH]
-                self.client.log_batch(self.run_id, metrics=batch)
+            while params or tags or metrics:
+                p, params = params[:_MAX_PARAMS_PER_BATCH], params[_MAX_PARAMS_PER_BATCH:]
+                t, tags = tags[:_MAX_PARAMS_PER_BATCH], tags[_MAX_PARAMS_PER_BATCH:]
+                room = _MAX_METRICS_PER_BATCH - len(p) - len(t)
+                m, metrics = metrics[:room], metrics[room:]
+                self.client.log_batch(self.run_id, metrics=m, params=p, tags=t)
 
     def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
         """Copy a file (or a whole folder) into the run's artifacts."""
