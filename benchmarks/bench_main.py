@@ -88,7 +88,9 @@ def startup() -> None:
 
 def _job_figures(folder: Path) -> tuple[list[float], list[float]]:
     """(seconds per job, MLflow seconds per job) of the multirun in ``folder``."""
-    results = [json.loads(p.read_text()) for p in folder.glob("outputs/multirun/*/*/*/result.json")]
+    sweeps = sorted(folder.glob("outputs/multirun/*/*/"), key=lambda p: p.stat().st_mtime)
+    latest = sweeps[-1] if sweeps else folder  # this run's multirun, not an earlier one's
+    results = [json.loads(p.read_text()) for p in latest.glob("*/result.json")]
     totals = [result["seconds"]["total"] for result in results]
     evaluated = sorted(
         (r["arm"], r["seed"], r["metrics"].get("eval/section_time_s")) for r in results
@@ -103,7 +105,9 @@ def _job_figures(folder: Path) -> tuple[list[float], list[float]]:
             mlflow_s = [
                 row[0]
                 for row in connection.execute(
-                    "SELECT value FROM latest_metrics WHERE key = 'time/mlflow_s'"
+                    "SELECT m.value FROM latest_metrics m JOIN tags t ON t.run_uuid = m.run_uuid"
+                    " WHERE m.key = 'time/mlflow_s' AND t.key = 'multirun' AND t.value = ?",
+                    (str(latest).rstrip("/"),),
                 )
             ]
     return totals, mlflow_s
