@@ -136,6 +136,7 @@ def run(
     steps: int,
     seed: int,
     hold_ms: int,
+    n_steps: int = 2048,
     overrides: Sequence[str] = (),
     echo: Any = print,
 ) -> dict[str, Any]:
@@ -177,8 +178,13 @@ def run(
         DummyVecEnv([lambda: make_env(settings, library)]), norm_obs=True, norm_reward=False
     )
     venv.seed(seed)
-    cls = PPO if algorithm == "ppo" else DQN
-    model = cls("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu")
+    if algorithm == "ppo":
+        batch = min(64, n_steps)
+        model = PPO("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
+                    n_steps=n_steps, batch_size=batch)  # fmt: skip
+    else:
+        model = DQN("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
+                    learning_starts=min(100, steps))  # fmt: skip
     began = time.perf_counter()
     model.learn(total_timesteps=steps, callback=Count())
     wall = time.perf_counter() - began
@@ -237,17 +243,20 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=30_000, help="decisions to learn for")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold-ms", type=int, default=100, help="primitives: hold per action")
+    parser.add_argument("--n-steps", type=int, default=2048, help="PPO: decisions per rollout")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a Hydra override of the main job's config (repeatable)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=None, help="the result's JSON file")
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.hold_ms < 20 or args.seed < 0:
-        parser.error("--steps must be >= 1, --hold-ms >= 20 (one tick), --seed >= 0")
+    if args.steps < 1 or args.hold_ms < 20 or args.seed < 0 or args.n_steps < 2:
+        parser.error(
+            "--steps must be >= 1, --hold-ms >= 20 (one tick), --seed >= 0, --n-steps >= 2"
+        )
 
     def go() -> None:
         result = run(actions=args.actions, library_name=args.library, algorithm=args.algo,
                      steps=args.steps, seed=args.seed, hold_ms=args.hold_ms,
-                     overrides=args.set)  # fmt: skip
+                     n_steps=args.n_steps, overrides=args.set)  # fmt: skip
         out = args.out or Path("outputs/baselines") / (
             f"{result['library']}-{args.algo}-{args.steps}-seed{args.seed}.json"
         )

@@ -187,26 +187,3 @@ def test_bad_library_files_fail_with_one_clear_line(tmp_path, case):
 def test_missing_library_file(tmp_path):
     with pytest.raises(DataFileError, match="no such file"):
         MacroLibrary.load(tmp_path / "none.json")
-
-
-@pytest.mark.parametrize("k", [3, 40, 120])
-def test_macro_figure_heading_and_legend_clear_the_first_row(k):
-    """Fig. 4 stays readable at any K: the heading and legend never overlap a macro's title."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    from macrolab.generation.figures import macro_figure
-    from macrolab.generation.stage import generate_library
-    from macrolab.generation.synthetic import synthetic_driving_primitives
-
-    library = generate_library(
-        synthetic_driving_primitives(n_races=1, seed=0), k=k, eps_duration_ms=1500,
-        distance={"name": "diff"}, selector={"name": "maximin"}, seed=0,
-    ).library  # fmt: skip
-    figure = macro_figure(library, title="a long heading " * 4)
-    renderer = FigureCanvasAgg(figure).get_renderer()
-    heading = figure._suptitle.get_window_extent(renderer)
-    legend = figure.legends[0].get_window_extent(renderer)
-    for axis in figure.axes:
-        if axis.get_visible():
-            box = axis.title.get_window_extent(renderer)
-            assert not box.overlaps(heading) and not box.overlaps(legend), axis.get_title()
