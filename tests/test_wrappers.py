@@ -137,8 +137,11 @@ def test_the_baselines_command_trains_and_reports_its_ticks(tmp_path, monkeypatc
           "--set", "simulator.end_m=60", "--out", str(out)])  # fmt: skip
     result = json.loads(out.read_text())
     assert result["decisions_trained"] == 64
-    assert result["training_ticks"] == 64 * 5  # 100 ms holds, and no episode cut one short...
-    assert result["training_episodes"] == 0 or result["training_ticks"] <= 64 * 5
+    # 5 ticks (100 ms) a decision, fewer only where an episode ended inside a hold
+    assert 64 < result["training_ticks"] <= 64 * 5
+    if result["training_episodes"] == 0:
+        assert result["training_ticks"] == 64 * 5
+    assert result["eval_finished"] == (result["eval_section_time_s"] is not None)
     assert "simulator ticks" in capsys.readouterr().out
     with pytest.raises(SystemExit) as ended:
         main(["--set", "simulator.nope=1", "--steps", "8"])
