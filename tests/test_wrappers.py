@@ -23,16 +23,22 @@ def macro_env(**kwargs):
     return macro_env(human_library(), SIMULATOR, **kwargs)
 
 
-def test_macro_actions_passes_gymnasiums_env_checker():
+@pytest.mark.parametrize("simulator", [SIMULATOR, {"name": "pymunk", "end_m": 120.0}],
+                         ids=["track_driving", "pymunk"])  # fmt: skip
+def test_macro_actions_passes_gymnasiums_env_checker(simulator):
     from gymnasium import spaces
     from gymnasium.utils.env_checker import check_env
 
-    env = macro_env(max_episode_s=20.0)
+    from macrolab.wrappers import macro_env
+
+    env = macro_env(human_library(), simulator, max_episode_s=20.0)
     assert env.action_space == spaces.Discrete(40)
     assert env.observation_space == env.unwrapped.observation_space
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # any complaint fails the test, but that it is a wrapper
         warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")
+        # pymunk's features are unbounded (a property of the simulator, not of the wrapper)
+        warnings.filterwarnings("ignore", message=".*Box observation space m.* is .*infinity")
         check_env(env, skip_render_check=True)
 
 
