@@ -143,8 +143,9 @@ def plot_section_time_curves(
                 bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.9})  # fmt: skip
     ax.set_xlabel("learning episode")
     ax.set_ylabel("section time of completed episodes [s]")
-    ax.set_title(f"Fig. 5: section time per episode (mean of {window}, 95% band over seeds)",
-                 fontsize=10)  # fmt: skip
+    several = any(len(per_seed) > 1 for per_seed in curves.values())
+    band = ", 95% band over seeds" if several else ""
+    ax.set_title(f"Fig. 5: section time per episode (mean of {window}{band})", fontsize=10)
     ax.legend(fontsize=7, loc="upper right")
 
 

@@ -680,9 +680,12 @@ def _draw_run_figures(
             paths["demonstrator"] = (reference.paths[0]["x"], reference.paths[0]["y"])
         if len(path.get("x", [])):
             paths[arm] = (path["x"], path["y"])
+        driven = np.asarray(path.get("progress_m", [0.0]), dtype=np.float64)
+        short = float(env.unwrapped.section_length_m) - float(np.nanmax(driven, initial=0.0))
+        note = f" (did not finish: {short:.0f} m short)" if short > 1e-6 else ""
         fig = paths_figure(outline, paths, section=section_marks(env),
                            zoom_to_section=bool(evaluation.get("fig6_zoom", True)),
-                           title=f"Fig. 6: greedy path ({arm}) and the demonstrator's")  # fmt: skip
+                           title=f"Fig. 6: greedy path ({arm}) and the demonstrator's{note}")  # fmt: skip
         atomic_save_figure(folder / "fig6_paths.png", fig, dpi=110)
         plt.close(fig)
     except Exception as error:  # figures never fail a run
