@@ -173,3 +173,29 @@ def test_an_evaluation_is_filmed_as_it_was_driven(tmp_path):
     wrong = SimpleNamespace(final=SimpleNamespace(**{**vars(result.final), **claimed}))
     with pytest.raises(Exception, match="filmed episode ended otherwise"):
         film_evaluation(settings, human_library(), wrong, tmp_path / "other")
+
+
+@pytest.mark.slow
+def test_a_main_job_with_tracking_video_logs_the_evaluation_film(tmp_path):
+    """``macrolab tracking.video=true``: the job's MLflow run holds an MP4 under ``video/``."""
+    pytest.importorskip("moviepy")
+    import os
+    import subprocess
+    import sys
+
+    from mlflow import MlflowClient
+
+    env = dict(os.environ, MPLBACKEND="Agg", SDL_VIDEODRIVER="dummy", PYTHONWARNINGS="ignore")
+    env.pop("MACROLAB_ROOT", None)
+    done = subprocess.run(
+        [sys.executable, "-m", "macrolab.apps.main", "hydra.mode=RUN", "macros=human_table1",
+         "demonstrator.races=1", "demonstrator.laps=1", "training.episodes=20",
+         "training.eval_every=20", "evaluation.beam_search.enabled=false", "simulator.end_m=60",
+         "tracking.experiment=video", "tracking.video=true"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    (run,) = client.search_runs([client.get_experiment_by_name("video").experiment_id])
+    films = [a.path for a in client.list_artifacts(run.info.run_id, "video")]
+    assert len(films) == 1 and films[0].endswith(".mp4"), films
