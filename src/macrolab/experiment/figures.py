@@ -105,7 +105,7 @@ def plot_section_time_curves(
         if dots:
             for curve in per_seed:
                 done = np.isfinite(curve)
-                ax.plot(np.flatnonzero(done) + 1, curve[done], ".", ms=1.0, alpha=0.06,
+                ax.plot(np.flatnonzero(done) + 1, curve[done], ".", ms=1.0, alpha=0.3 / len(per_seed),
                         color=colour, rasterized=True)  # fmt: skip
         seeds = len(per_seed)
         never = sum(1 for f in finished if f == 0)
