@@ -137,6 +137,7 @@ def run(
     seed: int,
     hold_ms: int,
     n_steps: int = 2048,
+    gamma: float | None = None,
     overrides: Sequence[str] = (),
     echo: Any = print,
 ) -> dict[str, Any]:
@@ -160,7 +161,7 @@ def run(
     else:
         library = primitive_library(hold_ms)
         arm = f"{algorithm} over {len(library)} primitives held {hold_ms} ms"
-    gamma = decision_gamma(settings, library)
+    gamma = decision_gamma(settings, library) if gamma is None else float(gamma)
     counts = {"ticks": 0, "episodes": 0, "finished": 0}
 
     class Count(BaseCallback):
@@ -244,10 +245,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold-ms", type=int, default=100, help="primitives: hold per action")
     parser.add_argument("--n-steps", type=int, default=2048, help="PPO: decisions per rollout")
+    parser.add_argument("--gamma", type=float, default=None,
+                        help="discount per decision (default: 0.99 per tick ** mean ticks)")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a Hydra override of the main job's config (repeatable)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=None, help="the result's JSON file")
     args = parser.parse_args(argv)
+    if args.gamma is not None and not 0.0 < args.gamma <= 1.0:
+        parser.error("--gamma must be in (0, 1]")
     if args.steps < 1 or args.hold_ms < 20 or args.seed < 0 or args.n_steps < 2:
         parser.error(
             "--steps must be >= 1, --hold-ms >= 20 (one tick), --seed >= 0, --n-steps >= 2"
@@ -256,9 +261,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     def go() -> None:
         result = run(actions=args.actions, library_name=args.library, algorithm=args.algo,
                      steps=args.steps, seed=args.seed, hold_ms=args.hold_ms,
-                     n_steps=args.n_steps, overrides=args.set)  # fmt: skip
+                     n_steps=args.n_steps, gamma=args.gamma, overrides=args.set)  # fmt: skip
+        gamma = "" if args.gamma is None else f"-gamma{args.gamma:g}"
         out = args.out or Path("outputs/baselines") / (
-            f"{result['library']}-{args.algo}-{args.steps}-seed{args.seed}.json"
+            f"{result['library']}-{args.algo}-{args.steps}{gamma}-seed{args.seed}.json"
         )
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out, json.dumps(result, indent=2) + "\n")
