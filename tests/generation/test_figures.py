@@ -11,6 +11,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from macrolab.generation.library import Macro, MacroLibrary
 
+DRIVING = ("steer", "accel", "brake")
+
 
 def generated(k):
     from macrolab.generation.stage import generate_library
@@ -80,3 +82,12 @@ def test_a_non_driving_library_keeps_its_own_units():
     library = MacroLibrary(("jump",), [Macro(np.array([[3.0], [5.0]]), np.array([100, 200]))])
     words = " ".join(t.get_text() for t in texts(macro_figure(library)))
     assert "normalised units" in words and "device" not in words
+
+
+def test_small_steering_gets_a_wheel_strip_it_shows_in_and_the_figure_says_so():
+    from macrolab.generation.figures import macro_figure
+
+    gentle = Macro(np.array([[0.15, 0.5, 0.0], [-0.05, 0.5, 0.0]]), np.array([300, 300]))
+    shown = [t.get_text() for t in texts(macro_figure(MacroLibrary(DRIVING, [gentle])))]
+    assert any("the wheel strip shows 48..52, the range these macros use" in t for t in shown)
+    assert "52\n50\n48" in shown  # the wheel strip's scale, top to bottom

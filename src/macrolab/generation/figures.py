@@ -144,15 +144,19 @@ def macro_figure(
     shown = f"{len(macros)} of {len(library)}" if len(macros) < len(library) else f"{len(library)}"
     axis.text(width / 2, height - 0.1, title or f"{shown} macro-actions", ha="center", va="top",
               fontsize=10)  # fmt: skip
+    wheel = ""
+    if on_device and tuple(ticks[0]) != DEVICE_TICKS["steer"]:
+        low, _, high = ticks[0]
+        wheel = f" (the wheel strip shows {low:g}..{high:g}, the range these macros use)"
     scale = (
         "device scale, as Fig. 3: wheel 40..60 (50 centred, 60 = full left), "
-        "pedals 50 (released)..100"
+        f"pedals 50 (released)..100{wheel}"
         if on_device
         else "normalised units (0 = no input)"
     )
-    axis.text(width / 2, height - 0.42, f"{scale}; each cell spans 0..{longest:.2g} s "
+    axis.text(width / 2, height - 0.36, f"{scale}\neach cell spans 0..{longest:.2g} s "
               f"(the longest macro shown), grey lines every {grid_step:g} s",
-              ha="center", va="top", fontsize=7, color="0.3")  # fmt: skip
+              ha="center", va="top", fontsize=6.5, color="0.3", linespacing=1.2)  # fmt: skip
     return figure
 
 
@@ -172,12 +176,27 @@ def macro_title(k: int, macro: Macro) -> str:
     return head
 
 
+def wheel_half_range(values: list[np.ndarray]) -> float:
+    """Device units either side of 50 that the wheel strip shows: the library's largest wheel
+    input rounded up to a whole unit (at least 2, at most the device's 10), so small steering
+    is visible; the strip's scale says which."""
+    column = np.concatenate([v[:, 0] for v in values]) if values else np.full(1, 50.0)
+    largest = float(np.max(np.abs(column - 50.0))) if len(column) else 0.0
+    return float(min(10.0, max(2.0, math.ceil(largest - 1e-9))))
+
+
 def _scales(
     names: tuple[str, ...], on_device: bool, values: list[np.ndarray]
 ) -> tuple[list[tuple[float, float]], list[tuple[float, ...]], list[float]]:
     """Per movement: axis limits, ticks and the neutral value (no input)."""
     limits, ticks, neutral = [], [], []
     for j, name in enumerate(names):
+        if on_device and name == "steer":
+            half = wheel_half_range(values)
+            limits.append((50.0 - 1.15 * half, 50.0 + 1.15 * half))
+            ticks.append((50.0 - half, 50.0, 50.0 + half))
+            neutral.append(50.0)
+            continue
         if on_device:
             low, high = DEVICE_LIMITS[name]
             limits.append((low, high))
