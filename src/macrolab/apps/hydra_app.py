@@ -267,7 +267,30 @@ def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
             return f"{existing}: not a folder, so Hydra cannot make its run folder {folder}"
         if not os.access(existing, os.W_OK | os.X_OK):
             return f"{existing}: cannot write here, so Hydra cannot make its run folder {folder}"
+        return _no_space_error(existing, folder)
+    return None
+
+
+MIN_FREE_BYTES = 1024**2  # Hydra writes its config copy first; less than this is a full disk
+
+
+def _no_space_error(existing: Any, folder: Any) -> str | None:
+    """A full disk, or a file size limit (``ulimit -f``) too small for Hydra's own files."""
+    import resource
+
+    try:
+        stats = os.statvfs(existing)
+    except OSError:
         return None
+    free = stats.f_bavail * stats.f_frsize
+    if free < MIN_FREE_BYTES:
+        return f"no space left on device writing {folder} ({free:,} bytes free on {existing})"
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and soft < 16 * 1024:
+        return (
+            f"file size limit reached writing {folder}: ulimit -f allows {soft:,} bytes a file, "
+            "too few for Hydra's copy of the config"
+        )
     return None
 
 
