@@ -35,15 +35,43 @@ def _check_job(cfg: DictConfig) -> None:
 
 @hydra_app("config", check_job=_check_job)
 def main(cfg: DictConfig) -> dict[str, float]:
-    """Run one job and return its metrics (Hydra keeps them in the job's return value)."""
+    """Run one job and return its metrics (Hydra keeps them in the job's return value).
+
+    Ctrl-C: one job alone prints the ``training.resume=`` line and exits 130; a job of a
+    multirun leaves its resume line for the launcher, which prints every job's and exits 130
+    (see :mod:`macrolab.experiment.interrupts`).
+    """
     from macrolab.execution.training import TrainingInterrupted
+    from macrolab.experiment import interrupts
     from macrolab.experiment.pipeline import run_job
 
+    interrupts.die_with_launcher()
+    sweep_dir = interrupts._current_sweep_dir()
+    job_dir = _job_dir()
+    if sweep_dir is not None and interrupts.sweep_interrupted(sweep_dir):
+        interrupts.write_resume(
+            job_dir, f"resume: {interrupts.resume_command(None)}  # not started"
+        )
+        return {}
     try:
         result = run_job(cfg)
     except TrainingInterrupted as interrupted:  # Ctrl-C: the checkpoint is saved, the run KILLED
-        print(f"interrupted: {interrupted}", file=sys.stderr, flush=True)
-        raise SystemExit(INTERRUPTED_EXIT_CODE) from None
+        if sweep_dir is None:
+            print(f"interrupted: {interrupted}", file=sys.stderr, flush=True)
+            raise SystemExit(INTERRUPTED_EXIT_CODE) from None
+        interrupts.mark_interrupted(sweep_dir)
+        command = interrupts.resume_command(interrupted.checkpoint)
+        interrupts.write_resume(
+            job_dir, f"resume: {command}  # after episode {interrupted.episode}"
+        )
+        return {}
+    except KeyboardInterrupt:
+        if sweep_dir is None:
+            raise
+        interrupts.mark_interrupted(sweep_dir)
+        command = interrupts.resume_command(None)
+        interrupts.write_resume(job_dir, f"resume: {command}  # stopped before training")
+        return {}
     time_s = result.metrics.get("eval/section_time_s")
     shown = f"{time_s:.3f} s" if time_s is not None else "did not finish"
     print(
@@ -53,6 +81,12 @@ def main(cfg: DictConfig) -> dict[str, float]:
         flush=True,
     )
     return result.metrics
+
+
+def _job_dir() -> str | None:
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().runtime.output_dir if HydraConfig.initialized() else None
 
 
 if __name__ == "__main__":

@@ -104,3 +104,7 @@ hydra:
       _target_: macrolab.experiment.callbacks.TrackingCallback
       report: true
       group_by: [arm]
+    macrolab_interrupts:
+      # Ctrl-C stops the sweep after every running job has saved its checkpoint (and prints
+      # one resume line per job); workers die with the launcher (macrolab.experiment.interrupts)
+      _target_: macrolab.experiment.interrupts.SweepInterruptCallback

@@ -222,6 +222,7 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
         if found is not None:
             if found.lifecycle_stage == "deleted":
                 mlflow_client.restore_experiment(found.experiment_id)
+            fail_stale_runs(mlflow_client, found.experiment_id)
             return found.experiment_id
         try:
             return mlflow_client.create_experiment(
@@ -232,6 +233,42 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
             if found is None:
                 raise
             return found.experiment_id
+
+
+#: tags naming the process that owns a run, so a run left RUNNING by a killed process is found
+HOST_TAG, PID_TAG = "macrolab.host", "macrolab.pid"
+
+
+def fail_stale_runs(mlflow_client: Any, experiment_id: str) -> list[str]:
+    """Mark FAILED the RUNNING runs of this machine whose process is gone (a killed sweep).
+
+    Only runs tagged with this host and a process id that no longer runs: a run of a live job,
+    or of another machine sharing a server, is never touched. Returns the run ids marked.
+    """
+    import socket
+
+    host = socket.gethostname()
+    stale = []
+    for run in mlflow_client.search_runs(
+        [experiment_id], filter_string="attributes.status = 'RUNNING'", max_results=1000
+    ):
+        tags = run.data.tags
+        pid = tags.get(PID_TAG, "")
+        if tags.get(HOST_TAG) != host or not pid.isdigit() or _process_alive(int(pid)):
+            continue
+        mlflow_client.set_terminated(run.info.run_id, status="FAILED")
+        stale.append(run.info.run_id)
+    return stale
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
@@ -274,6 +311,9 @@ class JobTracker:
         self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
         self.client = client(uri)
         clean_tags = {key: str(value) for key, value in (tags or {}).items() if value is not None}
+        import socket
+
+        clean_tags.update({HOST_TAG: socket.gethostname(), PID_TAG: str(os.getpid())})
         run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
         self.run_id: str = run.info.run_id
         self._metrics: list[Any] = []
