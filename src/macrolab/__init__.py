@@ -10,6 +10,48 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
+
+
+def _interrupt_quietly_while_starting() -> None:
+    """In a ``macrolab*`` command, Ctrl-C during its imports (seconds: numba, Hydra, MLflow)
+    prints one line and exits 130 rather than a traceback from deep inside an import. The
+    command's entry point puts Python's own handler back (:func:`started`); importing macrolab
+    as a library changes nothing."""
+    import os
+    import signal
+    import sys
+    import threading
+
+    if not os.path.basename(sys.argv[0] if sys.argv else "").startswith("macrolab"):
+        return
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return
+
+    def interrupted(signum: int, frame: object) -> None:
+        os.write(2, b"interrupted\n")
+        os._exit(INTERRUPTED_EXIT_CODE)  # nothing is written yet: nothing to clean up
+
+    signal.signal(signal.SIGINT, interrupted)
+    _QUIET[0] = interrupted
+
+
+_QUIET: list[object] = [None]
+
+
+def started() -> None:
+    """Called by each command's entry point once it runs: Ctrl-C is Python's again."""
+    import signal
+
+    if _QUIET[0] is not None and signal.getsignal(signal.SIGINT) is _QUIET[0]:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    _QUIET[0] = None
+
+
+_interrupt_quietly_while_starting()
+
 
 #: gymnasium ids of the built-in simulators and their entry points (imported on ``make``).
 GYMNASIUM_ENVS: dict[str, str] = {

@@ -75,3 +75,102 @@ def _get(cfg: Mapping[str, Any], key: str, where: str) -> Any:
 
 def _name(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
+
+
+# -- resource guards: a run that cannot fit the machine stops before it allocates -------------
+
+#: set to 1 to run past the resource guards (their estimates are rough, on purpose cautious)
+SKIP_RESOURCE_CHECK_ENV = "MACROLAB_SKIP_RESOURCE_CHECK"
+#: a run estimated to take longer than this is refused (a value off by orders of magnitude)
+MAX_ESTIMATED_S = 24 * 3600.0
+#: of the memory the machine has free, the share a run may plan to use
+MEMORY_SHARE = 0.8
+
+
+def available_memory_bytes() -> int:
+    """The memory this machine has free now (``MemAvailable``; all of it where unknown)."""
+    import os
+
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 2**62
+
+
+def _bytes_text(n: float) -> str:
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= size:
+            return f"{n / size:,.1f} {unit}"
+    return f"{n:,.0f} bytes"
+
+
+def _duration_text(seconds: float) -> str:
+    for unit, size in (("years", 365 * 86400.0), ("days", 86400.0), ("h", 3600.0)):
+        if seconds >= size:
+            return f"{seconds / size:,.1f} {unit}"
+    return f"{seconds / 60:,.1f} min"
+
+
+def check_resources(what: str, *, memory_bytes: float = 0.0, seconds: float = 0.0) -> None:
+    """Refuse ``what`` in one line if it needs more memory than the machine has free, or more
+    time than :data:`MAX_ESTIMATED_S`, by the caller's estimate; ``MACROLAB_SKIP_RESOURCE_CHECK=1``
+    runs it anyway. Estimates are lower bounds, so what is refused would not have worked."""
+    import os
+
+    if os.environ.get(SKIP_RESOURCE_CHECK_ENV) == "1":
+        return
+    free = available_memory_bytes()
+    hint = f"(set {SKIP_RESOURCE_CHECK_ENV}=1 to run anyway)"
+    if memory_bytes > MEMORY_SHARE * free:
+        raise ConfigError(
+            f"{what} needs about {_bytes_text(memory_bytes)} of memory; this machine has "
+            f"{_bytes_text(free)} free {hint}"
+        )
+    if seconds > MAX_ESTIMATED_S:
+        raise ConfigError(
+            f"{what} would take at least about {_duration_text(seconds)} here (more than "
+            f"{MAX_ESTIMATED_S / 3600:g} h) {hint}"
+        )
+
+
+#: lower bounds of the cost of one training episode: its curves row (plus 8 bytes per macro)
+#: and its time (the compiled path runs an 8,000-episode main job in about a minute)
+EPISODE_BYTES, EPISODE_MIN_S = 64, 1e-4
+
+
+def check_training_resources(
+    episodes: int, n_macros: int | None = None, n_states: int | None = None
+) -> None:
+    """The training run's curves (one row per episode) and Q-table, before they are made."""
+    parts = [f"{n_macros:,} macros" if n_macros else "", f"{n_states:,} states" if n_states else ""]
+    known = " and ".join(part for part in parts if part)
+    macros, states = n_macros or 1, n_states or 1
+    check_resources(
+        f"training.episodes={episodes:,}" + (f" with {known}" if known else ""),
+        memory_bytes=episodes * (EPISODE_BYTES + 8.0 * macros) + 16.0 * states * macros,
+        seconds=episodes * EPISODE_MIN_S,
+    )
+
+
+#: a lower bound of the cost of comparing one primitive of a candidate with one of another
+#: (Maximin over Diff, compiled, early abandoning; measured about 1e-7 s on a loaded 2-core box)
+PRIMITIVE_COMPARISON_MIN_S = 2e-9
+
+
+def check_selection_resources(
+    k: int, n_candidates: int, total_primitives: int, eps_duration_ms: float
+) -> None:
+    """Selecting ``k`` of the candidates (at least ``k`` passes over all their primitives)."""
+    check_resources(
+        f"selecting k={k:,} of {n_candidates:,} candidates (eps_duration_ms={eps_duration_ms:g}, "
+        f"{total_primitives:,} primitives in all)",
+        memory_bytes=16.0 * n_candidates,
+        seconds=k * total_primitives * PRIMITIVE_COMPARISON_MIN_S,
+    )

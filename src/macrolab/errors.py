@@ -79,9 +79,18 @@ def environment_error(error: BaseException) -> MacrolabError | None:
     return None
 
 
+_PASSWORD_IN_URI = re.compile(r"(\b[a-zA-Z][a-zA-Z0-9+.-]*://[^/\s:@]*):[^@/\s]+@")
+
+
+def mask_passwords(text: str) -> str:
+    """``text`` with the password of every ``scheme://user:password@host`` shown as ``***``."""
+    return _PASSWORD_IN_URI.sub(r"\1:***@", text)
+
+
 def user_error_message(error: MacrolabError) -> str:
-    """The one line printed for a user error (newlines folded so it stays one line)."""
-    return "error: " + " ".join(str(error).split())
+    """The one line printed for a user error (newlines folded so it stays one line; passwords
+    in URIs masked)."""
+    return "error: " + mask_passwords(" ".join(str(error).split()))
 
 
 def exit_on_user_error(func: Callable[P, R]) -> Callable[P, R]:

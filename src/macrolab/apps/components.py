@@ -24,12 +24,20 @@ from macrolab import registry
 from macrolab.errors import USER_ERROR_EXIT_CODE, MacrolabError, exit_on_user_error
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad option is one ``error:`` line (exit 2), not the usage text."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise MacrolabError(f"{message} (see macrolab-components --help)")
+
+
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> int:
     """Print the registered components, grouped by kind (``--kind`` narrows to one)."""
-    parser = argparse.ArgumentParser(
-        prog="macrolab-components", description=__doc__.splitlines()[0]
-    )
+    import macrolab
+
+    macrolab.started()
+    parser = _OneLineParser(prog="macrolab-components", description=__doc__.splitlines()[0])
     parser.add_argument("--kind", choices=registry.KINDS, help="only this kind")
     parser.add_argument(
         "--params",

@@ -30,11 +30,12 @@ from macrolab.errors import (
     MacrolabError,
     environment_error,
     exit_on_user_error,
+    mask_passwords,
 )
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
-INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402 - re-exported for the apps
 
 # The deepest folder on the way to this run's folder that existed before Hydra made the run
 # folder (set when the command line is checked): a refused run removes empty folders only below
@@ -76,12 +77,15 @@ def hydra_app(
         )(exit_on_user_error(task_leaving_nothing_on_error))
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
+            import macrolab
+
+            macrolab.started()
             try:
                 _EXISTING_BEFORE_RUN.clear()
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
-                        print(f"error: {problem}", file=sys.stderr, flush=True)
+                        print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
                         raise SystemExit(USER_ERROR_EXIT_CODE)
                 return hydra_main(cfg_passthrough)
             except KeyboardInterrupt:

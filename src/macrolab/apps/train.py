@@ -28,7 +28,7 @@ from macrolab.errors import ConfigError, DataFileError
 from macrolab.execution.training import TrainingInterrupted, TrainingResult, train
 
 KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
-INTERRUPTED_EXIT_CODE = 130
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
 
 def resolve_library_path(value: Any) -> Path:

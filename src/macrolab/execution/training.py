@@ -34,7 +34,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from macrolab import registry
-from macrolab.config import positive_int, positive_number, require_keys, to_container
+from macrolab.config import (
+    check_training_resources,
+    positive_int,
+    positive_number,
+    require_keys,
+    to_container,
+)
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.execution.checkpoint import (
     Checkpoint,
@@ -131,6 +137,7 @@ class TrainingSettings:
         values = {key: node.get(key, getattr(defaults, key)) for key in TRAINING_KEYS}
         for key in ("episodes", "eval_every", "checkpoint_every", "block_episodes"):
             positive_int(values, key, where="training")
+        check_training_resources(values["episodes"])  # before anything is made
         positive_number(values, "max_episode_s", where="training")
         share = values["guide_share"]
         if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
@@ -485,6 +492,9 @@ def prepare(
         configs["reward"],
         section_length_m=None if section is None else float(section),
     )
+    rows = getattr(disc, "n_tile_states", None)  # the Q-table's rows: one table per tiling
+    rows = rows * int(getattr(disc, "tilings", 1)) if rows else getattr(disc, "n_states", 1)
+    check_training_resources(settings.episodes, macros.n_macros, int(rows or 1))
     tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
     _warn_if_crash_pays(rew, settings.max_episode_s)

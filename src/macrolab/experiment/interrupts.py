@@ -32,7 +32,7 @@ from omegaconf import DictConfig
 LAUNCHER_PID_ENV = "MACROLAB_LAUNCHER_PID"
 MARKER = ".interrupted"
 RESUME_FILE = "resume.txt"
-INTERRUPTED_EXIT_CODE = 130
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
 _state: dict[str, Any] = {"interrupted": False, "sweep_dir": None, "previous": None}
 

@@ -383,6 +383,9 @@ def checked_job(settings: Mapping[str, Any], *, env: Any = None) -> Any:
     an earlier job with the same simulator config, saves building it again).
     """
     check_settings(settings)
+    tracking = settings.get("tracking") or {}
+    if tracking.get("enabled", True) and tracking.get("uri"):
+        tr.check_store(str(tracking["uri"]))  # before any demonstration or job folder
     for kind in registry.KINDS:
         if isinstance(settings.get(kind), Mapping):
             registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
@@ -412,8 +415,12 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
     )
     registry.build("reward", settings["reward"], section_length_m=section)
     registry.build("learner", settings["learner"], n_states=1, n_macros=1)
+    n_macros = settings.get("k")
     if settings["macros"].get("source") == "file":
-        macro_library(settings, None)
+        n_macros = len(macro_library(settings, None)[0])
+    from macrolab.config import check_training_resources
+
+    check_training_resources(int(settings["training"]["episodes"]), n_macros=n_macros)
 
 
 def _job_context() -> tuple[str | None, Path | None]:
@@ -489,7 +496,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     metrics: dict[str, float] = {}
     with tracker:
         tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
-        tracker.log_text(OmegaConf.to_yaml(OmegaConf.create(settings)), "config.yaml")
+        tracker.log_text(tr.mask_uri(OmegaConf.to_yaml(OmegaConf.create(settings))), "config.yaml")
         tracker.set_tags({"output_dir": str(out_dir)})
 
         demo_metrics = {

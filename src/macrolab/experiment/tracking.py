@@ -110,16 +110,53 @@ def check_server_answers(uri: str, *, timeout_s: float = 5.0) -> None:
     if not uri.startswith(("http://", "https://")) or uri in _ANSWERING_SERVERS:
         return
     try:
-        urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout_s).close()
+        parsed = urlparse(uri)  # urllib takes no user:password@: MLflow sends it as a header
+        bare = parsed._replace(netloc=parsed.netloc.rpartition("@")[2]).geturl()
+        urllib.request.urlopen(bare.rstrip("/") + "/health", timeout=timeout_s).close()
     except urllib.error.HTTPError:
         pass  # it answered (perhaps asking for credentials, which MLflow sends)
     except (urllib.error.URLError, OSError) as error:
         reason = getattr(error, "reason", error)
         raise ConfigError(
-            f"tracking.uri {uri}: no MLflow server answers ({reason}); start one "
+            f"tracking.uri {mask_uri(uri)}: no MLflow server answers ({reason}); start one "
             "(mlflow server ..., docs/experiment.md) or use the embedded tracking=sqlite"
         ) from None
     _ANSWERING_SERVERS.add(uri)
+
+
+def mask_uri(uri: str) -> str:
+    """``uri`` with the password of ``user:password@`` shown as ``***`` (for messages, logs)."""
+    from macrolab.errors import mask_passwords
+
+    return mask_passwords(uri)
+
+
+def check_store(uri: str) -> None:
+    """The cheap checks of a tracking URI, before any work (no MLflow import, once per URI):
+    a known scheme, a server that answers, an SQLite store that is whole if it is there."""
+    if uri in _CHECKED_STORES:
+        return
+    scheme = urlparse(uri).scheme.split("+")[0]
+    if scheme not in TRACKING_SCHEMES:
+        raise ConfigError(
+            f"tracking.uri {mask_uri(uri)!r}: expected sqlite:////abs/path.db, an http(s):// "
+            f"MLflow server or a database URL ({', '.join(TRACKING_SCHEMES)})"
+        )
+    check_server_answers(uri)
+    db = sqlite_path(uri)
+    if db is not None and db.exists():
+        from macrolab.errors import MacrolabError
+
+        problem = sqlite_store_problem(db)
+        if problem is not None:
+            raise MacrolabError(
+                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
+                "again for a new store, or point tracking.uri at another one"
+            )
+    _CHECKED_STORES.add(uri)
+
+
+_CHECKED_STORES: set[str] = set()
 
 
 def client(uri: str) -> Any:
@@ -129,7 +166,7 @@ def client(uri: str) -> Any:
     scheme = urlparse(uri).scheme.split("+")[0]
     if scheme not in TRACKING_SCHEMES:
         raise ConfigError(
-            f"tracking.uri {uri!r}: expected sqlite:////abs/path.db, an http(s):// MLflow server "
+            f"tracking.uri {mask_uri(uri)!r}: expected sqlite:////abs/path.db, an http(s):// MLflow server "
             f"or a database URL ({', '.join(TRACKING_SCHEMES)})"
         )
     check_server_answers(uri)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from macrolab import __version__, registry
+from macrolab.config import check_selection_resources
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.generation.candidates import Candidates, generate_candidates
 from macrolab.generation.library import MacroLibrary
@@ -192,6 +193,9 @@ def generate_library(
             f"no candidates: every primitive is longer than eps_duration_ms={eps_duration_ms:g}"
         )
     check_k(k, len(candidates))
+    check_selection_resources(
+        k, len(candidates), int((candidates.stop - candidates.start).sum()), eps_duration_ms
+    )
     _check_plugins(
         distance_cfg, selector_cfg, built_distance, built_selector, compared, candidates, k
     )
