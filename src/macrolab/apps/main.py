@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
@@ -69,8 +70,12 @@ def main(cfg: DictConfig) -> dict[str, float]:
         if sweep_dir is None:
             raise
         interrupts.mark_interrupted(sweep_dir)
-        command = interrupts.resume_command(None)
-        interrupts.write_resume(job_dir, f"resume: {command}  # stopped before training")
+        saved = Path(job_dir or ".") / "training" / "checkpoint.npz"  # pipeline's training folder
+        command = interrupts.resume_command(saved if saved.is_file() else None)
+        interrupts.write_resume(
+            job_dir,
+            f"resume: {command}  # from {'its last' if saved.is_file() else 'before its first'} checkpoint",
+        )
         return {}
     time_s = result.metrics.get("eval/section_time_s")
     shown = f"{time_s:.3f} s" if time_s is not None else "did not finish"

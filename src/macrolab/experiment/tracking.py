@@ -183,10 +183,13 @@ def sqlite_store_problem(db: Path) -> str | None:
     import sqlite3
 
     try:
-        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as connection:
+        opened = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=60)
+        with contextlib.closing(opened) as connection:
             (check,) = connection.execute("PRAGMA quick_check").fetchone()
             tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
     except sqlite3.DatabaseError as error:
+        if "locked" in str(error) or "busy" in str(error):
+            return None  # another job writes to it: in use, so not damaged
         return f"is not a readable SQLite database ({error})"
     if check != "ok":
         return f"is damaged (SQLite: {' '.join(str(check).split())[:120]})"
@@ -213,12 +216,15 @@ def create_sqlite_store(uri: str) -> None:
     if db is None:
         return
     if db.exists():
+        if uri in _CHECKED_STORES:  # checked once per process (quick_check reads every page)
+            return
         problem = sqlite_store_problem(db)
         if problem is not None:
             raise MacrolabError(
                 f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
                 "again for a new store, or point tracking.uri at another one"
             )
+        _CHECKED_STORES.add(uri)
         return
     from macrolab.files import sweep_stale_temp_files
 
