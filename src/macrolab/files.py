@@ -2,9 +2,9 @@
 
 Every writer goes through a temporary file in the target's folder, then ``os.replace`` (atomic
 on one file system): a reader sees the old file or the new one, never a part. The temporary
-file's name carries the writer's process id (``.<name>.<pid>.<random>.tmp``), so the next write
-into the same folder removes what a killed writer left (:func:`sweep_stale_temp_files`). A full
-disk (``ENOSPC``, or ``EFBIG`` past ``ulimit -f``) is raised naming the file, so the apps say
+file's name carries the writer's process id and machine (``.<name>.<pid>-<host>.<random>.tmp``),
+so the next write into the same folder removes what a killed writer left
+(:func:`sweep_stale_temp_files`). A full disk (``ENOSPC``, or ``EFBIG`` past ``ulimit -f``) is raised naming the file, so the apps say
 it in one line.
 """
 
@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import os
 import re
+import socket
 import tempfile
 import time
 from collections.abc import Callable
@@ -31,8 +33,19 @@ def _umask() -> int:
 #: errors of a full disk or a file size limit; ``write()`` raises them without a file name
 DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
 _TEMP_NAME = re.compile(
-    r"^\.(?P<name>.+?)\.(?:(?P<pid>\d+)\.)?[A-Za-z0-9_]{6,}\.tmp(?:-journal|-wal|-shm)?$"
+    r"^\.(?P<name>.+?)\.(?:(?P<pid>\d+)(?:-(?P<host>[0-9a-f]{8}))?\.)?[A-Za-z0-9_]{6,}"
+    r"\.tmp(?:-journal|-wal|-shm)?$"
 )
+#: this machine, in temporary file names: on a folder shared by several machines a writer's
+#: process id is only looked up on its own machine
+HOST_TAG = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
+
+
+def writer_tag() -> str:
+    """``<pid>-<host>``: who writes a temporary file, for :func:`sweep_stale_temp_files`."""
+    return f"{os.getpid()}-{HOST_TAG}"
+
+
 #: a temporary file without a process id (older macrolab) is stale after this long
 UNTAGGED_TEMP_STALE_S = 3600.0
 
@@ -61,6 +74,8 @@ def sweep_stale_temp_files(folder: str | os.PathLike[str], name: str | None = No
         if match is None or (name is not None and match["name"] != name):
             continue
         pid = match["pid"]
+        if match["host"] not in (None, HOST_TAG):
+            continue  # another machine's writer: its process cannot be looked up here
         try:
             if pid is not None:
                 if int(pid) == os.getpid() or _alive(int(pid)):
@@ -88,7 +103,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], write: Callable[[IO[bytes]]
     path.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_temp_files(path.parent)
     fd, temp = tempfile.mkstemp(
-        prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent
+        prefix=f".{path.name}.{writer_tag()}.", suffix=".tmp", dir=path.parent
     )
     try:
         with os.fdopen(fd, "wb") as handle:

@@ -226,11 +226,11 @@ def create_sqlite_store(uri: str) -> None:
             )
         _CHECKED_STORES.add(uri)
         return
-    from macrolab.files import sweep_stale_temp_files
+    from macrolab.files import sweep_stale_temp_files, writer_tag
 
     db.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_temp_files(db.parent, db.name)
-    temp = db.with_name(f".{db.name}.{os.getpid()}.migrating.tmp")  # files.py's pattern
+    temp = db.with_name(f".{db.name}.{writer_tag()}.migrating.tmp")  # files.py's pattern
     try:
         from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
 
