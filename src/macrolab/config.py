@@ -159,9 +159,10 @@ def check_training_resources(
     )
 
 
-#: a lower bound of the cost of comparing one primitive of a candidate with one of another
-#: (Maximin over Diff, compiled, early abandoning; measured about 1e-7 s on a loaded 2-core box)
-PRIMITIVE_COMPARISON_MIN_S = 2e-9
+#: a lower bound of the time per candidate primitive per selected macro (Maximin over Diff,
+#: compiled, early abandoning): measured 8e-8 s on a loaded 2-core box (eps_duration_ms=1e9 over
+#: 10 scripted races, 5,726 primitives: 25 s per macro), so 1e-8 s errs on the side of running
+PRIMITIVE_COMPARISON_MIN_S = 1e-8
 
 
 def check_selection_resources(
