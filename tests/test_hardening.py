@@ -131,5 +131,5 @@ def test_selection_too_long_for_the_machine_is_refused_before_it_starts():
     from macrolab.config import check_selection_resources
 
     with pytest.raises(ConfigError, match=r"selecting k=40 of .* would take at least about"):
-        check_selection_resources(40, 10**9, 10**14, 1e9)
+        check_selection_resources(40, 10**6, 10**14, 1e9)  # time, not memory
     check_selection_resources(40, 27_000, 135_000, 1500)  # the paper's setting: fine
