@@ -31,11 +31,12 @@ from macrolab.errors import (
     MacrolabError,
     environment_error,
     exit_on_user_error,
+    mask_passwords,
 )
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
-INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402 - re-exported for the apps
 
 # The deepest folder on the way to this run's folder that existed before Hydra made the run
 # folder (set when the command line is checked): a refused run removes empty folders only below
@@ -77,6 +78,9 @@ def hydra_app(
         )(exit_on_user_error(task_leaving_nothing_on_error))
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
+            import macrolab
+
+            macrolab.started()
             try:
                 _EXISTING_BEFORE_RUN.clear()
                 if cfg_passthrough is None and _asks_for_help(sys.argv[1:]):
@@ -84,7 +88,7 @@ def hydra_app(
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
-                        print(f"error: {problem}", file=sys.stderr, flush=True)
+                        print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
                         raise SystemExit(USER_ERROR_EXIT_CODE)
                 return hydra_main(cfg_passthrough)
             except KeyboardInterrupt:
@@ -304,7 +308,30 @@ def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
             return f"{existing}: not a folder, so Hydra cannot make its run folder {folder}"
         if not os.access(existing, os.W_OK | os.X_OK):
             return f"{existing}: cannot write here, so Hydra cannot make its run folder {folder}"
+        return _no_space_error(existing, folder)
+    return None
+
+
+MIN_FREE_BYTES = 1024**2  # Hydra writes its config copy first; less than this is a full disk
+
+
+def _no_space_error(existing: Any, folder: Any) -> str | None:
+    """A full disk, or a file size limit (``ulimit -f``) too small for Hydra's own files."""
+    import resource
+
+    try:
+        stats = os.statvfs(existing)
+    except OSError:
         return None
+    free = stats.f_bavail * stats.f_frsize
+    if free < MIN_FREE_BYTES:
+        return f"no space left on device writing {folder} ({free:,} bytes free on {existing})"
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and soft < 16 * 1024:
+        return (
+            f"file size limit reached writing {folder}: ulimit -f allows {soft:,} bytes a file, "
+            "too few for Hydra's copy of the config"
+        )
     return None
 
 

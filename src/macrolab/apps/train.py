@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for -
     from macrolab.execution.training import TrainingResult
 
 KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
-INTERRUPTED_EXIT_CODE = 130
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
 
 def resolve_library_path(value: Any) -> Path:
