@@ -95,6 +95,7 @@ def main() -> None:
         torcs_sim = {
             "name": "torcs",
             "track": cfg_sim["track"],
+            "section": cfg_sim.get("section"),
             "start_m": cfg_sim["start_m"],
             "end_m": cfg_sim["end_m"],
         }

@@ -24,7 +24,7 @@ def compose_main(*overrides: str):
 def test_simulator_torcs_is_a_group_choice_and_a_gymnasium_id():
     cfg = compose_main("simulator=torcs")
     assert cfg.simulator.name == "torcs"
-    assert cfg.simulator.end_m == 390.0  # the main job's section applies to TORCS too
+    assert cfg.simulator.section == "default"  # the main job's section applies to TORCS too
     registry.check_config("simulator", to_container(cfg.simulator))
     assert registry.get("simulator", "torcs").provider == "macrolab-torcs"
     assert "macrolab/Torcs-v0" in gymnasium.registry
@@ -33,6 +33,7 @@ def test_simulator_torcs_is_a_group_choice_and_a_gymnasium_id():
 def test_paper_torcs_composes_with_its_documented_size():
     cfg = compose_main("experiment=paper_torcs")
     assert cfg.simulator.name == "torcs"
+    assert cfg.simulator.section == "default" and cfg.simulator.end_m is None
     assert cfg.tracking.experiment == "paper_torcs"
     assert cfg.training.episodes == 4000
     assert cfg.learner.epsilon_decay_episodes == 3000

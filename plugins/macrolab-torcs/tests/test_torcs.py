@@ -252,3 +252,9 @@ def test_an_scr_client_drives_it_as_the_scr_server(torcs_installation):
     finally:
         client.close()
         torcs.close()
+
+
+def test_the_main_jobs_default_section_is_the_paper_section(torcs_installation):
+    env = TorcsEnv(section="default", end_m=None, installation=torcs_installation)
+    assert (env.start_m, env.section_length_m) == (0.0, 390.0)
+    env.close()

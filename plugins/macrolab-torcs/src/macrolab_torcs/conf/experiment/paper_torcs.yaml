@@ -27,8 +27,9 @@ tracking:
 
 simulator:
   track: e_track_5
+  section: default     # E-Track 5's: 0 -> 390 m (conf/tracks/e_track_5.yaml)
   start_m: 0.0
-  end_m: 390.0
+  end_m: null
   start_speed_mps: 0.0
 
 demonstrator:
