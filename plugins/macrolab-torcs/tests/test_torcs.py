@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,14 @@ from macrolab.tracks.torcs_xml import read_torcs_xml
 
 from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 from macrolab_torcs.leaks import torcs_pids, udp_port_open
-from macrolab_torcs.process import TorcsError, TorcsProcess, parse_state
+from macrolab_torcs.process import (
+    HOME_PREFIX,
+    OWNER_FILE,
+    TorcsError,
+    TorcsProcess,
+    parse_state,
+    remove_stale_homes,
+)
 
 #: The scripted driver's lap of E-Track 5 on TORCS (skill 0.8, seeds 0-9): 46.26-47.43 s,
 #: measured with benchmarks/bench_torcs.py --laps 10 (docs/torcs.md); the band adds 1 s.
@@ -184,6 +192,12 @@ def test_no_torcs_left_when_python_is_interrupted_or_killed(torcs_installation, 
     finally:
         child.kill()
         child.wait()
+    # a SIGKILLed Python ran no finalizer: its TORCS home is removed at the next start
+    homes = [p for p in Path(tempfile.gettempdir()).glob(HOME_PREFIX + "*")
+             if (p / OWNER_FILE).is_file() and (p / OWNER_FILE).read_text().strip() == str(child.pid)]  # fmt: skip
+    assert len(homes) == (1 if how == signal.SIGKILL else 0)  # Ctrl-C: removed on the way out
+    remove_stale_homes()
+    assert not any(home.exists() for home in homes)
 
 
 def test_a_physics_divergence_truncates_the_episode_and_reset_recovers(env):

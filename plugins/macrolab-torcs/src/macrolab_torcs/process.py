@@ -153,6 +153,40 @@ def robot_xml(car: str) -> str:
 """
 
 
+#: TORCS's private homes are temporary folders named so, each with the owner's PID in it.
+HOME_PREFIX = "macrolab-torcs-"
+OWNER_FILE = "owner.pid"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_homes() -> list[Path]:
+    """Remove the private TORCS homes whose owning Python process is gone.
+
+    A Python process killed by SIGKILL runs no finalizer: its TORCS dies with it
+    (``PR_SET_PDEATHSIG``) but its folder stays; the next start cleans it. Folders of live
+    processes, of other users, or without an owner file are left alone.
+    """
+    removed = []
+    for folder in Path(tempfile.gettempdir()).glob(HOME_PREFIX + "*"):
+        try:
+            owner = int((folder / OWNER_FILE).read_text().strip())
+        except (OSError, ValueError):
+            continue
+        if owner != os.getpid() and not _alive(owner):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
 def _kill_group(process: subprocess.Popen, folder: str | None) -> None:
     """Kill TORCS (and stdbuf, had it not exec'd yet), reap it, remove its folder."""
     if process.poll() is None:
@@ -219,8 +253,10 @@ class TorcsProcess:
         gym_torcs): it waits on that UDP port for ``SCR(init ...)``; returns ``{}``.
         """
         self.close()
-        folder = tempfile.mkdtemp(prefix="macrolab-torcs-")
+        remove_stale_homes()
+        folder = tempfile.mkdtemp(prefix=HOME_PREFIX)
         self.folder = folder
+        (Path(folder) / OWNER_FILE).write_text(f"{os.getpid()}\n")
         try:
             home = Path(folder)
             local = home / "local"
