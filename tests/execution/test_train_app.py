@@ -43,10 +43,10 @@ def test_default_config_composes_to_the_documented_defaults():
     assert list(cfg.discretiser.features) == [
         "progress_frac", "lateral_m", "heading_error_rad", "speed_mps"
     ]  # fmt: skip
-    # the main job's task and settings (tests/test_defaults.py compares them key by key)
+    # the main job's settings (tests/test_defaults.py compares them key by key)
     assert cfg.reward.name == "progress" and cfg.learner.name == "monte_carlo"
     assert cfg.discretiser.tilings == 4 and cfg.learner.gamma == 0.99
-    assert (cfg.simulator.start_m, cfg.simulator.end_m) == (0.0, 390.0)
+    assert cfg.simulator.end_m is None  # the simulator's own section (a lap)
     assert cfg.training.episodes == 8000 and cfg.learner.first_visit is False
     for group, option in [("learner", "q_learning"), ("discretiser", "quantile"),
                           ("reward", "section_time"), ("reward", "time_only")]:  # fmt: skip

@@ -3,7 +3,9 @@
 #   macrolab-train library=pkg://macrolab.conf/macro_libraries/human_table1.yaml learner=q_learning
 #   macrolab-train library=lib.json training.episodes=2000 training.resume=path/to/checkpoint.npz
 # The same components and tuned values as the main job (config.yaml), so a library trained
-# here learns as it does in `macrolab` (tests/test_defaults.py checks the two agree).
+# here learns as it does in `macrolab` (tests/test_defaults.py checks the two agree). The
+# section stays the simulator's own (a lap): the main job's 0..390 m is E-Track 5's, so give
+# simulator.end_m=390 for the main job's task.
 defaults:
   - simulator: track_driving
   - discretiser: grid
@@ -19,12 +21,6 @@ defaults:
 # pkg://macrolab.conf/macro_libraries/<name>.yaml for one shipped with macrolab.
 library: ???
 seed: 0
-# The main job's section (config.yaml): E-Track 5 from the start line, standing start, to 390 m.
-# simulator.end_m=null drives whole laps instead.
-simulator:
-  start_m: 0.0
-  end_m: 390.0
-  start_speed_mps: 0.0
 # Where results go; null = this run's Hydra output folder.
 output: null
 
