@@ -15,6 +15,7 @@ skip it and see Hydra's own report.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import re
@@ -30,11 +31,17 @@ from macrolab.errors import (
     MacrolabError,
     environment_error,
     exit_on_user_error,
+    mask_passwords,
 )
 
 CONFIG_PATH = "pkg://macrolab.conf"
 VERSION_BASE = "1.3"
-INTERRUPTED_EXIT_CODE = 130  # what a shell reports for a program ended by Ctrl-C
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402 - re-exported for the apps
+
+# The deepest folder on the way to this run's folder that existed before Hydra made the run
+# folder (set when the command line is checked): a refused run removes empty folders only below
+# it, so it never removes a folder the user made (``mkdir -p parent/out; ... output=parent/out``).
+_EXISTING_BEFORE_RUN: list[Any] = []
 
 
 def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
@@ -71,11 +78,17 @@ def hydra_app(
         )(exit_on_user_error(task_leaving_nothing_on_error))
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
+            import macrolab
+
+            macrolab.started()
             try:
+                _EXISTING_BEFORE_RUN.clear()
+                if cfg_passthrough is None and _asks_for_help(sys.argv[1:]):
+                    _share_one_config_repository()
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
-                        print(f"error: {problem}", file=sys.stderr, flush=True)
+                        print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
                         raise SystemExit(USER_ERROR_EXIT_CODE)
                 return hydra_main(cfg_passthrough)
             except KeyboardInterrupt:
@@ -89,6 +102,32 @@ def hydra_app(
         return entry
 
     return decorator
+
+
+def _asks_for_help(argv: Sequence[str]) -> bool:
+    return any(arg in ("--help", "-h", "--hydra-help") for arg in argv)
+
+
+def _share_one_config_repository() -> None:
+    """For ``--help`` only: Hydra lists the config groups with one ``get_group_options`` call
+    per group and kind (about 150 here), each of which deep-copies the whole config repository
+    first (45 ms each, 7 of the 9 s ``macrolab --help`` took). Listing only reads, so one copy
+    serves them all. The process prints the help and exits; no job runs in it."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    original = ConfigLoaderImpl._parse_overrides_and_create_caching_repo
+    if getattr(original, "_macrolab_shared", False):
+        return
+    made: dict[tuple[Any, ...], Any] = {}
+
+    def shared(self: Any, config_name: str | None, overrides: list[str]) -> Any:
+        key = (id(self), config_name, tuple(overrides))
+        if key not in made:
+            made[key] = original(self, config_name, overrides)
+        return made[key]
+
+    shared._macrolab_shared = True  # type: ignore[attr-defined]
+    ConfigLoaderImpl._parse_overrides_and_create_caching_repo = shared  # type: ignore[method-assign]
 
 
 def remove_bookkeeping_only_run_dir() -> None:
@@ -119,16 +158,25 @@ def remove_bookkeeping_only_run_dir() -> None:
     log = run_dir / f"{hydra_cfg.job.name}.log"
     if log.is_file() and (log.stat().st_size == 0 or list(run_dir.iterdir()) == [log]):
         log.unlink()  # empty, or all that is left of the run
-    _remove_empty_folders(run_dir, up_to=Path.cwd())
+    existed = _EXISTING_BEFORE_RUN[-1] if _EXISTING_BEFORE_RUN else run_dir
+    _remove_empty_folders(run_dir, up_to=Path(existed))
 
 
 def _remove_empty_folders(folder: Any, *, up_to: Any) -> None:
-    """Remove ``folder`` and its parents while they are empty, stopping at ``up_to``."""
+    """Remove ``folder`` and its parents while they are empty, stopping at ``up_to`` (kept)."""
     up_to = up_to.resolve()
     for current in (folder.resolve(), *folder.resolve().parents):
         if current == up_to or up_to not in current.parents or any(current.iterdir()):
             return
         current.rmdir()
+
+
+def _existing_folder_on_the_way(folder: Any) -> Any:
+    """The deepest of ``folder`` and its parents that exists now."""
+    for existing in (folder, *folder.parents):
+        if existing.exists():
+            return existing
+    return folder.anchor
 
 
 def resolved(cfg: DictConfig) -> dict[str, Any]:
@@ -208,9 +256,17 @@ def command_line_error(
         loader = ConfigLoaderImpl(config_search_path=search_path)
         if "name" not in JobRuntime.instance().conf:
             JobRuntime.instance().set("name", name)
-        cfg = loader.load_configuration(
-            name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
-        )
+        cfg = None
+        if not args.multirun and not any(o.is_sweep_override() for o in parsed):
+            # composed once, as the run will be (a plain run composed it twice, 0.3-3 s each)
+            with contextlib.suppress(Exception):  # a multirun config may leave a group to its sweep
+                cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+            if cfg is not None and cfg.hydra.mode != RunMode.MULTIRUN:
+                return _run_folder_error(cfg, multirun=False)
+        if cfg is None:
+            cfg = loader.load_configuration(
+                name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
+            )
         if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
             # Hydra composes each job later; the groups swept over are checked here
             problem = _sweep_option_error(loader, parsed)
@@ -244,6 +300,7 @@ def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
         folder = Path(str(cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir)).absolute()
     except Exception:  # noqa: BLE001 - an interpolation Hydra will report in its own words
         return None
+    _EXISTING_BEFORE_RUN.append(_existing_folder_on_the_way(folder))
     for existing in (folder, *folder.parents):
         if not existing.exists():
             continue
@@ -251,7 +308,30 @@ def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
             return f"{existing}: not a folder, so Hydra cannot make its run folder {folder}"
         if not os.access(existing, os.W_OK | os.X_OK):
             return f"{existing}: cannot write here, so Hydra cannot make its run folder {folder}"
+        return _no_space_error(existing, folder)
+    return None
+
+
+MIN_FREE_BYTES = 1024**2  # Hydra writes its config copy first; less than this is a full disk
+
+
+def _no_space_error(existing: Any, folder: Any) -> str | None:
+    """A full disk, or a file size limit (``ulimit -f``) too small for Hydra's own files."""
+    import resource
+
+    try:
+        stats = os.statvfs(existing)
+    except OSError:
         return None
+    free = stats.f_bavail * stats.f_frsize
+    if free < MIN_FREE_BYTES:
+        return f"no space left on device writing {folder} ({free:,} bytes free on {existing})"
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and soft < 16 * 1024:
+        return (
+            f"file size limit reached writing {folder}: ulimit -f allows {soft:,} bytes a file, "
+            "too few for Hydra's copy of the config"
+        )
     return None
 
 

@@ -34,13 +34,21 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from macrolab import registry
-from macrolab.config import positive_int, positive_number, require_keys, to_container
-from macrolab.errors import ConfigError, MacrolabError
+from macrolab.config import (
+    check_training_resources,
+    positive_int,
+    positive_number,
+    require_keys,
+    to_container,
+)
+from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.execution.checkpoint import (
     Checkpoint,
+    check_against,
     check_fingerprint,
     fingerprint_part,
     load_checkpoint,
+    restore_rng,
     save_checkpoint,
 )
 from macrolab.execution.executor import (
@@ -129,6 +137,7 @@ class TrainingSettings:
         values = {key: node.get(key, getattr(defaults, key)) for key in TRAINING_KEYS}
         for key in ("episodes", "eval_every", "checkpoint_every", "block_episodes"):
             positive_int(values, key, where="training")
+        check_training_resources(values["episodes"])  # before anything is made
         positive_number(values, "max_episode_s", where="training")
         share = values["guide_share"]
         if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
@@ -472,17 +481,23 @@ def prepare(
         )
     macros = pack_for_simulator(library, movement_names, source=library_source)
     section = getattr(base, "section_length_m", None)
+    from macrolab.simulators.common import track_scales
+
     disc = registry.build(
         "discretiser",
         configs["discretiser"],
         feature_names=feature_names,
         section_length_m=None if section is None else float(section),
+        track_scales=track_scales(env),
     )
     rew = registry.build(
         "reward",
         configs["reward"],
         section_length_m=None if section is None else float(section),
     )
+    rows = getattr(disc, "n_tile_states", None)  # the Q-table's rows: one table per tiling
+    rows = rows * int(getattr(disc, "tilings", 1)) if rows else getattr(disc, "n_states", 1)
+    check_training_resources(settings.episodes, macros.n_macros, int(rows or 1))
     tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
     _warn_if_crash_pays(rew, settings.max_episode_s)
@@ -501,7 +516,7 @@ def prepare(
     if checkpoint is not None:
         check_fingerprint(settings.resume, checkpoint, fingerprint)
         if getattr(disc, "needs_fit", False):
-            disc.load_spec(checkpoint.header["discretiser"])
+            _load_discretiser_spec(settings.resume, disc, checkpoint.header.get("discretiser"))
     configs["simulator"] = simulator_config
     # The learner is built once the discretiser is fitted (its state count may change).
     setup = Setup(
@@ -518,6 +533,18 @@ def prepare(
         checkpoint=checkpoint,
     )
     return setup
+
+
+def _load_discretiser_spec(path: Any, disc: Any, spec: Any) -> None:
+    """Restore a fitted discretiser from a checkpoint; a damaged spec is one line."""
+    try:
+        if not isinstance(spec, dict):
+            raise TypeError(spec)
+        disc.load_spec(spec)
+    except (TypeError, ValueError, KeyError, IndexError) as error:
+        raise DataFileError(
+            path, f"its fitted discretiser (header 'discretiser') does not fit: {error}"
+        ) from None
 
 
 def _env_identity(env: gym.Env) -> dict[str, Any]:
@@ -944,15 +971,26 @@ def _restore(
 ) -> tuple[int, Curves, list[Evaluation]]:
     checkpoint = setup.checkpoint
     assert checkpoint is not None
-    setup.learner.load_state_dict(checkpoint.arrays)
-    rng.bit_generator.state = checkpoint.rng_state
-    saved = Curves.from_arrays(checkpoint.arrays)
     start = checkpoint.episode
+    expected = {
+        **setup.learner.state_dict(),
+        **Curves.empty(start, setup.macros.n_macros).arrays(),
+    }
+    check_against(
+        setup.settings.resume,
+        checkpoint,
+        expected,
+        episodes=setup.settings.episodes,
+        n_macros=setup.macros.n_macros,
+    )
     if start > setup.settings.episodes:
         raise ConfigError(
             f"training.episodes={setup.settings.episodes} is fewer than the {start} episodes "
             f"already in checkpoint {setup.settings.resume}"
         )
+    restore_rng(setup.settings.resume, rng, checkpoint.rng_state)
+    setup.learner.load_state_dict(checkpoint.arrays)
+    saved = Curves.from_arrays(checkpoint.arrays)
     evaluations = [
         Evaluation(
             episode=int(item["episode"]),
