@@ -25,11 +25,11 @@ def composed(app: str, *overrides: str) -> dict:
     ids=["defaults", "quantile", "q_learning", "section_time"],
 )
 def test_train_composes_what_the_main_job_trains_with(choices):
-    train = composed("train", "library=x.json", "simulator.end_m=390", *choices)
+    train = composed("train", "library=x.json", "simulator.section=default", *choices)
     main = composed("config", *choices)
     for group in ("simulator", "discretiser", "reward", "learner"):
         assert train[group] == main[group], group
-    # the section is the simulator's own unless given (the main job's 0..390 m is E-Track 5's)
+    # the section is the simulator's own unless given (highway_racetrack has no named sections)
     assert composed("train", "library=x.json")["simulator"]["end_m"] is None
     learning = {k: v for k, v in main["training"].items() if k not in RESULT_NEUTRAL_KEYS}
     assert {k: train["training"][k] for k in learning} == learning

@@ -4,8 +4,8 @@
 #   macrolab-train library=lib.json training.episodes=2000 training.resume=path/to/checkpoint.npz
 # The same components and tuned values as the main job (config.yaml), so a library trained
 # here learns as it does in `macrolab` (tests/test_defaults.py checks the two agree). The
-# section stays the simulator's own (a lap): the main job's 0..390 m is E-Track 5's, so give
-# simulator.end_m=390 for the main job's task.
+# section stays the simulator's own (a lap; highway_racetrack has no named sections): for the
+# main job's task give simulator.section=default (E-Track 5: 0..390 m) or simulator.end_m=390.
 defaults:
   - simulator: track_driving
   - discretiser: grid
