@@ -39,8 +39,9 @@ import numpy as np
 
 from macrolab.errors import ConfigError, MacrolabError
 
-#: The flat baseline's wheel positions (normalised; +-0.3 is about the scripted driver's
-#: largest input on E-Track 5) and pedal settings ``(accel, brake)``.
+#: The flat baseline's wheel positions (normalised; the scripted driver's wheel stays within
+#: about +-0.2 on E-Track 5's section, so +-0.3 leaves room) and pedal settings
+#: ``(accel, brake)``. Our choice: the paper has no flat arm.
 PRIMITIVE_STEER: tuple[float, ...] = (-0.3, -0.1, 0.0, 0.1, 0.3)
 PRIMITIVE_PEDALS: tuple[tuple[float, float], ...] = ((1.0, 0.0), (0.5, 0.0), (0.0, 0.0), (0.0, 1.0))
 ALGORITHMS = ("ppo", "dqn")
