@@ -1,8 +1,8 @@
-"""Ctrl-C and SIGKILL of a real 2-job ``macrolab`` multirun (joblib/loky workers, MLflow).
+"""Ctrl-C and SIGKILL of a real ``macrolab`` multirun: 3 jobs on 2 joblib/loky workers, MLflow.
 
 Ctrl-C is SIGINT to the whole process group, as a terminal sends it: every job saves its
-checkpoint, every MLflow run is KILLED, the launcher prints one ``resume:`` line per job and
-exits 130. SIGKILL of the launcher: no worker outlives it by 5 s, and the runs it left RUNNING
+checkpoint, every MLflow run is KILLED, the job not yet started does not start, the launcher
+prints one ``resume:`` line per job and exits 130. SIGKILL of the launcher: no worker outlives it by 5 s, and the runs it left RUNNING
 are marked FAILED at the next start. Tiny settings (one race of one lap, the human-defined
 macros so nothing is generated); each multirun takes about a minute on a loaded 2-core box.
 """
@@ -21,7 +21,7 @@ import pytest
 from macrolab.experiment import report, tracking
 
 COMMAND = [
-    sys.executable, "-m", "macrolab.apps.main", "macros=human_table1", "seed=0,1",
+    sys.executable, "-m", "macrolab.apps.main", "macros=human_table1", "seed=0,1,2",
     "demonstrator.races=1", "demonstrator.laps=1", "training.episodes=100000",
     "training.eval_every=20", "training.checkpoint_every=20", "tracking.experiment=stop",
     "evaluation.beam_search.enabled=false",
@@ -71,11 +71,13 @@ def test_ctrl_c_saves_every_job_kills_every_run_and_prints_how_to_resume(root):
     assert "Traceback" not in err, err[-3000:]
     lines = err.strip().splitlines()
     resume = [line for line in lines if line.startswith("resume: macrolab hydra.mode=RUN")]
-    assert len(resume) == 2, err[-3000:]
+    assert len(resume) == 3, err[-3000:]
+    (waiting,) = [line for line in resume if line.endswith("# not started")]
+    assert "seed=2" in waiting and "training.resume=" not in waiting
     for checkpoint in checkpoints:  # one line per job, each naming that job's checkpoint
         assert sum(f"training.resume={checkpoint}" in line for line in resume) == 1
         assert checkpoint.is_file()
-    assert lines[-1].startswith("interrupted: 2 jobs stopped")
+    assert lines[-1].startswith("interrupted: 3 jobs stopped")
     assert statuses(root) == ["KILLED", "KILLED"]
     assert group_alive(process.pid) == []
 

@@ -148,8 +148,8 @@ class SweepInterruptCallback(Callback):
         for line in lines:
             print(line, file=sys.stderr, flush=True)
         print(
-            f"interrupted: {len(lines)} jobs stopped (their MLflow runs are KILLED); each "
-            "'resume:' line above continues one",
+            f"interrupted: {len(lines)} jobs stopped; each 'resume:' line above continues one "
+            "(the MLflow runs of those that had started are KILLED)",
             file=sys.stderr,
             flush=True,
         )

@@ -215,6 +215,8 @@ def create_sqlite_store(uri: str) -> None:
     db = sqlite_path(uri)
     if db is None:
         return
+    if db.is_file() and db.stat().st_size == 0:
+        db.unlink()  # an empty file (``touch``): made whole below, not migrated in place
     if db.exists():
         if uri in _CHECKED_STORES:  # checked once per process (quick_check reads every page)
             return
