@@ -15,6 +15,7 @@ skip it and see Hydra's own report.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import re
@@ -82,6 +83,8 @@ def hydra_app(
             macrolab.started()
             try:
                 _EXISTING_BEFORE_RUN.clear()
+                if cfg_passthrough is None and _asks_for_help(sys.argv[1:]):
+                    _share_one_config_repository()
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
@@ -99,6 +102,32 @@ def hydra_app(
         return entry
 
     return decorator
+
+
+def _asks_for_help(argv: Sequence[str]) -> bool:
+    return any(arg in ("--help", "-h", "--hydra-help") for arg in argv)
+
+
+def _share_one_config_repository() -> None:
+    """For ``--help`` only: Hydra lists the config groups with one ``get_group_options`` call
+    per group and kind (about 150 here), each of which deep-copies the whole config repository
+    first (45 ms each, 7 of the 9 s ``macrolab --help`` took). Listing only reads, so one copy
+    serves them all. The process prints the help and exits; no job runs in it."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    original = ConfigLoaderImpl._parse_overrides_and_create_caching_repo
+    if getattr(original, "_macrolab_shared", False):
+        return
+    made: dict[tuple[Any, ...], Any] = {}
+
+    def shared(self: Any, config_name: str | None, overrides: list[str]) -> Any:
+        key = (id(self), config_name, tuple(overrides))
+        if key not in made:
+            made[key] = original(self, config_name, overrides)
+        return made[key]
+
+    shared._macrolab_shared = True  # type: ignore[attr-defined]
+    ConfigLoaderImpl._parse_overrides_and_create_caching_repo = shared  # type: ignore[method-assign]
 
 
 def remove_bookkeeping_only_run_dir() -> None:
@@ -227,9 +256,17 @@ def command_line_error(
         loader = ConfigLoaderImpl(config_search_path=search_path)
         if "name" not in JobRuntime.instance().conf:
             JobRuntime.instance().set("name", name)
-        cfg = loader.load_configuration(
-            name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
-        )
+        cfg = None
+        if not args.multirun and not any(o.is_sweep_override() for o in parsed):
+            # composed once, as the run will be (a plain run composed it twice, 0.3-3 s each)
+            with contextlib.suppress(Exception):  # a multirun config may leave a group to its sweep
+                cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
+            if cfg is not None and cfg.hydra.mode != RunMode.MULTIRUN:
+                return _run_folder_error(cfg, multirun=False)
+        if cfg is None:
+            cfg = loader.load_configuration(
+                name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
+            )
         if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
             # Hydra composes each job later; the groups swept over are checked here
             problem = _sweep_option_error(loader, parsed)
