@@ -41,7 +41,13 @@ def one_error_line(done) -> str:
 
 
 def test_a_write_past_the_limit_is_one_line_naming_the_file(tmp_path):
-    # 30 kB: Hydra's files and the library fit, the figure does not
+    # first unlimited, so numba's cache of the compiled distances is written (a fresh clone has
+    # none, and numba's own cache write past the limit fails naming no file); then 30 kB:
+    # Hydra's files and the library fit, the figure does not
+    warm = run(
+        ["-m", "macrolab.apps.generate", "output=warm", "k=10"], tmp_path, resource.RLIM_INFINITY
+    )
+    assert warm.returncode == 0, warm.stderr[-2000:]
     done = run(["-m", "macrolab.apps.generate", "output=out", "k=10"], tmp_path, 30_000)
     line = one_error_line(done)
     assert line.startswith("error: file size limit reached writing ") and "macros.png" in line
@@ -66,7 +72,13 @@ exit_on_user_error(prepare_store)(sqlite_uri("mlruns/mlflow.db"), "full")
 def test_the_tracking_store_is_whole_or_absent_and_works_once_space_is_back(tmp_path):
     done = run(["-c", STORE], tmp_path, 100_000)  # the migrated schema needs ~0.5 MB
     line = one_error_line(done)
-    assert line == f"error: no space left on device writing {tmp_path}/mlruns/mlflow.db", line
+    db = tmp_path / "mlruns" / "mlflow.db"  # EFBIG (a copy of the store template) or ENOSPC
+    assert line.startswith(
+        (
+            f"error: no space left on device writing {db}",
+            f"error: file size limit reached writing {db}",
+        )
+    ), line
     assert sorted(p.name for p in (tmp_path / "mlruns").iterdir()) == ["mlflow.db.lock"]
     # the space is back: the store is made whole and used
     uri = sqlite_uri(tmp_path / "mlruns" / "mlflow.db")

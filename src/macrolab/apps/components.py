@@ -37,6 +37,14 @@ def main(argv: list[str] | None = None) -> int:
     import macrolab
 
     macrolab.started()
+    try:
+        return _list(argv)
+    except KeyboardInterrupt:  # Ctrl-C, e.g. while the plugins import
+        print("interrupted", file=sys.stderr, flush=True)
+        raise SystemExit(macrolab.INTERRUPTED_EXIT_CODE) from None
+
+
+def _list(argv: list[str] | None) -> int:
     parser = _OneLineParser(prog="macrolab-components", description=__doc__.splitlines()[0])
     parser.add_argument("--kind", choices=registry.KINDS, help="only this kind")
     parser.add_argument(

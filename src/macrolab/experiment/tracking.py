@@ -317,7 +317,7 @@ def create_sqlite_store(uri: str) -> None:
             )
         _CHECKED_STORES.add(uri)
         return
-    from macrolab.files import sweep_stale_temp_files, writer_tag
+    from macrolab.files import DISK_FULL_ERRNOS, sweep_stale_temp_files, writer_tag
 
     db.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_temp_files(db.parent, db.name)
@@ -333,6 +333,9 @@ def create_sqlite_store(uri: str) -> None:
             if "full" in reason or "disk" in reason:
                 raise OSError(28, "No space left on device", str(db)) from None
             raise MacrolabError(f"cannot create the tracking store {db}: {reason}") from None
+        if isinstance(error, OSError) and error.errno in DISK_FULL_ERRNOS:
+            # named after the store (copyfile names the template it read, or nothing)
+            raise OSError(error.errno, error.strerror, str(db)) from None
         raise
 
 
