@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,14 @@ from macrolab.tracks.torcs_xml import read_torcs_xml
 
 from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 from macrolab_torcs.leaks import torcs_pids, udp_port_open
-from macrolab_torcs.process import TorcsError, TorcsProcess
+from macrolab_torcs.process import (
+    HOME_PREFIX,
+    OWNER_FILE,
+    TorcsError,
+    TorcsProcess,
+    parse_state,
+    remove_stale_homes,
+)
 
 #: The scripted driver's lap of E-Track 5 on TORCS (skill 0.8, seeds 0-9): 46.26-47.43 s,
 #: measured with benchmarks/bench_torcs.py --laps 10 (docs/torcs.md); the band adds 1 s.
@@ -184,6 +192,12 @@ def test_no_torcs_left_when_python_is_interrupted_or_killed(torcs_installation, 
     finally:
         child.kill()
         child.wait()
+    # a SIGKILLed Python ran no finalizer: its TORCS home is removed at the next start
+    homes = [p for p in Path(tempfile.gettempdir()).glob(HOME_PREFIX + "*")
+             if (p / OWNER_FILE).is_file() and (p / OWNER_FILE).read_text().strip() == str(child.pid)]  # fmt: skip
+    assert len(homes) == (1 if how == signal.SIGKILL else 0)  # Ctrl-C: removed on the way out
+    remove_stale_homes()
+    assert not any(home.exists() for home in homes)
 
 
 def test_a_physics_divergence_truncates_the_episode_and_reset_recovers(env):
@@ -209,3 +223,52 @@ def test_a_physics_divergence_truncates_the_episode_and_reset_recovers(env):
         assert np.all(np.isfinite(observation)) and not info["torcs_physics_failure"]
     finally:
         section.close()
+
+
+def test_an_scr_client_drives_it_as_the_scr_server(torcs_installation):
+    """SCR compatibility: SCR(init ...) on the server port, ***identified***, the SCR sensor
+    string (with range sensors), actions with their own gear, and (meta 1) to restart."""
+    import socket
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    torcs = TorcsProcess("e-track-5", installation=torcs_installation)
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.settimeout(20)
+    try:
+        torcs.start(scr_port=port)
+        angles = " ".join(str(a) for a in range(-90, 91, 10))
+        client.settimeout(0.5)
+        for _ in range(40):  # as snakeoil does: send init until TORCS is up and answers
+            client.sendto(f"SCR(init {angles})".encode(), ("127.0.0.1", port))
+            try:
+                reply = client.recvfrom(65536)[0]
+                break
+            except TimeoutError:
+                continue
+        assert reply == b"***identified***"
+        client.settimeout(20)
+        message = client.recvfrom(65536)[0]
+        state = parse_state(message)
+        ranges = [float(v) for v in message.split(b"(track ")[1].split(b")")[0].split()]
+        assert len(ranges) == 19 and 9.0 < ranges[0] < 11.0 and 9.0 < ranges[-1] < 11.0
+        start = state["distRaced"]
+        for _ in range(100):
+            client.sendto(b"(accel 1)(brake 0)(gear 1)(steer 0)(clutch 0)(focus 0)(meta 0)",
+                          ("127.0.0.1", port))  # fmt: skip
+            state = parse_state(client.recvfrom(65536)[0])
+        assert state["gear"] == 1 and state["distRaced"] > start + 5.0  # its gear, not ours
+        client.sendto(b"(meta 1)", ("127.0.0.1", port))
+        restarted = parse_state(client.recvfrom(65536)[0])
+        assert restarted["distRaced"] == pytest.approx(start, abs=0.01)
+    finally:
+        client.close()
+        torcs.close()
+
+
+def test_the_main_jobs_default_section_is_the_paper_section(torcs_installation):
+    env = TorcsEnv(section="default", end_m=None, installation=torcs_installation)
+    assert (env.start_m, env.section_length_m) == (0.0, 390.0)
+    env.close()
