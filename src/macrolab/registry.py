@@ -257,7 +257,8 @@ def check_parameters(
     for key, value in params.items():
         parameter = signature.parameters.get(key)
         if parameter is not None and not _fits_number(parameter, value):
-            raise ConfigError(f"{where}.{key} must be a number, got {value!r}")
+            kind, _, name = where.partition(".")  # the key as the user writes it: reward.<key>
+            raise ConfigError(f"{kind}.{key} must be a number, got {value!r} ({kind} {name!r})")
 
 
 _NUMBER_ANNOTATIONS = {"float", "int", "float | None", "int | None", "int | float"}
