@@ -17,9 +17,10 @@ k: 40
 # eps_Duration: the longest candidate, in ms (the paper's 2,034 candidates from one race).
 eps_duration_ms: 1500
 seed: 0
-# Scale movements for the distance only: none (the paper's literal units) | demonstrated_range
-# (each movement divided by the largest magnitude demonstrated, so small wheel inputs count as
-# much as the pedals) | demonstrated_std | {steer: 0.16, ...}. Macros keep the demonstrated values.
+# Scale movements for the distance only: none (normalised units) | device (the paper's device
+# units: wheel 40..60 over full lock, pedals 50..100) | demonstrated_range (each movement divided
+# by the largest magnitude demonstrated, so small wheel inputs count twice a pedal's span; ours,
+# not the paper's) | demonstrated_std | {steer: 0.16, ...}. Macros keep the demonstrated values.
 movement_scale: none
 # Library file name and figure file name inside the output folder (figure: null = none).
 library_file: macro_library.json

@@ -66,7 +66,16 @@ TOP_LEVEL_KEYS = (
     "evaluation",
     "description",
 )
-MACROS_KEYS = ("arm", "source", "path", "k", "eps_duration_ms", "movement_scale")
+MACROS_KEYS = (
+    "arm",
+    "source",
+    "path",
+    "k",
+    "eps_duration_ms",
+    "movement_scale",
+    "candidate_races",
+    "device_wheel_lock",
+)
 EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom", "beam_search")
 #: Parameters the stages pass to components themselves (not set in config).
 
@@ -352,8 +361,9 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
         from macrolab.generation.stage import generate_library
 
         k = positive_int(macros, "k", where="macros")
+        primitives = first_races(collected.primitives, macros.get("candidate_races"))
         result = generate_library(
-            collected.primitives,
+            primitives,
             k=k,
             eps_duration_ms=float(macros["eps_duration_ms"]),
             distance=settings["distance"],
@@ -369,8 +379,67 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
         path = macros.get("path")
         if not path or path == "???":
             raise ConfigError("macros.path: give the library file (macros=file macros.path=...)")
-        return MacroLibrary.load(resolve_path(str(path))), {}
+        library = MacroLibrary.load(resolve_path(str(path)))
+        return read_wheel(library, resolve_path(str(path)), macros.get("device_wheel_lock")), {}
     raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
+
+
+def first_races(primitives: Any, races: Any) -> Any:
+    """The primitives of the first ``races`` races (all of them when ``races`` is None).
+
+    ``macros.candidate_races``: the paper drew its candidates from one race (2,034 of them).
+    """
+    if races is None:
+        return primitives
+    if isinstance(races, bool) or not isinstance(races, int) or races < 1:
+        raise ConfigError(
+            f"macros.candidate_races must be null (every race) or a whole number >= 1, got {races!r}"
+        )
+    bounds = primitives.race_bounds()
+    if races >= len(bounds) - 1:
+        return primitives
+    from macrolab.primitives import Primitives
+
+    end = int(bounds[races])
+    return Primitives(
+        primitives.movement_names,
+        primitives.movements[:end],
+        primitives.duration_ms[:end],
+        primitives.race[:end],
+    )
+
+
+def read_wheel(library: Any, path: Path, lock: Any) -> Any:
+    """``library`` with its wheel re-read for ``macros.device_wheel_lock`` device units to lock.
+
+    Only for a file on the paper's device scale (``units: device``): its wheel values were
+    converted with :data:`macrolab.units.DEVICE_STEER_HALF_RANGE` units to full lock; another
+    reading scales the converted steer by that over ``lock`` (50: Table 1's w=40/60 is +-0.2).
+    """
+    from macrolab.units import DEVICE_STEER_HALF_RANGE
+
+    if lock is None:
+        return library
+    if isinstance(lock, bool) or not isinstance(lock, int | float) or not lock > 0:
+        raise ConfigError(
+            f"macros.device_wheel_lock must be null or a number of device units > 0, got {lock!r}"
+        )
+    import yaml
+
+    units = (yaml.safe_load(path.read_text(encoding="utf-8-sig")) or {}).get("units")
+    if units != "device":
+        raise ConfigError(
+            f"macros.device_wheel_lock applies to a library on the device scale (units: device); "
+            f"{path} is in {units or 'normalised'} units"
+        )
+    if "steer" not in library.movement_names:
+        return library
+    column = list(library.movement_names).index("steer")
+    gain = DEVICE_STEER_HALF_RANGE / float(lock)
+    for macro in library.macros:
+        macro.movements[:, column] = np.clip(macro.movements[:, column] * gain, -1.0, 1.0)
+    library.metadata["device_wheel_lock"] = float(lock)
+    return library
 
 
 def checked_job(settings: Mapping[str, Any], *, env: Any = None) -> Any:

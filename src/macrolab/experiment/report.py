@@ -23,12 +23,24 @@ import numpy as np
 
 from macrolab.experiment import tracking
 
-#: The paper's figures (Sung & Cho, Section 4): evaluation section time after 8,000 episodes.
+#: The paper's figures (Sung & Cho, Section 4): the human-defined agent's time after 8,000
+#: episodes, the PbD agent's training minimum ("decreased to a minimum of 13.545 sec"), the
+#: human subject's time on the section.
 PAPER_HUMAN_DEFINED_S = 16.032
 PAPER_PBD_S = 13.545
 PAPER_DEMONSTRATOR_S = 15.0
 PAPER_IMPROVEMENT_PCT = 100.0 * (PAPER_HUMAN_DEFINED_S - PAPER_PBD_S) / PAPER_HUMAN_DEFINED_S
 PAPER_VS_DEMONSTRATOR_PCT = 100.0 * (PAPER_DEMONSTRATOR_S - PAPER_PBD_S) / PAPER_DEMONSTRATOR_S
+
+#: Greedy evaluations at these episode counts are compared (where the runs evaluated them).
+CLAIM_EPISODES = (500, 1000, 2000, 4000)
+#: Bootstrap resamples for the claims' intervals (seeded: the same runs give the same table).
+BOOTSTRAP_RESAMPLES = 10_000
+#: Below this many usable runs in an arm no difference, interval or p-value is printed: a
+#: two-sample test needs a spread on both sides, and one run has none.
+MIN_RUNS_PER_ARM = 2
+#: The significance level of the verdicts.
+ALPHA = 0.05
 
 
 @dataclass(frozen=True)
@@ -152,8 +164,14 @@ class Interval:
     std: float
 
     @classmethod
-    def of(cls, values: Iterable[float]) -> Interval:
-        """The interval over the finite values (NaN fields when there are none)."""
+    def of(
+        cls, values: Iterable[float], bounds: tuple[float, float] = (0.0, math.inf)
+    ) -> Interval:
+        """The interval over the finite values (NaN fields when there are none).
+
+        ``bounds``: the metric's range; the interval is cut to it (a time, a distance or a rate
+        cannot go below 0, which a t interval of a small skewed sample can reach).
+        """
         from scipy import stats
 
         data = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
@@ -165,7 +183,8 @@ class Interval:
             return cls(1, mean, math.nan, math.nan, math.nan)
         std = float(data.std(ddof=1))
         half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
-        return cls(n, mean, mean - half, mean + half, std)
+        low, high = max(mean - half, bounds[0]), min(mean + half, bounds[1])
+        return cls(n, mean, low, high, std)
 
     def text(self, digits: int = 3) -> str:
         """``mean [low, high]`` (or just the mean, or ``-``)."""
@@ -305,7 +324,7 @@ def compare(
         return None
     base, treat = by_name[baseline], by_name[treatment]
     a, b = np.asarray(base.section_times), np.asarray(treat.section_times)
-    if len(a) < 2 or len(b) < 2:
+    if len(a) < MIN_RUNS_PER_ARM or len(b) < MIN_RUNS_PER_ARM:
         return None
     welch = stats.ttest_ind(b, a, equal_var=False)
     mwu = stats.mannwhitneyu(b, a, alternative="two-sided")
@@ -372,7 +391,7 @@ def _p(value: float) -> str:
 def _demonstrator_text(group: GroupSummary) -> str:
     if not np.isfinite(group.demonstrator_section_time_s):
         return "-"
-    pct = group.vs_demonstrator_pct
+    pct = group.vs_demonstrator_pct if group.section_time_s.n >= MIN_RUNS_PER_ARM else math.nan
     relation = (
         "" if not np.isfinite(pct) else f" {abs(pct):.1f}% {'shorter' if pct >= 0 else 'longer'}"
     )
@@ -428,9 +447,19 @@ def format_report(report: Report) -> str:
                 )
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
-        lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+        counts = ", ".join(f"{g.group} {g.section_time_s.n}" for g in report.groups
+                           if g.group in ("human", "pbd"))  # fmt: skip
+        lines.append(
+            f"comparison: not computed, it needs both arms (human, pbd) with >= {MIN_RUNS_PER_ARM} "
+            f"finished runs each (finished: {counts}); one run has no spread to test against, so "
+            "no improvement or p-value is printed"
+        )
         pbd = next((g for g in report.groups if g.group == "pbd"), None)
-        if pbd is not None and np.isfinite(pbd.vs_demonstrator_pct):
+        if (
+            pbd is not None
+            and pbd.section_time_s.n >= MIN_RUNS_PER_ARM
+            and np.isfinite(pbd.vs_demonstrator_pct)
+        ):
             lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
     lines.append(
         "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
@@ -438,9 +467,11 @@ def format_report(report: Report) -> str:
         "permits)"
     )
     lines.append(
-        f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s, PbD {PAPER_PBD_S:.3f} s "
-        f"({PAPER_IMPROVEMENT_PCT:.1f}% shorter), human subject {PAPER_DEMONSTRATOR_S:.0f} s "
-        f"(PbD {PAPER_VS_DEMONSTRATOR_PCT:.1f}% shorter); one run each, no test"
+        f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s after 8,000 episodes, "
+        f"PbD {PAPER_PBD_S:.3f} s its training minimum (compare it with 'best train s', not the "
+        f"greedy mean; its {PAPER_IMPROVEMENT_PCT:.1f}% sets one against the other), human "
+        f"subject {PAPER_DEMONSTRATOR_S:.0f} s (PbD's minimum {PAPER_VS_DEMONSTRATOR_PCT:.1f}% "
+        "shorter); one run each, no test"
     )
     return "\n".join(lines)
 
@@ -507,3 +538,351 @@ def comparison_figure(
         plot_section_time_curves(axes[0, 1], curves)
     fig.tight_layout()
     return fig
+
+
+# -- the paper's claims, each measured and tested --------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunCurve:
+    """What one run's training curves say about how it learnt (from its metric histories).
+
+    ``first_greedy_finish`` is the number of episodes trained at the first greedy evaluation
+    that finished (``inf``: none did); ``greedy_at`` the greedy section time after N episodes
+    (``inf``: that evaluation did not finish; absent: not evaluated); ``training_mean_s`` the
+    mean section time over every training episode, an unfinished one counted as the episode
+    limit (the area under the training curve divided by the episodes); ``first_finish_s`` the
+    time of the first training episode that finished (the paper's "initial running time").
+    """
+
+    episodes: int
+    limit_s: float
+    first_greedy_finish: float
+    greedy_at: dict[int, float]
+    training_mean_s: float
+    first_finish_s: float
+
+
+def run_curve(
+    train_steps: np.ndarray,
+    train_times: np.ndarray,
+    eval_steps: np.ndarray,
+    eval_completed: np.ndarray,
+    eval_times: np.ndarray,
+    *,
+    episodes: int,
+    limit_s: float,
+) -> RunCurve:
+    """A :class:`RunCurve` from metric histories (steps as logged: episode 1.., episodes trained)."""
+    train_steps = np.asarray(train_steps, dtype=np.int64)
+    train_times = np.asarray(train_times, dtype=np.float64)
+    keep = (train_steps >= 1) & (train_steps <= episodes) & np.isfinite(train_times)
+    per_episode = np.full(episodes, limit_s)
+    per_episode[train_steps[keep] - 1] = np.minimum(train_times[keep], limit_s)
+    order = np.argsort(train_steps[keep], kind="stable")
+    first_finish = float(train_times[keep][order][0]) if keep.any() else math.nan
+    eval_steps = np.asarray(eval_steps, dtype=np.int64)
+    done = np.asarray(eval_completed, dtype=np.float64) >= 0.5
+    times = np.asarray(eval_times, dtype=np.float64)
+    greedy_at: dict[int, float] = {}
+    for step, finished, time_s in zip(eval_steps, done, times, strict=False):
+        greedy_at[int(step)] = float(time_s) if finished and np.isfinite(time_s) else math.inf
+    finishing = sorted(s for s, t in greedy_at.items() if np.isfinite(t))
+    return RunCurve(
+        episodes=episodes,
+        limit_s=limit_s,
+        first_greedy_finish=float(finishing[0]) if finishing else math.inf,
+        greedy_at=greedy_at,
+        training_mean_s=float(per_episode.mean()) if episodes else math.nan,
+        first_finish_s=first_finish,
+    )
+
+
+def load_run_curves(uri: str, records: Sequence[RunRecord]) -> dict[str, RunCurve]:
+    """The :class:`RunCurve` of every run that logged its training curve, by run id."""
+    mlflow_client = tracking.client(uri)
+
+    def history(run_id: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+        found = mlflow_client.get_metric_history(run_id, name)
+        return (
+            np.array([m.step for m in found], dtype=np.int64),
+            np.array([m.value for m in found], dtype=np.float64),
+        )
+
+    curves: dict[str, RunCurve] = {}
+    for record in records:
+        try:
+            episodes = int(float(record.params.get("training.episodes", "nan")))
+            limit = float(record.params.get("training.max_episode_s", "60"))
+        except ValueError:
+            continue
+        train_steps, train_times = history(record.run_id, tracking.TRAIN_SECTION_TIME)
+        eval_steps, completed = history(record.run_id, "eval/progress_completed")
+        time_steps, eval_times = history(record.run_id, "eval/progress_section_time_s")
+        if len(completed) == 0:
+            continue
+        by_step = dict(zip(time_steps.tolist(), eval_times.tolist(), strict=True))
+        aligned = np.array([by_step.get(int(s), math.nan) for s in eval_steps])
+        curves[record.run_id] = run_curve(
+            train_steps, train_times, eval_steps, completed, aligned,
+            episodes=episodes, limit_s=limit,
+        )  # fmt: skip
+    return curves
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims, measured: both arms, the difference, its test and a verdict.
+
+    ``difference`` is treatment minus baseline in the metric's unit (lower is what the paper
+    claims for the treatment), ``low``/``high`` its 95% percentile-bootstrap interval, ``p``
+    the two-sided p-value of ``test``. ``verdict``: ``reproduced`` (the paper's direction,
+    p < 0.05), ``contradicted`` (the opposite direction, p < 0.05), ``not reproduced`` (no
+    significant difference), or ``not tested: ...`` saying why.
+    """
+
+    claim: str
+    measure: str
+    paper: str
+    unit: str
+    baseline: str
+    treatment: str
+    baseline_n: int
+    treatment_n: int
+    baseline_value: float
+    treatment_value: float
+    difference: float
+    low: float
+    high: float
+    p: float
+    test: str
+    verdict: str
+
+
+def bootstrap_difference(
+    treatment: np.ndarray,
+    baseline: np.ndarray | float,
+    *,
+    statistic: str = "mean",
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """95% percentile-bootstrap interval of ``statistic(treatment) - statistic(baseline)``.
+
+    ``baseline`` a number (a fixed reference, e.g. the demonstrator's time) resamples the
+    treatment only. A percentile interval stays inside the values the data can give, so it
+    never leaves the metric's range (a time or a rate below 0). Seeded: reproducible.
+    """
+    rng = np.random.default_rng(seed)
+    func = np.median if statistic == "median" else np.mean
+    t = np.asarray(treatment, dtype=np.float64)
+    draws = func(t[rng.integers(0, len(t), (resamples, len(t)))], axis=1)
+    if isinstance(baseline, int | float):
+        draws = draws - float(baseline)
+    else:
+        b = np.asarray(baseline, dtype=np.float64)
+        draws = draws - func(b[rng.integers(0, len(b), (resamples, len(b)))], axis=1)
+    low, high = np.percentile(draws, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def _verdict(difference: float, p: float) -> str:
+    if not np.isfinite(p):
+        return "not tested: no spread in either arm"
+    if p < ALPHA:
+        return "reproduced" if difference < 0 else "contradicted"
+    return "not reproduced"
+
+
+def _two_sample_claim(
+    claim: str,
+    measure: str,
+    paper: str,
+    unit: str,
+    names: tuple[str, str],
+    baseline: Sequence[float],
+    treatment: Sequence[float],
+    *,
+    censored: bool = False,
+) -> Claim:
+    """A claim that the treatment's values are lower than the baseline's.
+
+    Uncensored values (times of finished runs only): Welch's t-test on the means. Censored ones
+    (an unfinished run counted as the limit, i.e. ranked last): Mann-Whitney U on the ranks, the
+    medians compared.
+    """
+    from scipy import stats
+
+    b = np.asarray([v for v in baseline if np.isfinite(v)], dtype=np.float64)
+    t = np.asarray([v for v in treatment if np.isfinite(v)], dtype=np.float64)
+    statistic = "median" if censored else "mean"
+    common = dict(claim=claim, measure=measure, paper=paper, unit=unit, baseline=names[0],
+                  treatment=names[1], baseline_n=len(b), treatment_n=len(t))  # fmt: skip
+    if min(len(b), len(t)) < MIN_RUNS_PER_ARM:
+        which = "finished runs" if not censored else "runs"
+        return Claim(**common, baseline_value=float(np.mean(b)) if len(b) else math.nan,
+                     treatment_value=float(np.mean(t)) if len(t) else math.nan,
+                     difference=math.nan, low=math.nan, high=math.nan, p=math.nan, test="-",
+                     verdict=f"not tested: fewer than {MIN_RUNS_PER_ARM} {which} in an arm "
+                     f"({names[0]} {len(b)}, {names[1]} {len(t)}); one run has no spread "
+                     "to test against")  # fmt: skip
+    func = np.median if censored else np.mean
+    difference = float(func(t) - func(b))
+    low, high = bootstrap_difference(t, b, statistic=statistic)
+    if censored:
+        p = float(stats.mannwhitneyu(t, b, alternative="two-sided").pvalue)
+        test = "Mann-Whitney U"
+        if np.ptp(np.concatenate([t, b])) == 0:
+            p = math.nan
+    else:
+        p = (float(stats.ttest_ind(t, b, equal_var=False).pvalue)
+             if (t.std() > 0 or b.std() > 0) else math.nan)  # fmt: skip
+        test = "Welch t"
+    return Claim(**common, baseline_value=float(func(b)), treatment_value=float(func(t)),
+                 difference=difference, low=low, high=high, p=p, test=test,
+                 verdict=_verdict(difference, p))  # fmt: skip
+
+
+def _versus_reference_claim(
+    claim: str, measure: str, paper: str, name: str, values: Sequence[float], reference: float
+) -> Claim:
+    """A claim that the treatment's times are below a fixed reference (one-sample t-test)."""
+    from scipy import stats
+
+    t = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
+    common = dict(claim=claim, measure=measure, paper=paper, unit="s", baseline="demonstrator",
+                  treatment=name, baseline_n=1, treatment_n=len(t), baseline_value=reference)  # fmt: skip
+    if len(t) < MIN_RUNS_PER_ARM or not np.isfinite(reference):
+        return Claim(**common, treatment_value=float(np.mean(t)) if len(t) else math.nan,
+                     difference=math.nan, low=math.nan, high=math.nan, p=math.nan, test="-",
+                     verdict=f"not tested: {len(t)} finished {name} run(s), fewer than "
+                     f"{MIN_RUNS_PER_ARM}; one run has no spread to test against")  # fmt: skip
+    difference = float(t.mean() - reference)
+    low, high = bootstrap_difference(t, float(reference))
+    p = float(stats.ttest_1samp(t, reference).pvalue) if t.std() > 0 else math.nan
+    return Claim(**common, treatment_value=float(t.mean()), difference=difference, low=low,
+                 high=high, p=p, test="one-sample t", verdict=_verdict(difference, p))  # fmt: skip
+
+
+def paper_claims(
+    records: Sequence[RunRecord],
+    curves: Mapping[str, RunCurve],
+    *,
+    baseline: str = "human",
+    treatment: str = "pbd",
+) -> list[Claim]:
+    """The paper's claims (Sung & Cho, Section 4 and the abstract), each measured on the runs.
+
+    Training minima are compared with training minima and greedy means with greedy means; the
+    paper's 16% sets a final training time (16.032 s) against a minimum (13.545 s).
+    """
+    arms = {baseline: [r for r in records if r.key("arm") == baseline],
+            treatment: [r for r in records if r.key("arm") == treatment]}  # fmt: skip
+    names = (baseline, treatment)
+
+    def finished(arm: str, metric: str) -> list[float]:
+        return [r.metric(metric) for r in arms[arm] if r.metric(tracking.EVAL_COMPLETED) >= 0.5] \
+            if metric == tracking.EVAL_SECTION_TIME else [r.metric(metric) for r in arms[arm]]
+
+    def curve_values(arm: str, read: Any) -> list[float]:
+        return [read(curves[r.run_id]) for r in arms[arm] if r.run_id in curves]
+
+    claims = [
+        _two_sample_claim(
+            "PbD drives the section faster than human-defined macros",
+            "greedy section time after training (finished runs)",
+            "16% (16.032 s final vs 13.545 s minimum: mixes the two)", "s", names,
+            finished(baseline, tracking.EVAL_SECTION_TIME),
+            finished(treatment, tracking.EVAL_SECTION_TIME),
+        ),
+        _two_sample_claim(
+            "PbD drives the section faster than human-defined macros",
+            "fastest training episode (training minimum)",
+            "13.545 s PbD minimum; no human-defined minimum given", "s", names,
+            finished(baseline, "train/best_section_time_s"),
+            finished(treatment, "train/best_section_time_s"),
+        ),
+    ]
+    demo = [r.metric(tracking.DEMO_SECTION_TIME) for r in arms[treatment]]
+    demo_min = [r.metric("demo/section_time_min_s") for r in arms[treatment]]
+    demo_mean = float(np.nanmean(demo)) if np.isfinite(demo).any() else math.nan
+    demo_fastest = float(np.nanmin(demo_min)) if np.isfinite(demo_min).any() else math.nan
+    claims += [
+        _versus_reference_claim(
+            "PbD drives faster than the human subject (its demonstrator)",
+            "greedy section time vs the demonstrator's mean passage",
+            "13.545 s minimum vs 15 s (10% faster)", treatment,
+            finished(treatment, tracking.EVAL_SECTION_TIME), demo_mean,
+        ),
+        _versus_reference_claim(
+            "PbD drives faster than the human subject (its demonstrator)",
+            "training minimum vs the demonstrator's fastest passage",
+            "13.545 s minimum vs 15 s", treatment,
+            finished(treatment, "train/best_section_time_s"), demo_fastest,
+        ),
+    ]
+    if curves:
+        claims.append(_two_sample_claim(
+            "PbD converges in fewer episodes",
+            "episodes until the greedy policy first finishes (never: counted as episodes + 1)",
+            "PbD's time first fell at episode 3,045", "episodes", names,
+            curve_values(baseline, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
+            curve_values(treatment, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
+            censored=True,
+        ))  # fmt: skip
+        claims.append(_two_sample_claim(
+            "PbD converges in fewer episodes",
+            "area under the training curve / episodes (unfinished = the episode limit)",
+            "Fig. 5 (no figure given)", "s", names,
+            curve_values(baseline, lambda c: c.training_mean_s),
+            curve_values(treatment, lambda c: c.training_mean_s), censored=True,
+        ))  # fmt: skip
+        for episodes in CLAIM_EPISODES:
+            def at(c: RunCurve, n: int = episodes) -> float:
+                return min(c.greedy_at.get(n, math.nan), c.limit_s)  # unfinished: the limit
+
+            b, t = curve_values(baseline, at), curve_values(treatment, at)
+            if not np.isfinite(b + t).any():
+                continue  # not evaluated at this episode count
+            claims.append(_two_sample_claim(
+                "PbD converges in fewer episodes",
+                f"greedy section time after {episodes:,} episodes (unfinished: the episode limit)",
+                "Fig. 5 (no figure given)", "s", names, b, t, censored=True,
+            ))  # fmt: skip
+        claims.append(_two_sample_claim(
+            "PbD's initial running time is faster",
+            "time of the first training episode that finished",
+            "Fig. 5 (no figure given)", "s", names,
+            curve_values(baseline, lambda c: c.first_finish_s),
+            curve_values(treatment, lambda c: c.first_finish_s),
+        ))  # fmt: skip
+    return claims
+
+
+def _number(value: float, unit: str) -> str:
+    if value == math.inf or value >= 1e9:
+        return "never"
+    if not np.isfinite(value):
+        return "-"
+    return f"{value:,.0f}" if unit == "episodes" else f"{value:.3f}"
+
+
+def format_claims(claims: Sequence[Claim]) -> str:
+    """The claims as text: one block per claim, the measured values, interval, test, verdict."""
+    if not claims:
+        return ""
+    lines = ["The paper's claims, measured (lower is the paper's direction for PbD; 95% bootstrap "
+             f"interval of the difference; verdict at p < {ALPHA:g}):"]  # fmt: skip
+    for c in claims:
+        stat = "median" if c.test == "Mann-Whitney U" else "mean"
+        head = (f"- {c.claim}: {c.measure}. {c.baseline} {stat} {_number(c.baseline_value, c.unit)}"
+                f" (n={c.baseline_n}), {c.treatment} {_number(c.treatment_value, c.unit)} "
+                f"(n={c.treatment_n})")  # fmt: skip
+        if np.isfinite(c.difference):
+            head += (f"; difference {c.difference:+.3f} {c.unit} [{c.low:+.3f}, {c.high:+.3f}], "
+                     f"{c.test} p = {_p(c.p)}")  # fmt: skip
+        elif c.test != "-":
+            head += f"; {c.test} p = {_p(c.p)}"
+        lines.append(f"{head} -> {c.verdict.upper() if not c.verdict.startswith('not tested') else c.verdict}"
+                     f"  [paper: {c.paper}]")  # fmt: skip
+    return "\n".join(lines)

@@ -20,19 +20,24 @@ from macrolab.generation.candidates import Candidates, generate_candidates
 from macrolab.generation.library import MacroLibrary
 from macrolab.generation.selectors import check_k
 from macrolab.primitives import Primitives
+from macrolab.units import DEVICE_QUANTUM
 
 #: The named ways of scaling movements before the distance compares candidates.
-MOVEMENT_SCALES = ("none", "demonstrated_range", "demonstrated_std")
+MOVEMENT_SCALES = ("none", "device", "demonstrated_range", "demonstrated_std")
 
 
 def movement_divisors(primitives: Primitives, how: str | Mapping[str, float] | None) -> np.ndarray:
     """Per-movement divisors applied to the movements before the distance compares candidates.
 
-    ``none``: the literal normalised units (the paper). ``demonstrated_range``: each movement
-    divided by the largest magnitude the demonstration used, so each spans its full range as on
-    the paper's device, whose whole wheel range its driver used (a driver whose wheel inputs are
-    small would otherwise have them swamped by the pedals, and Maximin would pick macros that
-    do not steer). ``demonstrated_std``: divided by the standard deviation. A mapping
+    ``none``: normalised units (wheel -1..1, pedals 0..1). ``device``: the paper's device units
+    (wheel 40..60 over full lock, pedals 50..100; :data:`macrolab.units.DEVICE_QUANTUM`), i.e.
+    the wheel weighs 0.4 of a pedal's span; the zero padding of Eq. 4 still means "no input"
+    (our reading: padding with raw device readings would count a centred wheel as 50 per tick).
+    ``demonstrated_range``: each movement divided by the largest magnitude the demonstration
+    used, so each spans -1..1 or 0..1 (the wheel gets twice a pedal's span: our rescaling, not
+    the paper's; a driver whose wheel inputs are small would otherwise have them swamped by the
+    pedals, and Maximin would pick macros that do not steer). ``demonstrated_std``: divided by
+    the standard deviation. A mapping
     ``{steer: 0.16, ...}`` gives divisors directly (each > 0; others 1). A movement never
     demonstrated (a zero range or deviation) keeps divisor 1.
     """
@@ -58,6 +63,13 @@ def movement_divisors(primitives: Primitives, how: str | Mapping[str, float] | N
         scale = np.array([float(how.get(name, 1.0)) for name in names])
     elif how in (None, "none"):
         scale = np.ones(len(names))
+    elif how == "device":
+        if set(names) != set(DEVICE_QUANTUM):
+            raise ConfigError(
+                f"movement_scale: device needs the driving movements {sorted(DEVICE_QUANTUM)}, "
+                f"got {list(names)}"
+            )
+        scale = np.array([DEVICE_QUANTUM[name] for name in names])
     elif how == "demonstrated_range":
         scale = np.abs(values).max(axis=0) if len(values) else np.ones(len(names))
     elif how == "demonstrated_std":

@@ -7,8 +7,12 @@ k: ${k}
 eps_duration_ms: ${eps_duration_ms}
 # How movements are scaled for the distance only (the macros keep the demonstrated values):
 # demonstrated_range divides each movement by the largest magnitude the demonstration used, so
-# the wheel counts as much as the pedals, as on the paper's device whose full wheel range its
-# driver used. With `none` (literal normalised units) the scripted driver's small wheel inputs
-# (|steer| <= 0.16) are swamped by the pedals: Maximin then picks 40 macros that barely steer,
-# and no sequence of them gets round t1 (checked by an exhaustive beam search, docs/experiment.md).
+# the wheel spans -1..1 and a pedal 0..1: the wheel weighs twice a pedal's span. That is our
+# rescaling, not the paper's: on the paper's device scale (`device`: wheel 40..60, pedals
+# 50..100) the wheel weighs 0.4 of a pedal's span. With `none` (normalised units) or `device`
+# the scripted driver's small wheel inputs (|steer| <= 0.16) are swamped by the pedals: Maximin
+# picks macros that barely steer (docs/experiment.md, "experiment=paper_literal").
 movement_scale: demonstrated_range
+# Candidates from the first this many races of the demonstration (null: every race). The paper
+# drew its 2,034 candidates from one race; experiment=paper uses all 10 (about 27,000).
+candidate_races: null
