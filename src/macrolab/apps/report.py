@@ -25,6 +25,7 @@ REPORT_KEYS = (
     "treatment",
     "output_dir",
     "curves",
+    "claims",
 )
 
 
@@ -74,6 +75,15 @@ def run_report(cfg: DictConfig) -> str:
         treatment=settings["treatment"],
     )
     text = reporting.format_report(built)
+    if settings["claims"] and settings["baseline"] != settings["treatment"]:
+        claims = reporting.paper_claims(
+            records,
+            reporting.load_run_curves(uri, records),
+            baseline=settings["baseline"],
+            treatment=settings["treatment"],
+        )
+        if claims:
+            text += "\n\n" + reporting.format_claims(claims)
     print(text, flush=True)
     out = Path(settings["output_dir"])
     reporting.write_report_files(out, built, text)

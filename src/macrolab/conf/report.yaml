@@ -20,6 +20,9 @@ treatment: pbd
 output_dir: ${paths.outputs_dir}/reports/${tracking.experiment}
 # Draw Fig. 5 curves from the per-episode metrics beside the comparison.
 curves: true
+# Print the paper's claims, each measured with an interval, a p-value and a verdict
+# (docs/experiment.md, "The paper's claims"); reads every run's training curves.
+claims: true
 
 hydra:
   output_subdir: null

@@ -16,8 +16,11 @@ The protocol (docs/experiment.md, "Equal tuning budget"), fixed before any trial
    (the human-defined library's wheel reading; PbD's Diff units) but is chosen the same way.
 4. Both settings, and the base setting, are reported on seeds no choice saw (10-29).
 
-``python -m macrolab.experiment.tuning [--uri URI] [--experiment tune]`` prints the objective of
-every trial on both arms, the picks, and the ``conf/tune`` defaults lists that compose them.
+Commands (``python -m macrolab.experiment.tuning ...``): ``run --trials a,b --seeds 0-2 --out
+rows.jsonl [experiment=paper ...]`` measures every (trial, arm, seed) as the main job would,
+without its tracking (:func:`run_one`; the Hydra grid ``sweep=tune`` runs the same jobs through
+MLflow); ``table rows.jsonl`` (or ``--uri``) prints the objective of every trial on both arms and
+the picks; ``claims rows.jsonl`` prints the report and the paper's claims per trial.
 """
 
 from __future__ import annotations
@@ -151,20 +154,203 @@ def format_tuning(table: Sequence[TrialScore], chosen: Mapping[str, Mapping[str,
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Print the tuning table of an experiment's runs (see the module doc)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--uri", default="sqlite:///outputs/mlflow.db")
-    parser.add_argument("--experiment", default="tune")
-    args = parser.parse_args(argv)
-    uri = args.uri
-    if uri.startswith("sqlite:///") and not uri.startswith("sqlite:////"):
-        from pathlib import Path
+# -- running the trials without the tracking overhead ----------------------------------------
+def job_settings(overrides: Sequence[str]) -> dict:
+    """The settings one ``macrolab`` job would get from ``overrides`` (composed as by the app).
 
-        uri = tracking.sqlite_uri(Path(uri[len("sqlite:///") :]).resolve())
-    table = scores(load_runs(uri, args.experiment))
-    arms = sorted({s.arm for s in table})
-    print(format_tuning(table, picks(table, arms)))
+    Paths resolve against ``$MACROLAB_ROOT`` (else the working directory), as in a job.
+    """
+    import os
+
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    os.environ.setdefault("MACROLAB_ROOT", os.getcwd())
+    GlobalHydra.instance().clear()
+    with initialize_config_module("macrolab.conf", version_base=None):
+        cfg = compose("config", overrides=list(overrides))
+    OmegaConf.set_struct(cfg, False)
+    cfg.pop("hydra", None)
+    cfg.paths.root_dir = os.environ["MACROLAB_ROOT"]
+    cfg.paths.output_dir = None  # a job's own folder: Hydra's; nothing is written here
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+_LIBRARIES: dict[str, object] = {}
+
+
+def run_one(overrides: Sequence[str]) -> dict:
+    """One job's measurement, as the main job computes it, without MLflow, figures or files.
+
+    The same composed config, demonstration (the shared cache), library and seeded training as
+    ``macrolab <overrides>``, so the same section times; the per-episode metrics are reduced
+    to what the tuning objective and the claims need (:class:`~macrolab.experiment.report.RunCurve`).
+    """
+    from pathlib import Path
+
+    from macrolab.execution.training import train
+    from macrolab.experiment import pipeline
+    from macrolab.experiment.report import run_curve
+
+    settings = job_settings(overrides)
+    env = pipeline.checked_job(settings)
+    cache = Path(settings["paths"]["cache_dir"])
+    collected = pipeline.demonstrations(settings, cache, progress=False)
+    reference = pipeline.section_reference(collected, env, zigzag_deadband=0.05)
+    key = pipeline.fingerprint(settings["macros"], settings["distance"], settings["selector"],
+                               pipeline.demonstration_key(settings))  # fmt: skip
+    if key not in _LIBRARIES:
+        _LIBRARIES[key] = pipeline.macro_library(settings, collected)[0]
+    training = dict(settings["training"], progress=False)
+    result = train(simulator=env, discretiser=settings["discretiser"], reward=settings["reward"],
+                   learner=settings["learner"], training=training, library=_LIBRARIES[key],
+                   seed=int(settings["seed"]))  # fmt: skip
+    times = np.asarray(result.curves.section_time_s, dtype=np.float64)
+    done = np.asarray(result.curves.finished, dtype=bool) & np.isfinite(times)
+    steps = np.flatnonzero(done) + 1
+    evaluations = [e for e in result.evaluations]
+    curve = run_curve(steps, times[done], np.array([e.episode for e in evaluations]),
+                      np.array([float(e.completed) for e in evaluations]),
+                      np.array([e.section_time_s for e in evaluations]),
+                      episodes=len(times), limit_s=float(training["max_episode_s"]))  # fmt: skip
+    final = result.final
+    return {
+        "overrides": list(overrides),
+        "description": settings["description"],
+        "arm": settings["arm"],
+        "seed": int(settings["seed"]),
+        "episodes": len(times),
+        "max_episode_s": float(training["max_episode_s"]),
+        "completed": bool(final.completed),
+        "section_time_s": float(final.section_time_s) if final.completed else None,
+        "best_train_s": float(times[done].min()) if done.any() else None,
+        "completion_rate": float(done.mean()) if len(done) else None,
+        "demo_s": float(np.mean(reference.times_s)),
+        "demo_min_s": float(np.min(reference.times_s)),
+        "curve": {"first_greedy_finish": curve.first_greedy_finish if np.isfinite(
+            curve.first_greedy_finish) else None,
+            "greedy_at": {str(k): (v if np.isfinite(v) else None) for k, v in curve.greedy_at.items()},
+            "training_mean_s": curve.training_mean_s, "first_finish_s": curve.first_finish_s
+            if np.isfinite(curve.first_finish_s) else None},
+    }  # fmt: skip
+
+
+def records_of(rows: Sequence[Mapping]) -> tuple[list[RunRecord], dict]:
+    """RunRecords (and their RunCurves by run id) of :func:`run_one` rows, for the report."""
+    from macrolab.experiment.report import RunCurve
+
+    records, curves = [], {}
+    for i, row in enumerate(rows):
+        run_id = f"row{i}"
+        metrics = {tracking.EVAL_COMPLETED: float(row["completed"]),
+                   tracking.DEMO_SECTION_TIME: row["demo_s"],
+                   "demo/section_time_min_s": row["demo_min_s"],
+                   "train/best_section_time_s": row["best_train_s"] if row["best_train_s"]
+                   is not None else math.nan}  # fmt: skip
+        if row["section_time_s"] is not None:
+            metrics[tracking.EVAL_SECTION_TIME] = row["section_time_s"]
+        records.append(RunRecord(run_id, "", "FINISHED", {"arm": row["arm"], "seed": str(row["seed"])},
+                                 {"description": row["description"],
+                                  "training.episodes": str(row["episodes"]),
+                                  "training.max_episode_s": str(row["max_episode_s"])}, metrics))  # fmt: skip
+        c = row["curve"]
+        curves[run_id] = RunCurve(
+            episodes=row["episodes"], limit_s=row["max_episode_s"],
+            first_greedy_finish=c["first_greedy_finish"] if c["first_greedy_finish"] is not None
+            else math.inf,
+            greedy_at={int(k): (v if v is not None else math.inf) for k, v in c["greedy_at"].items()},
+            training_mean_s=c["training_mean_s"],
+            first_finish_s=c["first_finish_s"] if c["first_finish_s"] is not None else math.nan,
+        )  # fmt: skip
+    return records, curves
+
+
+def _seeds(text: str) -> list[int]:
+    low, _, high = text.partition("-")
+    return list(range(int(low), int(high or low) + 1))
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run every (trial, arm, seed) not yet in ``args.out``, ``args.jobs`` at a time."""
+    import json
+    from pathlib import Path
+
+    from joblib import Parallel, delayed
+
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    done = set()
+    if out.exists():
+        done = {tuple(json.loads(line)["overrides"]) for line in out.read_text().splitlines()}
+    jobs = []
+    for seed in _seeds(args.seeds):  # seeds slowest: a cut-short run keeps arms and trials even
+        for trial in args.trials.split(","):
+            for arm in args.arms.split(","):
+                overrides = (*args.base, f"+tune={trial}", f"macros={arm}", f"seed={seed}")
+                if overrides not in done:
+                    jobs.append(overrides)
+    print(f"{len(jobs)} jobs to run into {out}", flush=True)
+    with out.open("a") as handle:
+        for row in Parallel(n_jobs=args.jobs, return_as="generator")(
+            delayed(run_one)(job) for job in jobs
+        ):
+            handle.write(json.dumps(row) + "\n")
+            handle.flush()
+            time_s = row["section_time_s"]
+            print(f"{row['description']:<32} {row['arm']:<6} seed {row['seed']:>2}: "
+                  f"{'DNF' if time_s is None else f'{time_s:.3f} s'}", flush=True)  # fmt: skip
+
+
+def _load_rows(paths: Sequence[str]) -> list[dict]:
+    import json
+    from pathlib import Path
+
+    return [json.loads(line) for p in paths for line in Path(p).read_text().splitlines() if line]
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``run`` the trials, or print the tuning table / the claims of their rows or MLflow runs."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run_p = sub.add_parser("run", help="run (trial, arm, seed) jobs into a JSON-lines file")
+    run_p.add_argument("--trials", default="baseline")
+    run_p.add_argument("--arms", default="human_table1,pbd")
+    run_p.add_argument("--seeds", default="0-2", help="first-last, e.g. 10-29")
+    run_p.add_argument("--out", required=True)
+    run_p.add_argument("--jobs", type=int, default=2)
+    run_p.add_argument("base", nargs="*", default=["experiment=paper"])
+    table_p = sub.add_parser("table", help="the tuning table and the picks")
+    claims_p = sub.add_parser("claims", help="the paper's claims per trial (description)")
+    for sub_parser in (table_p, claims_p):
+        sub_parser.add_argument("rows", nargs="*", help="JSON-lines files written by run")
+        sub_parser.add_argument("--uri", help="or read MLflow runs from this store")
+        sub_parser.add_argument("--experiment", default="tune")
+    args = parser.parse_args(argv)
+    if args.command == "run":
+        run(args)
+        return
+    if args.uri:
+        uri = args.uri
+        if uri.startswith("sqlite:///") and not uri.startswith("sqlite:////"):
+            from pathlib import Path
+
+            uri = tracking.sqlite_uri(Path(uri[len("sqlite:///") :]).resolve())
+        records, curves = load_runs(uri, args.experiment), None
+    else:
+        records, curves = records_of(_load_rows(args.rows))
+    if args.command == "table":
+        table = scores(records)
+        print(format_tuning(table, picks(table, sorted({s.arm for s in table}))))
+        return
+    from macrolab.experiment.report import build_report, format_claims, format_report, paper_claims
+
+    for description in dict.fromkeys(r.params.get("description", "") for r in records):
+        members = [r for r in records if r.params.get("description", "") == description]
+        print(format_report(build_report(members, experiment=description)).split("\n(best")[0])
+        print(format_claims(paper_claims(members, {r.run_id: curves[r.run_id] for r in members}
+                                         if curves else {})))  # fmt: skip
+        print()
 
 
 if __name__ == "__main__":

@@ -1,6 +1,10 @@
 # @package _global_
-# The paper's experiment (Sung & Cho, Section 4), as one Hydra multirun:
+# The paper's comparison (Sung & Cho, Section 4) with the ADAPTED method, as one Hydra multirun:
 #   macrolab experiment=paper
+# Adapted, not the paper as written (that is experiment=paper_literal): Diff on movements scaled
+# by the range the driver used, candidates from all 10 races (the paper: one), 4 tilings,
+# gamma 0.99, a progress reward, epsilon-greedy exploration (docs/experiment.md lists each
+# deviation, why, the setting that turns it off and its measured effect).
 # E-Track 5; 10 demonstration races x 2 laps by the scripted driver; PbD = 40 macros by Maximin
 # over Diff; human-defined = the 40 macros reconstructed from Table 1; 8,000 Monte Carlo
 # episodes on the section the demonstrator drives in about 15 s (start line to 390 m, standing
