@@ -98,7 +98,9 @@ def test_curves_give_convergence_and_early_time_claims():
     # the area: unfinished episodes (the first 399 and those between the logged ones) = 60 s
     assert 15.0 < c.training_mean_s < 60.0
     claims = _by_measure(report.paper_claims(human + pbd, curves))
-    first = claims["episodes until the greedy policy first finishes (never: counted as episodes + 1)"]
+    first = claims[
+        "episodes until the greedy policy first finishes (never: counted as episodes + 1)"
+    ]
     assert first.verdict == "contradicted" and first.test == "Mann-Whitney U"
     assert first.treatment_value == 1500 and first.baseline_value == 500
     at500 = claims["greedy section time after 500 episodes (unfinished: the episode limit)"]

@@ -56,7 +56,11 @@ def test_paper_literal_is_the_paper_as_written(compose_main):
         assert cfg["reward"]["off_track_penalty"] > cfg["training"]["max_episode_s"]
         assert cfg["discretiser"]["tilings"] == 1
         learner = cfg["learner"]
-        assert (learner["name"], learner["gamma"], learner["step_size"]) == ("monte_carlo", 1.0, None)
+        assert (learner["name"], learner["gamma"], learner["step_size"]) == (
+            "monte_carlo",
+            1.0,
+            None,
+        )
         assert learner["epsilon_start"] == learner["epsilon_end"] == 0.0 and learner["ucb_c"] == 0
         assert learner["initial_q"] == 0.0 and cfg["training"]["guide_share"] == 0.0
         assert cfg["macros"]["movement_scale"] == "device"
@@ -73,21 +77,20 @@ def test_paper_literal_is_the_paper_as_written(compose_main):
     }  # fmt: skip
 
 
-@pytest.mark.parametrize("trial", TRIALS)
-def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main, trial):
+def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main):
+    prefixes = {"reward": "reward.", "gamma": "learner.gamma", "penalty": "reward.off_track",
+                "tilings": "discretiser.tilings", "epsilon": "learner.epsilon_start",
+                "library": "macros."}  # fmt: skip
     for macros in ("human_table1", "pbd"):
         base = _flat(compose_main("experiment=paper", f"macros={macros}", "+tune=baseline"))
-        cfg = compose_main("experiment=paper", f"macros={macros}", f"+tune={trial}")
-        check_settings(cfg)
-        flat = _flat(cfg)
-        changed = {k for k in base.keys() | flat.keys() if base.get(k) != flat.get(k)}
-        changed.discard("description")
-        factor = tuning.trial_of(cfg["description"])[0]
-        prefix = {"reward": "reward.", "gamma": "learner.gamma", "penalty": "reward.off_track",
-                  "tilings": "discretiser.tilings", "epsilon": "learner.epsilon_start",
-                  "library": "macros.", "baseline": "-"}[factor]  # fmt: skip
-        assert all(k.startswith(prefix) for k in changed), changed
-        assert bool(changed) == (trial != "baseline")
+        for trial in TRIALS[1:]:
+            cfg = compose_main("experiment=paper", f"macros={macros}", f"+tune={trial}")
+            check_settings(cfg)
+            flat = _flat(cfg)
+            changed = {k for k in base.keys() | flat.keys() if base.get(k) != flat.get(k)}
+            changed.discard("description")
+            prefix = prefixes[tuning.trial_of(cfg["description"])[0]]
+            assert changed and all(k.startswith(prefix) for k in changed), (trial, changed)
 
 
 def test_the_tuning_sweep_runs_every_trial_on_both_arms_and_tuning_seeds_only(compose_main):
@@ -103,7 +106,7 @@ def test_the_tuning_sweep_runs_every_trial_on_both_arms_and_tuning_seeds_only(co
 
 def test_candidates_from_the_first_races():
     rows = np.arange(9)
-    primitives = Primitives.build(("steer",), np.zeros((9, 1)), np.full(9, 100), rows // 3)
+    primitives = Primitives.from_arrays(np.zeros((9, 1)), np.full(9, 100), rows // 3, ("steer",))
     one = first_races(primitives, 1)
     assert len(one) == 3 and one.n_races == 1
     assert first_races(primitives, 5) is primitives and first_races(primitives, None) is primitives
@@ -131,8 +134,7 @@ def test_the_human_defined_wheel_read_on_the_pedals_scale(tmp_path):
 
 
 def test_diff_on_device_units_weighs_the_wheel_as_the_device_scale():
-    primitives = Primitives.build(("steer", "accel", "brake"), np.array([[0.1, 0.5, 0.0]]),
-                                  np.array([100]))  # fmt: skip
+    primitives = Primitives.from_arrays(np.array([[0.1, 0.5, 0.0]]), np.array([100]))
     divisors = movement_divisors(primitives, "device")
     assert divisors.tolist() == [DEVICE_QUANTUM[n] for n in ("steer", "accel", "brake")]
     # a full wheel span (2 normalised) is 20 device units, a full pedal (1) 50: 0.4 of it
@@ -140,7 +142,7 @@ def test_diff_on_device_units_weighs_the_wheel_as_the_device_scale():
     ranged = movement_divisors(primitives, "demonstrated_range")
     assert (2 / ranged[0]) / (1 / ranged[1]) == pytest.approx(2 * 0.5 / 0.1)
     with pytest.raises(ConfigError, match="device needs the driving movements"):
-        movement_divisors(Primitives.build(("x",), np.zeros((1, 1)), np.array([100])), "device")
+        movement_divisors(Primitives.from_arrays(np.zeros((1, 1)), [100], None, ("x",)), "device")
 
 
 def _run(arm, trial, seed, time_s):

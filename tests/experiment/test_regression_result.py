@@ -90,6 +90,7 @@ def test_pbd_is_faster_than_human_defined_under_the_reduced_configuration():
     assert np.median(pbd) < np.median(human), "the PbD arm is no longer faster: " + message
     assert test.pvalue < ALPHA, "the difference is no longer significant: " + message
 
+
 if __name__ == "__main__":
     import time
 

@@ -164,9 +164,7 @@ class Interval:
     std: float
 
     @classmethod
-    def of(
-        cls, values: Iterable[float], bounds: tuple[float, float] = (0.0, math.inf)
-    ) -> Interval:
+    def of(cls, values: Iterable[float], bounds: tuple[float, float] = (0.0, math.inf)) -> Interval:
         """The interval over the finite values (NaN fields when there are none).
 
         ``bounds``: the metric's range; the interval is cut to it (a time, a distance or a rate
@@ -781,8 +779,11 @@ def paper_claims(
     names = (baseline, treatment)
 
     def finished(arm: str, metric: str) -> list[float]:
-        return [r.metric(metric) for r in arms[arm] if r.metric(tracking.EVAL_COMPLETED) >= 0.5] \
-            if metric == tracking.EVAL_SECTION_TIME else [r.metric(metric) for r in arms[arm]]
+        return (
+            [r.metric(metric) for r in arms[arm] if r.metric(tracking.EVAL_COMPLETED) >= 0.5]
+            if metric == tracking.EVAL_SECTION_TIME
+            else [r.metric(metric) for r in arms[arm]]
+        )
 
     def curve_values(arm: str, read: Any) -> list[float]:
         return [read(curves[r.run_id]) for r in arms[arm] if r.run_id in curves]
@@ -791,14 +792,18 @@ def paper_claims(
         _two_sample_claim(
             "PbD drives the section faster than human-defined macros",
             "greedy section time after training (finished runs)",
-            "16% (16.032 s final vs 13.545 s minimum: mixes the two)", "s", names,
+            "16% (16.032 s final vs 13.545 s minimum: mixes the two)",
+            "s",
+            names,
             finished(baseline, tracking.EVAL_SECTION_TIME),
             finished(treatment, tracking.EVAL_SECTION_TIME),
         ),
         _two_sample_claim(
             "PbD drives the section faster than human-defined macros",
             "fastest training episode (training minimum)",
-            "13.545 s PbD minimum; no human-defined minimum given", "s", names,
+            "13.545 s PbD minimum; no human-defined minimum given",
+            "s",
+            names,
             finished(baseline, "train/best_section_time_s"),
             finished(treatment, "train/best_section_time_s"),
         ),
@@ -811,14 +816,18 @@ def paper_claims(
         _versus_reference_claim(
             "PbD drives faster than the human subject (its demonstrator)",
             "greedy section time vs the demonstrator's mean passage",
-            "13.545 s minimum vs 15 s (10% faster)", treatment,
-            finished(treatment, tracking.EVAL_SECTION_TIME), demo_mean,
+            "13.545 s minimum vs 15 s (10% faster)",
+            treatment,
+            finished(treatment, tracking.EVAL_SECTION_TIME),
+            demo_mean,
         ),
         _versus_reference_claim(
             "PbD drives faster than the human subject (its demonstrator)",
             "training minimum vs the demonstrator's fastest passage",
-            "13.545 s minimum vs 15 s", treatment,
-            finished(treatment, "train/best_section_time_s"), demo_fastest,
+            "13.545 s minimum vs 15 s",
+            treatment,
+            finished(treatment, "train/best_section_time_s"),
+            demo_fastest,
         ),
     ]
     if curves:
@@ -838,6 +847,7 @@ def paper_claims(
             curve_values(treatment, lambda c: c.training_mean_s), censored=True,
         ))  # fmt: skip
         for episodes in CLAIM_EPISODES:
+
             def at(c: RunCurve, n: int = episodes) -> float:
                 return min(c.greedy_at.get(n, math.nan), c.limit_s)  # unfinished: the limit
 
@@ -878,11 +888,9 @@ def format_claims(claims: Sequence[Claim]) -> str:
         head = (f"- {c.claim}: {c.measure}. {c.baseline} {stat} {_number(c.baseline_value, c.unit)}"
                 f" (n={c.baseline_n}), {c.treatment} {_number(c.treatment_value, c.unit)} "
                 f"(n={c.treatment_n})")  # fmt: skip
-        if np.isfinite(c.difference):
+        if np.isfinite(c.difference) and np.isfinite(c.p):
             head += (f"; difference {c.difference:+.3f} {c.unit} [{c.low:+.3f}, {c.high:+.3f}], "
                      f"{c.test} p = {_p(c.p)}")  # fmt: skip
-        elif c.test != "-":
-            head += f"; {c.test} p = {_p(c.p)}"
         lines.append(f"{head} -> {c.verdict.upper() if not c.verdict.startswith('not tested') else c.verdict}"
                      f"  [paper: {c.paper}]")  # fmt: skip
     return "\n".join(lines)

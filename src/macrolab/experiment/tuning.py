@@ -29,6 +29,7 @@ import argparse
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -127,7 +128,7 @@ def picks(table: Sequence[TrialScore], arms: Sequence[str]) -> dict[str, dict[st
 
 
 def format_tuning(table: Sequence[TrialScore], chosen: Mapping[str, Mapping[str, str]]) -> str:
-    """The trials, both arms side by side, then the picks and their conf/tune defaults lists."""
+    """The trials, both arms side by side, then the picks (the trials whose levels are chosen)."""
     arms = sorted({s.arm for s in table}, key=lambda a: {"human": 0, "pbd": 1}.get(a, 2))
     by = {(s.arm, s.trial): s for s in table}
     trials = list(dict.fromkeys(s.trial for s in table))
@@ -148,9 +149,6 @@ def format_tuning(table: Sequence[TrialScore], chosen: Mapping[str, Mapping[str,
     for who, factors in chosen.items():
         changed = [t for t in factors.values() if t != BASE]
         lines.append(f"{who}: " + (", ".join(changed) if changed else "the base setting"))
-        lines.append(
-            "  conf/tune defaults: [" + ", ".join(changed) + "]" if changed else "  (no change)"
-        )
     return "\n".join(lines)
 
 
@@ -177,7 +175,8 @@ def job_settings(overrides: Sequence[str]) -> dict:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
-_LIBRARIES: dict[str, object] = {}
+#: Per process: simulators, demonstrations and libraries already built, by config hash.
+_LIBRARIES: dict[str, Any] = {}
 
 
 def run_one(overrides: Sequence[str]) -> dict:
@@ -194,10 +193,16 @@ def run_one(overrides: Sequence[str]) -> dict:
     from macrolab.experiment.report import run_curve
 
     settings = job_settings(overrides)
-    env = pipeline.checked_job(settings)
-    cache = Path(settings["paths"]["cache_dir"])
-    collected = pipeline.demonstrations(settings, cache, progress=False)
-    reference = pipeline.section_reference(collected, env, zigzag_deadband=0.05)
+    simulator_key = pipeline.fingerprint(settings["simulator"])
+    env = pipeline.checked_job(settings, env=_LIBRARIES.get(simulator_key))
+    _LIBRARIES[simulator_key] = env
+    demo_key = "demo" + pipeline.demonstration_key(settings) + simulator_key
+    if demo_key not in _LIBRARIES:  # the cached demonstration, read once per process
+        cache = Path(settings["paths"]["cache_dir"])
+        collected = pipeline.demonstrations(settings, cache, progress=False)
+        reference = pipeline.section_reference(collected, env, zigzag_deadband=0.05)
+        _LIBRARIES[demo_key] = (collected, reference)
+    collected, reference = _LIBRARIES[demo_key]
     key = pipeline.fingerprint(settings["macros"], settings["distance"], settings["selector"],
                                pipeline.demonstration_key(settings))  # fmt: skip
     if key not in _LIBRARIES:
