@@ -53,6 +53,8 @@ class TrialScore:
     runs: int
     finished: int
     seeds: tuple[int, ...]
+    #: The mean greedy section time over the finished runs only (NaN: none finished).
+    finished_mean_s: float = math.nan
 
 
 def trial_of(description: str) -> tuple[str, str]:
@@ -76,6 +78,13 @@ def objective(records: Sequence[RunRecord]) -> tuple[float, int]:
     return (float(np.mean(values)) if values else math.nan), finished
 
 
+def _finished_mean(records: Sequence[RunRecord]) -> float:
+    times = [r.metric(tracking.EVAL_SECTION_TIME) for r in records
+             if r.metric(tracking.EVAL_COMPLETED) >= 0.5]  # fmt: skip
+    times = [t for t in times if math.isfinite(t)]
+    return float(np.mean(times)) if times else math.nan
+
+
 def scores(records: Sequence[RunRecord]) -> list[TrialScore]:
     """The objective of every (trial, arm) among ``records``."""
     groups: dict[tuple[str, str], list[RunRecord]] = {}
@@ -90,7 +99,8 @@ def scores(records: Sequence[RunRecord]) -> list[TrialScore]:
         value, finished = objective(members)
         seeds = tuple(sorted(int(r.key("seed")) for r in members if r.key("seed").isdigit()))
         trial = description[len(TRIAL_PREFIX) :]
-        out.append(TrialScore(trial, factor, level, arm, value, len(members), finished, seeds))
+        out.append(TrialScore(trial, factor, level, arm, value, len(members), finished, seeds,
+                              _finished_mean(members)))  # fmt: skip
     return out
 
 
@@ -133,17 +143,21 @@ def format_tuning(table: Sequence[TrialScore], chosen: Mapping[str, Mapping[str,
     by = {(s.arm, s.trial): s for s in table}
     trials = list(dict.fromkeys(s.trial for s in table))
     trials.sort(key=lambda t: (t != BASE, t))
-    header = f"{'trial':<24}" + "".join(f"{arm + ' objective s (finished)':<34}" for arm in arms)
+    header = f"{'trial':<24}" + "".join(
+        f"{arm + ': objective s, finished mean s (n/runs)':<46}" for arm in arms
+    )
     lines = [header, "-" * len(header)]
     for trial in trials:
         row = f"{trial:<24}"
         for arm in arms:
             s = by.get((arm, trial))
+            mean = f"{s.finished_mean_s:.3f}" if s and math.isfinite(s.finished_mean_s) else "-"
             row += (
-                f"{s.objective_s:<8.3f}({s.finished}/{s.runs}, seeds {min(s.seeds)}-{max(s.seeds)})"
+                f"{s.objective_s:<8.3f}{mean:<8}({s.finished}/{s.runs}, seeds "
+                f"{min(s.seeds)}-{max(s.seeds)})"
                 if s and s.seeds
                 else "-"
-            ).ljust(34)
+            ).ljust(46)
         lines.append(row)
     lines.append("")
     for who, factors in chosen.items():
