@@ -85,9 +85,10 @@ def test_paper_experiment(compose_main):
     assert "joblib" in cfg.hydra.launcher._target_
 
 
-def test_guided_paper_experiment_is_the_paper_experiment_plus_the_guide(compose_main):
+def test_guided_paper_experiment_is_the_untuned_paper_experiment_plus_the_guide(compose_main):
+    # paper_guided's figures were measured on the setting before the equal tuning budget
     paper, guided = (
-        _job(compose_main("experiment=paper")),
+        _job(compose_main("experiment=paper_untuned")),
         _job(compose_main("experiment=paper_guided")),
     )
     assert paper["training"]["guide_share"] == 0.0 and guided["training"]["guide_share"] == 0.05

@@ -82,9 +82,9 @@ def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main):
                 "tilings": "discretiser.tilings", "epsilon": "learner.epsilon_start",
                 "library": "macros."}  # fmt: skip
     for macros in ("human_table1", "pbd"):
-        base = _flat(compose_main("experiment=paper", f"macros={macros}", "+tune=baseline"))
+        base = _flat(compose_main("experiment=paper_untuned", f"macros={macros}", "+tune=baseline"))
         for trial in TRIALS[1:]:
-            cfg = compose_main("experiment=paper", f"macros={macros}", f"+tune={trial}")
+            cfg = compose_main("experiment=paper_untuned", f"macros={macros}", f"+tune={trial}")
             check_settings(cfg)
             flat = _flat(cfg)
             changed = {k for k in base.keys() | flat.keys() if base.get(k) != flat.get(k)}
@@ -96,7 +96,7 @@ def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main):
 def test_the_tuning_sweep_runs_every_trial_on_both_arms_and_tuning_seeds_only(compose_main):
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
-        cfg = compose("config", ["experiment=paper", "sweep=tune"], return_hydra_config=True)
+        cfg = compose("config", ["experiment=paper_untuned", "sweep=tune"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params
     assert params["+tune"].split(",") == list(TRIALS)
     assert params.macros == "human_table1,pbd"
@@ -175,3 +175,15 @@ def test_the_protocol_picks_per_arm_and_shared_by_the_same_rule():
     assert chosen["shared"] == {"penalty": "baseline", "tilings": "baseline"}
     text = tuning.format_tuning(table, chosen)
     assert "human: penalty=10" in text and "shared: the base setting" in text
+
+
+def test_paper_experiment_is_the_untuned_one_with_the_shared_tuned_setting(compose_main):
+    for macros in ("human_table1", "pbd"):
+        paper = _flat(compose_main("experiment=paper", f"macros={macros}"))
+        shared = _flat(compose_main("experiment=paper_untuned", f"macros={macros}", "+tune=shared"))
+        for flat in (paper, shared):
+            for key in ("description", "tracking.experiment"):
+                flat.pop(key)
+        assert paper == shared
+        assert (paper["learner.epsilon_start"], paper["reward.off_track_penalty"]) == (0.4, 50)
+        assert paper["discretiser.tilings"] == 1

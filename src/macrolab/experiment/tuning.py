@@ -2,7 +2,7 @@
 
 The protocol (docs/experiment.md, "Equal tuning budget"), fixed before any trial ran:
 
-1. ``macrolab experiment=paper sweep=tune``: one plain Hydra grid of trial x arm x seed. Every
+1. ``macrolab experiment=paper_untuned sweep=tune``: one plain Hydra grid of trial x arm x seed. Every
    trial (``conf/tune/<name>.yaml``) changes ONE factor of the base setting (a one-factor-at-a-
    time design, not a factorial one: interactions are not measured); both arms run the same
    trials on the tuning seeds 0-4 only.
@@ -338,7 +338,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     run_p.add_argument("--seeds", default="0-2", help="first-last, e.g. 10-29")
     run_p.add_argument("--out", required=True)
     run_p.add_argument("--jobs", type=int, default=2)
-    run_p.add_argument("base", nargs="*", default=["experiment=paper"])
+    run_p.add_argument("base", nargs="*", default=["experiment=paper_untuned"])
     table_p = sub.add_parser("table", help="the tuning table and the picks")
     claims_p = sub.add_parser("claims", help="the paper's claims per trial (description)")
     for sub_parser in (table_p, claims_p):

@@ -2,49 +2,24 @@
 # The paper's comparison (Sung & Cho, Section 4) with the ADAPTED method, as one Hydra multirun:
 #   macrolab experiment=paper
 # Adapted, not the paper as written (that is experiment=paper_literal): Diff on movements scaled
-# by the range the driver used, candidates from all 10 races (the paper: one), 4 tilings,
-# gamma 0.99, a progress reward, epsilon-greedy exploration (docs/experiment.md lists each
-# deviation, why, the setting that turns it off and its measured effect).
-# E-Track 5; 10 demonstration races x 2 laps by the scripted driver; PbD = 40 macros by Maximin
-# over Diff; human-defined = the 40 macros reconstructed from Table 1; 8,000 Monte Carlo
-# episodes on the section the demonstrator drives in about 15 s (start line to 390 m, standing
-# start); both arms x 10 seeds = 20 jobs on the joblib launcher (2 at a time on 2 cores).
+# by the range the driver used, candidates from all 10 races (the paper: one), gamma 0.99, a
+# progress reward, epsilon-greedy exploration (docs/experiment.md lists each deviation, why, the
+# setting that turns it off and its measured effect).
+# The setting is experiment=paper_untuned (E-Track 5; 10 demonstration races x 2 laps by the
+# scripted driver; PbD = 40 macros by Maximin over Diff; human-defined = the 40 macros
+# reconstructed from Table 1; 8,000 Monte Carlo episodes on the start line to 390 m; both arms x
+# seeds 0-9 = 20 jobs) with the shared setting the equal tuning budget picked for both arms
+# (conf/tune/shared.yaml: epsilon 0.4 -> 0, off-track penalty 50, one grid; docs/experiment.md,
+# "Equal tuning budget"). Each arm's own tuned setting:
+#   macrolab experiment=paper_untuned +tune=own_human macros=human_table1
+#   macrolab experiment=paper_untuned +tune=own_pbd macros=pbd
 # Bigger: macrolab experiment=paper 'seed=range(0,30)' hydra.launcher.n_jobs=8
 defaults:
-  - override /simulator: track_driving
-  - override /demonstrator: scripted
-  - override /distance: diff
-  - override /selector: maximin
-  - override /learner: monte_carlo
+  - paper_untuned
+  - /tune/shared
+  - _self_
 
-description: "Sung & Cho's comparison: 40 human-defined vs 40 PbD macros (maximin, diff), 8,000 MC episodes, E-Track 5"
+description: "Sung & Cho's comparison, tuned equally for both arms: 40 human-defined vs 40 PbD macros (maximin, diff), 8,000 MC episodes, E-Track 5"
 
 tracking:
   experiment: paper
-
-simulator:
-  track: e_track_5
-  start_m: 0.0
-  end_m: 390.0
-  start_speed_mps: 0.0
-
-demonstrator:
-  races: 10
-  laps: 2
-
-k: 40
-eps_duration_ms: 1500
-
-learner:
-  epsilon_decay_episodes: 6000
-
-training:
-  episodes: 8000
-  eval_every: 500
-  checkpoint_every: 1000
-
-hydra:
-  sweeper:
-    params:
-      macros: human_table1,pbd
-      seed: range(0,10)
