@@ -96,7 +96,9 @@ def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main):
 def test_the_tuning_sweep_runs_every_trial_on_both_arms_and_tuning_seeds_only(compose_main):
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
-        cfg = compose("config", ["experiment=paper_untuned", "sweep=tune"], return_hydra_config=True)
+        cfg = compose(
+            "config", ["experiment=paper_untuned", "sweep=tune"], return_hydra_config=True
+        )
     params = cfg.hydra.sweeper.params
     assert params["+tune"].split(",") == list(TRIALS)
     assert params.macros == "human_table1,pbd"

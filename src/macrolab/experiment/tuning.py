@@ -2,10 +2,10 @@
 
 The protocol (docs/experiment.md, "Equal tuning budget"), fixed before any trial ran:
 
-1. ``macrolab experiment=paper_untuned sweep=tune``: one plain Hydra grid of trial x arm x seed. Every
-   trial (``conf/tune/<name>.yaml``) changes ONE factor of the base setting (a one-factor-at-a-
-   time design, not a factorial one: interactions are not measured); both arms run the same
-   trials on the tuning seeds 0-4 only.
+1. ``macrolab experiment=paper_untuned sweep=tune``: one plain Hydra grid of trial x arm x
+   seed. Every trial (``conf/tune/<name>.yaml``) changes ONE factor of the base setting (a one-
+   factor-at-a-time design, not a factorial one: interactions are not measured); both arms run
+   the same trials on tuning seeds only (0-2 here; the protocol allows 0-4).
 2. The objective of a trial on an arm, :func:`objective`: the mean over its seeds of the greedy
    section time after training, an unfinished run counted as the episode limit (60 s). Lower is
    better; it ranks "finishes slowly" above "does not finish".
@@ -14,10 +14,12 @@ The protocol (docs/experiment.md, "Equal tuning budget"), fixed before any trial
    The shared setting: per factor, the level with the lowest mean over the two arms of the
    objective relative to the arm's base trial. The library factor is arm-specific in content
    (the human-defined library's wheel reading; PbD's Diff units) but is chosen the same way.
-4. Both settings, and the base setting, are reported on seeds no choice saw (10-29).
+4. Both settings, and the base setting, are reported on seeds no choice saw (10-19, 10-29).
+   ``experiment=paper`` is ``experiment=paper_untuned`` with the shared setting
+   (``conf/tune/shared.yaml``); each arm's own is ``conf/tune/own_<arm>.yaml``.
 
 Commands (``python -m macrolab.experiment.tuning ...``): ``run --trials a,b --seeds 0-2 --out
-rows.jsonl [experiment=paper ...]`` measures every (trial, arm, seed) as the main job would,
+rows.jsonl [experiment=paper_untuned ...]`` measures every (trial, arm, seed) as the main job would,
 without its tracking (:func:`run_one`; the Hydra grid ``sweep=tune`` runs the same jobs through
 MLflow); ``table rows.jsonl`` (or ``--uri``) prints the objective of every trial on both arms and
 the picks; ``claims rows.jsonl`` prints the report and the paper's claims per trial.
