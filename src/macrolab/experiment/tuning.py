@@ -247,6 +247,9 @@ def run_one(overrides: Sequence[str]) -> dict:
         "section_time_s": float(final.section_time_s) if final.completed else None,
         "best_train_s": float(times[done].min()) if done.any() else None,
         "completion_rate": float(done.mean()) if len(done) else None,
+        "lateral_dev_m": pipeline.lateral_deviation_m(final.path, reference),
+        "zigzag_per_s": pipeline.zigzag_per_s(final.path.get("steer", np.zeros(0)),
+                                              final.path.get("time_s", np.zeros(0)), 0.05),
         "demo_s": float(np.mean(reference.times_s)),
         "demo_min_s": float(np.min(reference.times_s)),
         "curve": {"first_greedy_finish": curve.first_greedy_finish if np.isfinite(
@@ -271,6 +274,10 @@ def records_of(rows: Sequence[Mapping]) -> tuple[list[RunRecord], dict]:
                    is not None else math.nan}  # fmt: skip
         if row["section_time_s"] is not None:
             metrics[tracking.EVAL_SECTION_TIME] = row["section_time_s"]
+        for name, key in ((tracking.EVAL_LATERAL_DEV, "lateral_dev_m"),
+                          (tracking.EVAL_ZIGZAG, "zigzag_per_s")):  # fmt: skip
+            if row.get(key) is not None:
+                metrics[name] = row[key]
         records.append(RunRecord(run_id, "", "FINISHED", {"arm": row["arm"], "seed": str(row["seed"])},
                                  {"description": row["description"],
                                   "training.episodes": str(row["episodes"]),
@@ -347,6 +354,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         sub_parser.add_argument("rows", nargs="*", help="JSON-lines files written by run")
         sub_parser.add_argument("--uri", help="or read MLflow runs from this store")
         sub_parser.add_argument("--experiment", default="tune")
+        sub_parser.add_argument("--only", default="", help="rows whose description has this")
+    claims_p.add_argument("--merge", action="store_true",
+                          help="one comparison of every selected row (e.g. each arm's own setting)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.command == "run":
         run(args)
@@ -360,14 +370,20 @@ def main(argv: Sequence[str] | None = None) -> None:
         records, curves = load_runs(uri, args.experiment), None
     else:
         records, curves = records_of(_load_rows(args.rows))
+    records = [r for r in records if args.only in r.params.get("description", "")]
     if args.command == "table":
         table = scores(records)
         print(format_tuning(table, picks(table, sorted({s.arm for s in table}))))
         return
     from macrolab.experiment.report import build_report, format_claims, format_report, paper_claims
 
-    for description in dict.fromkeys(r.params.get("description", "") for r in records):
-        members = [r for r in records if r.params.get("description", "") == description]
+    groups = (
+        {f"merged: {args.only or 'every row'}": records}
+        if args.merge
+        else {d: [r for r in records if r.params.get("description", "") == d]
+              for d in dict.fromkeys(r.params.get("description", "") for r in records)}
+    )  # fmt: skip
+    for description, members in groups.items():
         print(format_report(build_report(members, experiment=description)).split("\n(best")[0])
         print(format_claims(paper_claims(members, {r.run_id: curves[r.run_id] for r in members}
                                          if curves else {})))  # fmt: skip
