@@ -189,3 +189,25 @@ def test_paper_experiment_is_the_untuned_one_with_the_shared_tuned_setting(compo
         assert paper == shared
         assert (paper["learner.epsilon_start"], paper["reward.off_track_penalty"]) == (0.4, 50)
         assert paper["discretiser.tilings"] == 1
+
+
+@pytest.mark.slow
+def test_the_lean_runner_measures_what_the_main_job_measures(tmp_path, monkeypatch):
+    from macrolab.experiment.pipeline import run_job
+
+    monkeypatch.setenv("MACROLAB_ROOT", str(tmp_path))
+    overrides = ["experiment=paper_untuned", "+tune=baseline", "macros=pbd", "seed=1",
+                 "training.episodes=300", "training.eval_every=100", "demonstrator.races=1",
+                 "evaluation.beam_search.enabled=false", "tracking=none"]  # fmt: skip
+    row = tuning.run_one(overrides)
+    settings = tuning.job_settings(overrides)
+    settings["paths"]["output_dir"] = str(tmp_path / "job")
+    job = run_job(settings)
+    assert row["completed"] == bool(job.metrics[tracking.EVAL_COMPLETED])
+    assert row["section_time_s"] == job.metrics.get(tracking.EVAL_SECTION_TIME)
+    best = job.metrics["train/best_section_time_s"]
+    assert row["best_train_s"] == (None if math.isnan(best) else best)
+    assert row["lateral_dev_m"] == pytest.approx(
+        job.metrics[tracking.EVAL_LATERAL_DEV], nan_ok=True
+    )
+    assert set(row["curve"]["greedy_at"]) == {"100", "200", "300"}
