@@ -24,6 +24,7 @@ from scipy import stats
 
 #: The reduced configuration: episodes per run (epsilon decays over 3/4 of them, as in the
 #: paper experiment's 6,000 of 8,000) and the training seeds of each arm.
+EXPERIMENT = "paper"
 EPISODES = 4000
 SEEDS = tuple(range(6))
 #: The test fails above this p-value (two-sided Mann-Whitney U) or with the other arm faster.
@@ -32,7 +33,7 @@ ALPHA = 0.05
 
 def _settings() -> dict:
     with initialize_config_module("macrolab.conf", version_base=None):
-        cfg = compose("config", overrides=["experiment=paper", "macros=pbd"])
+        cfg = compose("config", overrides=[f"experiment={EXPERIMENT}", "macros=pbd"])
     OmegaConf.set_struct(cfg, False)
     for unused in ("paths", "tracking", "hydra"):  # where to write: resolved under Hydra only
         cfg.pop(unused, None)
