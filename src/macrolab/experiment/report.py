@@ -137,20 +137,58 @@ def load_curves(
     metric: str = tracking.TRAIN_SECTION_TIME,
     group_by: Sequence[str] = ("arm",),
 ) -> dict[str, list[np.ndarray]]:
-    """Per-episode curves by group: one float64 array per run, NaN where nothing was logged."""
+    """Per-episode curves by group: one float64 array per run, NaN where nothing was measured.
+
+    Every episode, from the run's curves artifact (:data:`tracking.CURVES_ARTIFACT`); a run
+    without one (logged by other code) gives its metric history (the logged points).
+    """
     mlflow_client = tracking.client(uri)
     curves: dict[str, list[np.ndarray]] = {}
     for record in records:
-        history = mlflow_client.get_metric_history(record.run_id, metric)
-        if not history:
-            continue
-        steps = np.array([m.step for m in history], dtype=np.int64)
-        values = np.array([m.value for m in history], dtype=np.float64)
-        counted = steps >= 1  # step = episode, counted from 1; a step 0 is no episode
-        curve = np.full(max(int(steps.max()), 0), np.nan)
-        curve[steps[counted] - 1] = values[counted]
-        curves.setdefault(_group_name(record, group_by), []).append(curve)
+        curve = _artifact_curve(mlflow_client, record.run_id, metric)
+        if curve is None:
+            curve = _history_curve(mlflow_client, record.run_id, metric)
+        if curve is not None:
+            curves.setdefault(_group_name(record, group_by), []).append(curve)
     return curves
+
+
+#: the per-episode curves artifact's array behind each curve metric (NaN where not finished)
+_CURVE_ARRAYS = {
+    tracking.TRAIN_SECTION_TIME: "section_time_s",
+    tracking.TRAIN_RETURN: "ret",
+    tracking.TRAIN_OFF_TRACK: "off_track",
+}
+
+
+def _artifact_curve(mlflow_client: Any, run_id: str, metric: str) -> np.ndarray | None:
+    import tempfile
+
+    name = _CURVE_ARRAYS.get(metric)
+    folder, _, file_name = tracking.CURVES_ARTIFACT.rpartition("/")
+    if name is None or file_name not in {
+        Path(a.path).name for a in mlflow_client.list_artifacts(run_id, folder)
+    }:
+        return None
+    with tempfile.TemporaryDirectory() as scratch:
+        local = mlflow_client.download_artifacts(run_id, tracking.CURVES_ARTIFACT, scratch)
+        with np.load(local) as arrays:
+            values = np.asarray(arrays[name], dtype=np.float64)
+            if name == "section_time_s":
+                values = np.where(arrays["finished"], values, np.nan)
+    return values
+
+
+def _history_curve(mlflow_client: Any, run_id: str, metric: str) -> np.ndarray | None:
+    history = mlflow_client.get_metric_history(run_id, metric)
+    if not history:
+        return None
+    steps = np.array([m.step for m in history], dtype=np.int64)
+    values = np.array([m.value for m in history], dtype=np.float64)
+    counted = steps >= 1  # step = episode, counted from 1; a step 0 is no episode
+    curve = np.full(max(int(steps.max()), 0), np.nan)
+    curve[steps[counted] - 1] = values[counted]
+    return curve
 
 
 @dataclass(frozen=True)
@@ -445,17 +483,17 @@ def format_report(report: Report) -> str:
                 )
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
-        counts = ", ".join(f"{g.group} {g.section_time_s.n}" for g in report.groups
-                           if g.group in ("human", "pbd"))  # fmt: skip
+        finished = {g.group: len(g.section_times) for g in report.groups}
         lines.append(
-            f"comparison: not computed, it needs both arms (human, pbd) with >= {MIN_RUNS_PER_ARM} "
-            f"finished runs each (finished: {counts}); one run has no spread to test against, so "
-            "no improvement or p-value is printed"
+            f"comparison: not made: it needs both arms (human, pbd) with >= {MIN_RUNS_PER_ARM} "
+            f"finished runs each (finished: human {finished.get('human', 0)}, pbd "
+            f"{finished.get('pbd', 0)}); no improvement or p-value is given from fewer, as one "
+            "run has no spread to test against"
         )
         pbd = next((g for g in report.groups if g.group == "pbd"), None)
         if (
             pbd is not None
-            and pbd.section_time_s.n >= MIN_RUNS_PER_ARM
+            and len(pbd.section_times) >= MIN_RUNS_PER_ARM
             and np.isfinite(pbd.vs_demonstrator_pct)
         ):
             lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
@@ -614,7 +652,12 @@ def load_run_curves(uri: str, records: Sequence[RunRecord]) -> dict[str, RunCurv
             limit = float(record.params.get("training.max_episode_s", "60"))
         except ValueError:
             continue
-        train_steps, train_times = history(record.run_id, tracking.TRAIN_SECTION_TIME)
+        full = _artifact_curve(mlflow_client, record.run_id, tracking.TRAIN_SECTION_TIME)
+        if full is not None:  # every episode (the logged history is windowed means)
+            train_steps = np.flatnonzero(np.isfinite(full)) + 1
+            train_times = full[np.isfinite(full)]
+        else:
+            train_steps, train_times = history(record.run_id, tracking.TRAIN_SECTION_TIME)
         eval_steps, completed = history(record.run_id, "eval/progress_completed")
         time_steps, eval_times = history(record.run_id, "eval/progress_section_time_s")
         if len(completed) == 0:

@@ -3,11 +3,8 @@
 # budget"): the base setting every tuning trial (conf/tune) changes one factor of, and the
 # setting of every figure measured before it (experiment=paper_guided builds on it).
 #   macrolab experiment=paper_untuned
-# The paper's comparison (Sung & Cho, Section 4) with the ADAPTED method, as one Hydra multirun:
-# Adapted, not the paper as written (that is experiment=paper_literal): Diff on movements scaled
-# by the range the driver used, candidates from all 10 races (the paper: one), 4 tilings,
-# gamma 0.99, a progress reward, epsilon-greedy exploration (docs/experiment.md lists each
-# deviation, why, the setting that turns it off and its measured effect).
+# The paper's comparison (Sung & Cho, Section 4) with the ADAPTED method (docs/experiment.md,
+# "Deviations from the paper"; the paper as written is experiment=paper_literal):
 # E-Track 5; 10 demonstration races x 2 laps by the scripted driver; PbD = 40 macros by Maximin
 # over Diff; human-defined = the 40 macros reconstructed from Table 1; 8,000 Monte Carlo
 # episodes on the section the demonstrator drives in about 15 s (start line to 390 m, standing
@@ -27,8 +24,9 @@ tracking:
 
 simulator:
   track: e_track_5
+  section: default     # E-Track 5's: 0 -> 390 m (conf/tracks/e_track_5.yaml)
   start_m: 0.0
-  end_m: 390.0
+  end_m: null
   start_speed_mps: 0.0
 
 demonstrator:
