@@ -9,9 +9,10 @@ eps_duration_ms: ${eps_duration_ms}
 # demonstrated_range divides each movement by the largest magnitude the demonstration used, so
 # the wheel spans -1..1 and a pedal 0..1: the wheel weighs twice a pedal's span. That is our
 # rescaling, not the paper's: on the paper's device scale (`device`: wheel 40..60, pedals
-# 50..100) the wheel weighs 0.4 of a pedal's span. With `none` (normalised units) or `device`
-# the scripted driver's small wheel inputs (|steer| <= 0.16) are swamped by the pedals: Maximin
-# picks macros that barely steer (docs/experiment.md, "experiment=paper_literal").
+# 50..100) the wheel weighs 0.4 of a pedal's span. With `none` (normalised units) the scripted
+# driver's small wheel inputs (|steer| <= 0.16) are swamped by the pedals and Maximin picks
+# macros that barely steer; with `device` over all 10 races the learner of experiment=paper
+# finishes no run (docs/experiment.md, "Deviations from the paper").
 movement_scale: demonstrated_range
 # Candidates from the first this many races of the demonstration (null: every race). The paper
 # drew its 2,034 candidates from one race; experiment=paper uses all 10 (about 27,000).
