@@ -84,13 +84,44 @@ def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
     def files(path=None):
         return {a.path for a in client.list_artifacts(pbd.run_id, path)}
 
-    assert {"config.yaml", "macros", "qtable", "figures", "training", "demo"} <= files()
+    assert {"config.yaml", "hydra", "macros", "policy", "figures", "training", "demo"} <= files()
     assert {
         "figures/fig4_macros.png",
         "figures/fig5_section_time.png",
         "figures/fig6_paths.png",
     } <= files("figures")
-    assert "qtable/q_table.npz" in files("qtable")
+    assert {"policy/MLmodel", "policy/artifacts"} <= files("policy")
+    assert "training/checkpoint.npz" not in files("training")  # deleted: the run finished
+    assert "hydra/overrides.yaml" in files("hydra")
+    # stored once: the job folder holds Hydra's files and a link to the run's artifacts
+    job = Path(pbd.tags["output_dir"])
+    assert sorted(p.name for p in job.iterdir()) == [".hydra", "artifacts", "macrolab.log"]
+    assert (job / "artifacts").is_symlink() and (job / "artifacts" / "result.json").is_file()
+    # no NaN logged: a metric left out says why
+    for record in records:
+        assert all(math.isfinite(v) for v in record.metrics.values())
+        if tracking.EVAL_SECTION_TIME not in record.metrics:
+            assert record.tags["missing/eval/section_time_s"].startswith("the greedy run did")
+        assert record.tags["macrolab.version"] and record.tags["macrolab.run_kind"] == "job"
+    # the demonstration is the runs' dataset input, one digest for all
+    inputs = {client.get_run(r.run_id).inputs.dataset_inputs[0].dataset.digest for r in records}
+    assert len(inputs) == 1
+    # one parent run per multirun, holding the report; the jobs are its children, named by
+    # their swept values
+    (parent,) = client.search_runs(
+        [client.get_experiment_by_name("tiny").experiment_id],
+        filter_string="tags.`macrolab.run_kind` = 'multirun'",
+    )
+    assert {r.tags["mlflow.parentRunId"] for r in records} == {parent.info.run_id}
+    assert parent.info.status == "FINISHED"
+    assert sorted(r.run_name for r in records) == [
+        "macros=human_table1,seed=0", "macros=human_table1,seed=1", "macros=pbd,seed=0",
+        "macros=pbd,seed=1",
+    ]  # fmt: skip
+    assert {a.path for a in client.list_artifacts(parent.info.run_id)} >= {
+        "report.txt", "comparison.png", "report.json"
+    }  # fmt: skip
+    assert parent.data.metrics["pbd/runs"] == 2 and "human/completion_rate" in parent.data.metrics
     # The multirun ends by printing the report of its own runs.
     assert "macrolab report: tiny" in done.stdout and "paper (Sung & Cho)" in done.stdout
     sweep = Path(pbd.tags["multirun"])
@@ -259,7 +290,7 @@ def test_one_job_on_a_primitives_file(tmp_path):
         tmp_path,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
-    (result,) = (tmp_path / "outputs" / "runs").glob("*/*/result.json")
+    (result,) = (tmp_path / "outputs" / "runs").glob("*/*/artifacts/result.json")
     metrics = json.loads(result.read_text())["metrics"]
     assert metrics["demo/section_passages"] == 0 and math.isnan(metrics["demo/section_time_s"])
     assert metrics["demo/primitives"] == 429 and metrics["macros/candidates"] > 0
@@ -290,7 +321,7 @@ def test_ctrl_c_in_a_job_is_one_line_and_the_run_is_killed_not_failed(tmp_path):
     assert last.startswith("interrupted: interrupted after episode") and "Traceback" not in err
     assert "training.resume=" in last  # how to continue
     uri = tracking.sqlite_uri(tmp_path / "outputs" / "mlflow.db")
-    (record,) = report.load_runs(uri, "tiny", finished_only=False)
+    (record,) = report.load_runs(uri, "tiny-single", finished_only=False)  # a single job's
     assert record.status == "KILLED"
 
 
@@ -330,14 +361,14 @@ def test_a_resumed_job_logs_the_whole_curve_in_its_run(tmp_path):
     """A job continued from a checkpoint (here a finished 40-episode one, taken to 60) holds
     every episode and evaluation in its MLflow run, as an uninterrupted run does."""
     base = ["macrolab.apps.main", "hydra.mode=RUN", "macros=human_table1", *TINY,
-            "evaluation.beam_search.enabled=false"]  # fmt: skip
+            "evaluation.beam_search.enabled=false", "training.keep_checkpoint=true"]  # fmt: skip
     first = _run(base, tmp_path)
     assert first.returncode == 0, first.stderr[-2000:]
     (checkpoint,) = tmp_path.glob("outputs/runs/*/*/training/checkpoint.npz")
     more = _run([*base, "training.episodes=60", f"training.resume={checkpoint}"], tmp_path)
     assert more.returncode == 0, more.stderr[-2000:]
     uri = tracking.sqlite_uri(tmp_path / "outputs" / "mlflow.db")
-    records = report.load_runs(uri, "tiny", finished_only=False)
+    records = report.load_runs(uri, "tiny-single", finished_only=False)
     (resumed,) = [r for r in records if r.params.get("training.episodes") == "60"]
     history = tracking.client(uri).get_metric_history(resumed.run_id, tracking.TRAIN_RETURN)
     assert sorted(m.step for m in history) == list(range(1, 61))

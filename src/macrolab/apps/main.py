@@ -34,8 +34,14 @@ def _check_job(cfg: DictConfig) -> None:
 
 
 @hydra_app("config", check_job=_check_job)
-def main(cfg: DictConfig) -> dict[str, float]:
-    """Run one job and return its metrics (Hydra keeps them in the job's return value)."""
+def main(cfg: DictConfig) -> float:
+    """Run one job; return its objective for sweepers (``hydra/sweeper=optuna`` minimises it).
+
+    The objective is the greedy run's section time in seconds (``eval/section_time_s``), or for a
+    run that did not finish a penalty above any finish: ``training.max_episode_s`` x (1 + the
+    share of the section left); see :func:`macrolab.experiment.pipeline.objective_s`. Every
+    metric is in the job's MLflow run and its ``result.json``.
+    """
     from macrolab.execution.training import TrainingInterrupted
     from macrolab.experiment.pipeline import run_job
 
@@ -52,7 +58,7 @@ def main(cfg: DictConfig) -> dict[str, float]:
         f"{result.seconds.get('total', 0.0):.0f} s ({result.out_dir})",
         flush=True,
     )
-    return result.metrics
+    return result.objective
 
 
 if __name__ == "__main__":

@@ -64,6 +64,7 @@ TRAINING_KEYS = {
     "resume",
     "block_episodes",
     "guide_share",
+    "keep_checkpoint",
 }
 #: Training keys that do not change the learning result (left out of the fingerprint).
 RESULT_NEUTRAL_KEYS = (
@@ -74,6 +75,7 @@ RESULT_NEUTRAL_KEYS = (
     "progress",
     "resume",
     "block_episodes",
+    "keep_checkpoint",
 )
 CHECKPOINT_NAME = "checkpoint.npz"
 
@@ -109,6 +111,8 @@ class TrainingSettings:
         guide_share: the share of training episodes that drive the guide (0: none, the paper's
             method): the fastest macro sequence a search finds that a policy over the learner's
             states can follow (docs/experiment.md, "Guided exploration").
+        keep_checkpoint: keep ``checkpoint.npz`` after a run that finished all its episodes
+            (to continue it with more); an interrupted run always keeps it.
     """
 
     episodes: int = 8000
@@ -120,6 +124,7 @@ class TrainingSettings:
     resume: str | None = None
     block_episodes: int = 100
     guide_share: float = 0.0
+    keep_checkpoint: bool = False
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any] | None) -> TrainingSettings:
@@ -134,6 +139,10 @@ class TrainingSettings:
         if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
             raise ConfigError(f"training.guide_share must be a number in [0, 1], got {share!r}")
         values["guide_share"] = float(share)
+        if not isinstance(values["keep_checkpoint"], bool):
+            raise ConfigError(
+                f"training.keep_checkpoint must be true or false, got {values['keep_checkpoint']!r}"
+            )
         if values["path"] not in PATHS:
             raise ConfigError(
                 f"training.path must be one of {', '.join(PATHS)}, got {values['path']!r}"
@@ -924,8 +933,10 @@ def train(
     )
     if out is not None:
         result.files = write_results(out, setup, result)
-        if checkpoint_path is not None:
+        if checkpoint_path is not None and settings.keep_checkpoint:
             result.files["checkpoint"] = checkpoint_path
+        elif checkpoint_path is not None:  # finished: the results hold all it had to resume
+            checkpoint_path.unlink(missing_ok=True)
     return result
 
 
@@ -1012,7 +1023,7 @@ def write_results(out: Path, setup: Setup, result: TrainingResult) -> dict[str, 
     spec = disc.spec() if hasattr(disc, "spec") else {}
     atomic_write_bytes(
         files["q_table"],
-        lambda handle: np.savez(
+        lambda handle: np.savez_compressed(  # most of a tile-coded table is never visited
             handle,
             q=result.q,
             visits=result.visits,

@@ -4,18 +4,23 @@ Configured in ``conf/config.yaml`` under ``hydra.callbacks.macrolab_tracking``. 
 launching process (for joblib, submitit and ray alike):
 
 * ``on_multirun_start``: creates the SQLite database and the MLflow experiment once, before any
-  parallel job can race on a fresh database; caps numba's threads per job so that joblib
+  parallel job can race on a fresh database, and opens the multirun's parent run (each job's
+  run is its child: ``mlflow.parentRunId``); caps numba's threads per job so that joblib
   workers x numba threads do not oversubscribe the cores (``NUMBA_NUM_THREADS``, inherited by
   the workers the launcher starts afterwards).
 * ``on_multirun_end``: reads this multirun's runs back from MLflow (tag ``multirun`` = the sweep
   folder) and prints the ``macrolab-report`` table; writes ``report.txt``, ``report.json`` and
-  ``comparison.png`` into the sweep folder.
+  ``comparison.png`` into the sweep folder and logs them, with summary metrics per group
+  (``<group>/section_time_s_mean`` ...), to the parent run, which then ends FINISHED. A
+  multirun that stops before its end (a failed job, Ctrl-C) leaves its parent FAILED.
 """
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +60,8 @@ class TrackingCallback(Callback):
     def __init__(self, report: bool = True, group_by: list[str] | None = None) -> None:
         self.report = report
         self.group_by = list(group_by or ["arm"])
+        self.parent: tuple[str, str] | None = None  # (tracking URI, parent run id)
+        self.started = 0.0
 
     # -- before ----------------------------------------------------------------------------
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
@@ -66,21 +73,52 @@ class TrackingCallback(Callback):
         os.environ.setdefault("MKL_NUM_THREADS", str(threads))
 
     def _prepare(self, config: DictConfig) -> None:
-        from macrolab.experiment.tracking import prepare_store
+        from macrolab.experiment import tracking as tr
 
         tracking = _resolved(config, "tracking")
         if not tracking or not tracking.get("enabled", True):
             return
-        prepare_store(
-            tracking["uri"], tracking["experiment"], artifact_root=tracking.get("artifact_root")
+        self.started = time.perf_counter()
+        overrides = [str(o) for o in (OmegaConf.select(config, "hydra.overrides.task") or [])]
+        params = _resolved(config, "hydra.sweeper.params") or {}
+        run_id = tr.start_parent_run(
+            tracking["uri"],
+            tracking["experiment"],
+            sweep_dir=str(_resolved(config, "hydra.sweep.dir")),
+            swept=tr.swept_keys(overrides, {k: str(v) for k, v in params.items()}),
+            overrides=overrides,
+            artifact_root=tracking.get("artifact_root"),
+            description=OmegaConf.select(config, "description", default=None),
         )
+        self.parent = (tracking["uri"], run_id)
+        atexit.register(self._end_parent, "FAILED")  # unless on_multirun_end ends it first
+
+    def _end_parent(self, status: str) -> None:
+        if self.parent is None:
+            return
+        uri, run_id = self.parent
+        self.parent = None
+        from macrolab.experiment.tracking import end_parent_run
+
+        try:
+            end_parent_run(uri, run_id, status)
+        except Exception as error:  # noqa: BLE001 - at exit, a store that went away
+            log.warning("MLflow parent run %s not closed: %s", run_id, error)
 
     # -- after -----------------------------------------------------------------------------
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         tracking = _resolved(config, "tracking")
-        if not self.report or not tracking or not tracking.get("enabled", True):
+        if not tracking or not tracking.get("enabled", True):
             return
+        try:
+            if self.report:
+                self._report(config, tracking)
+        finally:
+            self._end_parent("FINISHED")
+
+    def _report(self, config: DictConfig, tracking: dict[str, Any]) -> None:
         from macrolab.experiment import report as reporting
+        from macrolab.experiment import tracking as tr
         from macrolab.files import atomic_save_figure
 
         sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
@@ -88,6 +126,7 @@ class TrackingCallback(Callback):
         if not records:
             print(f"macrolab report: no finished runs recorded for {sweep_dir}", flush=True)
             return
+        began = time.perf_counter()
         built = reporting.build_report(
             records, experiment=tracking["experiment"], group_by=self.group_by
         )
@@ -95,10 +134,83 @@ class TrackingCallback(Callback):
         print("\n" + text, flush=True)
         out = Path(sweep_dir)
         reporting.write_report_files(out, built, text)
+        figure_path = out / "comparison.png"
         try:
             curves = reporting.load_curves(tracking["uri"], records, group_by=self.group_by)
             figure = reporting.comparison_figure(built, curves)
-            atomic_save_figure(out / "comparison.png", figure, dpi=120)
+            atomic_save_figure(figure_path, figure, dpi=120)
         except Exception as error:  # a figure must not hide the table
             log.warning("comparison figure not written: %s", error)
-        print(f"(report written to {out}/report.txt; MLflow: {tracking['uri']})", flush=True)
+        if self.parent is not None:
+            parent_id = self.parent[1]
+            mlflow_client = tr.client(tracking["uri"])
+            written = [out / n for n in ("report.txt", "report.json", "comparison.png")]
+            for path in written:
+                if path.is_file():
+                    mlflow_client.log_artifact(parent_id, str(path))
+            link_to_artifacts(mlflow_client.get_run(parent_id).info.artifact_uri, written)
+            summary, missing = summary_metrics(built)
+            if self.started:
+                summary["time/multirun_s"] = time.perf_counter() - self.started
+            from mlflow.entities import Metric, RunTag
+
+            now = int(time.time() * 1000)
+            mlflow_client.log_batch(
+                parent_id,
+                metrics=[Metric(k, v, now, 0) for k, v in summary.items()],
+                tags=[RunTag(tr.MISSING_TAG_PREFIX + k, why) for k, why in missing.items()],
+            )
+        log.info("report: %d runs (%.1f s)", len(records), time.perf_counter() - began)
+        where = f"{out}/report.txt"
+        found = tr.client(tracking["uri"]).get_experiment_by_name(tracking["experiment"])
+        experiment_id = found.experiment_id if found is not None else "0"
+        print(f"(report written to {where}; MLflow: {tracking['uri']}; runs in the UI: "
+              f"{tr.ui_url(tracking['uri'], experiment_id)})", flush=True)  # fmt: skip
+
+
+def link_to_artifacts(artifact_uri: str, files: list[Path]) -> None:
+    """Stored once: each file, now in a local artifact store, becomes a link to its copy there
+    (a remote store keeps the files where they are: they are small)."""
+    from urllib.parse import unquote, urlparse
+
+    if not artifact_uri.startswith("file:"):
+        return
+    root = Path(unquote(urlparse(artifact_uri).path))
+    for path in files:
+        stored = root / path.name
+        if path.is_file() and not path.is_symlink() and stored.is_file():
+            path.unlink()
+            path.symlink_to(stored)
+
+
+def summary_metrics(built: Any) -> tuple[dict[str, float], dict[str, str]]:
+    """The parent run's metrics: per group (``pbd``, ``pbd_k10`` ...) its runs, completion rate,
+    section time mean and 95% interval, lateral deviation; and the comparison, if any. A value
+    that would be NaN is left out, with the reason (second mapping)."""
+    import math
+    import re
+
+    metrics: dict[str, float] = {}
+    missing: dict[str, str] = {}
+
+    def put(key: str, value: float, why: str) -> None:
+        if value is not None and math.isfinite(value):
+            metrics[key] = float(value)
+        else:
+            missing[key] = why
+
+    for group in built.groups:
+        name = re.sub(r"[^A-Za-z0-9_.\-]+", "_", group.group).strip("_") or "all"
+        times = group.section_time_s
+        put(f"{name}/runs", float(group.runs), "")
+        put(f"{name}/completion_rate", group.completion_rate, "no run has eval/completed")
+        put(f"{name}/section_time_s_mean", times.mean, "no run of the group finished")
+        put(f"{name}/section_time_s_ci_low", times.low, "fewer than 2 finished runs")
+        put(f"{name}/section_time_s_ci_high", times.high, "fewer than 2 finished runs")
+        put(f"{name}/lateral_dev_m_mean", group.lateral_dev_m.mean, "no run measured it")
+    comparison = built.comparison
+    if comparison is not None:
+        put("comparison/improvement_pct", comparison.improvement_pct, "")
+        put("comparison/welch_p", comparison.welch_p, "the times do not vary")
+        put("comparison/mannwhitney_p", comparison.mannwhitney_p, "the times do not vary")
+    return metrics, missing

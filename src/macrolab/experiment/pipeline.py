@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlparse
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -81,6 +82,31 @@ class JobResult:
     run_id: str | None
     out_dir: Path
     seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def objective(self) -> float:
+        """The job's one number for a sweeper: ``eval/objective_s`` (see :func:`objective_s`)."""
+        return float(self.metrics[OBJECTIVE])
+
+
+#: The main app's return value, a scalar for sweepers (Optuna, Ax, Nevergrad): minimise it.
+OBJECTIVE = "eval/objective_s"
+
+
+def objective_s(
+    section_time_s: float | None, progress_m: float, section_length_m: float, limit_s: float
+) -> float:
+    """The greedy run's section time, or for a run that did not finish a penalty above any
+    finish: the episode's time limit plus the share of the section left times that limit.
+
+    A finish takes less than the limit (``training.max_episode_s``, 60 s), so every finished run
+    scores below every unfinished one, and of two unfinished runs the one that drove further
+    scores lower (a 390 m section left at 300 m: 60 + 60 x 90/390 = 73.8).
+    """
+    if section_time_s is not None and math.isfinite(section_time_s):
+        return float(section_time_s)
+    left = min(max(1.0 - float(progress_m) / float(section_length_m), 0.0), 1.0)
+    return float(limit_s) * (1.0 + left)
 
 
 # -- small helpers ---------------------------------------------------------------------------
@@ -416,18 +442,85 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
         macro_library(settings, None)
 
 
-def _job_context() -> tuple[str | None, Path | None]:
-    """(multirun id = the sweep folder, this job's folder) when running under Hydra."""
+@dataclass(frozen=True)
+class JobContext:
+    """Where a job runs: its multirun (the sweep folder) if any, its folder, its overrides."""
+
+    multirun: str | None = None
+    out_dir: Path | None = None
+    overrides: tuple[str, ...] = ()
+
+
+def _job_context() -> JobContext:
+    """The Hydra job this is (an empty context outside Hydra, e.g. ``run_job`` from Python)."""
     from hydra.core.hydra_config import HydraConfig
 
     if not HydraConfig.initialized():
-        return None, None
+        return JobContext()
     hydra_cfg = HydraConfig.get()
     out = Path(hydra_cfg.runtime.output_dir)
-    mode = str(hydra_cfg.mode)
-    if mode.endswith("MULTIRUN"):
-        return str(hydra_cfg.sweep.dir), out
-    return None, out
+    overrides = tuple(str(o) for o in (hydra_cfg.overrides.task or ()))
+    if str(hydra_cfg.mode).endswith("MULTIRUN"):
+        return JobContext(str(hydra_cfg.sweep.dir), out, overrides)
+    return JobContext(None, out, overrides)
+
+
+def open_tracker(
+    tracking: Mapping[str, Any], context: JobContext, *, tags: dict[str, str], fallback_name: str
+) -> Any:
+    """The job's MLflow run, after macrolab's conventions (``tracking`` module doc): a child of
+    its multirun's parent run, named by its swept values; a single job in its own experiment."""
+    if not tracking.get("enabled", True):
+        return _NoTracker()
+    experiment = str(tracking["experiment"])
+    parent = None
+    if context.multirun is None:
+        experiment = tr.single_job_experiment(experiment)
+        kind, keys = "single", None
+    else:
+        tr.prepare_store(tracking["uri"], experiment, artifact_root=tracking.get("artifact_root"))
+        parent = tr.find_parent_run(tracking["uri"], experiment, context.multirun)
+        kind, keys = "job", (parent[1] if parent else None)
+    return tr.JobTracker(
+        tracking["uri"],
+        experiment,
+        run_name=tr.run_name(context.overrides, keys, fallback_name),
+        tags={**tags, tr.RUN_KIND_TAG: kind},
+        artifact_root=tracking.get("artifact_root"),
+        parent_run_id=parent[0] if parent else None,
+        system_metrics=bool(tracking.get("system_metrics", True)),
+    )
+
+
+def keep_once(tracker: Any, out_dir: Path, logged: list[Path]) -> None:
+    """Artifacts are stored once: remove the job folder's copies of what the run logged, and
+    leave a link ``artifacts`` to the run's artifact folder (a local store) or ``mlflow_run.json``
+    (the run's id and store) in their place. Nothing changes without tracking."""
+    import shutil
+    from urllib.parse import unquote
+
+    run_id = getattr(tracker, "run_id", None)
+    if run_id is None:
+        return
+    for path in logged:
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+    for folder in sorted({p.parent for p in logged if p.parent != out_dir}, reverse=True):
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # empty now (a kept checkpoint keeps its folder)
+    artifact_uri = str(getattr(tracker, "artifact_uri", ""))
+    link = out_dir / "artifacts"
+    if artifact_uri.startswith("file:"):
+        link.unlink(missing_ok=True)
+        link.symlink_to(Path(unquote(urlparse(artifact_uri).path)), target_is_directory=True)
+    else:
+        atomic_write_text(
+            out_dir / "mlflow_run.json",
+            json.dumps({"run_id": run_id, "artifact_uri": artifact_uri, "tracking_uri":
+                        tracker.uri}, indent=2) + "\n",
+        )  # fmt: skip
 
 
 def check_settings(settings: Mapping[str, Any]) -> None:
@@ -454,8 +547,8 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     settings = to_container(cfg)
     settings.pop("hydra", None)
     env = checked_job(settings)
-    multirun, hydra_out = _job_context()
-    out_dir = Path(settings["paths"].get("output_dir") or hydra_out or ".").resolve()
+    context = _job_context()
+    out_dir = Path(settings["paths"].get("output_dir") or context.out_dir or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     cache_dir = Path(settings["paths"]["cache_dir"]).resolve()
     evaluation = settings.get("evaluation") or {}
@@ -463,7 +556,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     arm = str(settings["arm"])
     seed = int(settings["seed"])
     pbd = settings["macros"].get("source") == "generate"
-    tags = tr.run_tags(settings, multirun=multirun)
+    tags = tr.run_tags(settings, multirun=context.multirun)
     if not pbd:  # the selection stage does not apply to a library file
         tags["selector"] = tags["distance"] = "none"
     # 1-2. demonstrations and the demonstrator on the section (before the MLflow run opens, so
@@ -473,24 +566,24 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     collected = demonstrations(settings, cache_dir, progress=progress)
     reference = section_reference(collected, env, zigzag_deadband=deadband)
     seconds["demonstrate"] = time.perf_counter() - t0
+    log.info("demonstration: %d primitives (%.1f s)", len(collected.primitives),
+             seconds["demonstrate"])  # fmt: skip
 
     tracking = settings["tracking"]
-    tracker: Any = (
-        tr.JobTracker(
-            tracking["uri"],
-            tracking["experiment"],
-            run_name=f"{arm}-seed{seed}",
-            tags=tags,
-            artifact_root=tracking.get("artifact_root"),
-        )
-        if tracking.get("enabled", True)
-        else _NoTracker()
-    )
+    tracker: Any = open_tracker(tracking, context, tags=tags, fallback_name=f"{arm}-seed{seed}")
     metrics: dict[str, float] = {}
+    logged: list[Path] = []  # job-folder files now in the artifact store (removed at the end)
     with tracker:
         tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
         tracker.log_text(OmegaConf.to_yaml(OmegaConf.create(settings)), "config.yaml")
+        tracker.log_text(yaml_list(context.overrides), "hydra/overrides.yaml")
         tracker.set_tags({"output_dir": str(out_dir)})
+        demo_file = collected.demo_path or collected.primitives_path
+        tracker.log_dataset(
+            demo_file,
+            name=f"demonstration {demonstration_key(settings)}",
+            context="demonstration",
+        )
 
         demo_metrics = {
             tr.DEMO_SECTION_TIME: float(np.mean(reference.times_s))
@@ -507,7 +600,16 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         if len(reference.flying_times_s):
             demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
         metrics.update(demo_metrics)
-        tracker.log_metrics(demo_metrics)
+        no_passage = (
+            "the demonstration has no per-tick states (a primitives file): nothing to time"
+            if collected.demo is None
+            else "the demonstrator never drove through the whole section"
+        )
+        tracker.log_metrics(
+            demo_metrics,
+            missing={tr.DEMO_SECTION_TIME: no_passage, "demo/section_time_min_s": no_passage,
+                     "demo/zigzag": no_passage},
+        )  # fmt: skip
         tracker.log_text(_path_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv")
 
         # 3. the arm's macros
@@ -519,6 +621,8 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         library_path = out_dir / "macro_library.json"
         library.save(library_path)
         tracker.log_artifact(library_path, "macros")
+        logged.append(library_path)
+        log.info("macros: %d (%.1f s)", len(library), seconds["macros"])
         beam = evaluation.get("beam_search") or {}
         if beam.get("enabled", False):
             t0 = time.perf_counter()
@@ -530,7 +634,14 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
                     "time/beam_search_s": time.perf_counter() - t0,
                 }  # fmt: skip
                 metrics.update(beam_metrics)
-                tracker.log_metrics(beam_metrics)
+                tracker.log_metrics(
+                    beam_metrics,
+                    missing={"macros/beam_section_time_s": "neither search found a macro "
+                             "sequence that finishes the section"},
+                )  # fmt: skip
+                log.info("what the macros allow: %s (%.1f s)",
+                         "no finish" if found["section_time_s"] is None
+                         else f"{found['section_time_s']:.3f} s", beam_metrics["time/beam_search_s"])  # fmt: skip
                 tracker.log_text(json.dumps(found), "macros/beam_search.json")
         figures = out_dir / "figures"
         figures.mkdir(exist_ok=True)
@@ -560,7 +671,8 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         def on_evaluation(ev: Any) -> None:
             logged_evaluations.add(int(ev.episode))
             tracker.log_metric("eval/progress_section_time_s",
-                               ev.section_time_s if ev.completed else math.nan, int(ev.episode))  # fmt: skip
+                               ev.section_time_s if ev.completed else math.nan, int(ev.episode),
+                               missing="logged only at the evaluations that finished")  # fmt: skip
             tracker.log_metric("eval/progress_completed", float(ev.completed), int(ev.episode))
 
         t0 = time.perf_counter()
@@ -620,15 +732,39 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         )
         if final.completed:
             metrics[tr.EVAL_SECTION_TIME] = float(final.section_time_s)
-        tracker.log_metrics({k: v for k, v in metrics.items() if not k.startswith("demo/")})
+        metrics[OBJECTIVE] = objective_s(
+            metrics.get(tr.EVAL_SECTION_TIME),
+            metrics["eval/progress_m"],
+            float(env.unwrapped.section_length_m),
+            float(settings["training"].get("max_episode_s", 60.0)),
+        )
+        log.info("trained %d episodes (%.1f s): greedy run %s", result.episodes, seconds["train"],
+                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
+        unfinished = "the greedy run did not finish the section"
+        tracker.log_metrics(
+            {k: v for k, v in metrics.items() if not k.startswith("demo/")},
+            missing={
+                tr.EVAL_SECTION_TIME: unfinished,
+                tr.EVAL_LATERAL_DEV: "the greedy run has fewer than 2 path samples, or the "
+                "demonstrator no path on the section",
+                tr.EVAL_ZIGZAG: "the greedy run has fewer than 2 path samples",
+                "train/best_section_time_s": "no training episode finished the section",
+            },
+        )
+        if not final.completed:
+            tracker.log_metric(tr.EVAL_SECTION_TIME, None, missing=unfinished)
         tracker.set_tags({"training_path": result.path_used})
         for name, path in result.files.items():
-            if Path(path).exists():
-                tracker.log_artifact(path, "qtable" if name == "q_table" else "training")
+            if name != "checkpoint" and Path(path).exists():
+                tracker.log_artifact(path, "training")
+                logged.append(Path(path))
+        if tracker.run_id is not None:
+            _log_policy(tracker, result, env, library_path, out_dir)
 
         # 6. figures for this run
         _draw_run_figures(figures, arm, curve, final.path, reference, env, evaluation)
         tracker.log_artifact(figures, "figures")
+        logged.append(figures)
         seconds["total"] = time.perf_counter() - began
         tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
         summary = {"arm": arm, "seed": seed, "metrics": metrics, "seconds": seconds}
@@ -636,7 +772,37 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             out_dir / "result.json", json.dumps(summary, indent=2, default=str) + "\n"
         )
         tracker.log_artifact(out_dir / "result.json")
+        logged.append(out_dir / "result.json")
+    keep_once(tracker, out_dir, logged)
     return JobResult(arm, seed, metrics, tracker.run_id, out_dir, seconds)
+
+
+def _log_policy(tracker: Any, result: Any, env: Any, library_path: Path, out_dir: Path) -> None:
+    """The greedy policy as an MLflow pyfunc model (``policy/``; see :mod:`.policy_model`)."""
+    import shutil
+    import tempfile
+
+    from macrolab.experiment.policy_model import POLICY_ARTIFACT_PATH, save_policy_model
+
+    staging = Path(tempfile.mkdtemp(prefix=".policy-", dir=out_dir))
+    try:
+        model = save_policy_model(
+            staging,
+            q=result.q,
+            discretiser=result.discretiser,
+            feature_names=tuple(env.unwrapped.feature_names),
+            library_path=library_path,
+        )
+        tracker.log_artifact(model, POLICY_ARTIFACT_PATH)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def yaml_list(items: Any) -> str:
+    """A list as YAML (Hydra's ``overrides.yaml`` form)."""
+    import yaml
+
+    return yaml.safe_dump([str(item) for item in items], default_flow_style=False)
 
 
 def _path_csv(path: Mapping[str, np.ndarray]) -> str:

@@ -88,6 +88,8 @@ def load_runs(
             page_token=page_token,
         )
         for run in page:
+            if run.data.tags.get(tracking.RUN_KIND_TAG) == "multirun":
+                continue  # a multirun's parent run: it holds the report, not a job
             records.append(
                 RunRecord(
                     run_id=run.info.run_id,
@@ -111,8 +113,8 @@ def latest_multirun(uri: str, experiment: str) -> str | None:
     if found is None:
         return None
     runs = mlflow_client.search_runs(
-        [found.experiment_id],
-        filter_string="attributes.status = 'FINISHED'",
+        [found.experiment_id],  # a job of a multirun (a single job has no multirun tag)
+        filter_string=f"attributes.status = 'FINISHED' and tags.{tracking.MULTIRUN_TAG} LIKE '%'",
         max_results=1,
         order_by=["attributes.start_time DESC"],
     )

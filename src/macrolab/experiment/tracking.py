@@ -12,21 +12,35 @@ process-global "active run": joblib reuses worker processes, and a global run wo
 job into the next.
 
 Conventions (see ``docs/experiment.md``):
-    tags: ``arm``, ``seed``, ``selector``, ``distance``, ``learner``, ``simulator`` (+ ``multirun``)
+    runs: a multirun is one parent run (``macrolab.run_kind=multirun``, named after its sweep
+        folder, holding the report) with one child run per job (``mlflow.parentRunId``,
+        ``macrolab.run_kind=job``), named by its swept values (``macros=pbd,seed=3``); a single
+        job (``hydra.mode=RUN``) goes into the experiment ``<experiment>-single``, so a report
+        or a chart of the experiment never mixes it in
+    tags: ``arm``, ``seed``, ``selector``, ``distance``, ``learner``, ``simulator``,
+        ``multirun`` (the sweep folder), ``mlflow.source.git.commit``, ``macrolab.version``;
+        ``missing/<metric>``: why a metric is not logged (MLflow hides NaN, so none is logged)
     params: the flattened composed config (``simulator.section.start_m`` ...), batched
     metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode + 1;
         ``eval/section_time_s``, ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``;
-        ``demo/section_time_s``, the demonstrator's own time on the section
-    artifacts: ``config.yaml``, ``macros/macro_library.json``, ``qtable/``, ``figures/``
+        ``demo/section_time_s``, the demonstrator's own time on the section; ``system/*``
+        (MLflow's system metrics, when psutil is installed)
+    inputs: the demonstration, as a dataset with its digest and source
+    artifacts: ``config.yaml`` (resolved), ``hydra/overrides.yaml``, ``macros/macro_library.json``,
+        ``policy/`` (the greedy policy as an MLflow pyfunc model), ``training/``, ``figures/``
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
+import math
 import os
+import re
+import subprocess
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
@@ -46,6 +60,18 @@ DEMO_SECTION_TIME = "demo/section_time_s"
 #: The tags every run carries (values taken from the composed config).
 RUN_TAGS = ("arm", "seed", "selector", "distance", "learner", "simulator")
 MULTIRUN_TAG = "multirun"
+#: What a run is: ``multirun`` (a sweep's parent), ``job`` (a sweep's child), ``single`` (one
+#: ``hydra.mode=RUN`` job), ``train`` / ``generate`` (those apps, when tracked).
+RUN_KIND_TAG = "macrolab.run_kind"
+PARENT_RUN_TAG = "mlflow.parentRunId"  # MLflow's own: the UI nests a child under its parent
+#: On a parent run: the config keys the sweep varies (comma-separated), for the children's names.
+SWEPT_KEYS_TAG = "macrolab.swept_keys"
+#: ``missing/<metric>`` = why that metric was left out (it would have been NaN).
+MISSING_TAG_PREFIX = "missing/"
+GIT_COMMIT_TAG = "mlflow.source.git.commit"  # MLflow's own: the UI shows it on the run page
+VERSION_TAG = "macrolab.version"
+#: A single job's runs go into ``<experiment>`` + this, never among a multirun's runs.
+SINGLE_JOB_SUFFIX = "-single"
 
 _MAX_PARAMS_PER_BATCH = 100
 _MAX_METRICS_PER_BATCH = 1000
@@ -136,6 +162,11 @@ def client(uri: str) -> Any:
     return MlflowClient(tracking_uri=uri)
 
 
+def single_job_experiment(experiment: str) -> str:
+    """The experiment a single job (``hydra.mode=RUN``) of ``experiment`` is recorded in."""
+    return experiment + SINGLE_JOB_SUFFIX
+
+
 def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None) -> str:
     """Create the tracking database (if SQLite) and the experiment once; return its id.
 
@@ -154,8 +185,12 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
                 mlflow_client.restore_experiment(found.experiment_id)
             return found.experiment_id
         try:
+            # the kind tells MLflow 3's UI to open the experiment on its runs (a new experiment
+            # without it may open on the GenAI onboarding page)
             return mlflow_client.create_experiment(
-                experiment, artifact_location=default_artifact_location(uri, artifact_root)
+                experiment,
+                artifact_location=default_artifact_location(uri, artifact_root),
+                tags={"mlflow.experimentKind": "custom_model_development"},
             )
         except MlflowException:
             found = mlflow_client.get_experiment_by_name(experiment)
@@ -174,6 +209,72 @@ def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
         else:
             flat[name] = str(value)
     return flat
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """The first 16 hex digits of a file's SHA-256 (a dataset's digest)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+@functools.cache
+def provenance_tags() -> dict[str, str]:
+    """``macrolab.version`` and, from a git checkout of macrolab, ``mlflow.source.git.commit``
+    (plus ``macrolab.git_dirty=true`` when the checkout has uncommitted changes)."""
+    import macrolab
+
+    tags = {VERSION_TAG: str(macrolab.__version__)}
+    source = Path(macrolab.__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(source), "rev-parse", "HEAD"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(source), "status", "--porcelain", "--untracked-files=no", "."],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return tags  # an installed package, or no git: the version alone
+    if re.fullmatch(r"[0-9a-f]{40}", commit):
+        tags[GIT_COMMIT_TAG] = commit
+        if dirty:
+            tags["macrolab.git_dirty"] = "true"
+    return tags
+
+
+def start_system_metrics(uri: str, run_id: str, *, interval_s: float = 10.0) -> Any:
+    """MLflow's system-metrics sampler (``system/cpu_utilization_percentage`` ...) for a run,
+    every ``interval_s`` s on a daemon thread; None without psutil or when
+    ``MLFLOW_ENABLE_SYSTEM_METRICS_LOGGING=false``."""
+    if os.environ.get("MLFLOW_ENABLE_SYSTEM_METRICS_LOGGING", "").lower() in ("false", "0"):
+        return None
+    try:
+        import psutil  # noqa: F401  MLflow's sampler needs it
+        from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+    except ImportError:
+        return None
+    import logging
+
+    logging.getLogger("mlflow.system_metrics").setLevel(logging.WARNING)  # no start/stop lines
+    monitor = SystemMetricsMonitor(run_id, sampling_interval=interval_s, tracking_uri=uri)
+    monitor.start()
+    return monitor
+
+
+def ui_url(uri: str, experiment_id: str, *, host: str = "http://127.0.0.1:5000") -> str:
+    """The MLflow UI page with an experiment's runs (for a server: on that server).
+
+    ``#/experiments/<id>/runs`` opens the runs table of MLflow 3.x's experiment page directly,
+    with a multirun's jobs nested under their parent run.
+    """
+    base = uri.rstrip("/") if uri.startswith(("http://", "https://")) else host
+    return f"{base}/#/experiments/{experiment_id}/runs"
 
 
 def _param_value(value: str) -> str:
@@ -199,16 +300,25 @@ class JobTracker:
         tags: Mapping[str, Any] | None = None,
         artifact_root: str | None = None,
         flush_every: int = 5000,
+        parent_run_id: str | None = None,
+        system_metrics: bool = True,
     ) -> None:
         self.uri = uri
         self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
         self.client = client(uri)
-        clean_tags = {key: str(value) for key, value in (tags or {}).items() if value is not None}
+        clean_tags = {**provenance_tags()}
+        clean_tags.update({k: str(v) for k, v in (tags or {}).items() if v is not None})
+        if parent_run_id:
+            clean_tags[PARENT_RUN_TAG] = parent_run_id
         run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
         self.run_id: str = run.info.run_id
+        self.artifact_uri: str = run.info.artifact_uri
         self._metrics: list[Any] = []
+        self._missing: dict[str, str] = {}  # metric -> why it was left out
+        self._missing_sent: set[str] = set()
         self._flush_every = flush_every
         self._ended = False
+        self._monitor = start_system_metrics(uri, self.run_id) if system_metrics else None
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> JobTracker:
@@ -231,6 +341,9 @@ class JobTracker:
             return
         self._ended = True
         try:
+            if self._monitor is not None:
+                with contextlib.suppress(Exception):  # a sampler must not fail the run
+                    self._monitor.finish()
             self.flush()
         finally:
             self.client.set_terminated(self.run_id, status=status)
@@ -253,18 +366,35 @@ class JobTracker:
         for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
             self.client.log_batch(self.run_id, params=items[start : start + _MAX_PARAMS_PER_BATCH])
 
-    def log_metric(self, key: str, value: float, step: int = 0) -> None:
-        """Buffer one metric value (sent at ``flush_every`` values or at the end)."""
+    def log_metric(
+        self, key: str, value: float | None, step: int = 0, *, missing: str | None = None
+    ) -> None:
+        """Buffer one metric value (sent at ``flush_every`` values or at the end).
+
+        A value that is None, NaN or infinite is left out (MLflow's UI hides NaN, so a run
+        would show fewer metrics than it has), and the tag ``missing/<key>`` says why:
+        ``missing``, or a generic reason.
+        """
         from mlflow.entities import Metric
 
+        if value is None or not math.isfinite(float(value)):
+            if key not in self._missing:
+                self._missing[key] = missing or "not measured (the value would be NaN)"
+            return
         self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
         if len(self._metrics) >= self._flush_every:
             self.flush()
 
-    def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
-        """Buffer several metrics at one step."""
+    def log_metrics(
+        self,
+        metrics: Mapping[str, float | None],
+        step: int = 0,
+        *,
+        missing: Mapping[str, str] | None = None,
+    ) -> None:
+        """Buffer several metrics at one step (``missing``: why a key may have no value)."""
         for key, value in metrics.items():
-            self.log_metric(key, value, step)
+            self.log_metric(key, value, step, missing=(missing or {}).get(key))
 
     def log_series(self, key: str, values: Any, *, first_step: int = 0) -> None:
         """Buffer a whole curve, one value per step (e.g. per episode)."""
@@ -272,8 +402,12 @@ class JobTracker:
             self.log_metric(key, float(value), first_step + offset)
 
     def flush(self) -> None:
-        """Send buffered metrics."""
+        """Send buffered metrics (and the ``missing/`` tags of metrics left out)."""
         pending, self._metrics = self._metrics, []
+        unsent = {k: reason for k, reason in self._missing.items() if k not in self._missing_sent}
+        if unsent:
+            self._missing_sent.update(unsent)
+            self.set_tags({MISSING_TAG_PREFIX + key: reason for key, reason in unsent.items()})
         for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
             self.client.log_batch(
                 self.run_id, metrics=pending[start : start + _MAX_METRICS_PER_BATCH]
@@ -290,6 +424,37 @@ class JobTracker:
     def log_text(self, text: str, artifact_file: str) -> None:
         """Write text as an artifact file."""
         self.client.log_text(self.run_id, text, artifact_file)
+
+    def log_dataset(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        name: str,
+        context: str = "training",
+        digest: str | None = None,
+    ) -> None:
+        """Record a data file this run read as an MLflow dataset input (``mlflow.log_input``).
+
+        Only its metadata is logged: the source (the file's path), a digest (the file's
+        SHA-256, first 16 hex digits, unless given) and the name; the file is not copied.
+        """
+        import warnings
+
+        from mlflow.data.dataset_source_registry import resolve_dataset_source
+        from mlflow.data.meta_dataset import MetaDataset
+        from mlflow.entities import DatasetInput, InputTag
+
+        path = Path(path).resolve()
+        with warnings.catch_warnings():  # "can be interpreted in multiple ways": both are local
+            warnings.simplefilter("ignore", UserWarning)
+            source = resolve_dataset_source(str(path))
+        dataset = MetaDataset(source, name=name, digest=digest or file_digest(path))
+        entry = DatasetInput(
+            dataset._to_mlflow_entity(), [InputTag("mlflow.data.context", context)]
+        )
+        # parallel jobs log the same dataset: the store's check-then-insert races on SQLite
+        with _store_lock(self.uri):
+            self.client.log_inputs(self.run_id, [entry])
 
 
 def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str, str]:
@@ -309,3 +474,100 @@ def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str
     if multirun:
         tags[MULTIRUN_TAG] = multirun
     return {key: str(value) for key, value in tags.items() if value is not None}
+
+
+def swept_keys(
+    overrides: Sequence[str], sweeper_params: Mapping[str, Any] | None = None
+) -> list[str]:
+    """The config keys a sweep varies: swept in ``hydra.sweeper.params`` or on the command line
+    (the command line wins), with more than one value; ``hydra.*`` keys never count."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    items = [f"{key}={value}" for key, value in (sweeper_params or {}).items()] + list(overrides)
+    swept: dict[str, bool] = {}
+    for override in OverridesParser.create().parse_overrides(items):
+        if override.is_hydra_override():
+            continue
+        key = override.get_key_element() if override.package else override.key_or_group
+        if not override.is_sweep_override():
+            swept[key] = False
+        elif override.is_discrete_sweep():
+            swept[key] = len(list(override.sweep_string_iterator())) > 1
+        else:
+            swept[key] = True  # an interval (Optuna, ...)
+    return [key for key, varies in swept.items() if varies]
+
+
+def run_name(job_overrides: Sequence[str], keys: Sequence[str] | None, fallback: str) -> str:
+    """A job's run name in Hydra's ``override_dirname`` style: ``macros=pbd,seed=3``.
+
+    Only the overrides of ``keys`` (the swept ones; None: all but ``hydra.*``), sorted by key as
+    Hydra sorts them; ``fallback`` when none is left.
+    """
+    chosen = []
+    for text in job_overrides:
+        key = text.split("=", 1)[0].lstrip("+~")
+        if key.startswith("hydra.") or (keys is not None and key not in keys):
+            continue
+        chosen.append(text.lstrip("+~"))
+    return ",".join(sorted(chosen, key=lambda t: t.split("=", 1)[0])) or fallback
+
+
+def _quoted(value: str) -> str:
+    return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def start_parent_run(
+    uri: str,
+    experiment: str,
+    *,
+    sweep_dir: str,
+    swept: Sequence[str],
+    overrides: Sequence[str],
+    artifact_root: str | None = None,
+    description: str | None = None,
+) -> str:
+    """Open a multirun's parent run (RUNNING until :func:`end_parent_run`); return its id."""
+    experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
+    mlflow_client = client(uri)
+    tags = {
+        **provenance_tags(),
+        RUN_KIND_TAG: "multirun",
+        MULTIRUN_TAG: sweep_dir,
+        SWEPT_KEYS_TAG: ",".join(swept),
+        "macrolab.overrides": " ".join(overrides)[:_MAX_PARAM_VALUE],
+    }
+    if description:
+        tags["mlflow.note.content"] = description
+    run = mlflow_client.create_run(
+        experiment_id, run_name=f"multirun {Path(sweep_dir).name}", tags=tags
+    )
+    import yaml
+
+    mlflow_client.log_text(run.info.run_id, yaml.safe_dump(list(overrides)), "hydra/overrides.yaml")
+    return run.info.run_id
+
+
+def find_parent_run(uri: str, experiment: str, sweep_dir: str) -> tuple[str, list[str]] | None:
+    """(parent run id, swept keys) of the multirun writing to ``sweep_dir``, or None."""
+    mlflow_client = client(uri)
+    found = mlflow_client.get_experiment_by_name(experiment)
+    if found is None:
+        return None
+    runs = mlflow_client.search_runs(
+        [found.experiment_id],
+        filter_string=(
+            f"tags.{MULTIRUN_TAG} = {_quoted(sweep_dir)} and tags.`{RUN_KIND_TAG}` = 'multirun'"
+        ),
+        max_results=1,
+        order_by=["attributes.start_time DESC"],
+    )
+    if not runs:
+        return None
+    keys = runs[0].data.tags.get(SWEPT_KEYS_TAG, "")
+    return runs[0].info.run_id, [key for key in keys.split(",") if key]
+
+
+def end_parent_run(uri: str, run_id: str, status: str = "FINISHED") -> None:
+    """Close a parent run (FINISHED, FAILED or KILLED)."""
+    client(uri).set_terminated(run_id, status=status)

@@ -8,3 +8,4 @@ progress: true          # progress bar
 resume: null            # a checkpoint.npz to continue from (same config and seed)
 block_episodes: 100     # episodes per call into the compiled loop (Ctrl-C is noticed between)
 guide_share: 0.0        # share of episodes that drive the guide, a searched policy-consistent macro sequence (0: the paper's exploration; docs/experiment.md)
+keep_checkpoint: false  # keep checkpoint.npz after a run that finished (to continue it with more episodes; an interrupted run keeps it always)
