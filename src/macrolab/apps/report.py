@@ -54,9 +54,12 @@ def run_report(cfg: DictConfig) -> str:
         multirun = reporting.latest_multirun(uri, experiment)
     elif multirun in ("all", None, ""):
         multirun = None
-    records = reporting.load_runs(
-        uri, experiment, multirun=multirun, filter_string=settings["filter"] or ""
-    )
+    from macrolab.console import waiting
+
+    with waiting("report: reading the runs"):
+        records = reporting.load_runs(
+            uri, experiment, multirun=multirun, filter_string=settings["filter"] or ""
+        )
     if not records:
         where = f" of multirun {multirun}" if multirun else ""
         raise MacrolabError(f"no finished runs{where} in experiment {experiment!r} at {uri}")
@@ -68,7 +71,7 @@ def run_report(cfg: DictConfig) -> str:
             )
     built = reporting.build_report(
         records,
-        experiment=experiment if not multirun else f"{experiment} ({multirun})",
+        experiment=experiment if not multirun else f"{experiment} ({Path(multirun).name})",
         group_by=group_by,
         baseline=settings["baseline"],
         treatment=settings["treatment"],
@@ -77,8 +80,11 @@ def run_report(cfg: DictConfig) -> str:
     print(text, flush=True)
     out = Path(settings["output_dir"])
     reporting.write_report_files(out, built, text)
-    curves = reporting.load_curves(uri, records, group_by=group_by) if settings["curves"] else None
-    figure = reporting.comparison_figure(built, curves)
+    with waiting("report: reading the curves, drawing the figure"):
+        curves = (
+            reporting.load_curves(uri, records, group_by=group_by) if settings["curves"] else None
+        )
+        figure = reporting.comparison_figure(built, curves)
     atomic_save_figure(out / "comparison.png", figure, dpi=120)
     print(f"(figure and table written to {out})", flush=True)
     return text

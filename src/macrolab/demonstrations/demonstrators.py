@@ -132,7 +132,7 @@ class ScriptedDemonstrator:
             initial=len(races),
             desc="scripted races",
             unit="race",
-            disable=not progress,
+            disable=None if progress else True,  # None: none off a terminal
         )
         try:
             while len(races) < self.races:

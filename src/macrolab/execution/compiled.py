@@ -17,6 +17,7 @@ for the same seed (``tests/execution/test_paths_agree.py``).
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any
 
@@ -27,6 +28,8 @@ from macrolab.execution.discretisers import GridDiscretiser
 from macrolab.execution.learners import MONTE_CARLO, Q_LEARNING, TabularLearner
 from macrolab.execution.rewards import SectionTimeReward
 from macrolab.simulators.track_driving import compiled as sim
+
+log = logging.getLogger(__name__)
 
 #: Episode outcome codes in ``out_status``.
 ENDED_RUNNING = 0  # not used for finished episodes
@@ -498,43 +501,46 @@ class CompiledRunner:
         out_ticks = np.zeros(count, np.int64)
         out_usage = np.zeros((count, n_macros), np.int64)
         kind, gamma, alpha, first_visit = self.learner_parameters
-        ticks = run_episodes(
-            first,
-            np.ascontiguousarray(epsilons, dtype=np.float64),
-            rng,
-            np.ascontiguousarray(guided, dtype=np.bool_),
-            self.guide,
-            self.movements,
-            self.ticks,
-            self.offsets,
-            *self.grid,
-            model["observation_low"],
-            model["observation_high"],
-            self.n_tile_states,
-            self.reward_parameters,
-            kind,
-            gamma,
-            alpha,
-            first_visit,
-            float(getattr(learner, "ucb_c", 0.0)),
-            getattr(learner, "exploration", "epsilon_greedy") == "one_state_per_episode",
-            learner.q,
-            learner.visits,
-            self.visit_stamp,
-            model["segments"],
-            model["track_info"],
-            model["car"],
-            model["course"],
-            model["start"],
-            int(model["n_features"]),
-            int(setup.max_episode_ticks),
-            out_return,
-            out_time,
-            out_status,
-            out_decisions,
-            out_ticks,
-            out_usage,
-        )
+        from macrolab.console import compiling
+
+        with compiling(run_episodes, logger=log):  # the first run ever: numba compiles
+            ticks = run_episodes(
+                first,
+                np.ascontiguousarray(epsilons, dtype=np.float64),
+                rng,
+                np.ascontiguousarray(guided, dtype=np.bool_),
+                self.guide,
+                self.movements,
+                self.ticks,
+                self.offsets,
+                *self.grid,
+                model["observation_low"],
+                model["observation_high"],
+                self.n_tile_states,
+                self.reward_parameters,
+                kind,
+                gamma,
+                alpha,
+                first_visit,
+                float(getattr(learner, "ucb_c", 0.0)),
+                getattr(learner, "exploration", "epsilon_greedy") == "one_state_per_episode",
+                learner.q,
+                learner.visits,
+                self.visit_stamp,
+                model["segments"],
+                model["track_info"],
+                model["car"],
+                model["course"],
+                model["start"],
+                int(model["n_features"]),
+                int(setup.max_episode_ticks),
+                out_return,
+                out_time,
+                out_status,
+                out_decisions,
+                out_ticks,
+                out_usage,
+            )
         sl = slice(first, first + count)
         curves.ret[sl] = out_return
         curves.section_time_s[sl] = out_time

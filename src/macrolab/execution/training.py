@@ -878,7 +878,7 @@ def train(
         tqdm(
             total=settings.episodes,
             initial=start,
-            disable=not settings.progress,
+            disable=None if settings.progress else True,  # None: none off a terminal
             desc=f"train ({runner.name})",
             unit="ep",
             dynamic_ncols=True,

@@ -117,16 +117,20 @@ class TrackingCallback(Callback):
             self._end_parent("FINISHED")
 
     def _report(self, config: DictConfig, tracking: dict[str, Any]) -> None:
+        from macrolab.console import waiting
         from macrolab.experiment import report as reporting
         from macrolab.experiment import tracking as tr
         from macrolab.files import atomic_save_figure
 
         sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
-        records = reporting.load_runs(tracking["uri"], tracking["experiment"], multirun=sweep_dir)
+        began = time.perf_counter()
+        with waiting("report: reading the runs"):
+            records = reporting.load_runs(
+                tracking["uri"], tracking["experiment"], multirun=sweep_dir
+            )
         if not records:
             print(f"macrolab report: no finished runs recorded for {sweep_dir}", flush=True)
             return
-        began = time.perf_counter()
         built = reporting.build_report(
             records, experiment=tracking["experiment"], group_by=self.group_by
         )
@@ -136,8 +140,9 @@ class TrackingCallback(Callback):
         reporting.write_report_files(out, built, text)
         figure_path = out / "comparison.png"
         try:
-            curves = reporting.load_curves(tracking["uri"], records, group_by=self.group_by)
-            figure = reporting.comparison_figure(built, curves)
+            with waiting("report: reading the curves, drawing the figure"):
+                curves = reporting.load_curves(tracking["uri"], records, group_by=self.group_by)
+                figure = reporting.comparison_figure(built, curves)
             atomic_save_figure(figure_path, figure, dpi=120)
         except Exception as error:  # a figure must not hide the table
             log.warning("comparison figure not written: %s", error)

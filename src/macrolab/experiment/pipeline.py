@@ -626,7 +626,10 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         beam = evaluation.get("beam_search") or {}
         if beam.get("enabled", False):
             t0 = time.perf_counter()
-            found = library_beam_search(env, library, settings, beam, cache_dir)
+            from macrolab.console import waiting
+
+            with waiting("searching what the macros allow (beam, cells)"):
+                found = library_beam_search(env, library, settings, beam, cache_dir)
             if found is not None:
                 beam_metrics = {
                     "macros/beam_section_time_s": found["section_time_s"]

@@ -359,10 +359,10 @@ def build_report(
     return Report(experiment, tuple(group_by), tuple(groups), comparison)
 
 
-def _mean_text(interval: Interval | None) -> str:
+def _mean_text(interval: Interval | None, digits: int = 3) -> str:
     if interval is None or interval.n == 0:
         return "-"
-    return f"{interval.mean:.3f}"
+    return f"{interval.mean:.{digits}f}"
 
 
 def _p(value: float) -> str:
@@ -386,64 +386,79 @@ def _versus_demonstrator_line(group: str, pct: float, p: float, test: str) -> st
     return f"{group} vs demonstrator: {relation} than the demonstrator's own time ({test} t-test p = {_p(p)})"
 
 
+#: The report's width: it fits a 100-column terminal (and the README's tables).
+REPORT_COLUMNS = 100
+
+
 def format_report(report: Report) -> str:
-    """The table as text (fixed-width, one screen)."""
+    """The table as text, at most :data:`REPORT_COLUMNS` wide (one screen).
+
+    The section time carries its 95% interval; lateral deviation, zigzag, the best training
+    episode and what the macros allow are means over the group's runs (their intervals are
+    in ``report.json``).
+    """
+    import textwrap
+
     group_label = "/".join(name.rsplit(".", 1)[-1] for name in report.group_by)
     width = max([14, len(group_label) + 1] + [len(g.group) + 1 for g in report.groups])
     demo = [g.demonstrator_section_time_s for g in report.groups]
     demo = [d for d in demo if np.isfinite(d)]
     per_group_demo = len({round(d, 6) for d in demo}) > 1
     header = (
-        f"{group_label:<{width}}{'runs':>5}  {'eval section time s [95% CI]':<28}"
-        f"{'completed':>10}  {'lateral dev m':<22}{'zigzag /s':<20}{'best train s':<26}"
-        f"{'macros allow s':<16}"
+        f"{group_label:<{width}}{'runs':>5}  {'section time s [95% CI]':<25}{'done':>5}"
+        f"{'lateral m':>11}{'zigzag/s':>10}{'best train s':>14}{'allows s':>10}"
     )
-    if per_group_demo:
-        header += "demonstrator s, agent vs it"
     lines = [f"macrolab report: {report.experiment}", header, "-" * len(header)]
     for g in report.groups:
         lines.append(
-            f"{g.group:<{width}}{g.runs:>5}  {g.section_time_s.text():<28}{g.completion_rate:>10.0%}  "
-            f"{g.lateral_dev_m.text(2):<22}{g.zigzag_per_s.text(2):<20}"
-            f"{g.best_train_section_time_s.text(3):<26}"
-            f"{_mean_text(g.library_best_s):<16}"
-            + (_demonstrator_text(g) if per_group_demo else "")
+            f"{g.group:<{width}}{g.runs:>5}  {g.section_time_s.text():<25}"
+            f"{g.completion_rate:>5.0%}{_mean_text(g.lateral_dev_m, 2):>11}"
+            f"{_mean_text(g.zigzag_per_s, 2):>10}{_mean_text(g.best_train_section_time_s):>14}"
+            f"{_mean_text(g.library_best_s):>10}"
         )
     if demo and not per_group_demo:
         lines.append(
-            f"{'demonstrator':<{width}}{'':>5}  {np.mean(demo):<28.3f}  (the scripted driver's own mean time on the section)"
+            f"{'demonstrator':<{width}}{'':>5}  {np.mean(demo):<25.3f}(the scripted driver's own "
+            "mean time)"
         )
+    if per_group_demo:
+        lines += ["", f"{group_label:<{width}}demonstrator s, agent vs it"]
+        lines += [f"{g.group:<{width}}{_demonstrator_text(g)}" for g in report.groups]
     c = report.comparison
-    lines.append("")
+    notes: list[str] = []
     if c is not None:
         verdict = "significant" if c.significant else "NOT significant"
-        lines.append(
+        notes.append(
             f"{c.treatment} vs {c.baseline}: {c.improvement_pct:.1f}% "
             f"{'shorter' if c.improvement_pct >= 0 else 'LONGER'} section time "
             f"(Welch t = {c.welch_t:.2f}, p = {_p(c.welch_p)}; Mann-Whitney U = "
             f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
         )
         if np.isfinite(c.vs_demonstrator_pct):
-            lines.append(
+            notes.append(
                 _versus_demonstrator_line(
                     c.treatment, c.vs_demonstrator_pct, c.vs_demonstrator_p, c.vs_demonstrator_test
                 )
             )
     elif {"human", "pbd"} & {g.group for g in report.groups}:
-        lines.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
+        notes.append("comparison: needs both arms (human, pbd) with >= 2 completed runs each")
         pbd = next((g for g in report.groups if g.group == "pbd"), None)
         if pbd is not None and np.isfinite(pbd.vs_demonstrator_pct):
-            lines.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
-    lines.append(
-        "(best train s: the fastest training episode, the paper's 'minimum'; macros allow s: the "
-        "fastest finish a beam and a cell search over macro sequences find, i.e. what the library "
-        "permits)"
+            notes.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
+    notes.append(
+        "(done: runs whose greedy run finished; lateral m: mean distance from the demonstrator's "
+        "line; best train s: the fastest training episode, the paper's 'minimum'; allows s: the "
+        "fastest finish a beam and a cell search over macro sequences find, i.e. what the "
+        "library permits)"
     )
-    lines.append(
+    notes.append(
         f"paper (Sung & Cho): human-defined {PAPER_HUMAN_DEFINED_S:.3f} s, PbD {PAPER_PBD_S:.3f} s "
         f"({PAPER_IMPROVEMENT_PCT:.1f}% shorter), human subject {PAPER_DEMONSTRATOR_S:.0f} s "
         f"(PbD {PAPER_VS_DEMONSTRATOR_PCT:.1f}% shorter); one run each, no test"
     )
+    lines.append("")
+    for note in notes:
+        lines += textwrap.wrap(note, REPORT_COLUMNS, subsequent_indent="  ", break_on_hyphens=False)
     return "\n".join(lines)
 
 

@@ -186,7 +186,9 @@ def _progress(total: int, label: str, enabled: bool) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit="row", leave=False, delay=2.0)
+    return tqdm(
+        total=total, desc=label, unit="row", leave=False, delay=2.0, disable=None
+    )  # no \r in logs
 
 
 @numba.njit

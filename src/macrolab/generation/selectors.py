@@ -67,7 +67,8 @@ def maximin_select(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False, delay=2.0)
+        bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False, delay=2.0,
+                   disable=None)  # fmt: skip  # none off a terminal (no \r in logs)
     for step in range(1, k):
         # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
         score = np.where(taken, -1.0, nearest)
