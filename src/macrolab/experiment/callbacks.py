@@ -3,9 +3,12 @@
 Configured in ``conf/config.yaml`` under ``hydra.callbacks.macrolab_tracking``. It runs in the
 launching process (for joblib, submitit and ray alike):
 
-* ``on_multirun_start``: creates the SQLite database and the MLflow experiment once, before any
-  parallel job can race on a fresh database, and opens the multirun's parent run (each job's
-  run is its child: ``mlflow.parentRunId``); caps numba's threads per job so that joblib
+* ``on_multirun_start``: creates the SQLite database once (a copy of a migrated template, see
+  :func:`macrolab.experiment.tracking.create_sqlite_store`), before any parallel job can race
+  on a fresh database, without importing mlflow (the jobs create the experiment under a file
+  lock), and writes the sweep's description (:func:`~macrolab.experiment.tracking.write_sweep`:
+  the swept keys, the overrides), from which the first job opens the multirun's parent run
+  (each job's run is its child: ``mlflow.parentRunId``); caps numba's threads per job so that joblib
   workers x numba threads do not oversubscribe the cores (``NUMBA_NUM_THREADS``, inherited by
   the workers the launcher starts afterwards).
 * ``on_multirun_end``: reads this multirun's runs back from MLflow (tag ``multirun`` = the sweep
@@ -60,7 +63,7 @@ class TrackingCallback(Callback):
     def __init__(self, report: bool = True, group_by: list[str] | None = None) -> None:
         self.report = report
         self.group_by = list(group_by or ["arm"])
-        self.parent: tuple[str, str] | None = None  # (tracking URI, parent run id)
+        self.parent: tuple[str, str, str] | None = None  # (tracking URI, experiment, sweep folder)
         self.started = 0.0
 
     # -- before ----------------------------------------------------------------------------
@@ -73,37 +76,49 @@ class TrackingCallback(Callback):
         os.environ.setdefault("MKL_NUM_THREADS", str(threads))
 
     def _prepare(self, config: DictConfig) -> None:
+        from macrolab.errors import ConfigError
         from macrolab.experiment import tracking as tr
 
         tracking = _resolved(config, "tracking")
         if not tracking or not tracking.get("enabled", True):
             return
+        if not tracking.get("experiment"):
+            raise ConfigError("tracking.experiment must be a non-empty name")
+        tr.prepare_database(tracking["uri"])
         self.started = time.perf_counter()
         overrides = [str(o) for o in (OmegaConf.select(config, "hydra.overrides.task") or [])]
         params = _resolved(config, "hydra.sweeper.params") or {}
-        run_id = tr.start_parent_run(
-            tracking["uri"],
-            tracking["experiment"],
-            sweep_dir=str(_resolved(config, "hydra.sweep.dir")),
+        sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
+        tr.write_sweep(
+            sweep_dir,
             swept=tr.swept_keys(overrides, {k: str(v) for k, v in params.items()}),
             overrides=overrides,
-            artifact_root=tracking.get("artifact_root"),
             description=OmegaConf.select(config, "description", default=None),
         )
-        self.parent = (tracking["uri"], run_id)
+        self.parent = (tracking["uri"], tracking["experiment"], sweep_dir)
         atexit.register(self._end_parent, "FAILED")  # unless on_multirun_end ends it first
+
+    def _parent_id(self) -> str | None:
+        """The parent run the jobs opened (None: no job got as far as MLflow)."""
+        from macrolab.experiment.tracking import find_parent_run
+
+        if self.parent is None:
+            return None
+        found = find_parent_run(*self.parent)
+        return found[0] if found else None
 
     def _end_parent(self, status: str) -> None:
         if self.parent is None:
             return
-        uri, run_id = self.parent
-        self.parent = None
         from macrolab.experiment.tracking import end_parent_run
 
         try:
-            end_parent_run(uri, run_id, status)
+            run_id = self._parent_id()
+            if run_id is not None:
+                end_parent_run(self.parent[0], run_id, status)
         except Exception as error:  # noqa: BLE001 - at exit, a store that went away
-            log.warning("MLflow parent run %s not closed: %s", run_id, error)
+            log.warning("MLflow parent run of %s not closed: %s", self.parent[2], error)
+        self.parent = None
 
     # -- after -----------------------------------------------------------------------------
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
@@ -146,8 +161,8 @@ class TrackingCallback(Callback):
             atomic_save_figure(figure_path, figure, dpi=120)
         except Exception as error:  # a figure must not hide the table
             log.warning("comparison figure not written: %s", error)
-        if self.parent is not None:
-            parent_id = self.parent[1]
+        parent_id = self._parent_id()
+        if parent_id is not None:
             mlflow_client = tr.client(tracking["uri"])
             written = [out / n for n in ("report.txt", "report.json", "comparison.png")]
             for path in written:

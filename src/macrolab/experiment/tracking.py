@@ -21,13 +21,18 @@ Conventions (see ``docs/experiment.md``):
         ``multirun`` (the sweep folder), ``mlflow.source.git.commit``, ``macrolab.version``;
         ``missing/<metric>``: why a metric is not logged (MLflow hides NaN, so none is logged)
     params: the flattened composed config (``simulator.section.start_m`` ...), batched
-    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track`` with step = episode + 1;
-        ``eval/section_time_s``, ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``;
+    metrics: ``train/section_time_s``, ``train/return``, ``train/off_track``: the curves at a
+        resolution MLflow's charts draw, one point per window of episodes (about
+        :data:`CURVE_POINTS` a run; the mean over the window, step = its last episode, counted
+        from 1; every episode when there are fewer); ``eval/section_time_s``,
+        ``eval/completed``, ``eval/lateral_dev_m``, ``eval/zigzag``, ``eval/objective_s``;
         ``demo/section_time_s``, the demonstrator's own time on the section; ``system/*``
         (MLflow's system metrics, when psutil is installed)
     inputs: the demonstration, as a dataset with its digest and source
     artifacts: ``config.yaml`` (resolved), ``hydra/overrides.yaml``, ``macros/macro_library.json``,
-        ``policy/`` (the greedy policy as an MLflow pyfunc model), ``training/``, ``figures/``
+        ``policy/`` (the greedy policy as an MLflow pyfunc model), ``figures/``, and the full
+        per-episode curves, ``training/curves.npz`` (and ``.csv``), which the report and the
+        notebook read
 """
 
 from __future__ import annotations
@@ -38,12 +43,15 @@ import functools
 import math
 import os
 import re
+import shutil
 import subprocess
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
+
+import numpy as np
 
 from macrolab.errors import ConfigError
 
@@ -56,6 +64,15 @@ EVAL_COMPLETED = "eval/completed"
 EVAL_LATERAL_DEV = "eval/lateral_dev_m"
 EVAL_ZIGZAG = "eval/zigzag"
 DEMO_SECTION_TIME = "demo/section_time_s"
+#: Seconds a job spent in MLflow (store, run, params, metrics, artifacts; not its import).
+MLFLOW_SECONDS = "time/mlflow_s"
+
+#: The full per-episode curves of a run (every episode), as an artifact.
+CURVES_ARTIFACT = "training/curves.npz"
+#: About how many points a logged training curve has: MLflow's charts draw a few hundred
+#: points (they sample longer histories), and logging all 8,000 episodes of three curves took
+#: 4 s of a job's 46 s; the full curves are the artifact above.
+CURVE_POINTS = 200
 
 #: The tags every run carries (values taken from the composed config).
 RUN_TAGS = ("arm", "seed", "selector", "distance", "learner", "simulator")
@@ -121,6 +138,77 @@ def _store_lock(uri: str) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def store_template_dir() -> Path:
+    """Where the migrated empty MLflow database is kept, once per machine and MLflow version.
+
+    ``MACROLAB_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/macrolab`` (``~/.cache/macrolab``).
+    """
+    base = os.environ.get("MACROLAB_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "macrolab"
+    )
+    return Path(base)
+
+
+def _migrate_empty_store(db: Path) -> None:
+    """Create MLflow's tables in a new SQLite file (all migrations; no experiment yet)."""
+    import sqlalchemy
+    from mlflow.store.db.utils import _initialize_tables
+
+    engine = sqlalchemy.create_engine(sqlite_uri(db))
+    try:
+        _initialize_tables(engine)
+    finally:
+        engine.dispose()
+
+
+def _store_template() -> Path | None:
+    """The migrated empty database of this MLflow version (made once), or None if it cannot be
+    kept (a read-only cache folder): then each new store is migrated in place."""
+    from importlib.metadata import version
+
+    folder = store_template_dir()
+    template = folder / f"mlflow-{version('mlflow')}-empty.db"
+    if template.is_file():
+        return template
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / (template.name + ".lock"), "a") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+            if not template.is_file():
+                partial = template.with_name(f".{template.name}.{os.getpid()}.partial")
+                try:
+                    _migrate_empty_store(partial)
+                    os.replace(partial, template)
+                finally:
+                    partial.unlink(missing_ok=True)
+    except OSError:
+        return None
+    return template
+
+
+def create_sqlite_store(db: Path) -> None:
+    """Make ``db`` a migrated, empty MLflow database if there is none (call under the lock).
+
+    A fresh database costs seconds of MLflow's schema migrations, so they run once per machine
+    (:func:`store_template_dir`) and every new store is a copy. The copy is written beside
+    ``db`` and renamed onto it, so ``db`` is never half written; MLflow adds its Default
+    experiment when it first opens it, as it does for a store it creates itself.
+    """
+    if db.is_file() and db.stat().st_size > 0:
+        return
+    db.parent.mkdir(parents=True, exist_ok=True)
+    partial = db.with_name(f".{db.name}.{os.getpid()}.partial")
+    try:
+        template = _store_template()
+        if template is not None:
+            shutil.copyfile(template, partial)
+        else:
+            _migrate_empty_store(partial)
+        os.replace(partial, db)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
 #: the URI schemes of the tracking stores MLflow supports (``postgresql+psycopg2`` counts as
 #: ``postgresql``); a bare path would be MLflow's deprecated file store
 TRACKING_SCHEMES = ("sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks", "file")
@@ -152,6 +240,12 @@ def client(uri: str) -> Any:
     """An MlflowClient for ``uri`` (imported lazily: mlflow is slow to import)."""
     from mlflow import MlflowClient
 
+    check_uri(uri)
+    return MlflowClient(tracking_uri=uri)
+
+
+def check_uri(uri: str) -> None:
+    """A one-line ConfigError for a tracking URI MLflow cannot use or a server that is down."""
     scheme = urlparse(uri).scheme.split("+")[0]
     if scheme not in TRACKING_SCHEMES:
         raise ConfigError(
@@ -159,7 +253,17 @@ def client(uri: str) -> Any:
             f"or a database URL ({', '.join(TRACKING_SCHEMES)})"
         )
     check_server_answers(uri)
-    return MlflowClient(tracking_uri=uri)
+
+
+def prepare_database(uri: str) -> None:
+    """Before a multirun: the SQLite database made (a copy of the template, under the lock), or
+    the server checked. Cheap, and without importing mlflow once the template exists; each job
+    then finds or creates the experiment (:func:`prepare_store`, under the same lock)."""
+    check_uri(uri)
+    db = sqlite_path(uri)
+    if db is not None:
+        with _store_lock(uri):
+            create_sqlite_store(db)
 
 
 def single_job_experiment(experiment: str) -> str:
@@ -178,6 +282,9 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
     from mlflow.exceptions import MlflowException
 
     with _store_lock(uri):
+        db = sqlite_path(uri)
+        if db is not None:
+            create_sqlite_store(db)
         mlflow_client = client(uri)
         found = mlflow_client.get_experiment_by_name(experiment)
         if found is not None:
@@ -286,9 +393,10 @@ def _param_value(value: str) -> str:
 class JobTracker:
     """One MLflow run for one job: tags, params, buffered metrics, artifacts.
 
-    Metrics are buffered and sent with ``log_batch`` (1,000 per request), so 8,000 episodes of
-    three curves cost 24 requests, not 24,000. Use as a context manager: the run ends FINISHED,
-    or FAILED (and KILLED on Ctrl-C) with the buffer flushed either way.
+    Metrics are buffered and sent with ``log_batch`` (1,000 per request) when the run ends.
+    Use as a context manager: the run ends FINISHED, or FAILED (and KILLED on Ctrl-C) with the
+    buffer flushed either way. ``seconds`` is the time spent in MLflow so far (its import not
+    counted); the run logs it as ``time/mlflow_s`` when it ends (all but that last flush).
     """
 
     def __init__(
@@ -303,22 +411,39 @@ class JobTracker:
         parent_run_id: str | None = None,
         system_metrics: bool = True,
     ) -> None:
+        import mlflow.entities  # noqa: F401 - imports are not MLflow's time per job
+
+        if sqlite_path(uri) is not None:
+            import mlflow.store.tracking.sqlalchemy_store  # noqa: F401
+
+        self.seconds = 0.0
         self.uri = uri
-        self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
-        self.client = client(uri)
-        clean_tags = {**provenance_tags()}
-        clean_tags.update({k: str(v) for k, v in (tags or {}).items() if v is not None})
-        if parent_run_id:
-            clean_tags[PARENT_RUN_TAG] = parent_run_id
-        run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
-        self.run_id: str = run.info.run_id
-        self.artifact_uri: str = run.info.artifact_uri
         self._metrics: list[Any] = []
         self._missing: dict[str, str] = {}  # metric -> why it was left out
         self._missing_sent: set[str] = set()
         self._flush_every = flush_every
         self._ended = False
-        self._monitor = start_system_metrics(uri, self.run_id) if system_metrics else None
+        self._monitor: Any = None
+        with self._timed():
+            self.experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
+            self.client = client(uri)
+            clean_tags = {**provenance_tags()}
+            clean_tags.update({k: str(v) for k, v in (tags or {}).items() if v is not None})
+            if parent_run_id:
+                clean_tags[PARENT_RUN_TAG] = parent_run_id
+            run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
+        self.run_id: str = run.info.run_id
+        self.artifact_uri: str = run.info.artifact_uri
+        if system_metrics:
+            self._monitor = start_system_metrics(uri, self.run_id)
+
+    @contextlib.contextmanager
+    def _timed(self) -> Iterator[None]:
+        began = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds += time.perf_counter() - began
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> JobTracker:
@@ -344,6 +469,7 @@ class JobTracker:
             if self._monitor is not None:
                 with contextlib.suppress(Exception):  # a sampler must not fail the run
                     self._monitor.finish()
+            self.log_metric(MLFLOW_SECONDS, self.seconds)
             self.flush()
         finally:
             self.client.set_terminated(self.run_id, status=status)
@@ -354,8 +480,10 @@ class JobTracker:
         from mlflow.entities import RunTag
 
         items = [RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items()]
-        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-            self.client.log_batch(self.run_id, tags=items[start : start + _MAX_PARAMS_PER_BATCH])
+        with self._timed():
+            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
+                self.client.log_batch(self.run_id, tags=batch)
 
     def log_params(self, params: Mapping[str, Any]) -> None:
         """Log params (nested mappings are flattened), 100 per request, values cut to 6,000 chars."""
@@ -363,8 +491,10 @@ class JobTracker:
 
         flat = flatten(params)
         items = [Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())]
-        for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-            self.client.log_batch(self.run_id, params=items[start : start + _MAX_PARAMS_PER_BATCH])
+        with self._timed():
+            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
+                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
+                self.client.log_batch(self.run_id, params=batch)
 
     def log_metric(
         self, key: str, value: float | None, step: int = 0, *, missing: str | None = None
@@ -401,6 +531,20 @@ class JobTracker:
         for offset, value in enumerate(values):
             self.log_metric(key, float(value), first_step + offset)
 
+    def log_curve(self, key: str, values: Any, *, points: int = CURVE_POINTS) -> int:
+        """Buffer a per-episode curve at about ``points`` points (see :func:`curve_points`);
+        return how many. The full curve belongs in an artifact (:data:`CURVES_ARTIFACT`)."""
+        steps, means = curve_points(values, points=points)
+        now = int(time.time() * 1000)
+        from mlflow.entities import Metric
+
+        self._metrics.extend(
+            Metric(key, float(v), now, int(s)) for s, v in zip(steps, means, strict=True)
+        )
+        if len(self._metrics) >= self._flush_every:
+            self.flush()
+        return len(steps)
+
     def flush(self) -> None:
         """Send buffered metrics (and the ``missing/`` tags of metrics left out)."""
         pending, self._metrics = self._metrics, []
@@ -408,22 +552,24 @@ class JobTracker:
         if unsent:
             self._missing_sent.update(unsent)
             self.set_tags({MISSING_TAG_PREFIX + key: reason for key, reason in unsent.items()})
-        for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
-            self.client.log_batch(
-                self.run_id, metrics=pending[start : start + _MAX_METRICS_PER_BATCH]
-            )
+        with self._timed():
+            for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
+                batch = pending[start : start + _MAX_METRICS_PER_BATCH]
+                self.client.log_batch(self.run_id, metrics=batch)
 
     def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
         """Copy a file (or a whole folder) into the run's artifacts."""
         path = Path(path)
-        if path.is_dir():
-            self.client.log_artifacts(self.run_id, str(path), artifact_path)
-        else:
-            self.client.log_artifact(self.run_id, str(path), artifact_path)
+        with self._timed():
+            if path.is_dir():
+                self.client.log_artifacts(self.run_id, str(path), artifact_path)
+            else:
+                self.client.log_artifact(self.run_id, str(path), artifact_path)
 
     def log_text(self, text: str, artifact_file: str) -> None:
         """Write text as an artifact file."""
-        self.client.log_text(self.run_id, text, artifact_file)
+        with self._timed():
+            self.client.log_text(self.run_id, text, artifact_file)
 
     def log_dataset(
         self,
@@ -455,6 +601,28 @@ class JobTracker:
         # parallel jobs log the same dataset: the store's check-then-insert races on SQLite
         with _store_lock(self.uri):
             self.client.log_inputs(self.run_id, [entry])
+
+
+def curve_points(values: Any, *, points: int = CURVE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, values) of a per-episode curve at about ``points`` points.
+
+    Episodes are taken in windows of ``ceil(n / points)`` (1: every episode); a point is the
+    mean of the window's finite values (NaN = not measured in that episode, such as the section
+    time of an episode that did not finish), at step = the window's last episode counted from
+    1. A window without a finite value gives no point, so no NaN is logged.
+    """
+    data = np.asarray(values, dtype=np.float64).ravel()
+    n = len(data)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    window = max(1, math.ceil(n / max(1, int(points))))
+    starts = np.arange(0, n, window)
+    finite = np.isfinite(data)
+    sums = np.add.reduceat(np.where(finite, data, 0.0), starts)
+    counts = np.add.reduceat(finite.astype(np.int64), starts)
+    steps = np.minimum(starts + window, n)
+    kept = counts > 0
+    return steps[kept].astype(np.int64), sums[kept] / counts[kept]
 
 
 def run_tags(cfg: Mapping[str, Any], *, multirun: str | None = None) -> dict[str, str]:
@@ -515,6 +683,54 @@ def run_name(job_overrides: Sequence[str], keys: Sequence[str] | None, fallback:
 
 def _quoted(value: str) -> str:
     return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+#: In a sweep folder: what the launching process knows of the sweep (written before any job).
+SWEEP_FILE = ".macrolab-sweep.json"
+
+
+def write_sweep(
+    sweep_dir: str, *, swept: Sequence[str], overrides: Sequence[str], description: str | None
+) -> None:
+    """Before a multirun's jobs: its swept keys and command line, for the jobs' run names and
+    the parent run the first job opens (:func:`parent_for_job`). No mlflow import here."""
+    import json
+
+    from macrolab.files import atomic_write_text
+
+    folder = Path(sweep_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    sweep = {"swept": list(swept), "overrides": list(overrides), "description": description}
+    atomic_write_text(folder / SWEEP_FILE, json.dumps(sweep, indent=2) + "\n")
+
+
+def parent_for_job(
+    uri: str, experiment: str, sweep_dir: str, *, artifact_root: str | None = None
+) -> tuple[str, list[str]] | None:
+    """(parent run id, swept keys) of the multirun a job belongs to: found, or opened by the
+    first job to ask (under a lock in the sweep folder). None when the launching process wrote
+    no sweep description (:func:`write_sweep`: no macrolab callback), so no parent is made."""
+    import json
+
+    path = Path(sweep_dir) / SWEEP_FILE
+    if not path.is_file():
+        return None
+    sweep = json.loads(path.read_text())
+    lock = path.with_name(SWEEP_FILE + ".lock")
+    with open(lock, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            found = find_parent_run(uri, experiment, sweep_dir)
+            if found is not None:
+                return found
+            run_id = start_parent_run(
+                uri, experiment, sweep_dir=sweep_dir, swept=sweep["swept"],
+                overrides=sweep["overrides"], artifact_root=artifact_root,
+                description=sweep.get("description"),
+            )  # fmt: skip
+            return run_id, list(sweep["swept"])
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def start_parent_run(
