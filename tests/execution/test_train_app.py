@@ -55,9 +55,9 @@ def test_run_trains_and_writes_results(tmp_path, library_file):
     lines = []
     result = run(cfg, tmp_path / "out", echo=lines.append)
     assert result.path_used == "compiled"
-    for name in ("q_table.npz", "curves.csv", "curves.npz", "evaluation.json", "eval_path.csv",
-                 "checkpoint.npz"):  # fmt: skip
+    for name in ("q_table.npz", "curves.csv", "curves.npz", "evaluation.json", "eval_path.csv"):
         assert (tmp_path / "out" / name).is_file(), name
+    assert not (tmp_path / "out" / "checkpoint.npz").exists()  # finished: training.keep_checkpoint
     document = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     assert document["episodes"] == 6 and document["n_macros"] == 6
     assert "greedy eval" in lines[0] and "6 macros" in lines[0]
@@ -98,7 +98,8 @@ def test_cli_bad_input_is_one_line_before_work(tmp_path, library_file):
 
 
 def test_cli_refuses_a_checkpoint_from_another_config(tmp_path, library_file):
-    first = cli([f"library={library_file}", *SHORT, f"output={tmp_path / 'a'}"], tmp_path)
+    first = cli([f"library={library_file}", *SHORT, "training.keep_checkpoint=true",
+                 f"output={tmp_path / 'a'}"], tmp_path)  # fmt: skip
     assert first.returncode == 0, first.stderr
     checkpoint = tmp_path / "a" / "checkpoint.npz"
     again = cli([f"library={library_file}", *SHORT, "learner=q_learning",

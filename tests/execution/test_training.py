@@ -24,7 +24,8 @@ LEARNER = {"name": "monte_carlo", "epsilon_start": 0.5, "epsilon_end": 0.05,
 
 def run(tmp_path, name, *, episodes=60, checkpoint_every=20, resume=None, callbacks=(), **over):
     training = {"episodes": episodes, "eval_every": 20, "checkpoint_every": checkpoint_every,
-                "max_episode_s": 2.0, "progress": False, "resume": resume}  # fmt: skip
+                "max_episode_s": 2.0, "progress": False, "resume": resume,
+                "keep_checkpoint": over.pop("keep_checkpoint", True)}  # fmt: skip
     if "guide_share" in over:
         training["guide_share"] = over.pop("guide_share")
     return train(
@@ -65,6 +66,9 @@ def test_training_learns_and_writes_results(tmp_path):
     with np.load(tmp_path / "a" / "q_table.npz") as data:
         np.testing.assert_array_equal(data["q"], result.q)
     assert (tmp_path / "a" / "curves.csv").read_text().count("\n") == 61
+    assert (tmp_path / "a" / "checkpoint.npz").is_file()  # training.keep_checkpoint: true
+    run(tmp_path, "b", episodes=20, keep_checkpoint=False)
+    assert not (tmp_path / "b" / "checkpoint.npz").exists()  # a finished run needs none
 
 
 def test_resume_equals_uninterrupted(tmp_path):

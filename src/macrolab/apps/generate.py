@@ -52,6 +52,8 @@ KEYS = {
     "figure_max_macros",
     "movement_scale",
     "movement_names",
+    "paths",
+    "tracking",
 }
 
 
@@ -71,6 +73,7 @@ class GenerateSettings:
     figure_max_macros: int | None
     movement_scale: Any = "none"
     movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
+    tracking: dict[str, Any] | None = None  # tracking=sqlite|server: an MLflow run
 
 
 def example_csv() -> Path:
@@ -141,6 +144,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         figure_max_macros=max_macros,
         movement_scale=scale,
         movement_names=tuple(names),
+        tracking=values.get("tracking"),
     )
 
 
@@ -183,7 +187,37 @@ def run(
         )
         result.seconds["figure"] = time.perf_counter() - started
     echo(summary(settings, primitives_info(result), result, library_path, figure_path))
+    _track(settings, result, library_path, figure_path, echo)
     return result
+
+
+def _track(
+    settings: GenerateSettings,
+    result: GenerationResult,
+    library_path: Path,
+    figure_path: Path | None,
+    echo: Callable[[str], None],
+) -> None:
+    """With ``tracking=sqlite`` (or ``server``): the run as an MLflow run of its own."""
+    if not (settings.tracking or {}).get("enabled", False):
+        return
+    from macrolab.experiment import pipeline
+
+    with pipeline.open_app_tracker(settings.tracking or {}, kind="generate") as tracker:
+        tracker.log_params({"k": settings.k, "eps_duration_ms": settings.eps_duration_ms,
+                            "seed": settings.seed, "distance": settings.distance,
+                            "selector": settings.selector, "input": str(settings.input),
+                            "movement_scale": settings.movement_scale})  # fmt: skip
+        tracker.log_dataset(settings.input, name=settings.input.name, context="primitives")
+        metadata = result.library.metadata
+        tracker.log_metrics({"macros/candidates": float(len(result.candidates)),
+                             "macros/selected": float(len(result.library)),
+                             "demo/primitives": float(metadata["n_primitives"]),
+                             **{f"time/{k}_s": v for k, v in result.seconds.items()}})  # fmt: skip
+        tracker.log_artifact(library_path, "macros")
+        if figure_path is not None:
+            tracker.log_artifact(figure_path, "figures")
+    echo(f"  mlflow run  {tracker.run_id} ({settings.tracking['uri']})")
 
 
 def primitives_info(result: GenerationResult) -> dict[str, Any]:

@@ -27,7 +27,10 @@ from macrolab.config import require_keys, to_container
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.execution.training import TrainingInterrupted, TrainingResult, train
 
-KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
+KEYS = {
+    "simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output",
+    "paths", "tracking",
+}  # fmt: skip
 INTERRUPTED_EXIT_CODE = 130
 
 
@@ -64,17 +67,27 @@ def run(
             raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
     library = resolve_library_path(values.get("library"))
     out = Path(values["output"]) if values.get("output") else Path(output_dir)
-    result = train(
-        simulator=values["simulator"],
-        discretiser=values["discretiser"],
-        reward=values["reward"],
-        learner=values["learner"],
-        training=values.get("training"),
-        library=library,
-        seed=seed,
-        out_dir=out,
-    )
+    from macrolab import registry
+    from macrolab.experiment import pipeline
+
+    env = registry.build("simulator", values["simulator"])
+    tracker = pipeline.open_app_tracker(values.get("tracking") or {}, kind="train")
+    with tracker:  # tracking=sqlite|server: an MLflow run (tracking=none by default)
+        tracker.log_params({k: v for k, v in values.items() if k not in ("paths", "tracking")})
+        result = train(
+            simulator=env,
+            discretiser=values["discretiser"],
+            reward=values["reward"],
+            learner=values["learner"],
+            training=values.get("training"),
+            library=library,
+            seed=seed,
+            out_dir=out,
+        )
+        pipeline.log_training(tracker, result, env, library)
     echo(summary(result, library))
+    if tracker.run_id is not None:
+        echo(f"mlflow run   {tracker.run_id} ({values['tracking']['uri']})")
     return result
 
 

@@ -3,6 +3,9 @@
 defaults:
   - distance: diff
   - selector: maximin
+  # MLflow: off here (these apps write their files to their folder); tracking=sqlite
+  # records the run too, in the experiment below, beside the main job's database
+  - tracking: none
   - _self_
 
 # The primitive-action CSV; null = the bundled example: one race of the scripted driver on
@@ -60,3 +63,10 @@ hydra:
       == This config (override any key: key=value) ==
       $CONFIG
       ${hydra.help.footer}
+
+# tracking=sqlite: the main job's database (outputs/mlflow.db in the folder you run in, or under
+# MACROLAB_ROOT), experiment "generate"
+paths:
+  outputs_dir: ${oc.env:MACROLAB_ROOT,${macrolab.cwd:}}/outputs
+tracking:
+  experiment: generate

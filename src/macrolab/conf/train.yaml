@@ -13,6 +13,9 @@ defaults:
   - optional tuned/reward@reward: ${reward}
   - optional tuned/discretiser@discretiser: ${discretiser}
   - optional tuned/learner@learner: ${learner}
+  # MLflow: off here (these apps write their files to their folder); tracking=sqlite
+  # records the run too, in the experiment below, beside the main job's database
+  - tracking: none
   - _self_
 
 # The macro library: a file written by macrolab-generate, a hand-written YAML library, or
@@ -33,3 +36,10 @@ hydra:
   job:
     name: train
     chdir: false
+
+# tracking=sqlite: the main job's database (outputs/mlflow.db in the folder you run in, or under
+# MACROLAB_ROOT), experiment "train"
+paths:
+  outputs_dir: ${oc.env:MACROLAB_ROOT,${macrolab.cwd:}}/outputs
+tracking:
+  experiment: train

@@ -557,6 +557,50 @@ def open_tracker(
     )
 
 
+def open_app_tracker(tracking: Mapping[str, Any], *, kind: str) -> Any:
+    """The MLflow run of a ``macrolab-generate`` or ``macrolab-train`` run (``tracking=sqlite``
+    or ``tracking=server``; off by default): run kind ``kind``, named by its overrides."""
+    if not tracking.get("enabled", False):
+        return _NoTracker()
+    context = _job_context()
+    return tr.JobTracker(
+        tracking["uri"],
+        str(tracking["experiment"]),
+        run_name=tr.run_name(context.overrides, None, kind),
+        tags={tr.RUN_KIND_TAG: kind},
+        artifact_root=tracking.get("artifact_root"),
+        system_metrics=bool(tracking.get("system_metrics", True)),
+    )
+
+
+def log_training(tracker: Any, result: Any, env: Any, library_path: Path) -> None:
+    """A training run's curves (``train/*``), greedy evaluation (``eval/*``), files and policy
+    model into its MLflow run (``macrolab-train``; the main job logs more, see :func:`run_job`)."""
+    curves = result.curves
+    tracker.log_curve(tr.TRAIN_RETURN, curves.ret)
+    tracker.log_curve(tr.TRAIN_OFF_TRACK, curves.off_track.astype(np.float64))
+    tracker.log_curve(
+        tr.TRAIN_SECTION_TIME, np.where(curves.finished, curves.section_time_s, np.nan)
+    )
+    final = result.final
+    tracker.log_metrics(
+        {
+            tr.EVAL_COMPLETED: float(final.completed),
+            tr.EVAL_SECTION_TIME: float(final.section_time_s) if final.completed else None,
+            "eval/decisions": float(final.decisions),
+            "train/wall_s": float(result.wall_s),
+            "train/ticks_per_s": float(result.ticks_per_s),
+            "train/ticks": float(curves.ticks.sum()),
+        },
+        missing={tr.EVAL_SECTION_TIME: "the greedy run did not finish the section"},
+    )
+    for name, path in result.files.items():
+        if name != "checkpoint" and Path(path).exists():
+            tracker.log_artifact(path, "training")
+    if tracker.run_id is not None:
+        _log_policy(tracker, result, env, library_path, Path(result.files["q_table"]).parent)
+
+
 def keep_once(tracker: Any, out_dir: Path, logged: list[Path]) -> None:
     """Artifacts are stored once: remove the job folder's copies of what the run logged, and
     leave a link ``artifacts`` to the run's artifact folder (a local store) or ``mlflow_run.json``
