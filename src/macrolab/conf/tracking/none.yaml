@@ -6,3 +6,6 @@ artifact_root: null
 # Film the final greedy evaluation (gymnasium RecordVideo, needs pip install -e ".[video]") and
 # log the MP4 as the run's artifact video/.
 video: false
+# MLflow's system metrics (system/*: CPU, memory, disk, network every 10 s) in each run, when psutil
+# is installed; no measurable cost (docs/experiment.md)
+system_metrics: true
