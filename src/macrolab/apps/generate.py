@@ -13,6 +13,7 @@ line before anything is written.
 from __future__ import annotations
 
 import importlib.resources
+import logging
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -38,6 +39,8 @@ from macrolab.generation.stage import (
 )
 from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS
+
+log = logging.getLogger(__name__)
 
 KEYS = {
     "input",
@@ -166,6 +169,10 @@ def run(
         movement_scale=settings.movement_scale,
     )
     result.seconds = {"read": read_s, **result.seconds}
+    log.info("read %s: %d primitives (%.1f s)", settings.input.name, len(primitives), read_s)
+    log.info("selected %d of %d candidates by %s over %s (%.1f s)", len(result.library),
+             len(result.candidates), settings.selector["name"], settings.distance["name"],
+             sum(v for k, v in result.seconds.items() if k != "read"))  # fmt: skip
 
     output_dir.mkdir(parents=True, exist_ok=True)
     library_path = output_dir / settings.library_file

@@ -14,6 +14,7 @@ one line before any episode runs; Ctrl-C saves a checkpoint and says how to resu
 from __future__ import annotations
 
 import importlib.resources
+import logging
 import math
 import sys
 from collections.abc import Callable, Mapping
@@ -32,6 +33,7 @@ KEYS = {
     "paths", "tracking",
 }  # fmt: skip
 INTERRUPTED_EXIT_CODE = 130
+log = logging.getLogger(__name__)
 
 
 def resolve_library_path(value: Any) -> Path:
@@ -84,6 +86,10 @@ def run(
             seed=seed,
             out_dir=out,
         )
+        final = result.final
+        log.info("trained %d episodes on the %s path (%.1f s): greedy run %s", result.episodes,
+                 result.path_used, result.wall_s,
+                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
         pipeline.log_training(tracker, result, env, library)
     echo(summary(result, library))
     if tracker.run_id is not None:

@@ -1033,7 +1033,7 @@ def write_results(out: Path, setup: Setup, result: TrainingResult) -> dict[str, 
     )
     atomic_write_text(files["curves"], result.curves.to_csv())
     atomic_write_bytes(
-        files["curves_npz"], lambda handle: np.savez(handle, **result.curves.arrays(""))
+        files["curves_npz"], lambda handle: np.savez_compressed(handle, **result.curves.arrays(""))
     )
     document = {
         "final": result.final.summary(),
