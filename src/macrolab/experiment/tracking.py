@@ -241,6 +241,8 @@ def client(uri: str) -> Any:
     from mlflow import MlflowClient
 
     check_uri(uri)
+    # MLflow's download bars write carriage returns into logs (the report reads artifacts)
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     return MlflowClient(tracking_uri=uri)
 
 
