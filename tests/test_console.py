@@ -11,7 +11,7 @@ import struct
 import termios
 import time
 
-from macrolab.console import compiling, needs_compiling, progress_bar, stage, waiting
+from macrolab.console import progress_bar, stage, waiting
 
 
 def test_a_bar_draws_on_a_terminal_and_not_in_a_log():
@@ -42,17 +42,3 @@ def test_a_long_step_is_logged_and_a_short_one_is_not(caplog):
             info["details"] = "8000 episodes"
     assert [r.getMessage().split(":")[0] for r in caplog.records] == ["slow", "train"]
     assert caplog.records[1].getMessage().startswith("train: 8000 episodes (")
-
-
-def test_compiling_is_announced_only_when_numba_will_compile():
-    from macrolab.execution.compiled import run_episodes
-
-    class Uncached:  # a numba-like function with no cache entry and nothing compiled
-        signatures: list = []
-        _cache = None
-
-    assert needs_compiling(Uncached())
-    assert not needs_compiling()
-    cached = not needs_compiling(run_episodes)  # this checkout has compiled it (or not) before
-    context = compiling(run_episodes)
-    assert (type(context).__name__ == "nullcontext") == cached

@@ -4,8 +4,9 @@
   stderr is a file or a pipe (a job's log, CI), so no carriage return ever lands in a log.
 * :func:`stage` logs one line when a stage ends, with its time, through the package's logger
   (``macrolab.*``), which Hydra writes to the console and to ``<app>.log`` in the run folder.
-* :func:`waiting` shows an elapsed-time bar for a step that takes long only sometimes (the first
-  numba compile: "compiling (first run only)"), and only once it has taken ``after_s``.
+* :func:`waiting` shows an elapsed-time bar for a step that reports no progress (the library
+  search, the report reading MLflow), once it has taken ``after_s``. The first numba compile
+  says so in one line of its own (:mod:`macrolab.compiling`).
 """
 
 from __future__ import annotations
@@ -85,26 +86,3 @@ def waiting(
         seconds = time.perf_counter() - began
         if logger is not None and seconds >= after_s:
             logger.info("%s: %.1f s", desc, seconds)
-
-
-def needs_compiling(*dispatchers: Any) -> bool:
-    """Whether calling these numba functions will compile one: not yet compiled in this process
-    and no entry in numba's on-disk cache (``cache=True``) for it."""
-    import os
-
-    for dispatcher in dispatchers:
-        if getattr(dispatcher, "signatures", None):
-            continue  # compiled (or loaded) in this process already
-        cache = getattr(dispatcher, "_cache", None)
-        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-        if index is None or not os.path.exists(index):
-            return True
-    return False
-
-
-def compiling(*dispatchers: Any, logger: logging.Logger | None = None) -> Any:
-    """``waiting("compiling (first run only)")`` when a call of ``dispatchers`` will compile,
-    else nothing."""
-    if needs_compiling(*dispatchers):
-        return waiting("compiling (first run only)", logger=logger)
-    return contextlib.nullcontext()

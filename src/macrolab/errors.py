@@ -10,7 +10,9 @@ exception is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import errno
 import functools
+import re
 import sys
 from collections.abc import Callable
 from typing import ParamSpec, TypeVar
@@ -19,6 +21,8 @@ P = ParamSpec("P")
 R = TypeVar("R")
 
 USER_ERROR_EXIT_CODE = 2
+_LONG_TOKEN = re.compile(r"(\S{60})\S{140,}")
+_DISK_FULL = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})  # as macrolab.files has it
 
 
 class MacrolabError(Exception):
@@ -37,6 +41,7 @@ class DataFileError(MacrolabError):
 
     def __init__(self, path: object, problem: str, *, row: int | None = None) -> None:
         where = f"{path}" if row is None else f"{path}, row {row}"
+        problem = _LONG_TOKEN.sub(r"\1...", problem)  # a 5,000-digit cell, shown in 60
         super().__init__(f"{where}: {problem}")
         self.path = path
         self.row = row
@@ -54,6 +59,13 @@ def environment_error(error: BaseException) -> MacrolabError | None:
     that refuses a URI or a filter: the user can fix these, so they get one line, not a
     traceback. None for anything else, which is a bug and keeps its traceback.
     """
+    if isinstance(error, OSError) and error.errno in _DISK_FULL:
+        where = f" writing {error.filename}" if error.filename is not None else ""
+        if error.errno == errno.EFBIG:
+            return MacrolabError(
+                f"file size limit reached{where} (EFBIG: ulimit -f, or the file system's largest file)"
+            )
+        return MacrolabError(f"no space left on device{where}")
     if isinstance(error, OSError) and error.filename is not None:
         target = f"{error.filename} -> {error.filename2}" if error.filename2 else error.filename
         return DataFileError(target, error.strerror or type(error).__name__)

@@ -125,13 +125,13 @@ def test_a_new_store_is_a_copy_of_the_migrated_template(tmp_path, monkeypatch):
     is a copy, which MLflow opens as its own (the Default experiment added, runs logged)."""
     monkeypatch.setenv("MACROLAB_CACHE_DIR", str(tmp_path / "cache"))
     first, second = tmp_path / "a" / "mlflow.db", tmp_path / "b" / "mlflow.db"
-    tracking.create_sqlite_store(first)
+    tracking.create_sqlite_store(sqlite_uri(first))
     (template,) = (tmp_path / "cache").glob("mlflow-*-empty.db")
     stamp = template.stat().st_mtime_ns
-    tracking.create_sqlite_store(second)
+    tracking.create_sqlite_store(sqlite_uri(second))
     assert template.stat().st_mtime_ns == stamp  # not made again
     assert first.read_bytes() == second.read_bytes() == template.read_bytes()
-    assert not list(tmp_path.glob("*/.*partial"))  # nothing half written left
+    assert not list(tmp_path.glob("*/.*tmp"))  # nothing half written left
     uri = sqlite_uri(second)
     with JobTracker(uri, "exp", run_name="r") as t:
         t.log_curve(tracking.TRAIN_RETURN, np.arange(1000.0), points=10)
@@ -141,5 +141,5 @@ def test_a_new_store_is_a_copy_of_the_migrated_template(tmp_path, monkeypatch):
     assert sorted(m.step for m in history) == list(range(100, 1001, 100))
     run = client.get_run(t.run_id)
     assert 0 < run.data.metrics[tracking.MLFLOW_SECONDS] < 60
-    tracking.create_sqlite_store(second)  # an existing store is left as it is
+    tracking.create_sqlite_store(sqlite_uri(second))  # an existing store is left as it is
     assert client.get_run(t.run_id).info.status == "FINISHED"

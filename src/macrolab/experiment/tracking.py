@@ -186,27 +186,18 @@ def _store_template() -> Path | None:
     return template
 
 
-def create_sqlite_store(db: Path) -> None:
-    """Make ``db`` a migrated, empty MLflow database if there is none (call under the lock).
+def _empty_store_file(path: Path) -> None:
+    """Write a migrated, empty MLflow database at ``path`` (a new file).
 
     A fresh database costs seconds of MLflow's schema migrations, so they run once per machine
-    (:func:`store_template_dir`) and every new store is a copy. The copy is written beside
-    ``db`` and renamed onto it, so ``db`` is never half written; MLflow adds its Default
-    experiment when it first opens it, as it does for a store it creates itself.
+    (:func:`store_template_dir`) and every new store is a copy of that template; MLflow adds its
+    Default experiment when it first opens the copy, as it does in a store it creates itself.
     """
-    if db.is_file() and db.stat().st_size > 0:
-        return
-    db.parent.mkdir(parents=True, exist_ok=True)
-    partial = db.with_name(f".{db.name}.{os.getpid()}.partial")
-    try:
-        template = _store_template()
-        if template is not None:
-            shutil.copyfile(template, partial)
-        else:
-            _migrate_empty_store(partial)
-        os.replace(partial, db)
-    finally:
-        partial.unlink(missing_ok=True)
+    template = _store_template()
+    if template is not None:
+        shutil.copyfile(template, path)
+    else:
+        _migrate_empty_store(path)
 
 
 #: the URI schemes of the tracking stores MLflow supports (``postgresql+psycopg2`` counts as
@@ -262,10 +253,75 @@ def prepare_database(uri: str) -> None:
     the server checked. Cheap, and without importing mlflow once the template exists; each job
     then finds or creates the experiment (:func:`prepare_store`, under the same lock)."""
     check_uri(uri)
-    db = sqlite_path(uri)
-    if db is not None:
+    if sqlite_path(uri) is not None:
         with _store_lock(uri):
-            create_sqlite_store(db)
+            create_sqlite_store(uri)
+
+
+def sqlite_store_problem(db: Path) -> str | None:
+    """What is wrong with an existing SQLite tracking store, or None if it looks whole.
+
+    Not an SQLite file, damaged pages (``PRAGMA quick_check``), no MLflow schema, or a
+    migration that stopped half-way (alembic's ``_alembic_tmp_*`` tables left behind, as a full
+    disk leaves them) each give one sentence; cheap (milliseconds for a store of many runs).
+    """
+    import sqlite3
+
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as connection:
+            (check,) = connection.execute("PRAGMA quick_check").fetchone()
+            tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
+    except sqlite3.DatabaseError as error:
+        return f"is not a readable SQLite database ({error})"
+    if check != "ok":
+        return f"is damaged (SQLite: {' '.join(str(check).split())[:120]})"
+    half = sorted(name for name in tables if name.startswith("_alembic_tmp_"))
+    if half:
+        return f"was left half-migrated (table {half[0]} from an interrupted schema upgrade)"
+    if tables and "alembic_version" not in tables:
+        return "is an SQLite database but not an MLflow tracking store"
+    return None
+
+
+def create_sqlite_store(uri: str) -> None:
+    """Make sure an ``sqlite:`` tracking store is whole: create it atomically, or check it.
+
+    A missing database is created in a temporary file beside it (a copy of the migrated
+    template, :func:`_empty_store_file`), then moved into place with ``os.replace``: so on a full disk (or a kill) the store is
+    either whole or absent, never half-migrated. An existing one is checked
+    (:func:`sqlite_store_problem`), and a damaged one stops with one line saying what to do.
+    Call it under :func:`_store_lock`. Servers and other databases: nothing to do.
+    """
+    from macrolab.errors import MacrolabError
+
+    db = sqlite_path(uri)
+    if db is None:
+        return
+    if db.exists():
+        problem = sqlite_store_problem(db)
+        if problem is not None:
+            raise MacrolabError(
+                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
+                "again for a new store, or point tracking.uri at another one"
+            )
+        return
+    from macrolab.files import sweep_stale_temp_files
+
+    db.parent.mkdir(parents=True, exist_ok=True)
+    sweep_stale_temp_files(db.parent, db.name)
+    temp = db.with_name(f".{db.name}.{os.getpid()}.migrating.tmp")  # files.py's pattern
+    try:
+        _empty_store_file(temp)
+        os.replace(temp, db)
+    except BaseException as error:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        if isinstance(error, Exception) and not isinstance(error, OSError):
+            reason = " ".join(str(getattr(error, "orig", None) or error).split())[:200]
+            if "full" in reason or "disk" in reason:
+                raise OSError(28, "No space left on device", str(db)) from None
+            raise MacrolabError(f"cannot create the tracking store {db}: {reason}") from None
+        raise
 
 
 def single_job_experiment(experiment: str) -> str:
@@ -284,9 +340,7 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
     from mlflow.exceptions import MlflowException
 
     with _store_lock(uri):
-        db = sqlite_path(uri)
-        if db is not None:
-            create_sqlite_store(db)
+        create_sqlite_store(uri)
         mlflow_client = client(uri)
         found = mlflow_client.get_experiment_by_name(experiment)
         if found is not None:
@@ -395,7 +449,8 @@ def _param_value(value: str) -> str:
 class JobTracker:
     """One MLflow run for one job: tags, params, buffered metrics, artifacts.
 
-    Metrics are buffered and sent with ``log_batch`` (1,000 per request) when the run ends.
+    Params, tags and metrics are buffered and sent with ``log_batch`` (up to 1,000 entries a
+    request) when the run ends.
     Use as a context manager: the run ends FINISHED, or FAILED (and KILLED on Ctrl-C) with the
     buffer flushed either way. ``seconds`` is the time spent in MLflow so far (its import not
     counted); the run logs it as ``time/mlflow_s`` when it ends (all but that last flush).
@@ -423,6 +478,8 @@ class JobTracker:
         self._metrics: list[Any] = []
         self._missing: dict[str, str] = {}  # metric -> why it was left out
         self._missing_sent: set[str] = set()
+        self._params: list[Any] = []
+        self._tags: list[Any] = []
         self._flush_every = flush_every
         self._ended = False
         self._monitor: Any = None
@@ -478,25 +535,20 @@ class JobTracker:
 
     # -- logging ---------------------------------------------------------------------------
     def set_tags(self, tags: Mapping[str, Any]) -> None:
-        """Set (or overwrite) run tags."""
+        """Set (or overwrite) run tags (buffered: sent with the metrics)."""
         from mlflow.entities import RunTag
 
-        items = [RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items()]
-        with self._timed():
-            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
-                self.client.log_batch(self.run_id, tags=batch)
+        self._tags.extend(RunTag(key[:_MAX_KEY], str(value)) for key, value in tags.items())
 
     def log_params(self, params: Mapping[str, Any]) -> None:
-        """Log params (nested mappings are flattened), 100 per request, values cut to 6,000 chars."""
+        """Log params (nested mappings are flattened; values cut to 6,000 chars), buffered: sent
+        with the metrics, in as few requests as MLflow's batch limits allow."""
         from mlflow.entities import Param
 
         flat = flatten(params)
-        items = [Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())]
-        with self._timed():
-            for start in range(0, len(items), _MAX_PARAMS_PER_BATCH):
-                batch = items[start : start + _MAX_PARAMS_PER_BATCH]
-                self.client.log_batch(self.run_id, params=batch)
+        self._params.extend(
+            Param(key[:_MAX_KEY], _param_value(value)) for key, value in sorted(flat.items())
+        )
 
     def log_metric(
         self, key: str, value: float | None, step: int = 0, *, missing: str | None = None
@@ -548,16 +600,23 @@ class JobTracker:
         return len(steps)
 
     def flush(self) -> None:
-        """Send buffered metrics (and the ``missing/`` tags of metrics left out)."""
-        pending, self._metrics = self._metrics, []
+        """Send what is buffered, with the ``missing/`` tags of metrics left out: each request
+        up to 100 params, 100 tags and 1,000 entries in all (MLflow's limits), so a job's whole
+        run is two or three requests (one SQLite transaction each)."""
         unsent = {k: reason for k, reason in self._missing.items() if k not in self._missing_sent}
         if unsent:
             self._missing_sent.update(unsent)
             self.set_tags({MISSING_TAG_PREFIX + key: reason for key, reason in unsent.items()})
+        params, self._params = self._params, []
+        tags, self._tags = self._tags, []
+        metrics, self._metrics = self._metrics, []
         with self._timed():
-            for start in range(0, len(pending), _MAX_METRICS_PER_BATCH):
-                batch = pending[start : start + _MAX_METRICS_PER_BATCH]
-                self.client.log_batch(self.run_id, metrics=batch)
+            while params or tags or metrics:
+                p, params = params[:_MAX_PARAMS_PER_BATCH], params[_MAX_PARAMS_PER_BATCH:]
+                t, tags = tags[:_MAX_PARAMS_PER_BATCH], tags[_MAX_PARAMS_PER_BATCH:]
+                room = _MAX_METRICS_PER_BATCH - len(p) - len(t)
+                m, metrics = metrics[:room], metrics[room:]
+                self.client.log_batch(self.run_id, metrics=m, params=p, tags=t)
 
     def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
         """Copy a file (or a whole folder) into the run's artifacts."""
