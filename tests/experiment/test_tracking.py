@@ -143,3 +143,15 @@ def test_a_new_store_is_a_copy_of_the_migrated_template(tmp_path, monkeypatch):
     assert 0 < run.data.metrics[tracking.MLFLOW_SECONDS] < 60
     tracking.create_sqlite_store(sqlite_uri(second))  # an existing store is left as it is
     assert client.get_run(t.run_id).info.status == "FINISHED"
+
+
+def test_a_nan_metric_is_left_out_and_a_tag_says_why(mlflow_uri):
+    with JobTracker(mlflow_uri, "exp", system_metrics=False) as t:
+        t.log_metric(tracking.EVAL_SECTION_TIME, math.nan, missing="the greedy run did not finish")
+        t.log_metrics({tracking.EVAL_ZIGZAG: float("inf"), tracking.EVAL_COMPLETED: 0.0})
+        t.log_metric(tracking.EVAL_SECTION_TIME, None, missing="a second reason is not kept")
+    run = tracking.client(mlflow_uri).get_run(t.run_id)
+    assert set(run.data.metrics) == {tracking.EVAL_COMPLETED, tracking.MLFLOW_SECONDS}
+    assert run.data.tags["missing/eval/section_time_s"] == "the greedy run did not finish"
+    assert run.data.tags["missing/eval/zigzag"].startswith("not measured")
+    assert run.data.tags[tracking.VERSION_TAG] and tracking.GIT_COMMIT_TAG in run.data.tags
