@@ -34,7 +34,8 @@ KEYS = {
     "simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output",
     "paths", "tracking",
 }  # fmt: skip
-INTERRUPTED_EXIT_CODE = 130
+from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
+
 log = logging.getLogger(__name__)
 
 

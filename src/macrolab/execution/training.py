@@ -34,7 +34,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from macrolab import registry
-from macrolab.config import positive_int, positive_number, require_keys, to_container
+from macrolab.config import (
+    check_training_resources,
+    positive_int,
+    positive_number,
+    require_keys,
+    to_container,
+)
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.execution.checkpoint import (
     Checkpoint,
@@ -136,6 +142,7 @@ class TrainingSettings:
         values = {key: node.get(key, getattr(defaults, key)) for key in TRAINING_KEYS}
         for key in ("episodes", "eval_every", "checkpoint_every", "block_episodes"):
             positive_int(values, key, where="training")
+        check_training_resources(values["episodes"])  # before anything is made
         positive_number(values, "max_episode_s", where="training")
         share = values["guide_share"]
         if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
@@ -483,17 +490,23 @@ def prepare(
         )
     macros = pack_for_simulator(library, movement_names, source=library_source)
     section = getattr(base, "section_length_m", None)
+    from macrolab.simulators.common import track_scales
+
     disc = registry.build(
         "discretiser",
         configs["discretiser"],
         feature_names=feature_names,
         section_length_m=None if section is None else float(section),
+        track_scales=track_scales(env),
     )
     rew = registry.build(
         "reward",
         configs["reward"],
         section_length_m=None if section is None else float(section),
     )
+    rows = getattr(disc, "n_tile_states", None)  # the Q-table's rows: one table per tiling
+    rows = rows * int(getattr(disc, "tilings", 1)) if rows else getattr(disc, "n_states", 1)
+    check_training_resources(settings.episodes, macros.n_macros, int(rows or 1))
     tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
     max_ticks = max(1, int(round(settings.max_episode_s / tick_s)))
     _warn_if_crash_pays(rew, settings.max_episode_s)

@@ -470,6 +470,9 @@ def checked_job(settings: Mapping[str, Any], *, env: Any = None) -> Any:
     an earlier job with the same simulator config, saves building it again).
     """
     check_settings(settings)
+    tracking = settings.get("tracking") or {}
+    if tracking.get("enabled", True) and tracking.get("uri"):
+        tr.check_store(str(tracking["uri"]))  # before any demonstration or job folder
     for kind in registry.KINDS:
         if isinstance(settings.get(kind), Mapping):
             registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
@@ -494,13 +497,23 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
     base = env.unwrapped
     section = float(base.section_length_m)
     features = tuple(getattr(base, "feature_names", ()))
+    from macrolab.simulators.common import track_scales
+
     registry.build(
-        "discretiser", settings["discretiser"], feature_names=features, section_length_m=section
+        "discretiser",
+        settings["discretiser"],
+        feature_names=features,
+        section_length_m=section,
+        track_scales=track_scales(env),
     )
     registry.build("reward", settings["reward"], section_length_m=section)
     registry.build("learner", settings["learner"], n_states=1, n_macros=1)
+    n_macros = settings.get("k")
     if settings["macros"].get("source") == "file":
-        macro_library(settings, None)
+        n_macros = len(macro_library(settings, None)[0])
+    from macrolab.config import check_training_resources
+
+    check_training_resources(int(settings["training"]["episodes"]), n_macros=n_macros)
 
 
 @dataclass(frozen=True)
@@ -684,7 +697,7 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     logged: list[Path] = []  # job-folder files now in the artifact store (removed at the end)
     with tracker:
         tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
-        tracker.log_text(OmegaConf.to_yaml(OmegaConf.create(settings)), "config.yaml")
+        tracker.log_text(tr.mask_uri(OmegaConf.to_yaml(OmegaConf.create(settings))), "config.yaml")
         tracker.log_text(yaml_list(context.overrides), "hydra/overrides.yaml")
         tracker.set_tags({"output_dir": str(out_dir)})
         demo_file = collected.demo_path or collected.primitives_path
@@ -708,6 +721,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         }
         if len(reference.flying_times_s):
             demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
+        from macrolab.demonstrations.statistics import attempt_metrics
+
+        demo_metrics.update(attempt_metrics(collected.demo))  # demo/discarded_attempts, ...
         metrics.update(demo_metrics)
         no_passage = (
             "the demonstration has no per-tick states (a primitives file): nothing to time"
@@ -950,9 +966,12 @@ def _draw_run_figures(
             paths["demonstrator"] = (reference.paths[0]["x"], reference.paths[0]["y"])
         if len(path.get("x", [])):
             paths[arm] = (path["x"], path["y"])
+        driven = np.asarray(path.get("progress_m", [0.0]), dtype=np.float64)
+        short = float(env.unwrapped.section_length_m) - float(np.nanmax(driven, initial=0.0))
+        note = f" (did not finish: {short:.0f} m short)" if short > 1e-6 else ""
         fig = paths_figure(outline, paths, section=section_marks(env),
                            zoom_to_section=bool(evaluation.get("fig6_zoom", True)),
-                           title=f"Fig. 6: greedy path ({arm}) and the demonstrator's")  # fmt: skip
+                           title=f"Fig. 6: greedy path ({arm}) and the demonstrator's{note}")  # fmt: skip
         atomic_save_figure(folder / "fig6_paths.png", fig, dpi=110)
         plt.close(fig)
     except Exception as error:  # figures never fail a run

@@ -215,16 +215,47 @@ def check_server_answers(uri: str, *, timeout_s: float = 5.0) -> None:
     if not uri.startswith(("http://", "https://")) or uri in _ANSWERING_SERVERS:
         return
     try:
-        urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout_s).close()
+        parsed = urlparse(uri)  # urllib takes no user:password@: MLflow sends it as a header
+        bare = parsed._replace(netloc=parsed.netloc.rpartition("@")[2]).geturl()
+        urllib.request.urlopen(bare.rstrip("/") + "/health", timeout=timeout_s).close()
     except urllib.error.HTTPError:
         pass  # it answered (perhaps asking for credentials, which MLflow sends)
     except (urllib.error.URLError, OSError) as error:
         reason = getattr(error, "reason", error)
         raise ConfigError(
-            f"tracking.uri {uri}: no MLflow server answers ({reason}); start one "
+            f"tracking.uri {mask_uri(uri)}: no MLflow server answers ({reason}); start one "
             "(mlflow server ..., docs/experiment.md) or use the embedded tracking=sqlite"
         ) from None
     _ANSWERING_SERVERS.add(uri)
+
+
+def mask_uri(uri: str) -> str:
+    """``uri`` with the password of ``user:password@`` shown as ``***`` (for messages, logs)."""
+    from macrolab.errors import mask_passwords
+
+    return mask_passwords(uri)
+
+
+def check_store(uri: str) -> None:
+    """The cheap checks of a tracking URI, before any work (no MLflow import, once per URI):
+    a known scheme, a server that answers, an SQLite store that is whole if it is there."""
+    if uri in _CHECKED_STORES:
+        return
+    check_uri(uri)
+    db = sqlite_path(uri)
+    if db is not None and db.exists():
+        from macrolab.errors import MacrolabError
+
+        problem = sqlite_store_problem(db)
+        if problem is not None:
+            raise MacrolabError(
+                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
+                "again for a new store, or point tracking.uri at another one"
+            )
+    _CHECKED_STORES.add(uri)
+
+
+_CHECKED_STORES: set[str] = set()
 
 
 def client(uri: str) -> Any:
@@ -242,8 +273,8 @@ def check_uri(uri: str) -> None:
     scheme = urlparse(uri).scheme.split("+")[0]
     if scheme not in TRACKING_SCHEMES:
         raise ConfigError(
-            f"tracking.uri {uri!r}: expected sqlite:////abs/path.db, an http(s):// MLflow server "
-            f"or a database URL ({', '.join(TRACKING_SCHEMES)})"
+            f"tracking.uri {mask_uri(uri)!r}: expected sqlite:////abs/path.db, an http(s):// "
+            f"MLflow server or a database URL ({', '.join(TRACKING_SCHEMES)})"
         )
     check_server_answers(uri)
 
@@ -268,10 +299,13 @@ def sqlite_store_problem(db: Path) -> str | None:
     import sqlite3
 
     try:
-        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as connection:
+        opened = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=60)
+        with contextlib.closing(opened) as connection:
             (check,) = connection.execute("PRAGMA quick_check").fetchone()
             tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
     except sqlite3.DatabaseError as error:
+        if "locked" in str(error) or "busy" in str(error):
+            return None  # another job writes to it: in use, so not damaged
         return f"is not a readable SQLite database ({error})"
     if check != "ok":
         return f"is damaged (SQLite: {' '.join(str(check).split())[:120]})"
@@ -298,18 +332,21 @@ def create_sqlite_store(uri: str) -> None:
     if db is None:
         return
     if db.exists():
+        if uri in _CHECKED_STORES:  # checked once per process (quick_check reads every page)
+            return
         problem = sqlite_store_problem(db)
         if problem is not None:
             raise MacrolabError(
                 f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
                 "again for a new store, or point tracking.uri at another one"
             )
+        _CHECKED_STORES.add(uri)
         return
-    from macrolab.files import sweep_stale_temp_files
+    from macrolab.files import sweep_stale_temp_files, writer_tag
 
     db.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_temp_files(db.parent, db.name)
-    temp = db.with_name(f".{db.name}.{os.getpid()}.migrating.tmp")  # files.py's pattern
+    temp = db.with_name(f".{db.name}.{writer_tag()}.migrating.tmp")  # files.py's pattern
     try:
         _empty_store_file(temp)
         os.replace(temp, db)
@@ -346,6 +383,7 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
         if found is not None:
             if found.lifecycle_stage == "deleted":
                 mlflow_client.restore_experiment(found.experiment_id)
+            fail_stale_runs(mlflow_client, found.experiment_id)
             return found.experiment_id
         try:
             # the kind tells MLflow 3's UI to open the experiment on its runs (a new experiment
@@ -360,6 +398,42 @@ def prepare_store(uri: str, experiment: str, *, artifact_root: str | None = None
             if found is None:
                 raise
             return found.experiment_id
+
+
+#: tags naming the process that owns a run, so a run left RUNNING by a killed process is found
+HOST_TAG, PID_TAG = "macrolab.host", "macrolab.pid"
+
+
+def fail_stale_runs(mlflow_client: Any, experiment_id: str) -> list[str]:
+    """Mark FAILED the RUNNING runs of this machine whose process is gone (a killed sweep).
+
+    Only runs tagged with this host and a process id that no longer runs: a run of a live job,
+    or of another machine sharing a server, is never touched. Returns the run ids marked.
+    """
+    import socket
+
+    host = socket.gethostname()
+    stale = []
+    for run in mlflow_client.search_runs(
+        [experiment_id], filter_string="attributes.status = 'RUNNING'", max_results=1000
+    ):
+        tags = run.data.tags
+        pid = tags.get(PID_TAG, "")
+        if tags.get(HOST_TAG) != host or not pid.isdigit() or _process_alive(int(pid)):
+            continue
+        mlflow_client.set_terminated(run.info.run_id, status="FAILED")
+        stale.append(run.info.run_id)
+    return stale
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
@@ -490,6 +564,9 @@ class JobTracker:
             clean_tags.update({k: str(v) for k, v in (tags or {}).items() if v is not None})
             if parent_run_id:
                 clean_tags[PARENT_RUN_TAG] = parent_run_id
+            import socket
+
+            clean_tags.update({HOST_TAG: socket.gethostname(), PID_TAG: str(os.getpid())})
             run = self.client.create_run(self.experiment_id, run_name=run_name, tags=clean_tags)
         self.run_id: str = run.info.run_id
         self.artifact_uri: str = run.info.artifact_uri
@@ -761,7 +838,10 @@ def write_sweep(
 
     folder = Path(sweep_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    sweep = {"swept": list(swept), "overrides": list(overrides), "description": description}
+    import socket
+
+    sweep = {"swept": list(swept), "overrides": list(overrides), "description": description,
+             "host": socket.gethostname(), "pid": os.getpid()}  # fmt: skip  # the launcher's
     atomic_write_text(folder / SWEEP_FILE, json.dumps(sweep, indent=2) + "\n")
 
 
@@ -784,10 +864,12 @@ def parent_for_job(
             found = find_parent_run(uri, experiment, sweep_dir)
             if found is not None:
                 return found
+            launcher = {HOST_TAG: sweep.get("host"), PID_TAG: sweep.get("pid")}  # stale: FAILED
             run_id = start_parent_run(
                 uri, experiment, sweep_dir=sweep_dir, swept=sweep["swept"],
                 overrides=sweep["overrides"], artifact_root=artifact_root,
                 description=sweep.get("description"),
+                tags={k: str(v) for k, v in launcher.items() if v is not None},
             )  # fmt: skip
             return run_id, list(sweep["swept"])
         finally:
@@ -803,6 +885,7 @@ def start_parent_run(
     overrides: Sequence[str],
     artifact_root: str | None = None,
     description: str | None = None,
+    tags: Mapping[str, str] | None = None,
 ) -> str:
     """Open a multirun's parent run (RUNNING until :func:`end_parent_run`); return its id."""
     experiment_id = prepare_store(uri, experiment, artifact_root=artifact_root)
@@ -813,6 +896,7 @@ def start_parent_run(
         MULTIRUN_TAG: sweep_dir,
         SWEPT_KEYS_TAG: ",".join(swept),
         "macrolab.overrides": " ".join(overrides)[:_MAX_PARAM_VALUE],
+        **(tags or {}),
     }
     if description:
         tags["mlflow.note.content"] = description
