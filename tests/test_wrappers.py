@@ -196,6 +196,7 @@ def test_a_main_job_with_tracking_video_logs_the_evaluation_film(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     client = MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
-    (run,) = client.search_runs([client.get_experiment_by_name("video").experiment_id])
+    single = client.get_experiment_by_name("video-single")  # a single job's experiment
+    (run,) = client.search_runs([single.experiment_id])
     films = [a.path for a in client.list_artifacts(run.info.run_id, "video")]
     assert len(films) == 1 and films[0].endswith(".mp4"), films

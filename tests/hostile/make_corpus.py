@@ -182,7 +182,7 @@ def _other_sqlite(scratch: Path) -> bytes:
 # -- checkpoints: crafted from a real one, with the right fingerprint ------------------------
 
 TRAINING = {"episodes": 20, "eval_every": 10, "checkpoint_every": 10, "max_episode_s": 2.0,
-            "progress": False}  # fmt: skip
+            "progress": False, "keep_checkpoint": True}  # fmt: skip  # the cases' base
 MACROS = [[(0.5, 100)], [(-0.5, 100)], [(1.0, 60), (0.2, 40)], [(0.0, 200)]]
 
 
