@@ -52,9 +52,7 @@ def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
 # ``output=`` keeps Hydra's bookkeeping (its config, its log) beside its results, not in a stray
 # folder; ``hydra.output_subdir`` gives each run there its own ``.hydra/<date>_<time>/``.
 OmegaConf.register_new_resolver("macrolab.if_given", _if_given, replace=True)
-# ``${macrolab.cwd:}``: the folder the app was started in (Hydra 1.2+ does not change it), for
-# apps that need no other ``paths`` (macrolab-generate and -train find the main job's database)
-OmegaConf.register_new_resolver("macrolab.cwd", os.getcwd, replace=True)
+import macrolab.conf  # noqa: E402, F401 - its resolvers (``${macrolab.cwd:}``)
 
 
 def hydra_app(
