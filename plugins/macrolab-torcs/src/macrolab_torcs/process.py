@@ -153,6 +153,40 @@ def robot_xml(car: str) -> str:
 """
 
 
+#: TORCS's private homes are temporary folders named so, each with the owner's PID in it.
+HOME_PREFIX = "macrolab-torcs-"
+OWNER_FILE = "owner.pid"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_homes() -> list[Path]:
+    """Remove the private TORCS homes whose owning Python process is gone.
+
+    A Python process killed by SIGKILL runs no finalizer: its TORCS dies with it
+    (``PR_SET_PDEATHSIG``) but its folder stays; the next start cleans it. Folders of live
+    processes, of other users, or without an owner file are left alone.
+    """
+    removed = []
+    for folder in Path(tempfile.gettempdir()).glob(HOME_PREFIX + "*"):
+        try:
+            owner = int((folder / OWNER_FILE).read_text().strip())
+        except (OSError, ValueError):
+            continue
+        if owner != os.getpid() and not _alive(owner):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
 def _kill_group(process: subprocess.Popen, folder: str | None) -> None:
     """Kill TORCS (and stdbuf, had it not exec'd yet), reap it, remove its folder."""
     if process.poll() is None:
@@ -212,11 +246,17 @@ class TorcsProcess:
     def pid(self) -> int | None:
         return None if self.process is None else self.process.pid
 
-    def start(self) -> dict[str, float]:
-        """Start TORCS; returns the first state of the race (the car on the grid)."""
+    def start(self, *, scr_port: int | None = None) -> dict[str, float]:
+        """Start TORCS; returns the first state of the race (the car on the grid).
+
+        With ``scr_port`` TORCS is an SCR server for another client instead (snakeoil,
+        gym_torcs): it waits on that UDP port for ``SCR(init ...)``; returns ``{}``.
+        """
         self.close()
-        folder = tempfile.mkdtemp(prefix="macrolab-torcs-")
+        remove_stale_homes()
+        folder = tempfile.mkdtemp(prefix=HOME_PREFIX)
         self.folder = folder
+        (Path(folder) / OWNER_FILE).write_text(f"{os.getpid()}\n")
         try:
             home = Path(folder)
             local = home / "local"
@@ -235,8 +275,6 @@ class TorcsProcess:
                     distance_to_start_m=self.distance_to_start_m,
                 )
             )
-            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.sock.bind(("127.0.0.1", 0))
             env = dict(os.environ)
             env.update(
                 HOME=str(home),
@@ -245,10 +283,16 @@ class TorcsProcess:
                     for p in (str(self.installation.shared_lib_dir), env.get("LD_LIBRARY_PATH"))
                     if p
                 ),
-                MACROLAB_TORCS_CLIENT_PORT=str(self.sock.getsockname()[1]),
                 MACROLAB_TORCS_PARENT_PID=str(os.getpid()),
                 MACROLAB_TORCS_TIMEOUT_S=str(ROBOT_TIMEOUT_S),
             )
+            if scr_port is None:
+                self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                self.sock.bind(("127.0.0.1", 0))
+                env["MACROLAB_TORCS_CLIENT_PORT"] = str(self.sock.getsockname()[1])
+            else:  # an SCR server: any SCR client connects to this port with SCR(init ...)
+                env.pop("MACROLAB_TORCS_CLIENT_PORT", None)
+                env["MACROLAB_TORCS_PORT"] = str(int(scr_port))
             self.log_path = home / "torcs.log"
             with open(self.log_path, "wb") as log:
                 self.process = subprocess.Popen(
@@ -274,6 +318,8 @@ class TorcsProcess:
                 )
             self._finalizer = weakref.finalize(self, _kill_group, self.process, folder)
             self._finalizer.atexit = True
+            if scr_port is not None:
+                return {}
             message, self.server = self._receive(STARTUP_TIMEOUT_S, "start")
             return parse_state(message)
         except BaseException:
