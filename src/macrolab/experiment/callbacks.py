@@ -110,9 +110,12 @@ class TrackingCallback(Callback):
     def _end_parent(self, status: str) -> None:
         if self.parent is None:
             return
+        from macrolab.experiment.interrupts import sweep_interrupted
         from macrolab.experiment.tracking import end_parent_run
 
         try:
+            if status == "FAILED" and sweep_interrupted(self.parent[2]):
+                status = "KILLED"  # Ctrl-C: the jobs' runs are KILLED too
             run_id = self._parent_id()
             if run_id is not None:
                 end_parent_run(self.parent[0], run_id, status)
