@@ -64,7 +64,7 @@ def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
         assert (
             record.tags["simulator"] == "track_driving" and record.tags["learner"] == "monte_carlo"
         )
-        assert record.params["simulator.end_m"] == "390.0" and record.params["k"] == "8"
+        assert record.params["simulator.section"] == "default" and record.params["k"] == "8"
         for metric in (
             tracking.EVAL_COMPLETED, tracking.EVAL_LATERAL_DEV, tracking.EVAL_ZIGZAG,
             tracking.DEMO_SECTION_TIME,
