@@ -52,6 +52,7 @@ def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
 # ``output=`` keeps Hydra's bookkeeping (its config, its log) beside its results, not in a stray
 # folder; ``hydra.output_subdir`` gives each run there its own ``.hydra/<date>_<time>/``.
 OmegaConf.register_new_resolver("macrolab.if_given", _if_given, replace=True)
+import macrolab.conf  # noqa: E402, F401 - its resolvers (``${macrolab.cwd:}``)
 
 
 def hydra_app(

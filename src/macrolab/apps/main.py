@@ -35,8 +35,13 @@ def _check_job(cfg: DictConfig) -> None:
 
 
 @hydra_app("config", check_job=_check_job)
-def main(cfg: DictConfig) -> dict[str, float]:
-    """Run one job and return its metrics (Hydra keeps them in the job's return value).
+def main(cfg: DictConfig) -> float:
+    """Run one job; return its objective for sweepers (``hydra/sweeper=optuna`` minimises it).
+
+    The objective is the greedy run's section time in seconds (``eval/section_time_s``), or for a
+    run that did not finish a penalty above any finish: ``training.max_episode_s`` x (1 + the
+    share of the section left); see :func:`macrolab.experiment.pipeline.objective_s`. Every
+    metric is in the job's MLflow run and its ``result.json``.
 
     Ctrl-C: one job alone prints the ``training.resume=`` line and exits 130; a job of a
     multirun leaves its resume line for the launcher, which prints every job's and exits 130
@@ -53,7 +58,7 @@ def main(cfg: DictConfig) -> dict[str, float]:
         interrupts.write_resume(
             job_dir, f"resume: {interrupts.resume_command(None)}  # not started"
         )
-        return {}
+        return float("nan")  # not run: a sweeper counts the trial as failed
     try:
         result = run_job(cfg)
     except TrainingInterrupted as interrupted:  # Ctrl-C: the checkpoint is saved, the run KILLED
@@ -85,7 +90,7 @@ def main(cfg: DictConfig) -> dict[str, float]:
         f"{result.seconds.get('total', 0.0):.0f} s ({result.out_dir})",
         flush=True,
     )
-    return result.metrics
+    return result.objective
 
 
 def _job_dir() -> str | None:

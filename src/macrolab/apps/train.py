@@ -14,6 +14,7 @@ one line before any episode runs; Ctrl-C saves a checkpoint and says how to resu
 from __future__ import annotations
 
 import importlib.resources
+import logging
 import math
 import sys
 from collections.abc import Callable, Mapping
@@ -29,8 +30,13 @@ from macrolab.errors import ConfigError, DataFileError
 if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for --help
     from macrolab.execution.training import TrainingResult
 
-KEYS = {"simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output"}
+KEYS = {
+    "simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output",
+    "paths", "tracking",
+}  # fmt: skip
 from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
+
+log = logging.getLogger(__name__)
 
 
 def resolve_library_path(value: Any) -> Path:
@@ -68,17 +74,31 @@ def run(
             raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
     library = resolve_library_path(values.get("library"))
     out = Path(values["output"]) if values.get("output") else Path(output_dir)
-    result = train(
-        simulator=values["simulator"],
-        discretiser=values["discretiser"],
-        reward=values["reward"],
-        learner=values["learner"],
-        training=values.get("training"),
-        library=library,
-        seed=seed,
-        out_dir=out,
-    )
+    from macrolab import registry
+    from macrolab.experiment import pipeline
+
+    env = registry.build("simulator", values["simulator"])
+    tracker = pipeline.open_app_tracker(values.get("tracking") or {}, kind="train")
+    with tracker:  # tracking=sqlite|server: an MLflow run (tracking=none by default)
+        tracker.log_params({k: v for k, v in values.items() if k not in ("paths", "tracking")})
+        result = train(
+            simulator=env,
+            discretiser=values["discretiser"],
+            reward=values["reward"],
+            learner=values["learner"],
+            training=values.get("training"),
+            library=library,
+            seed=seed,
+            out_dir=out,
+        )
+        final = result.final
+        log.info("trained %d episodes on the %s path (%.1f s): greedy run %s", result.episodes,
+                 result.path_used, result.wall_s,
+                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
+        pipeline.log_training(tracker, result, env, library)
     echo(summary(result, library))
+    if tracker.run_id is not None:
+        echo(f"mlflow run   {tracker.run_id} ({values['tracking']['uri']})")
     return result
 
 

@@ -152,7 +152,7 @@ class ScriptedDemonstrator:
             initial=len(races),
             desc="scripted races",
             unit="race",
-            disable=not progress,
+            disable=None if progress else True,  # None: none off a terminal
         )
         try:
             while len(races) < self.races:

@@ -189,7 +189,9 @@ def _progress(total: int, label: str, enabled: bool) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit="row", leave=False, delay=2.0)
+    return tqdm(
+        total=total, desc=label, unit="row", leave=False, delay=2.0, disable=None
+    )  # no \r in logs
 
 
 # not cache=True: it takes a plugin's compiled kernel as an argument, which numba cannot cache
