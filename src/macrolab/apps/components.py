@@ -36,7 +36,6 @@ def main(argv: list[str] | None = None) -> int:
     """Print the registered components, grouped by kind (``--kind`` narrows to one)."""
     import macrolab
 
-    macrolab.started()
     parser = _OneLineParser(prog="macrolab-components", description=__doc__.splitlines()[0])
     parser.add_argument("--kind", choices=registry.KINDS, help="only this kind")
     parser.add_argument(
@@ -53,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     kinds = [args.kind] if args.kind else list(registry.KINDS)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", registry.PluginWarning)
-        registry.load_plugins()
+        registry.load_plugins()  # the command's imports (numpy, numba, plugins): seconds
+    macrolab.started()
     _print_warnings(caught)
     if args.check:
         return check_configs(kinds)
