@@ -471,8 +471,14 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
     base = env.unwrapped
     section = float(base.section_length_m)
     features = tuple(getattr(base, "feature_names", ()))
+    from macrolab.simulators.common import track_scales
+
     registry.build(
-        "discretiser", settings["discretiser"], feature_names=features, section_length_m=section
+        "discretiser",
+        settings["discretiser"],
+        feature_names=features,
+        section_length_m=section,
+        track_scales=track_scales(env),
     )
     registry.build("reward", settings["reward"], section_length_m=section)
     registry.build("learner", settings["learner"], n_states=1, n_macros=1)
@@ -574,6 +580,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         }
         if len(reference.flying_times_s):
             demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
+        from macrolab.demonstrations.statistics import attempt_metrics
+
+        demo_metrics.update(attempt_metrics(collected.demo))  # demo/discarded_attempts, ...
         metrics.update(demo_metrics)
         tracker.log_metrics(demo_metrics)
         tracker.log_text(_path_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv")
