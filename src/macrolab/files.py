@@ -50,7 +50,8 @@ def writer_tag() -> str:
 UNTAGGED_TEMP_STALE_S = 3600.0
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether a process with this id runs on this machine (ours or another user's)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -78,7 +79,7 @@ def sweep_stale_temp_files(folder: str | os.PathLike[str], name: str | None = No
             continue  # another machine's writer: its process cannot be looked up here
         try:
             if pid is not None:
-                if int(pid) == os.getpid() or _alive(int(pid)):
+                if int(pid) == os.getpid() or process_alive(int(pid)):
                     continue
             elif now - entry.stat(follow_symlinks=False).st_mtime < UNTAGGED_TEMP_STALE_S:
                 continue

@@ -54,6 +54,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from macrolab.errors import ConfigError
+from macrolab.files import process_alive
 
 #: Metric names, in one place so the report, the notebook and the pipeline agree.
 TRAIN_SECTION_TIME = "train/section_time_s"
@@ -424,21 +425,11 @@ def fail_stale_runs(mlflow_client: Any, experiment_id: str) -> list[str]:
     ):
         tags = run.data.tags
         pid = tags.get(PID_TAG, "")
-        if tags.get(HOST_TAG) != host or not pid.isdigit() or _process_alive(int(pid)):
+        if tags.get(HOST_TAG) != host or not pid.isdigit() or process_alive(int(pid)):
             continue
         mlflow_client.set_terminated(run.info.run_id, status="FAILED")
         stale.append(run.info.run_id)
     return stale
-
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:

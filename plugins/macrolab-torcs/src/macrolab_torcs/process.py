@@ -30,6 +30,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from macrolab.errors import MacrolabError
+from macrolab.files import process_alive
 
 from macrolab_torcs.installation import ROBOT_NAME, Installation, find_installation
 
@@ -158,16 +159,6 @@ HOME_PREFIX = "macrolab-torcs-"
 OWNER_FILE = "owner.pid"
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_stale_homes() -> list[Path]:
     """Remove the private TORCS homes whose owning Python process is gone.
 
@@ -181,7 +172,7 @@ def remove_stale_homes() -> list[Path]:
             owner = int((folder / OWNER_FILE).read_text().strip())
         except (OSError, ValueError):
             continue
-        if owner != os.getpid() and not _alive(owner):
+        if owner != os.getpid() and not process_alive(owner):
             shutil.rmtree(folder, ignore_errors=True)
             removed.append(folder)
     return removed
