@@ -79,6 +79,9 @@ def test_ctrl_c_saves_every_job_kills_every_run_and_prints_how_to_resume(root):
         assert checkpoint.is_file()
     assert lines[-1].startswith("interrupted: 3 jobs stopped")
     assert statuses(root) == ["KILLED", "KILLED"]
+    deadline = time.monotonic() + 5  # the target: no worker alive 5 s after the launcher exits
+    while group_alive(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
     assert group_alive(process.pid) == []
 
 

@@ -138,7 +138,8 @@ def test_optuna_minimises_the_main_apps_objective(tmp_path):
     """``hydra/sweeper=optuna`` needs a float from each job: the section time, or the penalty."""
     done = _run(["macrolab.apps.main", "hydra/sweeper=optuna", "hydra.sweeper.n_trials=2",
                  "hydra.sweeper.n_jobs=1", "hydra.sweeper.params={seed: 'range(0,4)'}",
-                 *_cheap(), "tracking.experiment=optuna"], tmp_path)  # fmt: skip
+                 *_cheap(), "tracking.experiment=optuna", "simulator.end_m=390"],
+                 tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     assert "Best value:" in done.stdout + done.stderr
     best = float((done.stdout + done.stderr).split("Best value:")[1].split()[0])

@@ -34,7 +34,7 @@ def test_one_finished_run_gives_no_improvement_and_no_p_value() -> None:
     ]
     text = format_report(build_report(records))
     assert "shorter section time" not in text and "p = " not in text
-    assert "finished: human 2, pbd 1" in text
+    assert "finished: human 2, pbd 1" in " ".join(text.split())  # the notes wrap at 100 columns
 
 
 def test_a_table_per_track_and_a_summary() -> None:

@@ -165,7 +165,7 @@ def test_main_job_tracks_plugin_components_in_mlflow(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Computing distances" not in result.stdout + result.stderr  # dtaidistance kept quiet
     client = mlflow.MlflowClient(f"sqlite:///{outputs / 'mlflow.db'}")
-    experiment = client.get_experiment_by_name("plugin-test")
+    experiment = client.get_experiment_by_name("plugin-test-single")  # a RUN-mode job's own
     runs = client.search_runs(
         [experiment.experiment_id], filter_string="tags.distance = 'tslib_dtw'"
     )

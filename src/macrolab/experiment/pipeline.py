@@ -597,10 +597,13 @@ class JobContext:
 def _job_context() -> JobContext:
     """The Hydra job this is (an empty context outside Hydra, e.g. ``run_job`` from Python)."""
     from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
 
     if not HydraConfig.initialized():
         return JobContext()
     hydra_cfg = HydraConfig.get()
+    if OmegaConf.is_missing(hydra_cfg.runtime, "output_dir"):
+        return JobContext()  # composed (hydra.compose), not run by Hydra: no job folder
     out = Path(hydra_cfg.runtime.output_dir)
     overrides = tuple(str(o) for o in (hydra_cfg.overrides.task or ()))
     if str(hydra_cfg.mode).endswith("MULTIRUN"):
