@@ -87,9 +87,7 @@ def test_ctrl_c_while_a_command_imports_is_one_line_and_exit_130():
 
 
 def test_text_for_a_number_is_one_line_naming_the_key():
-    with pytest.raises(
-        ConfigError, match=r"reward.off_track_penalty must be a number, got 'abc'"
-    ):
+    with pytest.raises(ConfigError, match=r"reward.off_track_penalty must be a number, got 'abc'"):
         registry.check_config("reward", {"name": "progress", "off_track_penalty": "abc"})
 
 

@@ -43,6 +43,13 @@ def require_keys(cfg: Mapping[str, Any], allowed: Iterable[str], *, where: str =
             )
 
 
+def require_seed(seed: Any, *, key: str = "seed") -> int:
+    """``seed`` as a whole number >= 0 (booleans refused), or a one-line ConfigError."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{key} must be a whole number >= 0, got {seed!r}")
+    return seed
+
+
 def positive_int(cfg: Mapping[str, Any], key: str, *, where: str = "") -> int:
     """The value at ``key`` as an int > 0."""
     value = _get(cfg, key, where)

@@ -13,12 +13,14 @@ from __future__ import annotations
 import contextlib
 import errno
 import hashlib
+import json
+import math
 import os
 import re
 import socket
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -89,6 +91,92 @@ def sweep_stale_temp_files(folder: str | os.PathLike[str], name: str | None = No
         except OSError:
             continue  # gone already, or not ours to remove
     return removed
+
+
+def fingerprint(*parts: Any) -> str:
+    """A short stable hash (16 hex digits) of plain values and numpy arrays: the one cache and
+    checkpoint key. Plain values hash as their sorted JSON; an array by dtype, shape and bytes."""
+    text = json.dumps(parts, sort_keys=True, default=_fingerprint_default)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _fingerprint_default(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        digest = hashlib.sha256(f"{value.dtype}{value.shape}".encode())
+        digest.update(np.ascontiguousarray(value).tobytes())
+        return f"ndarray:{digest.hexdigest()}"
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """The first 16 hex digits of a file's SHA-256 (a dataset's digest)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+@contextlib.contextmanager
+def file_lock(path: str | os.PathLike[str]) -> Iterator[None]:
+    """An exclusive lock on ``path`` (created with its folder), held for the block; other
+    processes wait. The lock file stays: removing it would race with a waiting process."""
+    import fcntl
+
+    lock = Path(path)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def resolve_package_path(text: str) -> Path:
+    """A path from config: ``pkg://package/relative`` inside an installed package, else a file
+    path (``~`` expanded). Raises ``ModuleNotFoundError`` for an unknown package."""
+    if text.startswith("pkg://"):
+        from importlib import resources
+
+        package, _, relative = text.removeprefix("pkg://").partition("/")
+        return Path(str(resources.files(package).joinpath(relative)))
+    return Path(text).expanduser()
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON values: numpy scalars and arrays, paths and tuples converted, and a float
+    that is not finite as ``None`` (JSON has no NaN)."""
+    import numpy as np
+
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def columns_csv(columns: Mapping[str, Any]) -> str:
+    """Equal-length numeric columns (a driven path, a curve) as CSV text, 6 significant digits."""
+    import numpy as np
+
+    names = list(columns)
+    lines = [",".join(names)]
+    for row in zip(*(np.asarray(columns[c]) for c in names), strict=True):
+        lines.append(",".join(f"{float(v):.6g}" for v in row))
+    return "\n".join(lines) + "\n"
 
 
 def with_file_name(error: OSError, path: str | os.PathLike[str]) -> OSError:

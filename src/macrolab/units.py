@@ -38,6 +38,15 @@ def ms_to_ticks(duration_ms: np.ndarray | int) -> np.ndarray | int:
     return int(ticks) if ticks.ndim == 0 else ticks
 
 
+def expand_to_ticks(
+    movements: np.ndarray, duration_ms: np.ndarray, dt_ms: int = TICK_MS
+) -> np.ndarray:
+    """Run-length movements back to one row per tick: each held ``duration_ms / dt_ms`` ticks,
+    rounded to nearest and at least one (as :func:`ms_to_ticks` and the DTW kernels count)."""
+    ticks = np.maximum(np.rint(np.asarray(duration_ms) / dt_ms), 1).astype(np.int64)
+    return np.repeat(np.asarray(movements, np.float64), ticks, axis=0)
+
+
 #: The values the paper's device scale can take: the wheel 40..60, the pedals up to 100 (at or
 #: below 50 is released; Table 1 writes 40).
 DEVICE_RANGES: dict[str, tuple[float, float]] = {

@@ -9,13 +9,12 @@ from hypothesis import strategies as st
 
 from macrolab.demonstrations.segmentation import (
     SegmentationOptions,
-    expand_to_ticks,
     quantise,
     segment_races,
     segment_ticks,
 )
 from macrolab.errors import ConfigError
-from macrolab.units import DEVICE_QUANTUM
+from macrolab.units import DEVICE_QUANTUM, expand_to_ticks
 
 EXACT = SegmentationOptions.from_config(
     {"quantisation": "none", "tolerance": 0.0, "min_duration_ms": 0}

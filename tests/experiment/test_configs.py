@@ -8,7 +8,8 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
 from macrolab.experiment.human_macros import shipped_library_path
-from macrolab.experiment.pipeline import check_settings, resolve_path
+from macrolab.experiment.pipeline import check_settings
+from macrolab.files import resolve_package_path
 
 SWEEPS = (
     "k",
@@ -114,7 +115,7 @@ def test_macros_group(compose_main, name):
     cfg = compose_main(f"macros={name}")
     assert cfg.arm == cfg.macros.arm
     if name == "human_table1":
-        assert resolve_path(cfg.macros.path) == shipped_library_path()
+        assert resolve_package_path(cfg.macros.path) == shipped_library_path()
 
 
 @pytest.mark.parametrize("sweep", SWEEPS)

@@ -11,9 +11,8 @@ from macrolab.experiment.human_macros import (
     table1_macros,
     table1_yaml_text,
 )
-from macrolab.generation.distances import expand_to_ticks
 from macrolab.generation.library import MacroLibrary
-from macrolab.units import device_to_normalised
+from macrolab.units import device_to_normalised, expand_to_ticks
 
 
 def test_table1_is_the_papers_table():

@@ -9,9 +9,9 @@ import pytest
 
 from macrolab import registry
 from macrolab.execution.training import episode_seed, train
-from macrolab.experiment.pipeline import resolve_path
 from macrolab.experiment.policy_model import save_policy_model
 from macrolab.experiment.tracking import JobTracker
+from macrolab.files import resolve_package_path
 
 HUMAN = "pkg://macrolab.conf/macro_libraries/human_table1.yaml"
 
@@ -38,7 +38,7 @@ def test_logged_policy_predicts_the_greedy_macro(tmp_path, mlflow_uri, monkeypat
                      "training.episodes=150", "training.eval_every=150", "training.progress=false"])  # fmt: skip
     env = registry.build("simulator", cfg["simulator"])
     result = train(simulator=env, discretiser=cfg["discretiser"], reward=cfg["reward"],
-                   learner=cfg["learner"], training=cfg["training"], library=resolve_path(HUMAN),
+                   learner=cfg["learner"], training=cfg["training"], library=resolve_package_path(HUMAN),
                    seed=0)  # fmt: skip
     features = tuple(env.unwrapped.feature_names)
     with JobTracker(mlflow_uri, "policy", system_metrics=False) as tracker:

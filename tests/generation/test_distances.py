@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.generation.candidates import generate_candidates
-from macrolab.generation.distances import DTW, Diff, Distance, Spans, diff_ticks, expand_to_ticks
+from macrolab.generation.distances import DTW, Diff, Distance, Spans, diff_ticks
+from macrolab.units import expand_to_ticks
 
 from .conftest import random_primitives
 

@@ -25,7 +25,7 @@ from omegaconf import DictConfig
 
 from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app, resolved
-from macrolab.config import positive_int, positive_number, require_keys
+from macrolab.config import positive_int, positive_number, require_keys, require_seed
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
@@ -89,8 +89,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
     k = positive_int(values, "k")
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    require_seed(seed)
     for group in ("distance", "selector"):
         if not isinstance(values.get(group), dict):
             raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")

@@ -26,7 +26,7 @@ from macrolab.apps.hydra_app import (
     remove_bookkeeping_only_run_dir,
     resolved,
 )
-from macrolab.config import positive_number, require_keys
+from macrolab.config import positive_number, require_keys, require_seed
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 
 KEYS = {
@@ -54,8 +54,7 @@ def run(cfg: DictConfig, run_dir: Path | None) -> Path:
     require_keys(values, KEYS)
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    require_seed(seed)
     output = values.get("output")
     out_dir = Path(output) if output else (run_dir or Path.cwd())
     # The demonstrator sets the simulator's episode keys (section, start_m, end_m, laps) aside

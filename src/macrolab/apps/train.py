@@ -13,7 +13,6 @@ one line before any episode runs; Ctrl-C saves a checkpoint and says how to resu
 
 from __future__ import annotations
 
-import importlib.resources
 import logging
 import math
 import sys
@@ -24,8 +23,9 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
-from macrolab.config import require_keys, to_container
+from macrolab.config import require_keys, require_seed, to_container
 from macrolab.errors import ConfigError, DataFileError
+from macrolab.files import resolve_package_path
 
 if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for --help
     from macrolab.execution.training import TrainingResult
@@ -44,14 +44,10 @@ def resolve_library_path(value: Any) -> Path:
     if value is None or value == "???":
         raise ConfigError("missing required value 'library' (set it: library=path/to/library.json)")
     text = str(value)
-    if text.startswith("pkg://"):
-        package, _, relative = text.removeprefix("pkg://").partition("/")
-        try:
-            root = importlib.resources.files(package)
-        except ModuleNotFoundError:
-            raise DataFileError(text, f"no installed package {package!r}") from None
-        return Path(str(root.joinpath(relative)))
-    return Path(text).expanduser().absolute()
+    try:
+        return resolve_package_path(text).absolute()
+    except ModuleNotFoundError as error:
+        raise DataFileError(text, f"no installed package {error.name!r}") from None
 
 
 def run(
@@ -67,8 +63,7 @@ def run(
     values.pop("hydra", None)
     require_keys(values, KEYS)
     seed = values.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    require_seed(seed)
     for group in ("simulator", "discretiser", "reward", "learner"):
         if not isinstance(values.get(group), dict):
             raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")

@@ -16,8 +16,6 @@ extends it, since race ``r`` is the same whatever the total).
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,11 +25,12 @@ import gymnasium as gym
 import numpy as np
 
 from macrolab import registry
-from macrolab.config import to_container
+from macrolab.config import require_seed, to_container
 from macrolab.demonstrations.demofile import DemoSet, load_demo, save_demo
 from macrolab.demonstrations.recording import RaceLog, track_length_of
 from macrolab.demonstrations.segmentation import SegmentationOptions, segment_races
-from macrolab.errors import ConfigError, DataFileError
+from macrolab.errors import DataFileError
+from macrolab.files import fingerprint
 from macrolab.generation.primitive_csv import write_primitive_csv
 from macrolab.primitives import Primitives
 from macrolab.units import TICK_MS
@@ -90,11 +89,6 @@ def _attempts_of(metadata: Mapping[str, Any], races: int) -> dict[str, int]:
     return counts
 
 
-def _fingerprint(*parts: Any) -> str:
-    text = json.dumps(parts, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def demo_fingerprint(
     simulator_cfg: Mapping[str, Any], demonstrator_cfg: Mapping[str, Any], seed: int
 ) -> str:
@@ -106,7 +100,7 @@ def demo_fingerprint(
     simulator_node = dict(to_container(simulator_cfg))
     demonstrator_node = dict(to_container(demonstrator_cfg))
     identity = {k: v for k, v in demonstrator_node.items() if k != "races"}
-    return _fingerprint(simulator_node, identity, seed)
+    return fingerprint(simulator_node, identity, seed)
 
 
 def existing_demo_conflict(
@@ -164,8 +158,7 @@ def collect_demonstrations(
     Raises:
         ConfigError, DataFileError: a bad config or input file, before any work where possible.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    require_seed(seed)
     simulator_node = dict(to_container(simulator_cfg))
     demonstrator_node = dict(to_container(demonstrator_cfg))
     segmentation_node = dict(to_container(segmentation_cfg)) if segmentation_cfg is not None else {}
@@ -173,7 +166,7 @@ def collect_demonstrations(
     demonstrator = registry.build("demonstrator", demonstrator_node)
     out = Path(out_dir)
     demo_path = out / DEMO_FILE
-    fingerprint = demo_fingerprint(simulator_node, demonstrator_node, seed)
+    demo_key = demo_fingerprint(simulator_node, demonstrator_node, seed)
 
     track_info: dict[str, Any] = {}
 
@@ -193,7 +186,7 @@ def collect_demonstrations(
             "dt_ms": track_info.get("dt_ms", TICK_MS),
             "demonstrator": demonstrator_node,
             "seed": seed,
-            "fingerprint": fingerprint,
+            "fingerprint": demo_key,
         }
         meta.update(dict(extra or {}))
         return meta
@@ -205,7 +198,7 @@ def collect_demonstrations(
             earlier = load_demo(demo_path)
         except DataFileError:
             earlier = None  # a damaged leftover: record afresh (it is replaced atomically)
-        if earlier is not None and earlier.metadata.get("fingerprint") == fingerprint:
+        if earlier is not None and earlier.metadata.get("fingerprint") == demo_key:
             previous = earlier.races
             track_info.update(
                 {k: earlier.metadata.get(k) for k in ("track", "track_length_m", "dt_ms")}
@@ -233,7 +226,7 @@ def collect_demonstrations(
     else:
         demo = result
         if demonstrator_node.get("name") in ("file", "telemetry"):
-            meta = {**demo.metadata, "demonstrator": demonstrator_node, "fingerprint": fingerprint}
+            meta = {**demo.metadata, "demonstrator": demonstrator_node, "fingerprint": demo_key}
         else:
             meta = metadata({**demo.metadata, **attempts_so_far()})
         demo = DemoSet(demo.races, meta)

@@ -316,11 +316,3 @@ def segment_races(
         np.concatenate(all_races) if all_races else np.zeros(0, np.int32),
         movement_names=options.movement_names,
     )
-
-
-def expand_to_ticks(
-    movements: np.ndarray, duration_ms: np.ndarray, dt_ms: int = TICK_MS
-) -> np.ndarray:
-    """Primitives back to per-tick movements (each held ``duration_ms / dt_ms`` ticks)."""
-    ticks = np.maximum(np.rint(np.asarray(duration_ms) / dt_ms), 1).astype(np.int64)
-    return np.repeat(np.asarray(movements), ticks, axis=0)

@@ -13,7 +13,6 @@ Files are written to a temporary file in the same folder and moved into place wi
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import zipfile
@@ -26,36 +25,10 @@ import numpy as np
 
 from macrolab.bounded import TooLarge, loads_json
 from macrolab.errors import DataFileError
-from macrolab.files import atomic_write_bytes
+from macrolab.files import atomic_write_bytes, jsonable
 
 FORMAT_NAME = "macrolab-training-checkpoint"
 SCHEMA_VERSION = 1
-
-
-def fingerprint_part(value: Any) -> str:
-    """A short stable hash of a plain value (configs) or of arrays (macros)."""
-    digest = hashlib.sha256()
-    _feed(digest, value)
-    return digest.hexdigest()[:16]
-
-
-def _feed(digest: Any, value: Any) -> None:
-    if isinstance(value, np.ndarray):
-        digest.update(str(value.dtype).encode() + str(value.shape).encode())
-        digest.update(np.ascontiguousarray(value).tobytes())
-    elif isinstance(value, list | tuple):
-        digest.update(b"[")
-        for item in value:
-            _feed(digest, item)
-        digest.update(b"]")
-    elif isinstance(value, Mapping):
-        digest.update(b"{")
-        for key in sorted(value, key=str):
-            digest.update(str(key).encode() + b":")
-            _feed(digest, value[key])
-        digest.update(b"}")
-    else:
-        digest.update(json.dumps(value, sort_keys=True, default=str).encode())
 
 
 @dataclass
@@ -94,8 +67,8 @@ def save_checkpoint(
         "schema_version": SCHEMA_VERSION,
         "episode": int(episode),
         "fingerprint": dict(fingerprint),
-        "rng_state": _jsonable(rng_state),
-        **{key: _jsonable(value) for key, value in header.items()},
+        "rng_state": jsonable(rng_state),
+        **{key: jsonable(value) for key, value in header.items()},
     }
     payload = {f"array__{k}": np.asarray(v) for k, v in arrays.items()}
     payload["header"] = np.frombuffer(json.dumps(document).encode(), dtype=np.uint8)
@@ -269,17 +242,3 @@ def check_fingerprint(
             "checkpoint was written by another configuration (differs in: "
             f"{', '.join(differ)}); resume it with the config it was trained with",
         )
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value

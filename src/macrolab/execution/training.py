@@ -46,7 +46,6 @@ from macrolab.execution.checkpoint import (
     Checkpoint,
     check_against,
     check_fingerprint,
-    fingerprint_part,
     load_checkpoint,
     restore_rng,
     save_checkpoint,
@@ -58,7 +57,7 @@ from macrolab.execution.executor import (
     pack_for_simulator,
 )
 from macrolab.execution.learners import Decision, TabularLearner
-from macrolab.files import atomic_write_bytes, atomic_write_text
+from macrolab.files import atomic_write_bytes, atomic_write_text, columns_csv, fingerprint
 from macrolab.protocols import CONTEXT_PARAMETERS
 
 PATHS = ("auto", "compiled", "generic")
@@ -513,17 +512,17 @@ def prepare(
     simulator_config = (
         to_container(simulator) if isinstance(simulator, Mapping) else _env_identity(env)
     )
-    fingerprint = {
-        "simulator": fingerprint_part(simulator_config),
-        "discretiser": fingerprint_part(configs["discretiser"]),
-        "reward": fingerprint_part(configs["reward"]),
-        "learner": fingerprint_part(configs["learner"]),
-        "training": fingerprint_part(settings.fingerprint_view()),
-        "macros": fingerprint_part([macros.movements, macros.ticks, macros.offsets]),
-        "seed": fingerprint_part(int(seed)),
+    config_hashes = {
+        "simulator": fingerprint(simulator_config),
+        "discretiser": fingerprint(configs["discretiser"]),
+        "reward": fingerprint(configs["reward"]),
+        "learner": fingerprint(configs["learner"]),
+        "training": fingerprint(settings.fingerprint_view()),
+        "macros": fingerprint([macros.movements, macros.ticks, macros.offsets]),
+        "seed": fingerprint(int(seed)),
     }
     if checkpoint is not None:
-        check_fingerprint(settings.resume, checkpoint, fingerprint)
+        check_fingerprint(settings.resume, checkpoint, config_hashes)
         if getattr(disc, "needs_fit", False):
             _load_discretiser_spec(settings.resume, disc, checkpoint.header.get("discretiser"))
     configs["simulator"] = simulator_config
@@ -536,7 +535,7 @@ def prepare(
         learner=None,  # type: ignore[arg-type]
         settings=settings,
         seed=int(seed),
-        fingerprint=fingerprint,
+        fingerprint=config_hashes,
         max_episode_ticks=max_ticks,
         configs=configs,
         checkpoint=checkpoint,
@@ -1086,18 +1085,8 @@ def write_results(out: Path, setup: Setup, result: TrainingResult) -> dict[str, 
         "ticks_per_s": result.ticks_per_s,
     }
     atomic_write_text(files["evaluation"], json.dumps(document, indent=2) + "\n")
-    atomic_write_text(files["eval_path"], _path_csv(result.final.path))
+    atomic_write_text(files["eval_path"], columns_csv(result.final.path))
     return files
-
-
-def _path_csv(path: Mapping[str, np.ndarray]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    columns = list(path)
-    writer.writerow(columns)
-    for row in zip(*(path[c] for c in columns), strict=True):
-        writer.writerow([f"{v:.6g}" for v in row])
-    return buffer.getvalue()
 
 
 __all__ = [

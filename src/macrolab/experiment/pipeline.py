@@ -20,15 +20,12 @@
 from __future__ import annotations
 
 import contextlib
-import fcntl
-import hashlib
 import json
 import logging
 import math
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
@@ -40,7 +37,14 @@ from macrolab import registry
 from macrolab.config import positive_int, require_keys, to_container
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
-from macrolab.files import atomic_save_figure, atomic_write_text
+from macrolab.files import (
+    atomic_save_figure,
+    atomic_write_text,
+    columns_csv,
+    file_lock,
+    fingerprint,
+    resolve_package_path,
+)
 from macrolab.protocols import CONTEXT_PARAMETERS
 
 log = logging.getLogger(__name__)
@@ -119,32 +123,6 @@ def objective_s(
 
 
 # -- small helpers ---------------------------------------------------------------------------
-def resolve_path(path: str) -> Path:
-    """A file path, with ``pkg://package/relative`` resolved inside an installed package."""
-    if path.startswith("pkg://"):
-        package, _, relative = path[len("pkg://") :].partition("/")
-        return Path(str(resources.files(package).joinpath(relative)))
-    return Path(path).expanduser()
-
-
-def fingerprint(*parts: Any) -> str:
-    """A short stable hash of plain config values."""
-    text = json.dumps(parts, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@contextlib.contextmanager
-def file_lock(path: Path) -> Iterator[None]:
-    """An exclusive lock on ``path`` (created), held for the block; other processes wait."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 class _NoTracker:
     """Stands in for :class:`~macrolab.experiment.tracking.JobTracker` with tracking=none."""
 
@@ -244,13 +222,9 @@ def library_beam_search(
     from macrolab.experiment.library_search import library_allows
 
     width, paces, cell = beam_settings(beam)
-    movements, ticks, offsets = library.packed()
-    content = hashlib.sha256()
-    for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
-        content.update(np.ascontiguousarray(part).tobytes())
     limit = float(settings.get("training", {}).get("max_episode_s", 60.0))
     key = fingerprint(
-        settings["simulator"], list(library.movement_names), content.hexdigest(), width, paces,
+        settings["simulator"], list(library.movement_names), library_content(library), width, paces,
         cell, limit,
     )  # fmt: skip
     path = cache_dir / "beam_search" / f"{key}.json"
@@ -273,10 +247,9 @@ def library_content(library: Any) -> str:
     """A hash of what a library's macros are (movements, durations, names), not its metadata:
     every seed of a deterministic selector (Maximin) gives the same one."""
     movements, ticks, offsets = library.packed()
-    content = hashlib.sha256(json.dumps(list(library.movement_names)).encode())
-    for part in (np.asarray(movements), np.asarray(ticks), np.asarray(offsets)):
-        content.update(np.ascontiguousarray(part).tobytes())
-    return content.hexdigest()
+    return fingerprint(
+        list(library.movement_names), np.asarray(movements), np.asarray(ticks), np.asarray(offsets)
+    )
 
 
 def macro_figure(
@@ -466,8 +439,10 @@ def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dic
         path = macros.get("path")
         if not path or path == "???":
             raise ConfigError("macros.path: give the library file (macros=file macros.path=...)")
-        library = MacroLibrary.load(resolve_path(str(path)))
-        return read_wheel(library, resolve_path(str(path)), macros.get("device_wheel_lock")), {}
+        library = MacroLibrary.load(resolve_package_path(str(path)))
+        return read_wheel(
+            library, resolve_package_path(str(path)), macros.get("device_wheel_lock")
+        ), {}
     raise ConfigError(f"macros.source must be 'generate' or 'file', got {source!r}")
 
 
@@ -807,7 +782,9 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             missing={tr.DEMO_SECTION_TIME: no_passage, "demo/section_time_min_s": no_passage,
                      "demo/zigzag": no_passage},
         )  # fmt: skip
-        tracker.log_text(_path_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv")
+        tracker.log_text(
+            columns_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv"
+        )
 
         # 3. the arm's macros
         t0 = time.perf_counter()
@@ -1004,14 +981,6 @@ def yaml_list(items: Any) -> str:
     import yaml
 
     return yaml.safe_dump([str(item) for item in items], default_flow_style=False)
-
-
-def _path_csv(path: Mapping[str, np.ndarray]) -> str:
-    columns = list(path)
-    lines = [",".join(columns)]
-    for row in zip(*(np.asarray(path[c]) for c in columns), strict=True):
-        lines.append(",".join(f"{float(v):.6g}" for v in row))
-    return "\n".join(lines) + "\n"
 
 
 def _draw_run_figures(

@@ -38,7 +38,6 @@ Conventions (see ``docs/experiment.md``):
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import functools
 import math
 import os
@@ -54,7 +53,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from macrolab.errors import ConfigError
-from macrolab.files import process_alive
+from macrolab.files import file_digest, file_lock, process_alive
 
 #: Metric names, in one place so the report, the notebook and the pipeline agree.
 TRAIN_SECTION_TIME = "train/section_time_s"
@@ -130,13 +129,8 @@ def _store_lock(uri: str) -> Iterator[None]:
     if db is None:
         yield
         return
-    db.parent.mkdir(parents=True, exist_ok=True)
-    with open(db.with_name(db.name + ".lock"), "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+    with file_lock(db.with_name(db.name + ".lock")):
+        yield
 
 
 def store_template_dir() -> Path:
@@ -172,9 +166,7 @@ def _store_template() -> Path | None:
     if template.is_file():
         return template
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with open(folder / (template.name + ".lock"), "a") as handle:
-            fcntl.flock(handle, fcntl.LOCK_EX)
+        with file_lock(folder / (template.name + ".lock")):
             if not template.is_file():
                 partial = template.with_name(f".{template.name}.{os.getpid()}.partial")
                 try:
@@ -443,16 +435,6 @@ def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
             flat[name] = str(value)
     return flat
 
-
-def file_digest(path: str | os.PathLike[str]) -> str:
-    """The first 16 hex digits of a file's SHA-256 (a dataset's digest)."""
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()[:16]
 
 
 @functools.cache
@@ -853,23 +835,18 @@ def parent_for_job(
     if not path.is_file():
         return None
     sweep = json.loads(path.read_text())
-    lock = path.with_name(SWEEP_FILE + ".lock")
-    with open(lock, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            found = find_parent_run(uri, experiment, sweep_dir)
-            if found is not None:
-                return found
-            launcher = {HOST_TAG: sweep.get("host"), PID_TAG: sweep.get("pid")}  # stale: FAILED
-            run_id = start_parent_run(
-                uri, experiment, sweep_dir=sweep_dir, swept=sweep["swept"],
-                overrides=sweep["overrides"], artifact_root=artifact_root,
-                description=sweep.get("description"),
-                tags={k: str(v) for k, v in launcher.items() if v is not None},
-            )  # fmt: skip
-            return run_id, list(sweep["swept"])
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+    with file_lock(path.with_name(SWEEP_FILE + ".lock")):
+        found = find_parent_run(uri, experiment, sweep_dir)
+        if found is not None:
+            return found
+        launcher = {HOST_TAG: sweep.get("host"), PID_TAG: sweep.get("pid")}  # stale: FAILED
+        run_id = start_parent_run(
+            uri, experiment, sweep_dir=sweep_dir, swept=sweep["swept"],
+            overrides=sweep["overrides"], artifact_root=artifact_root,
+            description=sweep.get("description"),
+            tags={k: str(v) for k, v in launcher.items() if v is not None},
+        )  # fmt: skip
+        return run_id, list(sweep["swept"])
 
 
 def start_parent_run(

@@ -37,6 +37,7 @@ import numpy as np
 
 from macrolab.experiment import tracking
 from macrolab.experiment.report import RunRecord, load_runs
+from macrolab.files import fingerprint
 
 #: The description of a trial reads "tune <factor>=<level>" ("tune baseline" for the base).
 TRIAL_PREFIX = "tune "
@@ -209,7 +210,7 @@ def run_one(overrides: Sequence[str]) -> dict:
     from macrolab.experiment.report import run_curve
 
     settings = job_settings(overrides)
-    simulator_key = pipeline.fingerprint(settings["simulator"])
+    simulator_key = fingerprint(settings["simulator"])
     env = pipeline.checked_job(settings, env=_LIBRARIES.get(simulator_key))
     _LIBRARIES[simulator_key] = env
     demo_key = "demo" + pipeline.demonstration_key(settings) + simulator_key
@@ -219,7 +220,7 @@ def run_one(overrides: Sequence[str]) -> dict:
         reference = pipeline.section_reference(collected, env, zigzag_deadband=0.05)
         _LIBRARIES[demo_key] = (collected, reference)
     collected, reference = _LIBRARIES[demo_key]
-    key = pipeline.fingerprint(settings["macros"], settings["distance"], settings["selector"],
+    key = fingerprint(settings["macros"], settings["distance"], settings["selector"],
                                pipeline.demonstration_key(settings))  # fmt: skip
     if key not in _LIBRARIES:
         _LIBRARIES[key] = pipeline.macro_library(settings, collected)[0]

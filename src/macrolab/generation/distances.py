@@ -336,14 +336,6 @@ def diff_ticks(a_ticks: np.ndarray, b_ticks: np.ndarray) -> float:
     return math.sqrt(total)
 
 
-def expand_to_ticks(movements: np.ndarray, duration_ms: np.ndarray) -> np.ndarray:
-    """The tick series of a run-length macro (durations must be whole ticks)."""
-    ticks = np.asarray(duration_ms) // TICK_MS
-    if np.any(ticks * TICK_MS != np.asarray(duration_ms)):
-        raise ValueError("durations must be multiples of the tick to expand exactly")
-    return np.repeat(np.asarray(movements, np.float64), ticks, axis=0)
-
-
 # --- dtw ------------------------------------------------------------------------------------
 
 

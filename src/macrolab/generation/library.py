@@ -39,7 +39,7 @@ import numpy as np
 
 from macrolab.bounded import TooLarge, loads_json, loads_yaml, read_bytes
 from macrolab.errors import DataFileError
-from macrolab.files import atomic_write_text
+from macrolab.files import atomic_write_text, jsonable
 from macrolab.generation.candidates import Candidates
 from macrolab.primitives import Primitives
 from macrolab.units import (
@@ -191,7 +191,7 @@ class MacroLibrary:
             f'  "schema_version": {SCHEMA_VERSION},',
             '  "units": "normalised",',
             f'  "movement_names": {json.dumps(names)},',
-            f'  "metadata": {json.dumps(_jsonable(self.metadata), sort_keys=True)},',
+            f'  "metadata": {json.dumps(jsonable(self.metadata), sort_keys=True)},',
             '  "macros": [',
         ]
         for k, macro in enumerate(self.macros):
@@ -206,7 +206,7 @@ class MacroLibrary:
                 entry.append(f'     "name": {json.dumps(macro.name)},')
             entry.append('     "primitives": [\n' + ",\n".join(rows) + "\n     ],")
             entry.append(
-                f'     "provenance": {json.dumps(_jsonable(macro.provenance), sort_keys=True)}'
+                f'     "provenance": {json.dumps(jsonable(macro.provenance), sort_keys=True)}'
             )
             lines.append("\n".join(entry) + ("\n    }," if k < len(self.macros) - 1 else "\n    }"))
         lines += ["  ]", "}", ""]
@@ -389,20 +389,3 @@ def _macro(path: Path, where: str, entry: Any, names: list[str], units: str) -> 
 def _json_float(text: str) -> str:
     value = float(text)
     return repr(int(value)) + ".0" if value.is_integer() else text
-
-
-def _jsonable(value: Any) -> Any:
-    """Plain JSON values (numpy scalars and arrays, paths and tuples converted)."""
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from macrolab import INTERRUPTED_EXIT_CODE
 from macrolab.errors import MacrolabError
 
 from macrolab_torcs.installation import find_installation
@@ -63,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
-        sys.exit(130)
+        sys.exit(INTERRUPTED_EXIT_CODE)
 
 
 if __name__ == "__main__":
