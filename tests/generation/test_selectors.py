@@ -75,6 +75,28 @@ def test_maximin_is_a_2_approximation_of_the_k_center_radius(seed):
         assert radius(matrix, got) <= 2 * optimum + 1e-9
 
 
+class UnprunedDiff(Diff):
+    """Diff without its pruned Maximin step: the plain running minimum, the reference."""
+
+    maximin_step = None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_maximin_pruned_by_the_triangle_inequality_equals_the_plain_minimum(seed):
+    from macrolab.generation.synthetic import synthetic_driving_primitives
+
+    primitives = synthetic_driving_primitives(n_races=2, seed=seed)  # quantised: many duplicates
+    spans = Spans.from_candidates(primitives, generate_candidates(primitives, 1500))
+    k = 60
+    pruned = maximin_select(spans, DIFF, k)
+    assert pruned.tolist() == maximin_select(spans, UnprunedDiff(), k).tolist()
+    rng = np.random.default_rng(seed)
+    primitives = random_primitives(rng, 300, n_races=3, max_ticks=20)
+    spans = Spans.from_candidates(primitives, generate_candidates(primitives, 600))
+    expected = maximin_select(spans, UnprunedDiff(), k).tolist()
+    assert maximin_select(spans, DIFF, k).tolist() == expected
+
+
 def test_ties_go_to_the_lowest_index_and_duplicates_come_last():
     # Candidates: 0 = zero, 1 and 2 equidistant from 0, 3 = a duplicate of 0.
     movements = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0]], np.float32)

@@ -305,6 +305,52 @@ def _diff_update_nearest(movements, duration, start, stop, i, nearest):  # pragm
             nearest[j] = d
 
 
+# Maximin's pruning (below) skips a candidate only when the triangle inequality says its
+# distance is at least its current nearest distance with this much to spare, far beyond the
+# rounding of a float64 sum (~1e-14 relative): the selection is identical to the plain one.
+_PRUNE_SLACK = 1.0 + 1e-7
+
+
+@numba.njit(cache=True)
+def _diff_maximin_step(
+    movements, duration, start, stop, chosen, step, nearest, owner, taken
+):  # pragma: no cover - compiled
+    """Maximin's step for a metric: fold centre ``chosen[step]`` into ``nearest``; the next pick.
+
+    ``owner[j]`` is the step whose centre is nearest to candidate ``j``. With ``c`` the new
+    centre and ``a`` that owner, ``d(c, j) >= d(c, a) - d(a, j)``: when ``d(c, a) >= 2
+    nearest[j]``, ``d(c, j) >= nearest[j]`` and ``j`` cannot change, so it is not computed
+    (Elkan's bound, as in accelerated farthest-point traversal). Returns the untaken candidate
+    with the largest nearest distance, the lowest index among ties (``np.argmax``'s rule).
+    """
+    i = chosen[step]
+    a0, a1 = start[i], stop[i]
+    centre = np.empty(step)  # distance from the new centre to each earlier one
+    for s in range(step):
+        c = chosen[s]
+        total = _diff_core(
+            movements, duration, a0, a1, movements, duration, start[c], stop[c], np.inf
+        )
+        centre[s] = 0.5 * math.sqrt(total / TICK_MS) / _PRUNE_SLACK
+    best = -1
+    best_score = -1.0
+    for j in range(len(start)):
+        nj = nearest[j]
+        if centre[owner[j]] <= nj:
+            total = _diff_core(
+                movements, duration, a0, a1, movements, duration, start[j], stop[j], np.inf
+            )
+            d = math.sqrt(total / TICK_MS)
+            if d < nj:
+                nearest[j] = d
+                owner[j] = step
+                nj = d
+        if nj > best_score and not taken[j]:
+            best = j
+            best_score = nj
+    return best
+
+
 @register("distance", "diff")
 class Diff(Distance):
     """The paper's Diff (Eq. 4): Euclidean distance of zero-padded tick series, run-length exact."""
@@ -320,6 +366,25 @@ class Diff(Distance):
         _diff_update_nearest(
             spans.movements, spans.duration_ms, spans.start, spans.stop, int(i), nearest
         )
+
+    def maximin_step(
+        self,
+        spans: Spans,
+        chosen: np.ndarray,
+        step: int,
+        nearest: np.ndarray,
+        owner: np.ndarray,
+        taken: np.ndarray,
+    ) -> int:
+        """Maximin's step with the triangle inequality (Diff is a metric): fold the centre
+        ``chosen[step]`` into ``nearest`` (and ``owner``) and return the next pick; skips every
+        candidate whose nearest distance it provably cannot lower. Exact."""
+        return int(
+            _diff_maximin_step(
+                spans.movements, spans.duration_ms, spans.start, spans.stop,
+                chosen, int(step), nearest, owner, taken,
+            )
+        )  # fmt: skip
 
 
 def diff_ticks(a_ticks: np.ndarray, b_ticks: np.ndarray) -> float:

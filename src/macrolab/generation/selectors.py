@@ -76,14 +76,20 @@ def maximin_select(
 
         bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False, delay=2.0,
                    disable=None)  # fmt: skip  # none off a terminal (no \r in logs)
+    # A metric's own step (Diff's) prunes with the triangle inequality and returns the next pick.
+    pruned = getattr(distance, "maximin_step", None)
+    owner = np.zeros(n, np.int64)  # the step whose centre is nearest to each candidate
+    # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
+    best = int(np.argmax(np.where(taken, -1.0, nearest)))  # lowest index among ties
     for step in range(1, k):
-        # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
-        score = np.where(taken, -1.0, nearest)
-        best = int(np.argmax(score))  # argmax returns the lowest index among ties
         chosen[step] = best
         taken[best] = True
         if step < k - 1:
-            update(spans, best, nearest)
+            if pruned is not None:
+                best = pruned(spans, chosen, step, nearest, owner, taken)
+            else:
+                update(spans, best, nearest)
+                best = int(np.argmax(np.where(taken, -1.0, nearest)))
         if bar is not None:
             bar.update(1)
     if bar is not None:
@@ -103,6 +109,9 @@ def _plain_update(distance: Distance):
 @register("selector", "maximin")
 class Maximin:
     """The paper's Maximin selection (Eq. 5-7): greedy farthest point from c1."""
+
+    #: deterministic: the seed does not change its answer (a cache may share it across seeds)
+    uses_rng = False
 
     def __init__(self, progress: bool = True) -> None:
         self.progress = progress

@@ -7,9 +7,12 @@ the PbD arm. Components come from their config nodes (``{"name": "diff"}``,
 
 from __future__ import annotations
 
+import json
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +20,7 @@ import numpy as np
 from macrolab import __version__, registry
 from macrolab.config import check_selection_resources
 from macrolab.errors import ConfigError, MacrolabError
+from macrolab.files import atomic_write_text, file_lock, fingerprint, jsonable
 from macrolab.generation.candidates import Candidates, generate_candidates
 from macrolab.generation.library import MacroLibrary
 from macrolab.generation.selectors import check_k
@@ -104,6 +108,7 @@ class GenerationResult:
     candidates: Candidates
     indices: np.ndarray
     seconds: dict[str, float] = field(default_factory=dict)
+    cached: bool = False  # the selection was read from cached_library's cache
 
 
 def check_components(distance: Mapping[str, Any], selector: Mapping[str, Any]) -> None:
@@ -189,16 +194,47 @@ def generate_library(
         movement_scale: how movements are scaled for the distance only (see
             :func:`movement_divisors`); the macros keep the demonstrated values.
     """
-    distance_cfg, selector_cfg = dict(distance), dict(selector)
-    check_components(distance_cfg, selector_cfg)
-    built_distance = registry.build("distance", distance_cfg)
-    built_selector = registry.build("selector", selector_cfg)
-    divisors = movement_divisors(primitives, movement_scale)
-    compared = scaled(primitives, divisors)
+    request = _Request(primitives, k, eps_duration_ms, dict(distance), dict(selector), seed,
+                       movement_scale)  # fmt: skip
+    return _result(request, _select(request), source)
+
+
+@dataclass(frozen=True)
+class _Request:
+    """What a selection depends on (generate_library's arguments but ``source``)."""
+
+    primitives: Primitives
+    k: int
+    eps_duration_ms: float
+    distance: dict[str, Any]
+    selector: dict[str, Any]
+    seed: int
+    movement_scale: str | Mapping[str, float] | None
+
+
+@dataclass
+class _Selection:
+    """A selection's outcome: what the library is built from."""
+
+    candidates: Candidates
+    indices: np.ndarray
+    divisors: np.ndarray
+    info: dict[str, Any]
+    seconds: dict[str, float]
+
+
+def _select(request: _Request) -> _Selection:
+    """Check the components, generate the candidates, run the selector (timed)."""
+    check_components(request.distance, request.selector)
+    built_distance = registry.build("distance", request.distance)
+    built_selector = registry.build("selector", request.selector)
+    divisors = movement_divisors(request.primitives, request.movement_scale)
+    compared = scaled(request.primitives, divisors)
+    k, eps_duration_ms = request.k, request.eps_duration_ms
     seconds: dict[str, float] = {}
 
     started = time.perf_counter()
-    candidates = generate_candidates(primitives, eps_duration_ms)
+    candidates = generate_candidates(request.primitives, eps_duration_ms)
     seconds["candidates"] = time.perf_counter() - started
     if len(candidates) == 0:
         raise MacrolabError(
@@ -208,45 +244,146 @@ def generate_library(
     check_selection_resources(
         k, len(candidates), int((candidates.stop - candidates.start).sum()), eps_duration_ms
     )
-    _check_plugins(
-        distance_cfg, selector_cfg, built_distance, built_selector, compared, candidates, k
-    )
+    _check_plugins(request.distance, request.selector, built_distance, built_selector, compared,
+                   candidates, k)  # fmt: skip
 
     started = time.perf_counter()
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(request.seed)
     indices = checked_selection(
         built_selector.select(compared, candidates, built_distance, k, rng),
         k,
         len(candidates),
-        where=f"selector {selector_cfg['name']!r}",
+        where=f"selector {request.selector['name']!r}",
     )
     seconds["select"] = time.perf_counter() - started
+    extra = getattr(built_selector, "last_info", None) or {}
+    info = {key: value for key, value in extra.items() if not key.endswith("_s")}
+    return _Selection(candidates, indices, divisors, info, seconds)
 
+
+def _result(request: _Request, selection: _Selection, source: str | None) -> GenerationResult:
+    """The library of a selection, with the metadata that makes it reproducible."""
+    primitives = request.primitives
     metadata: dict[str, Any] = {
         "generator": f"macrolab {__version__}",
         "source": source,
-        "k": k,
-        "eps_duration_ms": eps_duration_ms,
-        "seed": seed,
-        "distance": distance_cfg,
-        "selector": selector_cfg,
+        "k": request.k,
+        "eps_duration_ms": request.eps_duration_ms,
+        "seed": request.seed,
+        "distance": request.distance,
+        "selector": request.selector,
         "n_primitives": len(primitives),
         "n_races": primitives.n_races,
-        "n_candidates": len(candidates),
-        "movement_scale": dict(zip(primitives.movement_names, divisors.tolist(), strict=True)),
+        "n_candidates": len(selection.candidates),
+        "movement_scale": dict(
+            zip(primitives.movement_names, selection.divisors.tolist(), strict=True)
+        ),
     }
-    extra = getattr(built_selector, "last_info", None)
-    if extra:
-        metadata["selector_info"] = {
-            key: value for key, value in extra.items() if not key.endswith("_s")
-        }
+    if selection.info:
+        metadata["selector_info"] = selection.info
     library = MacroLibrary.from_candidates(
         primitives,
-        candidates,
-        indices,
-        selector=str(selector_cfg["name"]),
-        distance=str(distance_cfg["name"]),
+        selection.candidates,
+        selection.indices,
+        selector=str(request.selector["name"]),
+        distance=str(request.distance["name"]),
         source=source,
         metadata=metadata,
     )
-    return GenerationResult(library, candidates, indices, seconds)
+    return GenerationResult(library, selection.candidates, selection.indices, selection.seconds)
+
+
+#: The cache's folder under ``cache_dir`` and the format name of its entries.
+LIBRARY_CACHE = "macro_libraries"
+SELECTION_FORMAT = "macrolab-selection"
+
+
+def library_key(
+    primitives: Primitives,
+    *,
+    k: int,
+    eps_duration_ms: float,
+    distance: Mapping[str, Any],
+    selector: Mapping[str, Any],
+    seed: int = 0,
+    movement_scale: str | Mapping[str, float] | None = "none",
+) -> str:
+    """The fingerprint of everything a selection depends on: the primitives' arrays, ``k``,
+    eps_Duration, both components' config nodes, the movement scale, macrolab's version, and
+    the seed only for a selector that draws from it (not ``maximin``: every seed of an arm
+    shares one library)."""
+    check_components(dict(distance), dict(selector))
+    uses_rng = getattr(registry.build("selector", dict(selector)), "uses_rng", True)
+    return fingerprint(
+        SELECTION_FORMAT, __version__, list(primitives.movement_names),
+        np.ascontiguousarray(primitives.movements), np.ascontiguousarray(primitives.duration_ms),
+        np.ascontiguousarray(primitives.race), k, float(eps_duration_ms), dict(distance),
+        {key: value for key, value in selector.items() if key != "progress"},
+        seed if uses_rng else None, movement_scale,
+    )  # fmt: skip
+
+
+def cached_library(
+    primitives: Primitives,
+    cache_dir: str | os.PathLike[str],
+    *,
+    k: int,
+    eps_duration_ms: float,
+    distance: Mapping[str, Any],
+    selector: Mapping[str, Any],
+    seed: int = 0,
+    source: str | None = None,
+    movement_scale: str | Mapping[str, float] | None = "none",
+) -> GenerationResult:
+    """:func:`generate_library`, with the selection made once per distinct input.
+
+    The selection (candidate indices and the selector's info) is stored in
+    ``cache_dir/macro_libraries/<library_key>.json``, written once under a file lock and then
+    only read: every job with the same inputs (every seed of a Maximin arm) gets the same
+    library, equal to what :func:`generate_library` returns for its own seed and source.
+    ``result.cached`` says whether the selection was read.
+    """
+    request = _Request(primitives, k, eps_duration_ms, dict(distance), dict(selector), seed,
+                       movement_scale)  # fmt: skip
+    key = library_key(primitives, k=k, eps_duration_ms=eps_duration_ms, distance=distance,
+                      selector=selector, seed=seed, movement_scale=movement_scale)  # fmt: skip
+    folder = Path(cache_dir) / LIBRARY_CACHE
+    path = folder / f"{key}.json"
+    selection = _read_selection(path, request)
+    if selection is None:
+        with file_lock(folder / f"{key}.lock"):
+            selection = _read_selection(path, request)
+            if selection is None:
+                selection = _select(request)
+                entry = {"format": SELECTION_FORMAT, "key": key,
+                         "n_candidates": len(selection.candidates),
+                         "indices": selection.indices.tolist(), "info": selection.info}  # fmt: skip
+                atomic_write_text(path, json.dumps(jsonable(entry)) + "\n")
+                return _result(request, selection, source)
+    result = _result(request, selection, source)
+    result.cached = True
+    return result
+
+
+def _read_selection(path: Path, request: _Request) -> _Selection | None:
+    """A stored selection, or None when there is none (or it does not fit these inputs)."""
+    try:
+        entry = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    started = time.perf_counter()
+    candidates = generate_candidates(request.primitives, request.eps_duration_ms)
+    seconds = {"candidates": time.perf_counter() - started, "select": 0.0}
+    if (
+        not isinstance(entry, dict)
+        or entry.get("format") != SELECTION_FORMAT
+        or entry.get("n_candidates") != len(candidates)
+    ):
+        return None
+    try:
+        indices = checked_selection(entry.get("indices"), request.k, len(candidates),
+                                    where=f"cache entry {path}")  # fmt: skip
+    except (MacrolabError, TypeError, ValueError):
+        return None
+    divisors = movement_divisors(request.primitives, request.movement_scale)
+    return _Selection(candidates, indices, divisors, dict(entry.get("info") or {}), seconds)
