@@ -305,46 +305,108 @@ def _diff_update_nearest(movements, duration, start, stop, i, nearest):  # pragm
             nearest[j] = d
 
 
-# Maximin's pruning (below) skips a candidate only when the triangle inequality says its
-# distance is at least its current nearest distance with this much to spare, far beyond the
-# rounding of a float64 sum (~1e-14 relative): the selection is identical to the plain one.
+# Maximin's step (below) skips a candidate only when a bound says its distance is at least its
+# current nearest distance with this much to spare, far beyond the rounding of a float64 sum
+# (~1e-14 relative): every distance that can lower a nearest one is computed by the exact merge,
+# so the selection is identical to the plain running minimum, bit for bit.
 _PRUNE_SLACK = 1.0 + 1e-7
+#: the bound on the rounding of the inner-product form, relative to |a|^2 + |b|^2
+_EXPANSION_ERROR = 1e-9
+
+
+@numba.njit(cache=True)
+def _energy_prefix(movements, duration):  # pragma: no cover - compiled
+    """float64[P + 1]: cumulative ``dt * |m|^2`` (ms-weighted), so a span's squared norm (its
+    squared Diff to the empty macro) is a difference of two entries."""
+    out = np.zeros(len(duration) + 1)
+    for p in range(len(duration)):
+        s = 0.0
+        for m in range(movements.shape[1]):
+            x = np.float64(movements[p, m])
+            s += x * x
+        out[p + 1] = out[p] + duration[p] * s
+    return out
+
+
+@numba.njit(cache=True)
+def _integral_table(movements, duration, a0, a1):  # pragma: no cover - compiled
+    """float64[T + 1, M]: the integral of span ``a0:a1``'s movements from 0 to ``t`` ms."""
+    total = 0
+    for p in range(a0, a1):
+        total += duration[p]
+    n_moves = movements.shape[1]
+    table = np.zeros((total + 1, n_moves))
+    t = 0
+    for p in range(a0, a1):
+        for dt in range(1, duration[p] + 1):
+            for m in range(n_moves):
+                table[t + dt, m] = table[t, m] + dt * np.float64(movements[p, m])
+        t += duration[p]
+    return table
+
+
+@numba.njit(cache=True, inline="always")
+def _cross(movements, duration, b0, b1, table):  # pragma: no cover - compiled
+    """The inner product (ms-weighted) of span ``b0:b1`` with the span tabulated in ``table``."""
+    end = table.shape[0] - 1
+    cross = 0.0
+    t = 0
+    for p in range(b0, b1):
+        if t >= end:
+            break
+        u = min(t + duration[p], end)
+        for m in range(movements.shape[1]):
+            cross += np.float64(movements[p, m]) * (table[u, m] - table[t, m])
+        t = u
+    return cross
 
 
 @numba.njit(cache=True)
 def _diff_maximin_step(
-    movements, duration, start, stop, chosen, step, nearest, owner, taken
+    movements, duration, start, stop, energy, chosen, step, nearest, owner, taken
 ):  # pragma: no cover - compiled
-    """Maximin's step for a metric: fold centre ``chosen[step]`` into ``nearest``; the next pick.
+    """Maximin's step: fold centre ``chosen[step]`` into ``nearest``; return the next pick.
 
-    ``owner[j]`` is the step whose centre is nearest to candidate ``j``. With ``c`` the new
-    centre and ``a`` that owner, ``d(c, j) >= d(c, a) - d(a, j)``: when ``d(c, a) >= 2
-    nearest[j]``, ``d(c, j) >= nearest[j]`` and ``j`` cannot change, so it is not computed
-    (Elkan's bound, as in accelerated farthest-point traversal). Returns the untaken candidate
-    with the largest nearest distance, the lowest index among ties (``np.argmax``'s rule).
+    Two exact filters before the exact merge (``_diff_core``), which only the candidates whose
+    nearest distance may drop (a few percent) reach:
+
+    - the triangle inequality: ``owner[j]`` is the step whose centre is nearest to ``j``; with
+      ``c`` the new centre and ``a`` that one, ``d(c, j) >= d(c, a) - d(a, j)``, so when
+      ``d(c, a) >= 2 nearest[j]``, ``j`` cannot change (Elkan's bound);
+    - the inner-product form ``|c - j|^2 = |c|^2 + |j|^2 - 2 <c, j>``: the squared norms are
+      prefix differences (``energy``) and ``<c, j>`` is one table lookup per primitive of
+      ``j`` (``_integral_table``), several times cheaper than the merge; ``j`` is skipped when
+      this value, less a bound on its rounding, is still above ``nearest[j]``.
+
+    Returns the untaken candidate with the largest nearest distance, the lowest index among
+    ties (``np.argmax``'s rule).
     """
     i = chosen[step]
     a0, a1 = start[i], stop[i]
-    centre = np.empty(step)  # distance from the new centre to each earlier one
+    centre = np.empty(step)  # half the distance from the new centre to each earlier one
     for s in range(step):
         c = chosen[s]
         total = _diff_core(
             movements, duration, a0, a1, movements, duration, start[c], stop[c], np.inf
         )
         centre[s] = 0.5 * math.sqrt(total / TICK_MS) / _PRUNE_SLACK
+    table = _integral_table(movements, duration, a0, a1)
+    energy_c = energy[a1] - energy[a0]
     best = -1
     best_score = -1.0
     for j in range(len(start)):
         nj = nearest[j]
         if centre[owner[j]] <= nj:
-            total = _diff_core(
-                movements, duration, a0, a1, movements, duration, start[j], stop[j], np.inf
-            )
-            d = math.sqrt(total / TICK_MS)
-            if d < nj:
-                nearest[j] = d
-                owner[j] = step
-                nj = d
+            b0, b1 = start[j], stop[j]
+            both = energy_c + energy[b1] - energy[b0]
+            fast = both - 2.0 * _cross(movements, duration, b0, b1, table)
+            if fast - _EXPANSION_ERROR * both <= nj * nj * TICK_MS * _PRUNE_SLACK:
+                total = _diff_core(movements, duration, a0, a1, movements, duration, b0, b1, np.inf)
+                d = math.sqrt(total / TICK_MS)
+                if d < nj:
+                    nearest[j] = d
+                    owner[j] = step
+                    nj = d
         if nj > best_score and not taken[j]:
             best = j
             best_score = nj
@@ -376,12 +438,16 @@ class Diff(Distance):
         owner: np.ndarray,
         taken: np.ndarray,
     ) -> int:
-        """Maximin's step with the triangle inequality (Diff is a metric): fold the centre
-        ``chosen[step]`` into ``nearest`` (and ``owner``) and return the next pick; skips every
-        candidate whose nearest distance it provably cannot lower. Exact."""
+        """Maximin's step (see ``_diff_maximin_step``): fold the centre ``chosen[step]`` into
+        ``nearest`` (and ``owner``) and return the next pick; every candidate whose nearest
+        distance could drop gets the exact merge, the others are skipped by two bounds."""
+        memo = self.__dict__.get("_energy")
+        if memo is None or memo[0] is not spans:  # once per selection, not per step
+            memo = (spans, _energy_prefix(spans.movements, spans.duration_ms))
+            self.__dict__["_energy"] = memo
         return int(
             _diff_maximin_step(
-                spans.movements, spans.duration_ms, spans.start, spans.stop,
+                spans.movements, spans.duration_ms, spans.start, spans.stop, memo[1],
                 chosen, int(step), nearest, owner, taken,
             )
         )  # fmt: skip
