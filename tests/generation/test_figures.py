@@ -91,3 +91,36 @@ def test_small_steering_gets_a_wheel_strip_it_shows_in_and_the_figure_says_so():
     shown = [t.get_text() for t in texts(macro_figure(MacroLibrary(DRIVING, [gentle])))]
     assert any("the wheel strip shows 48..52, the range these macros use" in t for t in shown)
     assert "52\n50\n48" in shown  # the wheel strip's scale, top to bottom
+
+
+def test_the_png_is_drawn_without_matplotlib_from_the_layout_of_the_figure(tmp_path):
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    from macrolab.generation.figures import DPI, macro_figure
+
+    library = generated(12)
+    path = tmp_path / "lib.json"
+    library.save(path)
+    script = (
+        "import sys\n"
+        "from macrolab.generation.figures import plot_macros\n"
+        "from macrolab.generation.library import MacroLibrary\n"
+        f"plot_macros(MacroLibrary.load({str(path)!r}), {str(tmp_path / 'f.png')!r})\n"
+        "print('matplotlib' in sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
+    image = Image.open(tmp_path / "f.png").convert("RGB")
+    figure = macro_figure(library)
+    width, height = figure.get_size_inches()
+    assert image.size == (round(width * DPI), round(height * DPI))
+    pixels = np.asarray(image).reshape(-1, 3)
+    colours = {tuple(p) for p in np.unique(pixels, axis=0)}
+    for colour in ((0x1F, 0x77, 0xB4), (0x2C, 0xA0, 0x2C), (0xD6, 0x27, 0x28)):  # the traces
+        assert colour in colours
+    heading = np.asarray(image)[: round(0.3 * DPI)]
+    assert (heading.min(axis=2) < 100).sum() > 50  # the title's dark text
