@@ -1,6 +1,8 @@
 """Fig. 4 for K = 40: draw time (figure built and written as PNG on Agg) of the per-macro-Axes
 version this replaced (its code copied here verbatim from commit 278a16f) against the current
-one, in the same run; prints both and the ratio (the machine is noisy).
+one, in the same run; prints both and the ratio (the machine is noisy). Then the PNG that
+``plot_macros`` writes (the same layout rasterised by Pillow) in process, and both PNG paths as
+a fresh process pays for them (imports included), with the load average.
 
     .venv/bin/python benchmarks/bench_figures.py
 """
@@ -9,7 +11,9 @@ from __future__ import annotations
 
 import io
 import math
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import matplotlib
@@ -126,6 +130,52 @@ def main() -> None:
         f"{artists[1]} artists"
     )
     print(f"now / before: {new[0] / old[0]:.2f} wall, {new[1] / old[1]:.2f} CPU")
+    with tempfile.TemporaryDirectory() as scratch:
+        png = Path(scratch) / "f.png"
+        pil = best_of(lambda lib: _Saved(figures.plot_macros, lib, png), library)
+        print(
+            f"Fig. 4 PNG, Pillow (plot_macros):     {pil[0]:.3f} s wall, {pil[1]:.3f} s CPU; "
+            f"matplotlib / Pillow: {new[0] / pil[0]:.1f}x wall, {new[1] / pil[1]:.1f}x CPU"
+        )
+        fresh(library, Path(scratch))
+
+
+class _Saved:
+    """``best_of`` calls ``.savefig`` on what it draws; plot_macros has written its file."""
+
+    def __init__(self, plot, library: MacroLibrary, path: Path) -> None:
+        plot(library, path)
+
+    def savefig(self, *args: Any, **kwargs: Any) -> None:
+        pass
+
+
+def fresh(library: MacroLibrary, scratch: Path) -> None:
+    """Both PNG paths as a new process pays for them (Python start-up and imports included)."""
+    import os
+    import subprocess
+    import sys
+
+    lib = scratch / "lib.json"
+    library.save(lib)
+    load = f"from macrolab.generation.library import MacroLibrary as M; lib = M.load({str(lib)!r})\n"
+    scripts = {
+        "matplotlib": load + "from macrolab.files import atomic_save_figure\n"
+        "from macrolab.generation.figures import macro_figure\n"
+        f"atomic_save_figure({str(scratch / 'm.png')!r}, macro_figure(lib), dpi=110)\n",
+        "Pillow": load + "from macrolab.generation.figures import plot_macros\n"
+        f"plot_macros(lib, {str(scratch / 'p.png')!r})\n",
+    }
+    walls = {}
+    for name, script in scripts.items():
+        subprocess.run([sys.executable, "-c", script], check=True)  # warm the OS caches
+        began = time.perf_counter()
+        subprocess.run([sys.executable, "-c", script], check=True)
+        walls[name] = time.perf_counter() - began
+    print(
+        f"as a fresh process (load {os.getloadavg()[0]:.1f}): matplotlib {walls['matplotlib']:.2f} s,"
+        f" Pillow {walls['Pillow']:.2f} s: {walls['matplotlib'] / walls['Pillow']:.1f}x"
+    )
 
 
 if __name__ == "__main__":
