@@ -28,6 +28,7 @@ Data: synthetic human-like driving (macrolab.generation.synthetic), deterministi
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -233,6 +234,14 @@ def kmedoids_at_scale(n_large: int, n_compare: int) -> None:
     )
 
 
+def _child_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def whole_command() -> None:
     import subprocess
     import tempfile
@@ -247,37 +256,43 @@ def whole_command() -> None:
         f"5. macrolab-generate as a command, {len(candidates):,} candidates, K={K}, "
         f"maximin + diff, figure included (load {os.getloadavg()[0]:.1f})"
     )
+    runs = {}
     with tempfile.TemporaryDirectory() as scratch:
         csv = Path(scratch) / "races.csv"
         write_primitive_csv(csv, primitives)
-        walls = {}
-        for name, cache in (("cold", Path(scratch) / "numba"), ("warm", Path(scratch) / "numba")):
+        for name in ("cold", "warm", "warm"):  # one numba cache: empty, then filled
             out = Path(scratch) / name
-            began = time.perf_counter()
+            began, began_cpu = time.perf_counter(), _child_cpu()
             subprocess.run(
                 [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"],
                 check=True,
                 capture_output=True,
-                env={**os.environ, "NUMBA_CACHE_DIR": str(cache)},
+                env={**os.environ, "NUMBA_CACHE_DIR": str(Path(scratch) / "numba")},
             )
-            walls[name] = time.perf_counter() - began
+            wall, cpu = time.perf_counter() - began, _child_cpu() - began_cpu
+            best = runs.get(name, (math.inf, math.inf))
+            runs[name] = (min(best[0], wall), min(best[1], cpu))
             assert (out / "macros.png").is_file() and (out / "macro_library.json").is_file()
+    began_cpu = time.process_time()
     build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
-    naive_s, _ = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
+    naive_s, naive = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
+    baseline_cpu = time.process_time() - began_cpu
     del matrix
     spans = Spans.from_candidates(primitives, candidates)
     diff = Diff()
     maximin_select(spans, diff, 2)
-    select_s, _ = timed(lambda: maximin_select(spans, diff, K), 3)
+    select_s, chosen = timed(lambda: maximin_select(spans, diff, K), 3)
     baseline = build_s + naive_s
     print(
         f"   naive NumPy: tick matrix {build_s:.2f} s + selection {naive_s:.2f} s = {baseline:.2f} s"
+        f" wall, {baseline_cpu:.2f} s CPU; identical selection: {np.array_equal(chosen, naive)}"
     )
-    for name, wall in walls.items():
-        print(f"   command, {name:4s} numba cache: {wall:6.2f} s  ratio {baseline / wall:5.1f}x"
-              "  (target >= 10x warm)")  # fmt: skip
+    for name, (wall, cpu) in runs.items():
+        print(f"   command, {name:4s} numba cache: {wall:6.2f} s wall, ratio {baseline / wall:5.1f}x;"
+              f" {cpu:5.2f} s CPU, ratio {baseline_cpu / cpu:5.1f}x  (target >= 10x warm)")  # fmt: skip
     print(
         f"   in-process selection {select_s:.3f} s  ratio {baseline / select_s:5.1f}x  (target >= 30x)"
+        f"  (load {os.getloadavg()[0]:.1f})"
     )
 
 
