@@ -8,10 +8,14 @@ It is registered under a kind and a name::
     @register("distance", "manhattan")
     class Manhattan: ...
 
-and selected from config by that name: ``conf/distance/manhattan.yaml`` holds ``name: manhattan``
-plus the parameters, and :func:`build` checks those parameters against the callable's signature
-before anything runs (:func:`check_config` does the same check without building, so an app can
-validate every component before any work). What each kind must provide is written down in
+and selected from config by that name. Registering also stores a structured-config schema built
+from the callable's signature and annotations (:func:`schema_of`) in Hydra's ConfigStore as
+``schema/<kind>/<name>``, so ``conf/distance/manhattan.yaml`` holds only
+``defaults: [/schema/distance/manhattan@_here_, _self_]`` and the values it changes: the
+signature is the one source of every default, and an unknown key or a value of the wrong type
+fails in Hydra's own composition. :func:`build` checks the parameters against the signature
+again for configs made without Hydra (:func:`check_config` does the same check without
+building, so an app can validate every component before any work). What each kind must provide is written down in
 :mod:`macrolab.protocols`.
 
 Third-party packages add components through the entry-point group ``macrolab.plugins``
@@ -27,10 +31,17 @@ files reach Hydra through the entry-point group ``macrolab.configs`` and the sea
 from __future__ import annotations
 
 import contextlib
+import copy
+import dataclasses
 import functools
 import importlib
 import inspect
+import pathlib
+import sys
+import types
+import typing
 import warnings
+from collections import abc
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points, packages_distributions
@@ -152,7 +163,10 @@ def register(kind: str, name: str) -> Callable[[T], T]:
         provider, entry_point = _provider_of(factory)
         if provider != BUILTIN_PROVIDER:
             _load_builtins(kind)
-        registry.add(Component(kind, name, factory, provider, entry_point))
+        component = Component(kind, name, factory, provider, entry_point)
+        registry.add(component)
+        if registry._components.get(name) is component:
+            store_schema(component)
         return factory
 
     return decorator
@@ -411,3 +425,144 @@ def provider(name: str, entry_point: str | None = None) -> Iterator[None]:
         yield
     finally:
         _current_provider = previous
+
+
+# -- structured-config schemas from signatures ----------------------------------------------
+
+#: The ConfigStore group of the schemas: ``schema/<kind>/<name>`` (a component's YAML puts it
+#: first in its defaults list, ``- /schema/<kind>/<name>@_here_``).
+SCHEMA_GROUP = "schema"
+
+_SCALARS = (int, float, bool, str, pathlib.Path)
+
+
+def schema_of(
+    factory: Callable[..., Any],
+    *,
+    name: str | None = None,
+    exclude: frozenset[str] = frozenset(),
+    title: str | None = None,
+) -> type | None:
+    """A dataclass whose fields are ``factory``'s keyword parameters (hydra-zen's
+    ``builds(..., populate_full_signature=True)``, without its ``_target_``).
+
+    Each field keeps the parameter's default (``???`` where it has none, so Hydra reports it
+    as a missing value) and its annotation as far as OmegaConf types it (int, float, bool, str,
+    Path, Optional, lists, string-keyed dicts; anything else is ``Any``). ``name`` adds a
+    ``name`` field with that default (a component's registry name); ``exclude`` leaves out the
+    parameters the program supplies. None when ``factory`` takes ``**kwargs``: its keys cannot
+    be listed, so its config stays a plain mapping that :func:`build` checks.
+    """
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in signature.parameters.values()):
+        return None
+    hints = _type_hints(factory)
+    fields: list[tuple[str, Any, Any]] = []
+    if name is not None:
+        fields.append(("name", str, dataclasses.field(default=name)))
+    for parameter in signature.parameters.values():
+        if parameter.kind not in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
+            continue
+        if parameter.name in exclude or parameter.name == "name":
+            continue
+        default = parameter.default
+        if default is parameter.empty:
+            default = "???"  # omegaconf.MISSING
+        elif not _representable(default):
+            continue  # an object as default: not a config value, the factory keeps it
+        annotation = _schema_type(hints.get(parameter.name, Any))
+        if isinstance(default, tuple | list | dict):
+            value = _plain(default)
+            spec = dataclasses.field(default_factory=lambda value=value: copy.deepcopy(value))
+        else:
+            spec = dataclasses.field(default=default)
+        fields.append((parameter.name, annotation, spec))
+    title = title or "".join(part.capitalize() for part in (name or factory.__name__).split("_"))
+    schema = dataclasses.make_dataclass(f"{title}Schema", fields)
+    schema.__doc__ = f"Config schema of {factory.__module__}.{factory.__qualname__}."
+    schema.__module__ = __name__
+    return schema
+
+
+def store_schema(component: Component) -> None:
+    """Store ``component``'s schema in Hydra's ConfigStore as ``schema/<kind>/<name>``."""
+    from hydra.core.config_store import ConfigStore
+
+    from macrolab.protocols import CONTEXT_PARAMETERS
+
+    title = "".join(part.capitalize() for part in f"{component.kind}_{component.name}".split("_"))
+    schema = schema_of(
+        component.factory,
+        name=component.name,
+        exclude=CONTEXT_PARAMETERS.get(component.kind, frozenset()),
+        title=title,
+    )
+    if schema is not None:
+        ConfigStore.instance().store(
+            group=f"{SCHEMA_GROUP}/{component.kind}", name=component.name, node=schema
+        )
+
+
+def _type_hints(factory: Callable[..., Any]) -> dict[str, Any]:
+    """``factory``'s parameter annotations as objects; a name that cannot be resolved is Any."""
+    target = factory.__init__ if inspect.isclass(factory) else factory  # type: ignore[misc]
+    try:
+        return typing.get_type_hints(target)
+    except Exception:  # noqa: BLE001 - a TYPE_CHECKING-only name: resolve one at a time
+        module = sys.modules.get(getattr(factory, "__module__", ""), None)
+        namespace = dict(vars(module)) if module is not None else {}
+        hints: dict[str, Any] = {}
+        for key, text in getattr(target, "__annotations__", {}).items():
+            try:
+                hints[key] = eval(text, namespace) if isinstance(text, str) else text  # noqa: S307
+            except Exception:  # noqa: BLE001
+                hints[key] = Any
+        return hints
+
+
+def _schema_type(annotation: Any) -> Any:
+    """The nearest type OmegaConf can check for ``annotation`` (Any where there is none)."""
+    if annotation in _SCALARS or annotation is Any:
+        return annotation
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin in (typing.Union, types.UnionType):
+        kept = [arg for arg in args if arg is not type(None)]
+        if set(kept) == {int, float}:
+            kept = [float]  # a whole number is a number too
+        inner = _schema_type(kept[0]) if len(kept) == 1 else Any
+        return typing.Optional[inner] if len(kept) < len(args) and inner is not Any else inner  # noqa: UP007
+    if origin is typing.Literal:
+        kinds = {type(arg) for arg in args}
+        return kinds.pop() if len(kinds) == 1 and kinds <= set(_SCALARS) else Any
+    if origin in (list, tuple, set, frozenset, abc.Sequence, abc.MutableSequence, abc.Set):
+        items = {arg for arg in args if arg is not Ellipsis}
+        item = _schema_type(items.pop()) if len(items) == 1 else Any
+        return list[item]  # type: ignore[valid-type]
+    if origin in (dict, abc.Mapping, abc.MutableMapping):
+        if args and args[0] is not str:
+            return Any
+        return dict[str, _schema_type(args[1]) if args else Any]  # type: ignore[misc]
+    return Any
+
+
+def _representable(value: Any) -> bool:
+    """Whether ``value`` can be a config value (None, a scalar, or containers of them)."""
+    if value is None or isinstance(value, _SCALARS):
+        return True
+    if isinstance(value, tuple | list):
+        return all(_representable(item) for item in value)
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _representable(v) for k, v in value.items())
+    return False
+
+
+def _plain(value: Any) -> Any:
+    """Tuples as lists, recursively (OmegaConf stores sequences as lists)."""
+    if isinstance(value, tuple | list):
+        return [_plain(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    return value

@@ -13,6 +13,8 @@
 #   macrolab experiment=paper sweep=k                 # eps_Macro-Action sweep (conf/sweep/)
 #   macrolab macros=file macros.path=my_library.json macros.arm=mine
 defaults:
+  # the main job's top-level keys and their types (macrolab.apps.schemas.MainSchema)
+  - schema/app/main@_here_
   - paths: default
   - tracking: sqlite
   - simulator: track_driving
@@ -68,22 +70,19 @@ training:
   progress: false
 
 evaluation:
-  # Steering reversals count sign changes of the wheel beyond +-this (normalised; 0.05 = half a
-  # unit of the paper's 40..60 device scale).
-  zigzag_deadband: 0.05
-  # Fig. 6 zooms to the section (false: the whole track).
-  fig6_zoom: true
+  # Steering reversals count sign changes of the wheel beyond +-zigzag_deadband (normalised;
+  # 0.05 = half a unit of the paper's 40..60 device scale); fig6_zoom zooms Fig. 6 to the
+  # section (false: the whole track). Defaults: macrolab.apps.schemas.EvaluationSchema.
   # What the macros allow, apart from learning: searches over macro sequences find the fastest
   # finish they can (macros/beam_section_time_s; built-in simulator only, about 10 s once per
-  # library: cached under paths.cache_dir). The beam ranks states by metres gained on a ghost
-  # car, and one pace can prune every state that would finish, so it runs each pace listed;
-  # the cell search keeps the earliest state per cell of [progress m, speed m/s, lateral m]
-  # (null: the beam only). The faster finish of the two is reported.
+  # library: cached under paths.cache_dir). The beam (beam_search.width, default 40) ranks
+  # states by metres gained on a ghost car, and one pace can prune every state that would
+  # finish, so it runs each pace in beam_search.ghost_mps (default [20, 25, 30]); the cell
+  # search keeps the earliest state per cell of beam_search.cell = [progress m, speed m/s,
+  # lateral m] (default [8, 4, 4]; null: the beam only). The faster finish of the two is
+  # reported.
   beam_search:
     enabled: true
-    width: 40
-    ghost_mps: [20.0, 25.0, 30.0]
-    cell: [8.0, 4.0, 4.0]
 
 hydra:
   mode: MULTIRUN

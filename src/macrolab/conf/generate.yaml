@@ -1,6 +1,8 @@
 # macrolab-generate: the Macro-Action Generation Stage (paper 3.2) on a primitive-action CSV.
 #   macrolab-generate input=my_primitives.csv k=40 eps_duration_ms=1500 distance=dtw selector=kmedoids
 defaults:
+  # the top-level keys and their types (macrolab.apps.schemas.GenerateSchema)
+  - schema/app/generate@_here_
   - distance: diff
   - selector: maximin
   # MLflow: off here (these apps write their files to their folder); tracking=sqlite

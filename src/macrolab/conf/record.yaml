@@ -4,6 +4,8 @@
 #   macrolab-record demonstrator=telemetry demonstrator.path=export.csv segmentation=telemetry
 # Writes demo.csv.gz (tick logs), primitives.csv (for macrolab-generate input=...) and figures.
 defaults:
+  # the top-level keys and their types (macrolab.apps.schemas.RecordSchema)
+  - schema/app/record@_here_
   - simulator: track_driving
   - demonstrator: keyboard
   - segmentation: default

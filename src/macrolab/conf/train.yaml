@@ -7,6 +7,8 @@
 # section stays the simulator's own (a lap; highway_racetrack has no named sections): for the
 # main job's task give simulator.section=default (E-Track 5: 0..390 m) or simulator.end_m=390.
 defaults:
+  # the top-level keys and their types (macrolab.apps.schemas.TrainSchema)
+  - schema/app/train@_here_
   - simulator: track_driving
   - discretiser: grid
   - reward: progress

@@ -5,7 +5,11 @@
 # which way the car points x how fast it goes (docs/execution.md explains the choice). The lateral
 # and speed edges are written for E-Track 5 and scale with the track (`scale:`, docs/tracks.md);
 # a simulator without a macrolab track needs plain edges (as grid_racetrack.yaml gives).
-name: grid
+# Every other parameter and its default: the signature of macrolab.execution.discretisers.grid
+# (the schema `schema/discretiser/grid`, made from it; `macrolab-components` lists them).
+defaults:
+  - /schema/discretiser/grid@_here_
+  - _self_
 features:
   progress_frac: {low: 0.0, high: 1.0, bins: 20}   # fraction of the section driven
   # m left of the centreline: E-Track 5's edges (half width 10 m), scaled on another track by
@@ -15,6 +19,3 @@ features:
   # m/s: E-Track 5's edges (its R100 bends hold sqrt(mu g R) = 34 m/s with the default car),
   # scaled on another track by its section's tightest bend's sqrt(mu g R) / E-Track 5's
   speed_mps: {edges: [15.0, 25.0, 32.0, 40.0], scale: corner_speed}
-# Tile coding: bin each observation by this many offset copies of the grid (1: a plain grid;
-# docs/execution.md, "Discretisers").
-tilings: 1

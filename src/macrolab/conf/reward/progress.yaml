@@ -1,5 +1,6 @@
 # Progress along the track per tick (rewards speed), minus a penalty for leaving the track.
-name: progress
-progress_per_m: 0.1
-off_track_penalty: 100.0
-finish_bonus: 0.0
+# Every parameter and its default: the signature of macrolab.execution.rewards.progress
+# (the schema `schema/reward/progress`, made from it; `macrolab-components` lists them).
+defaults:
+  - /schema/reward/progress@_here_
+  - _self_

@@ -9,9 +9,8 @@
 # 2 /s learns faster runs with demonstration macros but never finishes with human_table1).
 # off_track_penalty > time_cost_per_s x training.max_episode_s (150 > 1 x 60) makes every
 # finish, however slow, beat every crash.
-name: section_time
-time_cost_per_s: 1.0
-progress_per_m: 0.1
-off_track_penalty: 150.0
-finish_bonus: 0.0
-unfinished_per_m: 0.0
+# Every parameter and its default: the signature of macrolab.execution.rewards.section_time
+# (the schema `schema/reward/section_time`, made from it; `macrolab-components` lists them).
+defaults:
+  - /schema/reward/section_time@_here_
+  - _self_

@@ -1,5 +1,6 @@
 # Minus the elapsed time per tick and a penalty for leaving the track; no progress shaping.
-name: time_only
-time_cost_per_s: 1.0
-off_track_penalty: 100.0
-finish_bonus: 0.0
+# Every parameter and its default: the signature of macrolab.execution.rewards.time_only
+# (the schema `schema/reward/time_only`, made from it; `macrolab-components` lists them).
+defaults:
+  - /schema/reward/time_only@_here_
+  - _self_
