@@ -1,15 +1,21 @@
 """Checks on composed configs, run before any work so a user mistake costs nothing.
 
-Hydra composes; these helpers validate. Each raises :class:`~macrolab.errors.ConfigError` with
-one line naming the key (in dotted form, as a user would override it) and what was expected.
+Hydra composes against the schemas (the dataclasses below for the apps' own keys and the shared
+settings; a component's from its signature, :func:`macrolab.registry.schema_of`), so a misspelt
+key or a value of the wrong type never reaches these helpers from the command line; they check
+what a type cannot say (ranges, files) and settings made without Hydra. Each raises
+:class:`~macrolab.errors.ConfigError` with one line naming the key (in dotted form, as a user
+would override it) and what was expected.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import InterpolationResolutionError, MissingMandatoryValue
 
 from macrolab.errors import ConfigError
@@ -82,6 +88,144 @@ def _get(cfg: Mapping[str, Any], key: str, where: str) -> Any:
 
 def _name(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
+
+
+# -- schemas: the apps' top-level keys and the shared settings ---------------------------------
+
+@dataclass
+class TrackingSchema:
+    """``tracking``: MLflow or none (``conf/tracking/*.yaml`` set ``enabled`` and ``uri``).
+
+    ``artifact_root`` None puts artifacts beside the database (or where the server says);
+    ``video`` films the final greedy evaluation (needs ``.[video]``); ``system_metrics`` logs
+    MLflow's system/* metrics where psutil is installed."""
+
+    enabled: bool = True
+    uri: str = ""
+    experiment: str = "quickstart"
+    artifact_root: str | None = None
+    video: bool = False
+    system_metrics: bool = True
+
+
+@dataclass
+class PathsSchema:
+    """``paths``: where a job reads and writes (``conf/paths/default.yaml`` sets every one)."""
+
+    root_dir: str = MISSING
+    outputs_dir: str = MISSING
+    cache_dir: str = MISSING
+    output_dir: str = MISSING
+
+
+@dataclass
+class BeamSearchSchema:
+    """``evaluation.beam_search``: the searches over macro sequences (see ``config.yaml``)."""
+
+    enabled: bool = True
+    width: int = 40
+    ghost_mps: Any = field(default_factory=lambda: [20.0, 25.0, 30.0])  # a pace or a list
+    cell: list[float] | None = field(default_factory=lambda: [8.0, 4.0, 4.0])
+
+
+@dataclass
+class EvaluationSchema:
+    """``evaluation``: steering reversals count sign changes beyond ``zigzag_deadband``
+    (normalised wheel); ``fig6_zoom`` zooms Fig. 6 to the section."""
+
+    zigzag_deadband: float = 0.05
+    fig6_zoom: bool = True
+    beam_search: BeamSearchSchema = field(default_factory=BeamSearchSchema)
+
+
+@dataclass
+class MainSchema:
+    """The main job's top level (``conf/config.yaml``): the keys and their types; the values
+    are the YAML's (the app's one source), each group is typed by its own schema."""
+
+    description: str = MISSING
+    seed: int = MISSING
+    demo_seed: int = MISSING
+    k: int = MISSING
+    eps_duration_ms: float = MISSING
+    arm: str = MISSING
+    evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
+    paths: Any = None
+    tracking: Any = None
+    simulator: Any = None
+    demonstrator: Any = None
+    segmentation: Any = None
+    distance: Any = None
+    selector: Any = None
+    discretiser: Any = None
+    reward: Any = None
+    learner: Any = None
+    training: Any = None
+    macros: Any = None
+
+
+@dataclass
+class GenerateSchema:
+    """``macrolab-generate``'s top level (``conf/generate.yaml`` documents each key)."""
+
+    input: str | None = MISSING
+    movement_names: list[str] = MISSING
+    output: str | None = MISSING
+    k: int = MISSING
+    eps_duration_ms: float = MISSING
+    seed: int = MISSING
+    movement_scale: Any = MISSING
+    library_file: Any = MISSING
+    figure_file: Any = MISSING
+    figure_max_macros: int | None = MISSING
+    distance: Any = None
+    selector: Any = None
+    paths: Any = None
+    tracking: Any = None
+
+
+@dataclass
+class TrainSchema:
+    """``macrolab-train``'s top level (``conf/train.yaml``)."""
+
+    library: str = MISSING
+    seed: int = MISSING
+    output: str | None = MISSING
+    simulator: Any = None
+    discretiser: Any = None
+    reward: Any = None
+    learner: Any = None
+    training: Any = None
+    paths: Any = None
+    tracking: Any = None
+
+
+@dataclass
+class RecordSchema:
+    """``macrolab-record``'s top level (``conf/record.yaml``)."""
+
+    seed: int = MISSING
+    output: str | None = MISSING
+    resume: bool = MISSING
+    figures: bool = MISSING
+    eps_duration_ms: float = MISSING
+    simulator: Any = None
+    demonstrator: Any = None
+    segmentation: Any = None
+
+
+APP_SCHEMAS: dict[str, type] = {
+    "main": MainSchema,
+    "generate": GenerateSchema,
+    "train": TrainSchema,
+    "record": RecordSchema,
+}
+
+
+def schema_keys(schema: type) -> tuple[str, ...]:
+    """The keys of a schema dataclass (for settings made without Hydra, e.g. in tests)."""
+    return tuple(f.name for f in dataclasses.fields(schema))
+
 
 
 # -- resource guards: a run that cannot fit the machine stops before it allocates -------------

@@ -533,7 +533,7 @@ def _schema_type(annotation: Any) -> Any:
         if set(kept) == {int, float}:
             kept = [float]  # a whole number is a number too
         inner = _schema_type(kept[0]) if len(kept) == 1 else Any
-        return typing.Optional[inner] if len(kept) < len(args) and inner is not Any else inner  # noqa: UP007
+        return typing.Optional[inner] if len(kept) < len(args) and inner is not Any else inner  # noqa: UP045
     if origin is typing.Literal:
         kinds = {type(arg) for arg in args}
         return kinds.pop() if len(kinds) == 1 and kinds <= set(_SCALARS) else Any

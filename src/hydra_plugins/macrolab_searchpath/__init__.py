@@ -19,6 +19,10 @@ so other Hydra programs in the same environment see no change. A config package 
 imported, or has no ``__init__.py``, is skipped with a warning naming the plugin and its entry
 point; every other config keeps working.
 
+When the search path is macrolab's, the plugin also fills Hydra's ConfigStore with the schemas
+that macrolab's config files name first in their defaults lists
+(:func:`macrolab.apps.schemas.store_schemas`: every registered component's, plugins' included).
+
 This module must stay cheap and free of side effects at import time: Hydra imports it in every
 Hydra program of the environment.
 """
@@ -26,17 +30,21 @@ Hydra program of the environment.
 from __future__ import annotations
 
 import importlib.util
+import os
 import warnings
 from importlib.metadata import EntryPoint, entry_points
 from typing import NamedTuple
 
-from hydra.core.config_search_path import ConfigSearchPath
+from hydra.core.config_search_path import ConfigSearchPath, SearchPathQuery
 from hydra.plugins.search_path_plugin import SearchPathPlugin
 
 #: Entry-point group naming each plugin's config package (a dotted module path).
 CONFIG_ENTRY_POINT_GROUP = "macrolab.configs"
 #: macrolab's own config package, the anchor after which plugin configs are appended.
 MACROLAB_CONFIG_PATH = "pkg://macrolab.conf"
+#: A ``--config-dir`` for macrolab's command-line check (``macrolab.apps.hydra_app``), which
+#: composes through Hydra's public API: the folder goes where Hydra puts ``--config-dir``.
+CONFIG_DIR_ENV = "MACROLAB_CHECK_CONFIG_DIR"
 
 
 class PluginConfigPath(NamedTuple):
@@ -94,13 +102,24 @@ def plugin_config_paths(*, warn: bool = True) -> list[PluginConfigPath]:
 
 
 class MacrolabSearchPathPlugin(SearchPathPlugin):
-    """Append every installed macrolab plugin's config package to macrolab apps' search path."""
+    """Append every installed macrolab plugin's config package to macrolab apps' search path,
+    and store the config schemas those apps compose from."""
 
     def manipulate_search_path(self, search_path: ConfigSearchPath) -> None:
         """Add plugin config packages, only when composing macrolab's own configs."""
         present = {element.path for element in search_path.get_path()}
         if MACROLAB_CONFIG_PATH not in present:
             return
+        from macrolab.apps.schemas import store_schemas
+
+        store_schemas()  # the schema/... nodes macrolab's config files start from
+        config_dir = os.environ.get(CONFIG_DIR_ENV)
+        if config_dir and f"file://{config_dir}" not in present:
+            search_path.prepend(
+                provider="command-line",
+                path=f"file://{config_dir}",
+                anchor=SearchPathQuery(provider="schema"),
+            )
         for path in plugin_config_paths():
             if path.search_path not in present:
                 search_path.append(provider=path.provider, path=path.search_path)

@@ -25,7 +25,14 @@ from omegaconf import DictConfig
 
 from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app, resolved
-from macrolab.config import positive_int, positive_number, require_keys, require_seed
+from macrolab.config import (
+    GenerateSchema,
+    positive_int,
+    positive_number,
+    require_keys,
+    require_seed,
+    schema_keys,
+)
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.generation.examples import EXAMPLE_RESOURCE
 from macrolab.generation.figures import plot_macros
@@ -38,22 +45,6 @@ log = logging.getLogger(__name__)
 if TYPE_CHECKING:  # the stage imports numba (about 1 s): not for --help
     from macrolab.generation.stage import GenerationResult
 
-KEYS = {
-    "input",
-    "output",
-    "k",
-    "eps_duration_ms",
-    "seed",
-    "distance",
-    "selector",
-    "library_file",
-    "figure_file",
-    "figure_max_macros",
-    "movement_scale",
-    "movement_names",
-    "paths",
-    "tracking",
-}
 
 
 @dataclass(frozen=True)
@@ -85,7 +76,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
     from macrolab.generation.stage import MOVEMENT_SCALES, check_components, movement_divisors
 
     values = resolved(cfg)
-    require_keys(values, KEYS)
+    require_keys(values, schema_keys(GenerateSchema))  # settings made without Hydra
     k = positive_int(values, "k")
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)

@@ -5,17 +5,17 @@ the repository's top-level ``conf/`` links to), so it behaves the same from an e
 from a plain ``pip install .`` and from any working directory. User errors raised inside the
 task end the run with one line (see :mod:`macrolab.errors`).
 
-Mistakes on the command line itself (``distance=nope``, a misspelt key ``kk=3``, an override
-Hydra cannot parse) are found before Hydra starts by :func:`command_line_error`, which composes
-the config once exactly as Hydra is about to (same search path, plugins included, same
-overrides) and turns Hydra's multi-line report into one line. It only reads configs: then Hydra
-runs unchanged, with its own launchers, sweepers and multirun. Set ``HYDRA_FULL_ERROR=1`` to
-skip it and see Hydra's own report.
+Mistakes on the command line itself (``distance=nope``, a misspelt key ``kk=3``, a value of
+the wrong type for its schema, an override Hydra cannot parse) are found before Hydra starts by
+:func:`command_line_error`, which composes the config through Hydra's public compose API as
+Hydra is about to (same search path, plugins included, same overrides; a multirun's jobs too)
+and turns Hydra's and OmegaConf's multi-line reports into one line. It only reads configs: then
+Hydra runs unchanged, with its own launchers, sweepers and multirun. Set ``HYDRA_FULL_ERROR=1``
+to skip it and see Hydra's own report.
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import os
 import re
@@ -52,7 +52,6 @@ def _if_given(value: Any, if_given: Any, if_null: Any) -> Any:
 # ``output=`` keeps Hydra's bookkeeping (its config, its log) beside its results, not in a stray
 # folder; ``hydra.output_subdir`` gives each run there its own ``.hydra/<date>_<time>/``.
 OmegaConf.register_new_resolver("macrolab.if_given", _if_given, replace=True)
-import macrolab.conf  # noqa: E402, F401 - its resolvers (``${macrolab.cwd:}``)
 
 
 def hydra_app(
@@ -85,7 +84,9 @@ def hydra_app(
             try:
                 _EXISTING_BEFORE_RUN.clear()
                 if cfg_passthrough is None and _asks_for_help(sys.argv[1:]):
-                    _share_one_config_repository()
+                    from macrolab.apps import schemas
+
+                    schemas.help_only()  # the schemas from their cache: no component imported
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
@@ -107,28 +108,6 @@ def hydra_app(
 
 def _asks_for_help(argv: Sequence[str]) -> bool:
     return any(arg in ("--help", "-h", "--hydra-help") for arg in argv)
-
-
-def _share_one_config_repository() -> None:
-    """For ``--help`` only: Hydra lists the config groups with one ``get_group_options`` call
-    per group and kind (about 150 here), each of which deep-copies the whole config repository
-    first (45 ms each, 7 of the 9 s ``macrolab --help`` took). Listing only reads, so one copy
-    serves them all. The process prints the help and exits; no job runs in it."""
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
-
-    original = ConfigLoaderImpl._parse_overrides_and_create_caching_repo
-    if getattr(original, "_macrolab_shared", False):
-        return
-    made: dict[tuple[Any, ...], Any] = {}
-
-    def shared(self: Any, config_name: str | None, overrides: list[str]) -> Any:
-        key = (id(self), config_name, tuple(overrides))
-        if key not in made:
-            made[key] = original(self, config_name, overrides)
-        return made[key]
-
-    shared._macrolab_shared = True  # type: ignore[attr-defined]
-    ConfigLoaderImpl._parse_overrides_and_create_caching_repo = shared  # type: ignore[method-assign]
 
 
 def remove_bookkeeping_only_run_dir() -> None:
@@ -205,17 +184,19 @@ def command_line_error(
 ) -> str | None:
     """One line saying what is wrong with the command-line overrides, or None.
 
-    None also when the command line is not a plain run or multirun (``--help``, ``--info``,
+    Composes through Hydra's public API (``initialize_config_module`` and ``compose``, with the
+    same search path: plugins' config packages and ``--config-dir``): a plain run once, a
+    multirun once per distinct composition of its jobs (see :func:`_sweep_job_error`). None
+    when the command line is not a plain run or multirun (``--help``, ``--info``,
     ``--config-path``, ...) or when composing fails for a reason that is not the user's
-    overrides: Hydra then reports it as it always does.
+    overrides (Hydra then reports it as it always does). A job that ``check_job`` refuses is
+    one line too; any other exception from it propagates, so the check is never skipped.
     """
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         return None
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
-    from hydra._internal.utils import create_config_search_path, get_args_parser
-    from hydra.core.config_search_path import SearchPathQuery
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.utils import JobRuntime
     from hydra.errors import (
         ConfigCompositionException,
         MissingConfigException,
@@ -223,18 +204,12 @@ def command_line_error(
     )
     from hydra.types import RunMode
 
-    try:
-        args = get_args_parser().parse_args(list(argv))
-    except SystemExit:
-        return None  # argparse has reported it (and Hydra will again)
-    if (
-        args.help
-        or args.hydra_help
-        or args.info
-        or args.shell_completion
-        or args.config_path
-        or args.experimental_rerun
-    ):
+    from hydra_plugins.macrolab_searchpath import CONFIG_DIR_ENV
+
+    args = _parse_args(argv)
+    if args is None or args.help or args.hydra_help or args.info or args.shell_completion:
+        return None
+    if args.config_path or args.experimental_rerun:
         return None
     name = args.config_name or config_name
     overrides = list(args.overrides)
@@ -242,47 +217,84 @@ def command_line_error(
         parsed = OverridesParser.create().parse_overrides(overrides)
     except OverrideParseException as error:
         return _parse_error(error)
-    search_path = create_config_search_path(CONFIG_PATH)
+    config_dir = None
     if args.config_dir is not None:
         config_dir = os.path.abspath(args.config_dir)
         if not os.path.isdir(config_dir):
             return f"--config-dir {args.config_dir}: no such folder ({config_dir})"
-        # as Hydra adds it: before the structured-config schema source
-        search_path.prepend(
-            provider="command-line",
-            path=f"file://{config_dir}",
-            anchor=SearchPathQuery(provider="schema"),
-        )
+    had_hydra = GlobalHydra.instance().is_initialized()
+    previous_dir = os.environ.pop(CONFIG_DIR_ENV, None)
+    if config_dir is not None:
+        os.environ[CONFIG_DIR_ENV] = config_dir
     try:
-        loader = ConfigLoaderImpl(config_search_path=search_path)
-        if "name" not in JobRuntime.instance().conf:
-            JobRuntime.instance().set("name", name)
-        cfg = None
-        if not args.multirun and not any(o.is_sweep_override() for o in parsed):
-            # composed once, as the run will be (a plain run composed it twice, 0.3-3 s each)
-            with contextlib.suppress(Exception):  # a multirun config may leave a group to its sweep
-                cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
-            if cfg is not None and cfg.hydra.mode != RunMode.MULTIRUN:
-                return _run_folder_error(cfg, multirun=False)
-        if cfg is None:
-            cfg = loader.load_configuration(
-                name, overrides, run_mode=RunMode.MULTIRUN, validate_sweep_overrides=False
-            )
-        if args.multirun or cfg.hydra.mode == RunMode.MULTIRUN:
-            # Hydra composes each job later; the groups swept over are checked here
-            problem = _sweep_option_error(loader, parsed)
-            if problem is None and check_job is not None:
-                problem = _sweep_job_error(loader, name, cfg, overrides, check_job)
-            return problem or _run_folder_error(cfg, multirun=True)
-        cfg = loader.load_configuration(name, overrides, run_mode=RunMode.RUN)
-        return _run_folder_error(cfg, multirun=False)
+        if not had_hydra:
+            initialize_config_module(CONFIG_PATH.removeprefix("pkg://"), version_base=VERSION_BASE,
+                                     job_name=name).__enter__()  # fmt: skip
+        first = [_first_value(override) for override in parsed]
+        cfg = compose(name, first, return_hydra_config=True)
+        multirun = args.multirun or cfg.hydra.mode == RunMode.MULTIRUN
+        if not multirun:
+            if any(override.is_sweep_override() for override in parsed):
+                compose(name, overrides)  # Hydra's own words: a sweep needs --multirun
+            return _run_folder_error(cfg, multirun=False)
+        problem = _sweep_job_error(name, cfg, overrides, check_job)
+        return problem or _run_folder_error(cfg, multirun=True)
     except MissingConfigException as error:
         return _missing_config_error(error, parsed)
     except ConfigCompositionException as error:
         return _composition_error(error)
-    except Exception as error:  # noqa: BLE001 - not a command-line mistake: Hydra reports it
-        return _yaml_error(error)
-    return None
+    except MacrolabError as error:
+        return " ".join(str(error).split())
+    except Exception as error:
+        problem = _yaml_error(error)
+        if problem is None and environment_error(error) is None:
+            raise  # not the user's: a bug in a check is not a silently skipped check
+        return problem or environment_error(error)
+    finally:
+        if not had_hydra:
+            GlobalHydra.instance().clear()
+        os.environ.pop(CONFIG_DIR_ENV, None)
+        if previous_dir is not None:
+            os.environ[CONFIG_DIR_ENV] = previous_dir
+
+
+def _parse_args(argv: Sequence[str]) -> Any:
+    """Hydra's command-line flags (as ``hydra.main`` reads them), or None if they do not parse
+    (argparse reports that itself when Hydra parses them again)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(add_help=False, exit_on_error=False)
+    parser.add_argument("overrides", nargs="*")
+    for flag in ("--help", "-h"):
+        parser.add_argument(flag, action="store_true", dest="help")
+    parser.add_argument("--hydra-help", action="store_true")
+    parser.add_argument("--version", action="store_true")
+    parser.add_argument("--cfg", "-c", choices=["job", "hydra", "all"])
+    parser.add_argument("--resolve", action="store_true")
+    parser.add_argument("--package", "-p")
+    parser.add_argument("--run", "-r", action="store_true")
+    parser.add_argument("--multirun", "-m", action="store_true")
+    parser.add_argument("--shell-completion", "-sc", action="store_true")
+    parser.add_argument("--config-path", "-cp")
+    parser.add_argument("--config-name", "-cn")
+    parser.add_argument("--config-dir", "-cd")
+    parser.add_argument("--experimental-rerun")
+    parser.add_argument("--info", "-i", const="all", nargs="?")
+    try:
+        args, unknown = parser.parse_known_args(list(argv))
+    except (argparse.ArgumentError, SystemExit):
+        return None
+    return None if unknown else args
+
+
+def _first_value(override: Any) -> str:
+    """The override as a plain one: a sweep's first value (``k=3,0`` -> ``k=3``)."""
+    if not override.is_sweep_override():
+        return str(override.input_line)
+    if not override.is_discrete_sweep():  # an interval (Optuna's): its sweeper chooses
+        return ""
+    key = override.get_key_element()
+    return f"{key}={next(iter(override.sweep_string_iterator()))}"
 
 
 def _run_folder_error(cfg: DictConfig, *, multirun: bool) -> str | None:
@@ -359,46 +371,65 @@ MAX_CHECKED_JOBS = 256
 MAX_CHECKED_COMPOSITIONS = 16
 
 
+def sweep_jobs(cfg: DictConfig, overrides: Sequence[str]) -> list[list[str]]:
+    """The jobs of a multirun as Hydra's basic sweeper makes them: the product of
+    ``hydra.sweeper.params`` and the command line's overrides, each job a list of overrides.
+
+    Another sweeper (Optuna, ...) chooses its jobs as it goes: then its discrete sweeps on the
+    command line are expanded the same way and its intervals left to it.
+    """
+    import itertools
+
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    swept = list(overrides)
+    if "basic_sweeper" in str(OmegaConf.select(cfg, "hydra.sweeper._target_", default="")):
+        params = OmegaConf.select(cfg, "hydra.sweeper.params", default=None) or {}
+        swept = [f"{key}={value}" for key, value in params.items()] + swept
+    parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
+    lists: list[list[str]] = []
+    for override in parser.parse_overrides(swept):
+        key = override.get_key_element()
+        if not override.is_sweep_override():
+            lists.append([f"{key}={override.get_value_element_as_str()}"])
+        elif override.is_discrete_sweep():
+            lists.append([f"{key}={value}" for value in override.sweep_string_iterator()])
+    return [list(job) for job in itertools.product(*lists)]
+
+
 def _sweep_job_error(
-    loader: Any,
     name: str,
     cfg: DictConfig,
     overrides: Sequence[str],
-    check_job: Callable[[DictConfig], Any],
+    check_job: Callable[[DictConfig], Any] | None,
 ) -> str | None:
-    """The first job of the sweep whose config ``check_job`` refuses, as one line, or None.
+    """The first job of the sweep that does not compose, or that ``check_job`` refuses, as one
+    line, or None.
 
-    The sweep is Hydra's basic sweeper's (``hydra.sweeper.params`` and the command line). Jobs
-    that differ only in plain values (``seed=0,1,2``, ``k=10,40``) share one composition, with
-    the values set on a copy. Every job is checked, so a bad combination of two swept values is
-    found too, unless the sweep is bigger than ``MAX_CHECKED_JOBS`` jobs or
+    Jobs that differ only in plain values (``seed=0,1,2``, ``k=10,40``) share one composition,
+    with the values set on a copy. Every job is checked, so a bad combination of two swept
+    values is found too, unless the sweep is bigger than ``MAX_CHECKED_JOBS`` jobs or
     ``MAX_CHECKED_COMPOSITIONS`` compositions: then each swept value is checked once, in a job
     with every other key at its first value (the sum of the values, not their product).
     """
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import OverrideType
     from hydra.core.utils import setup_globals
-    from hydra.types import RunMode
-    from omegaconf import open_dict, read_write
 
-    if "basic_sweeper" not in str(OmegaConf.select(cfg, "hydra.sweeper._target_", default="")):
-        return None  # another sweeper (optuna, ...) chooses its jobs as it goes
-    params = OmegaConf.select(cfg, "hydra.sweeper.params", default=None) or {}
-    swept = [f"{key}={value}" for key, value in params.items()] + list(overrides)
-    parser = OverridesParser.create()
-    (product,) = BasicSweeper.split_arguments(parser.parse_overrides(swept), None)
+    product = sweep_jobs(cfg, overrides)
     first = product[0]
     values = [sorted({job[i] for job in product}) for i in range(len(first))]  # per position
+    parser = OverridesParser.create()
     parsed = {text: parser.parse_override(text) for job in product for text in job}
+    groups = set(cfg.hydra.runtime.choices)  # every group of the defaults tree
 
     def is_plain(text: str) -> bool:
         override = parsed[text]
-        return (
-            override.type == OverrideType.CHANGE
-            and not override.key_or_group.startswith("hydra")
-            and not loader.repository.group_exists(override.key_or_group)
+        key = override.key_or_group
+        return override.type == OverrideType.CHANGE and not key.startswith("hydra") and (
+            key not in groups
         )
 
     def structure(job: Sequence[str]) -> tuple[str, ...]:
@@ -417,23 +448,10 @@ def _sweep_job_error(
     setup_globals()  # the ${hydra:...} and ${now:...} resolvers, as Hydra registers them
     composed: dict[tuple[str, ...], tuple[DictConfig, list[str]]] = {}
     for job in jobs:
-        if structure(job) in composed:  # composing takes ~0.3 s: plain values set on a copy
-            base, base_job = composed[structure(job)]
-            job_cfg = copy.deepcopy(base)
-            with read_write(job_cfg), open_dict(job_cfg):
-                for text, base_text in zip(job, base_job, strict=True):
-                    if text != base_text:
-                        override = parsed[text]
-                        OmegaConf.update(
-                            job_cfg, override.key_or_group, override.value(), merge=False
-                        )
-        else:
-            job_cfg = loader.load_configuration(name, list(job), run_mode=RunMode.RUN)
-            HydraConfig.instance().set_config(job_cfg)  # so ${hydra:...} resolves as in the job
-            with read_write(job_cfg.hydra), open_dict(job_cfg):  # Hydra sets it as a job starts
-                job_cfg.hydra.runtime.output_dir = os.path.abspath(job_cfg.hydra.run.dir)
-            composed[structure(job)] = (job_cfg, list(job))
+        job_cfg = _job_config(name, job, composed, structure(job), parsed)
         HydraConfig.instance().set_config(job_cfg)
+        if check_job is None:
+            continue
         try:
             check_job(job_cfg)
         except MacrolabError as error:
@@ -442,25 +460,39 @@ def _sweep_job_error(
     return None
 
 
-def _sweep_option_error(loader: Any, parsed: Sequence[Any]) -> str | None:
-    """A swept group option that does not exist (``-m distance=diff,nope``), or None."""
-    from hydra.core.object_type import ObjectType
-    from hydra.core.override_parser.types import ValueType
+def _job_config(
+    name: str,
+    job: Sequence[str],
+    composed: dict[tuple[str, ...], tuple[DictConfig, list[str]]],
+    structure: tuple[str, ...],
+    parsed: dict[str, Any],
+) -> DictConfig:
+    """One job's config: composed (once per structure), or a copy with its plain values set."""
+    from hydra import compose
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict, read_write
+    from omegaconf.errors import OmegaConfBaseException
 
-    repository = loader.repository
-    for override in parsed:
-        group = override.key_or_group
-        if override.is_delete() or override.is_hydra_override():
-            continue
-        if override.value_type not in (ValueType.SIMPLE_CHOICE_SWEEP, ValueType.CHOICE_SWEEP):
-            continue
-        if not repository.group_exists(group):
-            continue
-        options = repository.get_group_options(group, results_filter=ObjectType.CONFIG)
-        for value in override.sweep_string_iterator():
-            if value not in options and value != "null":
-                return _unknown_option(group, value, options)
-    return None
+    from macrolab.errors import ConfigError
+
+    if structure in composed:  # composing takes ~0.3 s: plain values set on a copy
+        base, base_job = composed[structure]
+        job_cfg = copy.deepcopy(base)
+        with read_write(job_cfg), open_dict(job_cfg):
+            for text, base_text in zip(job, base_job, strict=True):
+                if text != base_text:
+                    override = parsed[text]
+                    try:  # the copy keeps the schema: a value of the wrong type is refused
+                        OmegaConf.update(job_cfg, override.key_or_group, override.value())
+                    except OmegaConfBaseException as error:
+                        raise ConfigError(f"{text}: {_first_lines(str(error))}") from None
+        return job_cfg
+    job_cfg = compose(name, list(job), return_hydra_config=True)
+    HydraConfig.instance().set_config(job_cfg)  # so ${hydra:...} resolves as in the job
+    with read_write(job_cfg.hydra), open_dict(job_cfg):  # Hydra sets it as a job starts
+        job_cfg.hydra.runtime.output_dir = os.path.abspath(job_cfg.hydra.run.dir)
+    composed[structure] = (job_cfg, list(job))
+    return job_cfg
 
 
 def _unknown_option(group: str, value: str, options: Sequence[str]) -> str:

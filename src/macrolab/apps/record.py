@@ -26,19 +26,8 @@ from macrolab.apps.hydra_app import (
     remove_bookkeeping_only_run_dir,
     resolved,
 )
-from macrolab.config import positive_number, require_keys, require_seed
+from macrolab.config import RecordSchema, positive_number, require_keys, require_seed, schema_keys
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
-
-KEYS = {
-    "simulator",
-    "demonstrator",
-    "segmentation",
-    "seed",
-    "output",
-    "resume",
-    "figures",
-    "eps_duration_ms",
-}
 
 
 def run(cfg: DictConfig, run_dir: Path | None) -> Path:
@@ -51,7 +40,7 @@ def run(cfg: DictConfig, run_dir: Path | None) -> Path:
     from macrolab.demonstrations.statistics import demo_statistics
 
     values = resolved(cfg)
-    require_keys(values, KEYS)
+    require_keys(values, schema_keys(RecordSchema))  # settings made without Hydra
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)
     require_seed(seed)

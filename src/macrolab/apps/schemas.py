@@ -2,8 +2,8 @@
 
 Every config node has one: a component's is made from its signature when it registers
 (:func:`macrolab.registry.schema_of`, ``schema/<kind>/<name>``), the shared settings' here
-(``schema/settings/<group>``) and each app's own top-level keys here too
-(``schema/app/<config name>``). A config file names its schema first in its defaults list and
+(``schema/settings/<group>``) and each app's own top-level keys (``schema/app/<config name>``)
+are the dataclasses in :mod:`macrolab.config`, where every layer can read them. A config file names its schema first in its defaults list and
 holds only the values it changes, so a misspelt key or a value of the wrong type fails in
 Hydra's own composition, and every default has one source: the signature or the dataclass.
 :func:`store_schemas` (called by ``macrolab.conf`` when Hydra imports it) fills the store.
@@ -11,166 +11,152 @@ Hydra's own composition, and every default has one source: the signature or the 
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
+import json
+import os
+import sys
+from pathlib import Path
 from typing import Any
 
-from omegaconf import MISSING
+from omegaconf import OmegaConf
+
+from macrolab.config import APP_SCHEMAS, PathsSchema, TrackingSchema
 
 #: Where the app and settings schemas go in the ConfigStore (with ``schema/<kind>/<name>``).
 APP_GROUP = "schema/app"
 SETTINGS_GROUP = "schema/settings"
 
 
-@dataclass
-class TrackingSchema:
-    """``tracking``: MLflow or none (``conf/tracking/*.yaml`` set ``enabled`` and ``uri``).
-
-    ``artifact_root`` None puts artifacts beside the database (or where the server says);
-    ``video`` films the final greedy evaluation (needs ``.[video]``); ``system_metrics`` logs
-    MLflow's system/* metrics where psutil is installed."""
-
-    enabled: bool = True
-    uri: str = ""
-    experiment: str = "quickstart"
-    artifact_root: str | None = None
-    video: bool = False
-    system_metrics: bool = True
+_stored = False
+_help_only = False
 
 
-@dataclass
-class PathsSchema:
-    """``paths``: where a job reads and writes (``conf/paths/default.yaml`` sets every one)."""
-
-    root_dir: str = MISSING
-    outputs_dir: str = MISSING
-    cache_dir: str = MISSING
-    output_dir: str = MISSING
-
-
-@dataclass
-class BeamSearchSchema:
-    """``evaluation.beam_search``: the searches over macro sequences (see ``config.yaml``)."""
-
-    enabled: bool = True
-    width: int = 40
-    ghost_mps: Any = field(default_factory=lambda: [20.0, 25.0, 30.0])  # a pace or a list
-    cell: list[float] | None = field(default_factory=lambda: [8.0, 4.0, 4.0])
-
-
-@dataclass
-class EvaluationSchema:
-    """``evaluation``: steering reversals count sign changes beyond ``zigzag_deadband``
-    (normalised wheel); ``fig6_zoom`` zooms Fig. 6 to the section."""
-
-    zigzag_deadband: float = 0.05
-    fig6_zoom: bool = True
-    beam_search: BeamSearchSchema = field(default_factory=BeamSearchSchema)
-
-
-@dataclass
-class MainSchema:
-    """The main job's top level (``conf/config.yaml``): the keys and their types; the values
-    are the YAML's (the app's one source), each group is typed by its own schema."""
-
-    description: str = MISSING
-    seed: int = MISSING
-    demo_seed: int = MISSING
-    k: int = MISSING
-    eps_duration_ms: float = MISSING
-    arm: str = MISSING
-    evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
-    paths: Any = None
-    tracking: Any = None
-    simulator: Any = None
-    demonstrator: Any = None
-    segmentation: Any = None
-    distance: Any = None
-    selector: Any = None
-    discretiser: Any = None
-    reward: Any = None
-    learner: Any = None
-    training: Any = None
-    macros: Any = None
-
-
-@dataclass
-class GenerateSchema:
-    """``macrolab-generate``'s top level (``conf/generate.yaml`` documents each key)."""
-
-    input: str | None = MISSING
-    movement_names: list[str] = MISSING
-    output: str | None = MISSING
-    k: int = MISSING
-    eps_duration_ms: float = MISSING
-    seed: int = MISSING
-    movement_scale: Any = MISSING
-    library_file: Any = MISSING
-    figure_file: Any = MISSING
-    figure_max_macros: int | None = MISSING
-    distance: Any = None
-    selector: Any = None
-    paths: Any = None
-    tracking: Any = None
-
-
-@dataclass
-class TrainSchema:
-    """``macrolab-train``'s top level (``conf/train.yaml``)."""
-
-    library: str = MISSING
-    seed: int = MISSING
-    output: str | None = MISSING
-    simulator: Any = None
-    discretiser: Any = None
-    reward: Any = None
-    learner: Any = None
-    training: Any = None
-    paths: Any = None
-    tracking: Any = None
-
-
-@dataclass
-class RecordSchema:
-    """``macrolab-record``'s top level (``conf/record.yaml``)."""
-
-    seed: int = MISSING
-    output: str | None = MISSING
-    resume: bool = MISSING
-    figures: bool = MISSING
-    eps_duration_ms: float = MISSING
-    simulator: Any = None
-    demonstrator: Any = None
-    segmentation: Any = None
-
-
-APP_SCHEMAS: dict[str, type] = {
-    "main": MainSchema,
-    "generate": GenerateSchema,
-    "train": TrainSchema,
-    "record": RecordSchema,
-}
-
-
-def top_level_keys(app: str) -> tuple[str, ...]:
-    """The top-level keys of ``app``'s config (``main``, ``generate``, ``train``, ``record``)."""
-    return tuple(f.name for f in dataclasses.fields(APP_SCHEMAS[app]))
+def help_only() -> None:
+    """This process only prints help: :func:`store_schemas` may take the schemas from the cache
+    the last full run wrote (their defaults, untyped), not importing every component (about
+    1-3 s of numba, gymnasium and simulators) to list the config."""
+    global _help_only
+    _help_only = True
 
 
 def store_schemas() -> None:
     """Fill Hydra's ConfigStore: every component's schema (by loading the registries, plugins
     included), the training settings' (from ``TrainingSettings``), the shared settings' and the
     apps'. Idempotent; Hydra composes from it through its ``structured://`` source."""
+    global _stored
+    if _stored:
+        return
     from hydra.core.config_store import ConfigStore
 
+    store = ConfigStore.instance()
+    for name, schema in APP_SCHEMAS.items():
+        store.store(group=APP_GROUP, name=name, node=schema)
+    store.store(group=SETTINGS_GROUP, name="tracking", node=TrackingSchema)
+    store.store(group=SETTINGS_GROUP, name="paths", node=PathsSchema)
+    if _help_only and _store_cached(store):
+        _stored = True
+        return
     from macrolab import registry
     from macrolab.execution.training import TrainingSettings
 
     registry.load_plugins()  # each registration stores its component's schema
-    store = ConfigStore.instance()
     training = registry.schema_of(TrainingSettings, title="Training")
     store.store(group=SETTINGS_GROUP, name="training", node=training)
-    store.store(group=SETTINGS_GROUP, name="tracking", node=TrackingSchema)
-    store.store(group=SETTINGS_GROUP, name="paths", node=PathsSchema)
-    for name, schema in APP_SCHEMAS.items():
-        store.store(group=APP_GROUP, name=name, node=schema)
+    _stored = True
+    _write_cache(store)
+
+
+# -- the cache --help reads -------------------------------------------------------------------
+
+CACHE_ENV = "MACROLAB_SCHEMA_CACHE"  # a file path; default under $XDG_CACHE_HOME/macrolab
+
+
+def cache_path() -> Path:
+    """Where the schemas' defaults are cached for ``--help`` (``MACROLAB_SCHEMA_CACHE``)."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return root / "macrolab" / f"schemas-py{sys.version_info[0]}{sys.version_info[1]}.json"
+
+
+def _sources() -> dict[str, Any]:
+    """What the schemas are made from: each module's file (path, mtime, size), and the plugin
+    entry points. The cache holds while these are unchanged."""
+    from importlib.metadata import entry_points
+
+    from macrolab import registry
+
+    points = sorted(
+        f"{ep.dist.name if ep.dist else ''} {ep.dist.version if ep.dist else ''} {ep.value}"
+        for ep in entry_points(group=registry.ENTRY_POINT_GROUP)
+    )
+    return {"entry_points": points}
+
+
+def _file_stamps(paths: list[str]) -> list[list[Any]]:
+    stamps = []
+    for path in paths:
+        try:
+            stat = os.stat(path)
+        except OSError:
+            return []
+        stamps.append([path, stat.st_mtime_ns, stat.st_size])
+    return stamps
+
+
+def _schema_nodes(store: Any) -> dict[str, Any]:
+    """Every ``schema/<kind>/<name>`` node of a component and the training settings, as plain
+    defaults (the ConfigStore's repository is a tree of dicts, leaves ConfigNodes)."""
+    nodes: dict[str, Any] = {}
+    tree = store.repo.get("schema", {})
+    for group, entries in tree.items():
+        if f"schema/{group}" == APP_GROUP or not isinstance(entries, dict):
+            continue
+        for file, node in entries.items():
+            if hasattr(node, "node"):
+                key = f"schema/{group}/{file.removesuffix('.yaml')}"
+                nodes[key] = OmegaConf.to_container(node.node, resolve=False)
+    return nodes
+
+
+def _write_cache(store: Any) -> None:
+    """Write the defaults of every schema (best effort: a read-only home just has no cache)."""
+    modules = {sys.modules[c.factory.__module__] for c in _components()}
+    files = sorted(
+        {str(getattr(m, "__file__", "")) for m in modules if getattr(m, "__file__", None)}
+        | {__file__, sys.modules["macrolab.execution.training"].__file__ or ""}
+    )
+    content = {"sources": _sources(), "files": _file_stamps(files), "nodes": _schema_nodes(store)}
+    path = cache_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+        partial.write_text(json.dumps(content, default=str), encoding="utf-8")
+        partial.replace(path)
+    except OSError:
+        return
+
+
+def _store_cached(store: Any) -> bool:
+    """Store the cached defaults if the cache is fresh; False if there is none or it is stale."""
+    try:
+        content = json.loads(cache_path().read_text(encoding="utf-8"))
+        files = [entry[0] for entry in content["files"]]
+        fresh = (
+            bool(files)
+            and _file_stamps(files) == content["files"]
+            and content["sources"] == _sources()
+        )
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return False
+    if not fresh:
+        return False
+    for key, node in content["nodes"].items():
+        group, _, name = key.rpartition("/")
+        store.store(group=group, name=name, node=node)
+    return True
+
+
+def _components() -> list[Any]:
+    from macrolab import registry
+
+    return registry.all_components()

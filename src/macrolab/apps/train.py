@@ -23,17 +23,13 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
-from macrolab.config import require_keys, require_seed, to_container
+from macrolab.config import TrainSchema, require_keys, require_seed, schema_keys, to_container
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.files import resolve_package_path
 
 if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for --help
     from macrolab.execution.training import TrainingResult
 
-KEYS = {
-    "simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output",
-    "paths", "tracking",
-}  # fmt: skip
 from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
 log = logging.getLogger(__name__)
@@ -61,7 +57,7 @@ def run(
 
     values = to_container(cfg)
     values.pop("hydra", None)
-    require_keys(values, KEYS)
+    require_keys(values, schema_keys(TrainSchema))  # settings made without Hydra
     seed = values.get("seed", 0)
     require_seed(seed)
     for group in ("simulator", "discretiser", "reward", "learner"):

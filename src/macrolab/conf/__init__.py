@@ -1,17 +1,16 @@
 """Hydra configs shipped with the package (the repository's top-level ``conf/`` links here).
 
-Importing it (as Hydra does to compose from ``pkg://macrolab.conf``) fills Hydra's ConfigStore
-with the schemas the config files name first in their defaults lists
-(:func:`macrolab.apps.schemas.store_schemas`), and registers the resolver ``${macrolab.cwd:}``:
-the folder the app was started in (Hydra 1.2+ does not change it), for apps that need no other
-``paths`` (macrolab-generate and -train find the main job's database).
+Importing it (as Hydra does to compose from ``pkg://macrolab.conf``) registers the resolver
+``${macrolab.cwd:}``: the folder the app was started in (Hydra 1.2+ does not change it), for
+apps that need no other ``paths`` (macrolab-generate and -train find the main job's database).
+The schemas the config files name first in their defaults lists (``schema/...``) are stored in
+Hydra's ConfigStore by the search-path plugin :mod:`hydra_plugins.macrolab_searchpath` when Hydra
+sets up to compose these configs (importing this package stays cheap: tracks and wrappers read
+files from it).
 """
 
 import os
 
 from omegaconf import OmegaConf
 
-from macrolab.apps.schemas import store_schemas
-
 OmegaConf.register_new_resolver("macrolab.cwd", os.getcwd, replace=True)
-store_schemas()

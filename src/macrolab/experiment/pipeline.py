@@ -34,7 +34,16 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from macrolab import registry
-from macrolab.config import positive_int, require_keys, to_container
+from macrolab.config import (
+    EvaluationSchema,
+    MainSchema,
+    positive_int,
+    positive_number,
+    require_keys,
+    require_seed,
+    schema_keys,
+    to_container,
+)
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
 from macrolab.files import (
@@ -49,28 +58,6 @@ from macrolab.protocols import CONTEXT_PARAMETERS
 
 log = logging.getLogger(__name__)
 
-#: Top-level keys of the main config (anything else is a misspelling).
-TOP_LEVEL_KEYS = (
-    "paths",
-    "tracking",
-    "simulator",
-    "demonstrator",
-    "segmentation",
-    "distance",
-    "selector",
-    "discretiser",
-    "reward",
-    "learner",
-    "training",
-    "macros",
-    "seed",
-    "demo_seed",
-    "k",
-    "eps_duration_ms",
-    "arm",
-    "evaluation",
-    "description",
-)
 MACROS_KEYS = (
     "arm",
     "source",
@@ -81,7 +68,6 @@ MACROS_KEYS = (
     "candidate_races",
     "device_wheel_lock",
 )
-EVALUATION_KEYS = ("zigzag_deadband", "fig6_zoom", "beam_search")
 #: Parameters the stages pass to components themselves (not set in config).
 
 
@@ -693,17 +679,17 @@ def keep_once(tracker: Any, out_dir: Path, logged: list[Path]) -> None:
 
 
 def check_settings(settings: Mapping[str, Any]) -> None:
-    """One-line errors for misspelt top-level keys and bad short overrides, before any work."""
-    require_keys(settings, TOP_LEVEL_KEYS)
+    """One-line errors for what the schema's types cannot say (ranges), before any work.
+
+    Composed by Hydra, the keys and types are already :class:`macrolab.config.MainSchema`'s;
+    its keys are checked again here for settings made without Hydra (tests, notebooks).
+    """
+    require_keys(settings, schema_keys(MainSchema))
     for key in ("seed", "demo_seed"):
-        value = settings.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"{key} must be a whole number >= 0, got {value!r}")
+        require_seed(settings.get(key), key=key)
     positive_int(settings, "k")
-    value = settings.get("eps_duration_ms")
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ConfigError(f"eps_duration_ms must be a number > 0, got {value!r}")
-    require_keys(settings.get("evaluation") or {}, EVALUATION_KEYS, where="evaluation")
+    positive_number(settings, "eps_duration_ms")
+    require_keys(settings.get("evaluation") or {}, schema_keys(EvaluationSchema), where="evaluation")
     beam = (settings.get("evaluation") or {}).get("beam_search") or {}
     if beam.get("enabled", False):
         beam_settings(beam)
