@@ -530,10 +530,11 @@ def _schema_type(annotation: Any) -> Any:
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
     if origin in (typing.Union, types.UnionType):
         kept = [arg for arg in args if arg is not type(None)]
+        optional = len(kept) < len(args)
         if set(kept) == {int, float}:
             kept = [float]  # a whole number is a number too
         inner = _schema_type(kept[0]) if len(kept) == 1 else Any
-        return typing.Optional[inner] if len(kept) < len(args) and inner is not Any else inner  # noqa: UP045
+        return typing.Optional[inner] if optional and inner is not Any else inner  # noqa: UP045
     if origin is typing.Literal:
         kinds = {type(arg) for arg in args}
         return kinds.pop() if len(kinds) == 1 and kinds <= set(_SCALARS) else Any
