@@ -194,11 +194,12 @@ def command_line_error(
     """
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         return None
-    from hydra import compose, initialize_config_module
+    from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import (
         ConfigCompositionException,
+        HydraException,
         MissingConfigException,
         OverrideParseException,
     )
@@ -231,11 +232,11 @@ def command_line_error(
             initialize_config_module(CONFIG_PATH.removeprefix("pkg://"), version_base=VERSION_BASE,
                                      job_name=name).__enter__()  # fmt: skip
         first = [_first_value(override) for override in parsed]
-        cfg = compose(name, first, return_hydra_config=True)
+        cfg = _compose(name, first)
         multirun = args.multirun or cfg.hydra.mode == RunMode.MULTIRUN
         if not multirun:
             if any(override.is_sweep_override() for override in parsed):
-                compose(name, overrides)  # Hydra's own words: a sweep needs --multirun
+                _compose(name, overrides)  # Hydra's own words: a sweep needs --multirun
             return _run_folder_error(cfg, multirun=False)
         problem = _sweep_job_error(name, cfg, overrides, check_job)
         return problem or _run_folder_error(cfg, multirun=True)
@@ -243,19 +244,36 @@ def command_line_error(
         return _missing_config_error(error, parsed)
     except ConfigCompositionException as error:
         return _composition_error(error)
-    except MacrolabError as error:
+    except HydraException as error:  # another of Hydra's reports on the command line
+        return _first_lines(str(error))
+    except (MacrolabError, _NotComposed) as error:
         return " ".join(str(error).split())
-    except Exception as error:
-        problem = _yaml_error(error)
-        if problem is None and environment_error(error) is None:
-            raise  # not the user's: a bug in a check is not a silently skipped check
-        return problem or environment_error(error)
     finally:
         if not had_hydra:
             GlobalHydra.instance().clear()
         os.environ.pop(CONFIG_DIR_ENV, None)
         if previous_dir is not None:
             os.environ[CONFIG_DIR_ENV] = previous_dir
+
+
+class _NotComposed(Exception):
+    """Composing failed for a reason Hydra reports with another exception (one line here)."""
+
+
+def _compose(name: str, overrides: Sequence[str]) -> DictConfig:
+    """Hydra's ``compose`` (with the ``hydra`` node); its own exceptions pass through, any
+    other one (a file that is not YAML, Hydra's ValueErrors) becomes one :class:`_NotComposed`
+    line. Exceptions from macrolab's checks are not caught here: they are bugs, and propagate."""
+    from hydra import compose
+    from hydra.errors import HydraException
+
+    try:
+        return compose(name, list(overrides), return_hydra_config=True)
+    except HydraException:
+        raise
+    except Exception as error:
+        reason = _yaml_error(error) or environment_error(error)
+        raise _NotComposed(reason or f"{' '.join(overrides)}: {_first_lines(str(error))}") from None
 
 
 def _parse_args(argv: Sequence[str]) -> Any:
@@ -468,7 +486,6 @@ def _job_config(
     parsed: dict[str, Any],
 ) -> DictConfig:
     """One job's config: composed (once per structure), or a copy with its plain values set."""
-    from hydra import compose
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict, read_write
     from omegaconf.errors import OmegaConfBaseException
@@ -487,7 +504,7 @@ def _job_config(
                     except OmegaConfBaseException as error:
                         raise ConfigError(f"{text}: {_first_lines(str(error))}") from None
         return job_cfg
-    job_cfg = compose(name, list(job), return_hydra_config=True)
+    job_cfg = _compose(name, job)
     HydraConfig.instance().set_config(job_cfg)  # so ${hydra:...} resolves as in the job
     with read_write(job_cfg.hydra), open_dict(job_cfg):  # Hydra sets it as a job starts
         job_cfg.hydra.runtime.output_dir = os.path.abspath(job_cfg.hydra.run.dir)
@@ -539,7 +556,7 @@ def _composition_error(error: Exception) -> str:
                 f"entries, write +{suggestion} (or +{key}.{entry}=...)"
             )
         return f"{key}: no such key in the config (misspelt?); to add a new key, write {suggestion}"
-    merging = re.match(r"Error merging override (\S+)", message)
+    merging = re.match(r"Error merging override (.+)", message)
     if merging and error.__cause__ is not None:
         reason = _first_lines(str(error.__cause__))
         return f"{merging.group(1)}: {reason}"
