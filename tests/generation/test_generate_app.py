@@ -87,7 +87,7 @@ def test_same_config_and_seed_same_library(tmp_path):
         (("input=/nonexistent/p.csv",), DataFileError, "no such file"),
         (("seed=-1",), ConfigError, "seed must be"),
         (("movement_scale=loud",), ConfigError, "movement_scale must be one of"),
-        (("distance=dtw", "distance.window_ticks=abc"), ConfigError, "window_ticks"),
+        # distance.window_ticks=abc: refused by the schema as Hydra composes (tests/test_schemas.py)
         (("selector=kmedoids", "selector.init=foo"), ConfigError, "selector.init"),
         (("movement_scale={steer:abc}",), ConfigError, "movement_scale.steer must be a finite"),
         (("movement_scale={steer:0}",), ConfigError, "movement_scale.steer must be a finite"),

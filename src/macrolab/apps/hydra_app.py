@@ -231,7 +231,9 @@ def command_line_error(
         if not had_hydra:
             initialize_config_module(CONFIG_PATH.removeprefix("pkg://"), version_base=VERSION_BASE,
                                      job_name=name).__enter__()  # fmt: skip
-        first = [_first_value(override) for override in parsed]
+        loader = GlobalHydra.instance().config_loader()  # a glob(*) lists its group's options
+        with_options = OverridesParser.create(config_loader=loader).parse_overrides(overrides)
+        first = [_first_value(override) for override in with_options]
         cfg = _compose(name, first)
         multirun = args.multirun or cfg.hydra.mode == RunMode.MULTIRUN
         if not multirun:
