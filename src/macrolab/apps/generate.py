@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from omegaconf import DictConfig
 
 from macrolab import registry
@@ -34,10 +33,6 @@ from macrolab.config import (
     schema_keys,
 )
 from macrolab.errors import ConfigError, DataFileError
-from macrolab.generation.examples import EXAMPLE_RESOURCE
-from macrolab.generation.figures import plot_macros
-from macrolab.generation.primitive_csv import read_primitive_csv
-from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS
 
 log = logging.getLogger(__name__)
@@ -68,6 +63,8 @@ class GenerateSettings:
 
 def example_csv() -> Path:
     """The bundled example primitive CSV: one scripted race on E-Track 5 (see generation.examples)."""
+    from macrolab.generation.examples import EXAMPLE_RESOURCE  # numpy and more: not for --help
+
     return Path(str(importlib.resources.files("macrolab").joinpath(EXAMPLE_RESOURCE)))
 
 
@@ -112,6 +109,10 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         raise ConfigError(f"movement_names must be a list of distinct column names, got {names!r}")
     if isinstance(scale, dict):
         # the same checks the stage makes, here so that they come before any work
+        import numpy as np
+
+        from macrolab.primitives import Primitives
+
         no_rows = Primitives(
             tuple(names),
             np.zeros((0, len(names)), np.float32),
@@ -146,6 +147,8 @@ def run(
     from macrolab.generation.stage import generate_library
 
     started = time.perf_counter()
+    from macrolab.generation.primitive_csv import read_primitive_csv
+
     primitives = read_primitive_csv(settings.input, settings.movement_names)
     read_s = time.perf_counter() - started
     result = generate_library(
@@ -172,6 +175,8 @@ def run(
     figure_path = None
     if settings.figure_file is not None:
         started = time.perf_counter()
+        from macrolab.generation.figures import plot_macros
+
         figure_path = plot_macros(
             result.library,
             output_dir / settings.figure_file,

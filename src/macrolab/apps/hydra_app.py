@@ -87,6 +87,10 @@ def hydra_app(
                     from macrolab.apps import schemas
 
                     schemas.help_only()  # the schemas from their cache: no component imported
+                    text = help_text(config_name, sys.argv[1:])
+                    if text is not None:
+                        print(text)
+                        raise SystemExit(0)
                 if cfg_passthrough is None:
                     problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
                     if problem is not None:
@@ -108,6 +112,83 @@ def hydra_app(
 
 def _asks_for_help(argv: Sequence[str]) -> bool:
     return any(arg in ("--help", "-h", "--hydra-help") for arg in argv)
+
+
+def help_text(config_name: str, argv: Sequence[str]) -> str | None:
+    """``--help`` as Hydra prints it (the config's ``hydra.help.template``), through the public
+    API, or None to leave it to Hydra (``--hydra-help``, ``--config-dir``, ...).
+
+    Hydra lists the config groups with two ``get_group_options`` calls per group, each of which
+    deep-copies the whole config repository (40 s here); the groups are read from the config
+    sources once instead. The ``schema/...`` groups are left out: a config file starts from
+    one, a user never picks one.
+    """
+    import string
+
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import setup_globals
+    from omegaconf import open_dict, read_write
+
+    args = _parse_args(argv)
+    if args is None or args.hydra_help or args.config_path or args.config_dir or args.cfg:
+        return None
+    if GlobalHydra.instance().is_initialized():
+        return None
+    name = args.config_name or config_name
+    setup_globals()
+    module = CONFIG_PATH.removeprefix("pkg://")
+    with initialize_config_module(module, version_base=VERSION_BASE, job_name=name):
+        cfg = compose(name, list(args.overrides), return_hydra_config=True)
+        HydraConfig.instance().set_config(cfg)
+        groups = _config_groups(GlobalHydra.instance().config_loader().get_sources())
+        template = str(cfg.hydra.help.template)
+        job = copy.deepcopy(cfg)
+        with read_write(job), open_dict(job):
+            del job["hydra"]
+
+        def listed(hydra: bool) -> str:
+            return "".join(
+                f"{group}: {', '.join(options)}\n"
+                for group, options in sorted(groups.items())
+                if (group == "hydra" or group.startswith("hydra/")) == hydra
+                and not group.startswith("schema/")
+            )
+
+        return string.Template(template).substitute(
+            FLAGS_HELP="(see --hydra-help)",
+            HYDRA_CONFIG_GROUPS=listed(hydra=True),
+            APP_CONFIG_GROUPS=listed(hydra=False),
+            CONFIG=OmegaConf.to_yaml(job, resolve=args.resolve),
+        )
+
+
+def _config_groups(sources: Sequence[Any]) -> dict[str, list[str]]:
+    """Every config group of the search path (``a/b``) with its options, as Hydra lists them."""
+    from hydra.core.object_type import ObjectType
+
+    groups: dict[str, list[str]] = {}
+
+    def walk(parent: str) -> None:
+        children: set[str] = set()
+        for source in sources:
+            if source.available() and (parent == "" or source.is_group(parent)):
+                children.update(source.list(parent, ObjectType.GROUP))
+        for child in sorted(children):
+            group = f"{parent}/{child}" if parent else child
+            options = {
+                option
+                for source in sources
+                if source.available() and source.is_group(group)
+                for option in source.list(group, ObjectType.CONFIG)
+            }
+            if options:
+                groups[group] = sorted(options)
+            walk(group)
+
+    walk("")
+    return groups
 
 
 def remove_bookkeeping_only_run_dir() -> None:
