@@ -16,6 +16,7 @@ to skip it and see Hydra's own report.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import re
@@ -278,13 +279,7 @@ def command_line_error(
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import (
-        ConfigCompositionException,
-        HydraException,
-        MissingConfigException,
-        OverrideParseException,
-    )
-    from hydra.types import RunMode
+    from hydra.errors import OverrideParseException
 
     from hydra_plugins.macrolab_searchpath import CONFIG_DIR_ENV
 
@@ -304,20 +299,41 @@ def command_line_error(
         config_dir = os.path.abspath(args.config_dir)
         if not os.path.isdir(config_dir):
             return f"--config-dir {args.config_dir}: no such folder ({config_dir})"
-    had_hydra = GlobalHydra.instance().is_initialized()
     previous_dir = os.environ.pop(CONFIG_DIR_ENV, None)
     if config_dir is not None:
-        os.environ[CONFIG_DIR_ENV] = config_dir
+        os.environ[CONFIG_DIR_ENV] = config_dir  # the search-path plugin adds it
     try:
-        if not had_hydra:
-            initialize_config_module(CONFIG_PATH.removeprefix("pkg://"), version_base=VERSION_BASE,
-                                     job_name=name).__enter__()  # fmt: skip
+        with contextlib.ExitStack() as stack:
+            if not GlobalHydra.instance().is_initialized():
+                module = CONFIG_PATH.removeprefix("pkg://")
+                stack.enter_context(
+                    initialize_config_module(module, version_base=VERSION_BASE, job_name=name)
+                )
+            return _composed_error(name, bool(args.multirun), overrides, parsed, check_job)
+    finally:
+        os.environ.pop(CONFIG_DIR_ENV, None)
+        if previous_dir is not None:
+            os.environ[CONFIG_DIR_ENV] = previous_dir
+
+
+def _composed_error(
+    name: str,
+    multirun: bool,
+    overrides: Sequence[str],
+    parsed: Sequence[Any],
+    check_job: Callable[[DictConfig], Any] | None,
+) -> str | None:
+    """:func:`command_line_error`'s composing, inside an initialised Hydra."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException
+    from hydra.types import RunMode
+
+    try:
         loader = GlobalHydra.instance().config_loader()  # a glob(*) lists its group's options
         with_options = OverridesParser.create(config_loader=loader).parse_overrides(overrides)
-        first = [_first_value(override) for override in with_options]
-        cfg = _compose(name, first)
-        multirun = args.multirun or cfg.hydra.mode == RunMode.MULTIRUN
-        if not multirun:
+        cfg = _compose(name, [_first_value(override) for override in with_options])
+        if not (multirun or cfg.hydra.mode == RunMode.MULTIRUN):
             if any(override.is_sweep_override() for override in parsed):
                 _compose(name, overrides)  # Hydra's own words: a sweep needs --multirun
             return _run_folder_error(cfg, multirun=False)
@@ -331,12 +347,6 @@ def command_line_error(
         return _first_lines(str(error))
     except (MacrolabError, _NotComposed) as error:
         return " ".join(str(error).split())
-    finally:
-        if not had_hydra:
-            GlobalHydra.instance().clear()
-        os.environ.pop(CONFIG_DIR_ENV, None)
-        if previous_dir is not None:
-            os.environ[CONFIG_DIR_ENV] = previous_dir
 
 
 class _NotComposed(Exception):
