@@ -262,7 +262,7 @@ def test_submitit_local_launcher_runs_a_job(multirun):
     [
         ("k=0", "error: k must be a whole number > 0, got 0"),
         ("training.episodes=-5", "error: training.episodes must be a whole number > 0, got -5"),
-        ("learner.gamma=2", "error: learner.gamma must be in (0, 1], got 2"),
+        ("learner.gamma=2", "error: learner.gamma must be in (0, 1], got 2.0"),  # a float
         ("discretiser.tilings=0", "error: discretiser.grid.tilings must be an int >= 1, got 0"),
         (
             "evaluation.beam_search.ghost_mps=[25,-5]",

@@ -499,14 +499,14 @@ def sweep_jobs(cfg: DictConfig, overrides: Sequence[str]) -> list[list[str]]:
         params = OmegaConf.select(cfg, "hydra.sweeper.params", default=None) or {}
         swept = [f"{key}={value}" for key, value in params.items()] + swept
     parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
-    lists: list[list[str]] = []
+    lists: dict[str, list[str]] = {}  # by key: the command line replaces a config's sweep
     for override in parser.parse_overrides(swept):
         key = override.get_key_element()
         if not override.is_sweep_override():
-            lists.append([f"{key}={override.get_value_element_as_str()}"])
+            lists[key] = [f"{key}={override.get_value_element_as_str()}"]
         elif override.is_discrete_sweep():
-            lists.append([f"{key}={value}" for value in override.sweep_string_iterator()])
-    return [list(job) for job in itertools.product(*lists)]
+            lists[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
+    return [list(job) for job in itertools.product(*lists.values())]
 
 
 def _sweep_job_error(
