@@ -148,3 +148,22 @@ def test_help_reads_the_schemas_from_the_cache_a_full_run_wrote(tmp_path, monkey
     assert warm[-1] == "False False"
     assert warm[:-1] == cold[:-1]  # the same help, with the signature's defaults
     assert "max_iter" not in "".join(warm) and "progress: true" in "".join(warm)
+
+
+def test_a_composed_config_pickles_to_a_fresh_process(tmp_path) -> None:
+    """Launchers pickle each job's config to their workers: the schema classes are found by
+    name there, before anything is registered in the worker."""
+    import pickle
+    import subprocess
+    import sys
+
+    cfg = _compose("train", "library=x", "learner=q_learning")
+    (tmp_path / "cfg.pkl").write_bytes(pickle.dumps(cfg))
+    code = (
+        "import pickle, sys; cfg = pickle.load(open(sys.argv[1], 'rb'))\n"
+        "print(cfg.learner.name, cfg.learner.alpha, cfg.training.episodes)"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "cfg.pkl")],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["q_learning", str(cfg.learner.alpha), str(cfg.training.episodes)]

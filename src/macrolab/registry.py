@@ -442,6 +442,7 @@ def schema_of(
     name: str | None = None,
     exclude: frozenset[str] = frozenset(),
     title: str | None = None,
+    home: str = __name__,
 ) -> type | None:
     """A dataclass whose fields are ``factory``'s keyword parameters (hydra-zen's
     ``builds(..., populate_full_signature=True)``, without its ``_target_``).
@@ -450,8 +451,9 @@ def schema_of(
     as a missing value) and its annotation as far as OmegaConf types it (int, float, bool, str,
     Path, Optional, lists, string-keyed dicts; anything else is ``Any``). ``name`` adds a
     ``name`` field with that default (a component's registry name); ``exclude`` leaves out the
-    parameters the program supplies. None when ``factory`` takes ``**kwargs``: its keys cannot
-    be listed, so its config stays a plain mapping that :func:`build` checks.
+    parameters the program supplies. The class is ``<title>Schema`` in module ``home``
+    (picklable by name). None when ``factory`` takes ``**kwargs``: its keys cannot be listed,
+    so its config stays a plain mapping that :func:`build` checks.
     """
     try:
         signature = inspect.signature(factory)
@@ -483,8 +485,21 @@ def schema_of(
     title = title or "".join(part.capitalize() for part in (name or factory.__name__).split("_"))
     schema = dataclasses.make_dataclass(f"{title}Schema", fields)
     schema.__doc__ = f"Config schema of {factory.__module__}.{factory.__qualname__}."
-    schema.__module__ = __name__
+    # A composed config refers to its schema classes and is pickled to the launcher's workers:
+    # each class is an attribute of its home module (found again there by __getattr__).
+    schema.__module__ = home
+    setattr(sys.modules[home], schema.__name__, schema)
     return schema
+
+
+def __getattr__(name: str) -> Any:
+    """A component's schema class, made by registering it (a worker unpickling a config asks
+    for ``macrolab.registry.<Kind><Name>Schema`` before anything is registered in it)."""
+    if name.endswith("Schema") and not name.startswith("_"):
+        load_plugins()
+        if name in globals():
+            return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def store_schema(component: Component) -> None:

@@ -59,10 +59,20 @@ def store_schemas() -> None:
     from macrolab.execution.training import TrainingSettings
 
     registry.load_plugins()  # each registration stores its component's schema
-    training = registry.schema_of(TrainingSettings, title="Training")
+    training = registry.schema_of(TrainingSettings, title="Training", home=__name__)
     store.store(group=SETTINGS_GROUP, name="training", node=training)
     _stored = True
     _write_cache(store)
+
+
+def __getattr__(name: str) -> Any:
+    """``TrainingSchema``, made by :func:`store_schemas` (a worker unpickling a config asks for
+    it before anything is stored in it)."""
+    if name == "TrainingSchema":
+        store_schemas()
+        if name in globals():
+            return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # -- the cache --help reads -------------------------------------------------------------------
