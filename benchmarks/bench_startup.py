@@ -5,14 +5,17 @@
 
 Each app's ``--help`` runs as a whole command in a fresh process, after one warm-up run (which
 writes the schema cache ``--help`` reads, see ``macrolab.apps.schemas``). Printed: the median
-wall time of each, its ratio to the interpreter's own start-up measured in the same run, and
-the slowest imports of each app's ``--help`` by ``python -X importtime`` (cumulative).
+wall and CPU (user + system) time of each, the wall ratio to the interpreter's own start-up
+measured in the same run, and the slowest imports of each app's ``--help`` by
+``python -X importtime`` (cumulative). On a loaded machine the wall time is the CPU time
+stretched by the load; the CPU time is close to the wall time of an idle one.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -27,9 +30,19 @@ BASELINE = ("python -c pass", ["-c", "pass"])
 
 def wall_s(args: list[str]) -> float:
     """One run's wall time in s (its output discarded; a failure stops the benchmark)."""
+    return run_s(args)[0]
+
+
+def run_s(args: list[str]) -> tuple[float, float]:
+    """One run's (wall, CPU) time in s; CPU (user + system) is what a loaded machine inflates
+    least, so both are printed."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     began = time.perf_counter()
     subprocess.run([sys.executable, *args], check=True, capture_output=True)
-    return time.perf_counter() - began
+    wall = time.perf_counter() - began
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def top_imports(args: list[str], top: int) -> list[tuple[float, str]]:
@@ -55,14 +68,21 @@ def main() -> None:
     options = parser.parse_args()
     for args in APPS.values():
         wall_s(args)  # warm: the OS file cache, numba's cache, the schema cache
-    baseline = statistics.median(wall_s(BASELINE[1]) for _ in range(options.runs))
+    runs = [run_s(BASELINE[1]) for _ in range(options.runs)]
+    baseline = statistics.median(wall for wall, _ in runs)
+    baseline_cpu = statistics.median(cpu for _, cpu in runs)
     load = os.getloadavg()
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {options.runs} runs each")
-    print(f"{BASELINE[0]:<28} {baseline:6.3f} s  (baseline)")
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {options.runs} runs each, medians")
+    print(f"{BASELINE[0]:<28} wall {baseline:6.3f} s  cpu {baseline_cpu:6.3f} s  (baseline)")
     for label, args in APPS.items():
-        median = statistics.median(wall_s(args) for _ in range(options.runs))
-        verdict = "under 1 s" if median < 1.0 else "OVER 1 s"
-        print(f"{label:<28} {median:6.3f} s  {median / baseline:5.1f}x baseline  {verdict}")
+        runs = [run_s(args) for _ in range(options.runs)]
+        wall = statistics.median(w for w, _ in runs)
+        cpu = statistics.median(c for _, c in runs)
+        verdict = "under 1 s" if wall < 1.0 else "OVER 1 s"
+        print(
+            f"{label:<28} wall {wall:6.3f} s  cpu {cpu:6.3f} s  "
+            f"{wall / baseline:5.1f}x baseline wall  (wall {verdict})"
+        )
     for label, args in APPS.items():
         print(f"\nslowest top-level imports of {label} (cumulative, -X importtime):")
         for seconds, name in top_imports(args, options.top):
