@@ -20,17 +20,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from omegaconf import DictConfig
 
 from macrolab import registry
 from macrolab.apps.hydra_app import hydra_app, resolved
-from macrolab.config import positive_int, positive_number, require_keys, require_seed
+from macrolab.config import (
+    GenerateSchema,
+    positive_int,
+    positive_number,
+    require_keys,
+    require_seed,
+    schema_keys,
+)
 from macrolab.errors import ConfigError, DataFileError
-from macrolab.generation.examples import EXAMPLE_RESOURCE
-from macrolab.generation.figures import plot_macros
-from macrolab.generation.primitive_csv import read_primitive_csv
-from macrolab.primitives import Primitives
 from macrolab.units import DRIVING_MOVEMENTS
 
 log = logging.getLogger(__name__)
@@ -38,22 +40,6 @@ log = logging.getLogger(__name__)
 if TYPE_CHECKING:  # the stage imports numba (about 1 s): not for --help
     from macrolab.generation.stage import GenerationResult
 
-KEYS = {
-    "input",
-    "output",
-    "k",
-    "eps_duration_ms",
-    "seed",
-    "distance",
-    "selector",
-    "library_file",
-    "figure_file",
-    "figure_max_macros",
-    "movement_scale",
-    "movement_names",
-    "paths",
-    "tracking",
-}
 
 
 @dataclass(frozen=True)
@@ -77,6 +63,8 @@ class GenerateSettings:
 
 def example_csv() -> Path:
     """The bundled example primitive CSV: one scripted race on E-Track 5 (see generation.examples)."""
+    from macrolab.generation.examples import EXAMPLE_RESOURCE  # numpy and more: not for --help
+
     return Path(str(importlib.resources.files("macrolab").joinpath(EXAMPLE_RESOURCE)))
 
 
@@ -85,7 +73,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
     from macrolab.generation.stage import MOVEMENT_SCALES, check_components, movement_divisors
 
     values = resolved(cfg)
-    require_keys(values, KEYS)
+    require_keys(values, schema_keys(GenerateSchema))  # settings made without Hydra
     k = positive_int(values, "k")
     eps = positive_number(values, "eps_duration_ms")
     seed = values.get("seed", 0)
@@ -121,6 +109,10 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
         raise ConfigError(f"movement_names must be a list of distinct column names, got {names!r}")
     if isinstance(scale, dict):
         # the same checks the stage makes, here so that they come before any work
+        import numpy as np
+
+        from macrolab.primitives import Primitives
+
         no_rows = Primitives(
             tuple(names),
             np.zeros((0, len(names)), np.float32),
@@ -155,6 +147,8 @@ def run(
     from macrolab.generation.stage import generate_library
 
     started = time.perf_counter()
+    from macrolab.generation.primitive_csv import read_primitive_csv
+
     primitives = read_primitive_csv(settings.input, settings.movement_names)
     read_s = time.perf_counter() - started
     result = generate_library(
@@ -181,6 +175,8 @@ def run(
     figure_path = None
     if settings.figure_file is not None:
         started = time.perf_counter()
+        from macrolab.generation.figures import plot_macros
+
         figure_path = plot_macros(
             result.library,
             output_dir / settings.figure_file,
