@@ -3,9 +3,14 @@
 :func:`run_episodes` is the generic executor (:mod:`macrolab.execution.executor`), the grid
 discretiser (one grid or several offset tilings), the ``SectionTimeReward`` formula and both
 learners (Monte Carlo every/first visit, constant step; SMDP Q-learning; epsilon-greedy, UCB1 or
-one explored state per episode) written as one numba loop over the built-in simulator's compiled step
-(:mod:`macrolab.simulators.track_driving.compiled`). Python runs once per block of episodes
-(progress bar, callbacks, checkpoints, Ctrl-C), never per tick or per decision.
+one explored state per episode) as numba code over the built-in simulator's compiled step
+(:mod:`macrolab.simulators.track_driving.compiled`), one small kernel per part:
+:func:`_next_macro` (the learner's choice), :func:`_run_macro` (the executor and the reward, tick
+by tick), :func:`_q_update` (SMDP Q-learning, after each decision), :func:`_mc_backup` (Monte
+Carlo, after each episode), :func:`_run_episode` and the block loop :func:`run_episodes`. Their
+arrays travel in a few named tuples (:class:`MacroArrays`, :class:`Grid`, :class:`Learning`,
+:class:`Model`, :class:`Outputs`). Python runs once per block of episodes (progress bar,
+callbacks, checkpoints, Ctrl-C), never per tick or per decision.
 
 One meaning on both paths: the same ticks per primitive, the same cut at episode end, the same
 per-tick reward in the same floating-point order, the same learner updates, and the same random
@@ -18,7 +23,7 @@ for the same seed (``tests/execution/test_paths_agree.py``).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -31,8 +36,7 @@ from macrolab.simulators.track_driving import compiled as sim
 
 announce()  # one line on stderr if this process compiles a kernel
 
-#: Episode outcome codes in ``out_status``.
-ENDED_RUNNING = 0  # not used for finished episodes
+#: Episode outcome codes in :attr:`Outputs.status`.
 ENDED_FINISHED = 1
 ENDED_OFF_TRACK = 2
 ENDED_TRUNCATED = 3
@@ -116,46 +120,109 @@ def unsupported_reason(setup: Any) -> str | None:
     return None
 
 
+class MacroArrays(NamedTuple):
+    """The macro library packed for numba: macro ``b`` is rows ``offsets[b]:offsets[b + 1]``."""
+
+    movements: np.ndarray  # float64[n_primitives, 3]: steer, accel, brake
+    primitive_ticks: np.ndarray  # int64[n_primitives]: ticks each primitive is held
+    offsets: np.ndarray  # int64[n_macros + 1]
+
+
+class Grid(NamedTuple):
+    """The grid discretiser: one row of ``edges`` per tiling (:meth:`GridDiscretiser.grid_arrays`).
+
+    ``obs_low`` and ``obs_high`` are the Env's observation space, which clips what it reports.
+    """
+
+    feature_index: np.ndarray  # int64[n_grid_features]: observation column of each feature
+    edges: np.ndarray  # float64[tilings, n_edges]: each feature's inner bin edges, concatenated
+    edge_offsets: np.ndarray  # int64[n_grid_features + 1]
+    strides: np.ndarray  # int64[n_grid_features]
+    obs_low: np.ndarray
+    obs_high: np.ndarray
+    n_tile_states: int  # cells of one tiling
+
+
+class Learning(NamedTuple):
+    """The learner: its kind code (:data:`MONTE_CARLO`, :data:`Q_LEARNING`), settings, tables.
+
+    ``q``, ``visits`` and ``visit_stamp`` (the last episode that visited a pair, for first-visit
+    Monte Carlo) are updated in place.
+    """
+
+    kind: int
+    gamma: float
+    alpha: float  # Q-learning's step; Monte Carlo's constant step (0: the plain average)
+    first_visit: bool
+    ucb_c: float
+    one_state_per_episode: bool
+    q: np.ndarray
+    visits: np.ndarray
+    visit_stamp: np.ndarray
+
+
+class Model(NamedTuple):
+    """The built-in simulator's arrays (:func:`simulator_model`) and the episode's tick limit."""
+
+    segments: np.ndarray
+    track_info: np.ndarray
+    car: np.ndarray
+    course: np.ndarray
+    start: np.ndarray  # reset(lateral_m, speed_mps, heading_offset_rad)
+    n_features: int
+    max_ticks: int
+
+
+class Outputs(NamedTuple):
+    """One entry per episode of the block, written by :func:`run_episodes`."""
+
+    ret: np.ndarray  # float64: undiscounted return
+    section_time: np.ndarray  # float64: section time (s), NaN unless finished
+    status: np.ndarray  # int64: ENDED_*
+    decisions: np.ndarray  # int64
+    ticks: np.ndarray  # int64
+    usage: np.ndarray  # int64[episodes, n_macros]: decisions per macro
+
+
+class _Scratch(NamedTuple):
+    """Buffers reused by every episode of a block: the car, its observation, the decisions."""
+
+    car_state: np.ndarray
+    obs: np.ndarray
+    d_state: np.ndarray
+    d_macro: np.ndarray
+    d_reward: np.ndarray
+    d_ticks: np.ndarray
+    first_flag: np.ndarray
+    episode_choice: np.ndarray  # one_state_per_episode: the macro each grid cell keeps, or -1
+    tiled: np.ndarray  # Q(state, .) over several tilings
+    no_visits: np.ndarray  # UCB needs a single grid
+
+
 @njit(cache=True)
-def _state_index(
-    obs: np.ndarray,
-    feature_index: np.ndarray,
-    edges: np.ndarray,
-    edge_offsets: np.ndarray,
-    strides: np.ndarray,
-    obs_low: np.ndarray,
-    obs_high: np.ndarray,
-) -> int:
-    """The grid cell of a float64 observation, rounded and clipped as the Env reports it."""
+def _state_index(obs: np.ndarray, grid: Grid, t: int) -> int:
+    """The cell of tiling ``t`` for a float64 observation, rounded and clipped as the Env
+    reports it."""
     state = 0
-    for f in range(len(feature_index)):
-        column = feature_index[f]
+    edges = grid.edges[t]
+    for f in range(len(grid.feature_index)):
+        column = grid.feature_index[f]
         value = np.float64(np.float32(obs[column]))
-        value = min(max(value, obs_low[column]), obs_high[column])
+        value = min(max(value, grid.obs_low[column]), grid.obs_high[column])
         b = 0
-        for j in range(edge_offsets[f], edge_offsets[f + 1]):
+        for j in range(grid.edge_offsets[f], grid.edge_offsets[f + 1]):
             if edges[j] <= value:
                 b += 1
-        state += b * strides[f]
+        state += b * grid.strides[f]
     return state
 
 
 @njit(cache=True)
-def _state_code(
-    obs: np.ndarray,
-    feature_index: np.ndarray,
-    edges: np.ndarray,
-    edge_offsets: np.ndarray,
-    strides: np.ndarray,
-    obs_low: np.ndarray,
-    obs_high: np.ndarray,
-    n_tile_states: int,
-) -> int:
+def _state_code(obs: np.ndarray, grid: Grid) -> int:
     """The state code of :meth:`GridDiscretiser.__call__`: ``sum_t cell_t n^t`` over the tilings."""
     code = 0
-    for t in range(edges.shape[0] - 1, -1, -1):
-        cell = _state_index(obs, feature_index, edges[t], edge_offsets, strides, obs_low, obs_high)
-        code = code * n_tile_states + cell
+    for t in range(grid.edges.shape[0] - 1, -1, -1):
+        code = code * grid.n_tile_states + _state_index(obs, grid, t)
     return code
 
 
@@ -244,212 +311,282 @@ def _row_max(q: np.ndarray, state: int) -> float:
 
 
 @njit(cache=True)
+def _values(learning: Learning, grid: Grid, state: int, scratch: _Scratch) -> tuple:
+    """``(table, row)`` holding Q(state, .): the Q row itself, or the tilings' mean in scratch."""
+    tilings = grid.edges.shape[0]
+    if tilings == 1:
+        return learning.q, state
+    _tiled_values(learning.q, state, tilings, grid.n_tile_states, scratch.tiled)
+    return scratch.tiled, 0
+
+
+@njit(cache=True)
+def _next_macro(
+    state: int,
+    n_dec: int,
+    epsilon: float,
+    guide: np.ndarray,
+    grid: Grid,
+    learning: Learning,
+    scratch: _Scratch,
+    deviated: bool,
+    rng: Any,
+) -> tuple:
+    """``(macro, deviated)``: the guide's next macro in a guided episode (an empty ``guide``
+    otherwise), else the mirror of :meth:`TabularLearner.choose` (same draws, same order)."""
+    one_state = learning.one_state_per_episode
+    key = state % grid.n_tile_states  # one_state_per_episode: the first grid's cell
+    if n_dec < len(guide):
+        return guide[n_dec], deviated
+    if one_state and scratch.episode_choice[key] >= 0:
+        return scratch.episode_choice[key], deviated
+    n_macros = learning.q.shape[1]
+    if one_state and not deviated and epsilon > 0.0 and rng.random() < epsilon:
+        macro = min(int(rng.random() * n_macros), n_macros - 1)
+        scratch.episode_choice[key] = macro
+        return macro, True
+    explore = 0.0 if one_state else epsilon
+    if grid.edges.shape[0] == 1:
+        macro = _choose(learning.q, learning.visits, state, explore, learning.ucb_c, rng)
+    else:
+        table, row = _values(learning, grid, state, scratch)
+        macro = _choose(table, scratch.no_visits, row, explore, 0.0, rng)
+    if one_state:
+        scratch.episode_choice[key] = macro
+    return macro, deviated
+
+
+@njit(cache=True)
+def _run_macro(
+    macro: int,
+    macros: MacroArrays,
+    model: Model,
+    reward_parameters: np.ndarray,
+    gamma: float,
+    car_state: np.ndarray,
+    tick: tuple,
+) -> tuple:
+    """Hold each primitive of ``macro`` for its ticks until the episode ends (the executor),
+    with the ``SectionTimeReward`` of every tick.
+
+    ``tick`` is the episode so far, ``(t, ret, last_distance, was_off, status)``; returns
+    ``(macro_reward, tau, ended, tick)`` with ``macro_reward`` discounted by ``gamma`` per tick.
+    """
+    t, ret, last_distance, was_off, status = tick
+    time_cost, progress_weight = reward_parameters[0], reward_parameters[1]
+    penalty, bonus, unfinished = reward_parameters[2], reward_parameters[3], reward_parameters[4]
+    section_length = model.course[sim.C_SECTION_LENGTH]
+    macro_reward = 0.0
+    discount = 1.0
+    tau = 0
+    for p in range(macros.offsets[macro], macros.offsets[macro + 1]):
+        steer, accel, brake = macros.movements[p, 0], macros.movements[p, 1], macros.movements[p, 2]
+        for _ in range(macros.primitive_ticks[p]):
+            status = sim.step_tick(
+                car_state, steer, accel, brake, model.segments, model.track_info, model.car,
+                model.course,
+            )  # fmt: skip
+            t += 1
+            terminated = status == sim.FINISHED or status == sim.OFF_TRACK
+            truncated = status == sim.TIMEOUT or (t >= model.max_ticks and not terminated)
+            distance = car_state[sim.S_PROGRESS]
+            r = -time_cost + progress_weight * (distance - last_distance)
+            last_distance = distance
+            is_off = car_state[sim.S_IS_OFF_TRACK] > 0.5
+            if is_off and not was_off:  # once per excursion, on the tick it begins
+                r -= penalty
+            was_off = is_off
+            if status == sim.FINISHED:
+                r += bonus
+            elif (terminated or truncated) and unfinished > 0.0:
+                r -= unfinished * (section_length - distance)
+            macro_reward += discount * r
+            discount *= gamma
+            ret += r
+            tau += 1
+            if terminated or truncated:
+                return macro_reward, tau, True, (t, ret, last_distance, was_off, status)
+    return macro_reward, tau, False, (t, ret, last_distance, was_off, status)
+
+
+@njit(cache=True)
+def _q_update(
+    learning: Learning,
+    grid: Grid,
+    scratch: _Scratch,
+    decision: tuple,
+) -> None:
+    """SMDP Q-learning's online update (:meth:`SMDPQLearning.observe`): every tiling's entry
+    moves towards ``R + gamma^tau max_b' Q(s', b')`` (no bootstrap from a terminal state).
+
+    ``decision`` is ``(state, macro, reward, tau, next_state, terminal)``.
+    """
+    state, macro, reward, tau, next_state, terminal = decision
+    target = reward
+    if not terminal:
+        table, row = _values(learning, grid, next_state, scratch)
+        target += math.pow(learning.gamma, float(tau)) * _row_max(table, row)
+    q, visits, alpha = learning.q, learning.visits, learning.alpha
+    for tile in range(grid.edges.shape[0]):
+        row = _tile_row(state, tile, grid.n_tile_states)
+        visits[row, macro] += 1
+        q[row, macro] += alpha * (target - q[row, macro])
+
+
+@njit(cache=True)
+def _mc_backup(learning: Learning, grid: Grid, scratch: _Scratch, n_dec: int, stamp: int) -> None:
+    """Monte Carlo's update at the episode's end (:meth:`MonteCarlo.end_episode`), walking its
+    ``n_dec`` decisions backwards; ``stamp`` (the episode number) marks first visits."""
+    q, visits, alpha, gamma = learning.q, learning.visits, learning.alpha, learning.gamma
+    if learning.first_visit:
+        for j in range(n_dec):
+            s = scratch.d_state[j]
+            b = scratch.d_macro[j]
+            scratch.first_flag[j] = learning.visit_stamp[s, b] != stamp
+            learning.visit_stamp[s, b] = stamp
+    g = 0.0
+    for j in range(n_dec - 1, -1, -1):
+        g = scratch.d_reward[j] + math.pow(gamma, float(scratch.d_ticks[j])) * g
+        if learning.first_visit and not scratch.first_flag[j]:
+            continue
+        b = scratch.d_macro[j]
+        for tile in range(grid.edges.shape[0]):
+            s = _tile_row(scratch.d_state[j], tile, grid.n_tile_states)
+            visits[s, b] += 1
+            if alpha * visits[s, b] > 1.0:  # constant step once 1/N is below it
+                q[s, b] += alpha * (g - q[s, b])
+            else:  # Eq. 8: the plain average of every return so far
+                q[s, b] += (g - q[s, b]) / visits[s, b]
+
+
+@njit(cache=True)
+def _observe_state(model: Model, grid: Grid, scratch: _Scratch) -> int:
+    """The learner's state where the car is now."""
+    sim.observe(scratch.car_state, model.segments, model.track_info, model.course, scratch.obs)
+    return _state_code(scratch.obs, grid)
+
+
+@njit(cache=True)
+def _run_episode(
+    epsilon: float,
+    guide: np.ndarray,
+    rng: Any,
+    macros: MacroArrays,
+    grid: Grid,
+    reward_parameters: np.ndarray,
+    learning: Learning,
+    model: Model,
+    scratch: _Scratch,
+    usage: np.ndarray,
+) -> tuple:
+    """One training episode from the section start, learning as it goes; drives ``guide``
+    first (empty: none). Returns ``(decisions, tick)``, ``tick`` as in :func:`_run_macro`."""
+    car_state = scratch.car_state
+    start = model.start
+    sim.reset(car_state, model.segments, model.track_info, model.course, start[0], start[1],
+              start[2])  # fmt: skip
+    state = _observe_state(model, grid, scratch)
+    tick = (0, 0.0, car_state[sim.S_PROGRESS], car_state[sim.S_IS_OFF_TRACK] > 0.5, sim.RUNNING)
+    n_dec = 0
+    deviated = False
+    while True:
+        macro, deviated = _next_macro(
+            state, n_dec, epsilon, guide, grid, learning, scratch, deviated, rng
+        )
+        usage[macro] += 1
+        macro_reward, tau, ended, tick = _run_macro(
+            macro, macros, model, reward_parameters, learning.gamma, car_state, tick
+        )
+        next_state = _observe_state(model, grid, scratch)
+        terminal = tick[4] == sim.FINISHED or tick[4] == sim.OFF_TRACK
+        scratch.d_state[n_dec] = state
+        scratch.d_macro[n_dec] = macro
+        scratch.d_reward[n_dec] = macro_reward
+        scratch.d_ticks[n_dec] = tau
+        n_dec += 1
+        if learning.kind == Q_LEARNING:  # online, after every decision
+            _q_update(learning, grid, scratch, (state, macro, macro_reward, tau, next_state,
+                                                terminal))  # fmt: skip
+        if ended:
+            return n_dec, tick
+        state = next_state
+
+
+@njit(cache=True)
+def _scratch(learning: Learning, model: Model) -> _Scratch:
+    """Buffers for one block: an episode makes at most one decision per tick."""
+    capacity = model.max_ticks + 1
+    n_states, n_macros = learning.q.shape
+    return _Scratch(
+        np.zeros(sim.N_STATE),
+        np.zeros(model.n_features),
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity),
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity, np.bool_),
+        np.full(n_states, -1, np.int64),
+        np.zeros((1, n_macros)),
+        np.zeros((1, n_macros), np.int64),
+    )
+
+
+@njit(cache=True)
 def run_episodes(
     first_episode: int,
     epsilons: np.ndarray,
-    rng: Any,
-    # guided episodes: guided[i] drives the guide sequence (then chooses as usual)
     guided: np.ndarray,
     guide: np.ndarray,
-    # macros
-    movements: np.ndarray,
-    primitive_ticks: np.ndarray,
-    offsets: np.ndarray,
-    # discretiser (edges: one row per tiling)
-    feature_index: np.ndarray,
-    edges: np.ndarray,
-    edge_offsets: np.ndarray,
-    strides: np.ndarray,
-    obs_low: np.ndarray,
-    obs_high: np.ndarray,
-    n_tile_states: int,
-    # reward: time cost per tick, progress per m, off-track penalty, finish bonus
+    rng: Any,
+    macros: MacroArrays,
+    grid: Grid,
     reward_parameters: np.ndarray,
-    # learner
-    learner_kind: int,
-    gamma: float,
-    alpha: float,
-    first_visit: bool,
-    ucb_c: float,
-    one_state_per_episode: bool,
-    q: np.ndarray,
-    visits: np.ndarray,
-    visit_stamp: np.ndarray,
-    # simulator
-    segments: np.ndarray,
-    track_info: np.ndarray,
-    car: np.ndarray,
-    course: np.ndarray,
-    start: np.ndarray,
-    n_features: int,
-    max_ticks: int,
-    # per-episode outputs
-    out_return: np.ndarray,
-    out_section_time: np.ndarray,
-    out_status: np.ndarray,
-    out_decisions: np.ndarray,
-    out_ticks: np.ndarray,
-    out_usage: np.ndarray,
+    learning: Learning,
+    model: Model,
+    out: Outputs,
 ) -> int:
-    """Train ``len(epsilons)`` episodes in place (Q, visits, rng, outputs); return ticks run."""
-    state_arr = np.zeros(sim.N_STATE)
-    obs = np.zeros(n_features)
-    capacity = max_ticks + 1
-    d_state = np.zeros(capacity, np.int64)
-    d_macro = np.zeros(capacity, np.int64)
-    d_reward = np.zeros(capacity)
-    d_ticks = np.zeros(capacity, np.int64)
-    first_flag = np.zeros(capacity, np.bool_)
-    n_macros = q.shape[1]
-    episode_choice = np.full(q.shape[0], -1, np.int64)
-    tilings = edges.shape[0]
-    tiled = np.zeros((1, n_macros))  # Q(state, .) over several tilings
-    no_visits = np.zeros((1, n_macros), np.int64)  # UCB needs a single grid
-    time_cost = reward_parameters[0]
-    progress_weight = reward_parameters[1]
-    penalty = reward_parameters[2]
-    bonus = reward_parameters[3]
-    unfinished = reward_parameters[4]
-    section_length = course[sim.C_SECTION_LENGTH]
+    """Train ``len(epsilons)`` episodes in place (Q, visits, rng, ``out``); return ticks run.
+
+    Episode ``i`` explores with ``epsilons[i]``; ``guided[i]`` makes it drive ``guide`` first.
+    ``reward_parameters`` is :meth:`SectionTimeReward.compiled_parameters`: time cost per tick,
+    progress per m, off-track penalty, finish bonus, cost per unfinished m.
+    """
+    scratch = _scratch(learning, model)
+    no_guide = np.zeros(0, np.int64)
     total_ticks = 0
     for i in range(len(epsilons)):
-        epsilon = epsilons[i]
-        forced = guided[i]
-        sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
-        sim.observe(state_arr, segments, track_info, course, obs)
-        state = _state_code(
-            obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high, n_tile_states
-        )
-        last_distance = state_arr[sim.S_PROGRESS]
-        was_off = state_arr[sim.S_IS_OFF_TRACK] > 0.5
-        ret = 0.0
-        t = 0
-        n_dec = 0
-        status = sim.RUNNING
-        truncated = False
-        deviated = False
-        while True:
-            key = state % n_tile_states  # one_state_per_episode: the first grid's cell
-            if forced and n_dec < len(guide):
-                macro = guide[n_dec]
-            elif one_state_per_episode and episode_choice[key] >= 0:
-                macro = episode_choice[key]
-            elif (
-                one_state_per_episode and not deviated and epsilon > 0.0 and rng.random() < epsilon
-            ):
-                macro = min(int(rng.random() * n_macros), n_macros - 1)
-                deviated = True
-                episode_choice[key] = macro
-            else:  # mirror of TabularLearner.choose
-                explore = 0.0 if one_state_per_episode else epsilon
-                if tilings == 1:
-                    macro = _choose(q, visits, state, explore, ucb_c, rng)
-                else:
-                    _tiled_values(q, state, tilings, n_tile_states, tiled)
-                    macro = _choose(tiled, no_visits, 0, explore, 0.0, rng)
-                if one_state_per_episode:
-                    episode_choice[key] = macro
-            out_usage[i, macro] += 1
-            macro_reward = 0.0
-            discount = 1.0
-            tau = 0
-            ended = False
-            for p in range(offsets[macro], offsets[macro + 1]):
-                steer = movements[p, 0]
-                accel = movements[p, 1]
-                brake = movements[p, 2]
-                for _ in range(primitive_ticks[p]):
-                    status = sim.step_tick(
-                        state_arr, steer, accel, brake, segments, track_info, car, course
-                    )
-                    t += 1
-                    terminated = status == sim.FINISHED or status == sim.OFF_TRACK
-                    if status == sim.TIMEOUT or (t >= max_ticks and not terminated):
-                        truncated = True
-                    distance = state_arr[sim.S_PROGRESS]
-                    r = -time_cost + progress_weight * (distance - last_distance)
-                    last_distance = distance
-                    is_off = state_arr[sim.S_IS_OFF_TRACK] > 0.5
-                    if is_off and not was_off:  # once per excursion, on the tick it begins
-                        r -= penalty
-                    was_off = is_off
-                    if status == sim.FINISHED:
-                        r += bonus
-                    elif (terminated or truncated) and unfinished > 0.0:
-                        r -= unfinished * (section_length - distance)
-                    macro_reward += discount * r
-                    discount *= gamma
-                    ret += r
-                    tau += 1
-                    if terminated or truncated:
-                        ended = True
-                        break
-                if ended:
-                    break
-            sim.observe(state_arr, segments, track_info, course, obs)
-            next_state = _state_code(
-                obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high, n_tile_states
-            )
-            terminal = status == sim.FINISHED or status == sim.OFF_TRACK
-            d_state[n_dec] = state
-            d_macro[n_dec] = macro
-            d_reward[n_dec] = macro_reward
-            d_ticks[n_dec] = tau
-            n_dec += 1
-            if learner_kind == 1:  # SMDP Q-learning, online
-                target = macro_reward
-                if not terminal:
-                    if tilings == 1:
-                        best_next = _row_max(q, next_state)
-                    else:
-                        _tiled_values(q, next_state, tilings, n_tile_states, tiled)
-                        best_next = _row_max(tiled, 0)
-                    target += math.pow(gamma, float(tau)) * best_next
-                for tile in range(tilings):
-                    row = _tile_row(state, tile, n_tile_states)
-                    visits[row, macro] += 1
-                    q[row, macro] += alpha * (target - q[row, macro])
-            if ended:
-                break
-            state = next_state
-        if learner_kind == 0:  # Monte Carlo, backwards over the episode
-            stamp = first_episode + i
-            if first_visit:
-                for j in range(n_dec):
-                    s = d_state[j]
-                    b = d_macro[j]
-                    first_flag[j] = visit_stamp[s, b] != stamp
-                    visit_stamp[s, b] = stamp
-            g = 0.0
-            for j in range(n_dec - 1, -1, -1):
-                g = d_reward[j] + math.pow(gamma, float(d_ticks[j])) * g
-                if first_visit and not first_flag[j]:
-                    continue
-                b = d_macro[j]
-                for tile in range(tilings):
-                    s = _tile_row(d_state[j], tile, n_tile_states)
-                    visits[s, b] += 1
-                    if alpha * visits[s, b] > 1.0:  # constant step once 1/N is below it
-                        q[s, b] += alpha * (g - q[s, b])
-                    else:  # Eq. 8: the plain average of every return so far
-                        q[s, b] += (g - q[s, b]) / visits[s, b]
-        if one_state_per_episode:
+        n_dec, tick = _run_episode(
+            epsilons[i], guide if guided[i] else no_guide, rng, macros, grid, reward_parameters,
+            learning, model, scratch, out.usage[i],
+        )  # fmt: skip
+        if learning.kind == MONTE_CARLO:  # backwards over the episode
+            _mc_backup(learning, grid, scratch, n_dec, first_episode + i)
+        if learning.one_state_per_episode:
             for j in range(n_dec):
-                episode_choice[d_state[j] % n_tile_states] = -1
-        out_return[i] = ret
-        out_decisions[i] = n_dec
-        out_ticks[i] = t
-        if status == sim.FINISHED:
-            out_status[i] = ENDED_FINISHED
-            out_section_time[i] = state_arr[sim.S_FINISH_TIME]
-        elif status == sim.OFF_TRACK:
-            out_status[i] = ENDED_OFF_TRACK
-            out_section_time[i] = np.nan
-        else:
-            out_status[i] = ENDED_TRUNCATED
-            out_section_time[i] = np.nan
+                scratch.episode_choice[scratch.d_state[j] % grid.n_tile_states] = -1
+        t, ret, _, _, status = tick
+        out.ret[i] = ret
+        out.decisions[i] = n_dec
+        out.ticks[i] = t
+        out.status[i] = _ended(status)
+        finished = status == sim.FINISHED
+        out.section_time[i] = scratch.car_state[sim.S_FINISH_TIME] if finished else np.nan
         total_ticks += t
     return total_ticks
+
+
+@njit(cache=True)
+def _ended(status: int) -> int:
+    """The ENDED_* code of an episode that stopped with the simulator's ``status``."""
+    if status == sim.FINISHED:
+        return ENDED_FINISHED
+    if status == sim.OFF_TRACK:
+        return ENDED_OFF_TRACK
+    return ENDED_TRUNCATED
+
+
+def _contiguous(array: Any, dtype: Any) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=dtype)
 
 
 class CompiledRunner:
@@ -460,27 +597,47 @@ class CompiledRunner:
     def __init__(self, setup: Any) -> None:
         self.setup = setup
         model = simulator_model(setup.env)
-        self.model = model
         self.block_episodes = setup.settings.block_episodes
-        self.movements = np.ascontiguousarray(setup.macros.movements, dtype=np.float64)
-        self.ticks = np.ascontiguousarray(setup.macros.ticks, dtype=np.int64)
-        self.offsets = np.ascontiguousarray(setup.macros.offsets, dtype=np.int64)
-        index, edges, edge_offsets, strides = setup.discretiser.grid_arrays()
-        self.grid = (
-            np.ascontiguousarray(index, dtype=np.int64),
-            np.ascontiguousarray(edges, dtype=np.float64),
-            np.ascontiguousarray(edge_offsets, dtype=np.int64),
-            np.ascontiguousarray(strides, dtype=np.int64),
+        macros = setup.macros
+        self.macros = MacroArrays(
+            _contiguous(macros.movements, np.float64),
+            _contiguous(macros.ticks, np.int64),
+            _contiguous(macros.offsets, np.int64),
         )
-        self.n_tile_states = int(
-            getattr(setup.discretiser, "n_tile_states", setup.discretiser.n_states)
+        discretiser = setup.discretiser  # a GridDiscretiser (unsupported_reason)
+        index, edges, edge_offsets, strides = discretiser.grid_arrays()
+        self.grid = Grid(
+            _contiguous(index, np.int64),
+            _contiguous(edges, np.float64),
+            _contiguous(edge_offsets, np.int64),
+            _contiguous(strides, np.int64),
+            model["observation_low"],
+            model["observation_high"],
+            int(discretiser.n_tile_states),
+        )
+        self.model = Model(
+            model["segments"],
+            model["track_info"],
+            model["car"],
+            model["course"],
+            model["start"],
+            int(model["n_features"]),
+            int(setup.max_episode_ticks),
         )
         self.reward_parameters = setup.reward.compiled_parameters()
-        kind, gamma, alpha, first_visit = setup.learner.compiled_parameters()
-        self.learner_parameters = (int(kind), float(gamma), float(alpha), bool(first_visit))
-        self.visit_stamp = np.full(setup.learner.q.shape, -1, dtype=np.int64)
+        learner = setup.learner  # a TabularLearner (unsupported_reason)
+        kind, gamma, alpha, first_visit = learner.compiled_parameters()
+        self.learner_settings = (
+            int(kind),
+            float(gamma),
+            float(alpha),
+            bool(first_visit),
+            float(learner.ucb_c),
+            learner.exploration == "one_state_per_episode",
+        )
+        self.visit_stamp = np.full(learner.q.shape, -1, dtype=np.int64)  # no pair visited yet
         guide = setup.guide if setup.guide is not None else np.zeros(0, dtype=np.int64)
-        self.guide = np.ascontiguousarray(guide, dtype=np.int64)
+        self.guide = _contiguous(guide, np.int64)
 
     def run(
         self,
@@ -491,61 +648,37 @@ class CompiledRunner:
         curves: Any,
         guided: np.ndarray,
     ) -> int:
-        setup, model = self.setup, self.model
-        learner = setup.learner
-        n_macros = setup.macros.n_macros
-        out_return = np.zeros(count)
-        out_time = np.full(count, np.nan)
-        out_status = np.zeros(count, np.int64)
-        out_decisions = np.zeros(count, np.int64)
-        out_ticks = np.zeros(count, np.int64)
-        out_usage = np.zeros((count, n_macros), np.int64)
-        kind, gamma, alpha, first_visit = self.learner_parameters
+        """Train episodes ``first .. first + count - 1`` and write their curves; return ticks."""
+        learner = self.setup.learner
+        out = Outputs(
+            np.zeros(count),
+            np.full(count, np.nan),
+            np.zeros(count, np.int64),
+            np.zeros(count, np.int64),
+            np.zeros(count, np.int64),
+            np.zeros((count, self.setup.macros.n_macros), np.int64),
+        )
         ticks = run_episodes(
             first,
-            np.ascontiguousarray(epsilons, dtype=np.float64),
-            rng,
-            np.ascontiguousarray(guided, dtype=np.bool_),
+            _contiguous(epsilons, np.float64),
+            _contiguous(guided, np.bool_),
             self.guide,
-            self.movements,
-            self.ticks,
-            self.offsets,
-            *self.grid,
-            model["observation_low"],
-            model["observation_high"],
-            self.n_tile_states,
+            rng,
+            self.macros,
+            self.grid,
             self.reward_parameters,
-            kind,
-            gamma,
-            alpha,
-            first_visit,
-            float(getattr(learner, "ucb_c", 0.0)),
-            getattr(learner, "exploration", "epsilon_greedy") == "one_state_per_episode",
-            learner.q,
-            learner.visits,
-            self.visit_stamp,
-            model["segments"],
-            model["track_info"],
-            model["car"],
-            model["course"],
-            model["start"],
-            int(model["n_features"]),
-            int(setup.max_episode_ticks),
-            out_return,
-            out_time,
-            out_status,
-            out_decisions,
-            out_ticks,
-            out_usage,
+            Learning(*self.learner_settings, learner.q, learner.visits, self.visit_stamp),
+            self.model,
+            out,
         )
         sl = slice(first, first + count)
-        curves.ret[sl] = out_return
-        curves.section_time_s[sl] = out_time
-        curves.finished[sl] = out_status == ENDED_FINISHED
-        curves.off_track[sl] = out_status == ENDED_OFF_TRACK
-        curves.truncated[sl] = out_status == ENDED_TRUNCATED
-        curves.decisions[sl] = out_decisions
-        curves.ticks[sl] = out_ticks
+        curves.ret[sl] = out.ret
+        curves.section_time_s[sl] = out.section_time
+        curves.finished[sl] = out.status == ENDED_FINISHED
+        curves.off_track[sl] = out.status == ENDED_OFF_TRACK
+        curves.truncated[sl] = out.status == ENDED_TRUNCATED
+        curves.decisions[sl] = out.decisions
+        curves.ticks[sl] = out.ticks
         curves.epsilon[sl] = epsilons
-        curves.macro_usage[sl] = out_usage
+        curves.macro_usage[sl] = out.usage
         return int(ticks)
