@@ -31,7 +31,7 @@ from macrolab.demonstrations.recording import RaceLog, track_length_of
 from macrolab.demonstrations.segmentation import SegmentationOptions, segment_races
 from macrolab.errors import DataFileError
 from macrolab.files import fingerprint
-from macrolab.generation.primitive_csv import write_primitive_csv
+from macrolab.primitive_csv import write_primitive_csv
 from macrolab.primitives import Primitives
 from macrolab.units import TICK_MS
 

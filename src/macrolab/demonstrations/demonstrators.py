@@ -279,7 +279,7 @@ class FileDemonstrator:
             f"# {FORMAT} ".encode()
         ):
             return load_demo(self.path)
-        from macrolab.generation.primitive_csv import read_primitive_csv
+        from macrolab.primitive_csv import read_primitive_csv
 
         return read_primitive_csv(self.path)
 

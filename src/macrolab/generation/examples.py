@@ -16,7 +16,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from macrolab.generation.primitive_csv import read_primitive_csv, write_primitive_csv
+from macrolab.primitive_csv import read_primitive_csv, write_primitive_csv
 
 EXAMPLE_NAME = "e_track_5_scripted_race.csv"
 EXAMPLE_RESOURCE = f"data/examples/{EXAMPLE_NAME}"

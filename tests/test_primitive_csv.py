@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from macrolab.errors import DataFileError
-from macrolab.generation.primitive_csv import read_primitive_csv, write_primitive_csv
 from macrolab.generation.synthetic import synthetic_driving_primitives
+from macrolab.primitive_csv import read_primitive_csv, write_primitive_csv
 
 GOOD = "race,steer,accel,brake,duration_ms\n0,0.1,0.5,0,480\n0,-0.3,0,0.25,220\n1,0,1,0,1500\n"
 
