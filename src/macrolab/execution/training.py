@@ -416,7 +416,7 @@ def guide_sequence(setup: Setup) -> np.ndarray:
         MacrolabError: the search found no sequence that finishes the section.
     """
     # The search lives with the experiment's "what the macros allow" metric.
-    from macrolab.experiment.library_search import best_beam_search, learner_state_code
+    from macrolab.execution.library_search import best_beam_search, learner_state_code
 
     code = learner_state_code(setup.env, setup.discretiser)
     if code is None:

@@ -219,7 +219,7 @@ def library_beam_search(
     The jobs of a sweep that share a library (every seed of one demonstration: Maximin is
     deterministic) search it once. None when the simulator does not support the search.
     """
-    from macrolab.experiment.library_search import library_allows
+    from macrolab.execution.library_search import library_allows
 
     width, paces, cell = beam_settings(beam)
     limit = float(settings.get("training", {}).get("max_episode_s", 60.0))
