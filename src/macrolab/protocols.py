@@ -23,6 +23,7 @@ presence (not their signatures: the conformance checks call them).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -30,7 +31,6 @@ import numpy as np
 if TYPE_CHECKING:
     import gymnasium as gym
 
-    from macrolab.execution.learners import Decision
     from macrolab.generation.candidates import Candidates
     from macrolab.generation.distances import Spans
     from macrolab.primitives import Primitives
@@ -324,6 +324,26 @@ class EpsilonSchedule(Protocol):
     def values(self, first: int, count: int) -> np.ndarray: ...
 
 
+@dataclass(frozen=True)
+class Decision:
+    """One macro decision: state, macro, reward over its ticks, ticks elapsed, next state.
+
+    ``reward`` is discounted inside the macro by the learner's gamma (the plain sum when gamma
+    is 1); ``terminal`` is True when the episode terminated (finished or left the track) during
+    the macro, so nothing is bootstrapped from ``next_state``; ``truncated`` when it was cut by
+    the time limit. (Here, with the protocol it is part of, so that every layer can import it;
+    :mod:`macrolab.execution.learners` re-exports it.)
+    """
+
+    state: int
+    macro: int
+    reward: float
+    ticks: int
+    next_state: int
+    terminal: bool
+    truncated: bool = False
+
+
 @runtime_checkable
 class Learner(Protocol):
     """The Policy Generator: a Q-table over (state, macro), updated per SMDP decision.
@@ -331,7 +351,7 @@ class Learner(Protocol):
     Built from ``conf/learner/<name>.yaml`` with context ``n_states`` and ``n_macros``
     (keyword arguments). Training calls, per episode: ``choose(state, rng, epsilon)`` at every
     decision, ``observe(decision)`` after it (a
-    :class:`~macrolab.execution.learners.Decision`: state, macro, reward over the macro's
+    :class:`Decision`: state, macro, reward over the macro's
     ticks discounted by ``gamma``, ticks elapsed, next state, terminal, truncated), and
     ``end_episode(decisions)`` once. Evaluation calls ``greedy(state, rng)``. ``q`` and
     ``visits`` are the (n_states, n_macros) arrays reported and saved; ``state_dict()`` /
@@ -564,8 +584,6 @@ def check_learner(
     factory: Callable[..., Learner], *, n_states: int = 4, n_macros: int = 3, seed: int = 0
 ) -> Learner:
     """Build a learner as training does and run a few decisions through it."""
-    from macrolab.execution.learners import Decision
-
     learner = factory(n_states=n_states, n_macros=n_macros)
     _require(isinstance(learner, Learner), f"{type(learner).__name__} lacks Learner methods")
     _require(learner.q.shape == (n_states, n_macros), f"q has shape {learner.q.shape}")

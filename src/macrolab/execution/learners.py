@@ -34,30 +34,12 @@ from typing import Any
 import numpy as np
 
 from macrolab.errors import ConfigError
+from macrolab.protocols import Decision
 from macrolab.registry import register
 
 EPSILON_SCHEDULES = ("constant", "linear", "exponential")
-#: ``learner.exploration``: where an episode explores (the compiled path's codes are the indices).
+#: ``learner.exploration``: where an episode explores (:meth:`TabularLearner.choose`).
 EXPLORATION_MODES = ("epsilon_greedy", "one_state_per_episode")
-
-
-@dataclass(frozen=True)
-class Decision:
-    """One macro decision: state, macro, reward over its ticks, ticks elapsed, next state.
-
-    ``reward`` is discounted inside the macro by the learner's gamma (the plain sum when gamma
-    is 1); ``terminal`` is True when the episode terminated (finished or left the track) during
-    the macro, so nothing is bootstrapped from ``next_state``; ``truncated`` when it was cut by
-    the time limit.
-    """
-
-    state: int
-    macro: int
-    reward: float
-    ticks: int
-    next_state: int
-    terminal: bool
-    truncated: bool = False
 
 
 @dataclass(frozen=True)
@@ -148,8 +130,8 @@ class TabularLearner:
     :meth:`end_episode` (called once with the episode's decisions).
     """
 
-    #: The name the compiled path dispatches on.
-    kind: str = ""
+    #: Average only each episode's first visit of a pair (Monte Carlo's option).
+    first_visit: bool = False
 
     def __init__(
         self,
@@ -215,7 +197,7 @@ class TabularLearner:
             )
         if self.ucb_c > 0.0:
             raise ConfigError("learner.ucb_c needs a single grid (discretiser.tilings: 1)")
-        if getattr(self, "first_visit", False):
+        if self.first_visit:
             raise ConfigError("learner.first_visit needs a single grid (discretiser.tilings: 1)")
         self.tilings = int(tilings)
         self.n_tile_states = int(n_tile_states)
@@ -295,7 +277,9 @@ class TabularLearner:
         self.visits[...] = visits
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
-        """(kind code, gamma, alpha, first_visit) for the compiled path."""
+        """(kind code, gamma, alpha, first_visit) for the compiled path, which runs the update
+        the code names (:data:`MONTE_CARLO` or :data:`Q_LEARNING`); alpha is Monte Carlo's
+        constant step, 0.0 for the plain average."""
         raise NotImplementedError
 
 
@@ -321,8 +305,6 @@ class MonteCarlo(TabularLearner):
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
         exploration, ucb_c: where an episode explores and UCB1 (:meth:`TabularLearner.choose`).
     """
-
-    kind = "monte_carlo"
 
     def __init__(
         self,
@@ -399,8 +381,6 @@ class SMDPQLearning(TabularLearner):
         epsilon_start, epsilon_end, epsilon_decay_episodes, epsilon_schedule: exploration.
         exploration, ucb_c: where an episode explores and UCB1 (:meth:`TabularLearner.choose`).
     """
-
-    kind = "q_learning"
 
     def __init__(
         self,
