@@ -232,3 +232,17 @@ def test_tilings_refuse_what_needs_a_single_grid():
         MonteCarlo(n_states=4, n_macros=2, first_visit=True).use_tilings(2, 2)
     with pytest.raises(ConfigError, match="ucb_c needs a single grid"):
         SMDPQLearning(n_states=4, n_macros=2, ucb_c=1.0).use_tilings(2, 2)
+
+
+def test_each_learner_names_the_update_the_compiled_path_runs():
+    """compiled_parameters()'s kind code is what the compiled loop dispatches on; Q-learning has
+    no first-visit option, so it takes tilings that first-visit Monte Carlo refuses."""
+    from macrolab.execution.learners import MONTE_CARLO, Q_LEARNING
+
+    mc = MonteCarlo(n_states=4, n_macros=2, step_size=0.5, gamma=0.9)
+    q = SMDPQLearning(n_states=4, n_macros=2, alpha=0.2, gamma=0.8)
+    assert mc.compiled_parameters() == (MONTE_CARLO, 0.9, 0.5, False)
+    assert q.compiled_parameters() == (Q_LEARNING, 0.8, 0.2, False)
+    assert MONTE_CARLO != Q_LEARNING
+    q.use_tilings(2, 2)
+    assert q.tilings == 2 and not q.first_visit
