@@ -203,17 +203,19 @@ class _Scratch(NamedTuple):
 def _state_index(obs: np.ndarray, grid: Grid, t: int) -> int:
     """The cell of tiling ``t`` for a float64 observation, rounded and clipped as the Env
     reports it."""
-    state = 0
+    feature_index, edge_offsets, strides = grid.feature_index, grid.edge_offsets, grid.strides
+    obs_low, obs_high = grid.obs_low, grid.obs_high
     edges = grid.edges[t]
-    for f in range(len(grid.feature_index)):
-        column = grid.feature_index[f]
+    state = 0
+    for f in range(len(feature_index)):
+        column = feature_index[f]
         value = np.float64(np.float32(obs[column]))
-        value = min(max(value, grid.obs_low[column]), grid.obs_high[column])
+        value = min(max(value, obs_low[column]), obs_high[column])
         b = 0
-        for j in range(grid.edge_offsets[f], grid.edge_offsets[f + 1]):
+        for j in range(edge_offsets[f], edge_offsets[f + 1]):
             if edges[j] <= value:
                 b += 1
-        state += b * grid.strides[f]
+        state += b * strides[f]
     return state
 
 
@@ -311,16 +313,6 @@ def _row_max(q: np.ndarray, state: int) -> float:
 
 
 @njit(cache=True)
-def _values(learning: Learning, grid: Grid, state: int, scratch: _Scratch) -> tuple:
-    """``(table, row)`` holding Q(state, .): the Q row itself, or the tilings' mean in scratch."""
-    tilings = grid.edges.shape[0]
-    if tilings == 1:
-        return learning.q, state
-    _tiled_values(learning.q, state, tilings, grid.n_tile_states, scratch.tiled)
-    return scratch.tiled, 0
-
-
-@njit(cache=True)
 def _next_macro(
     state: int,
     n_dec: int,
@@ -348,9 +340,9 @@ def _next_macro(
     explore = 0.0 if one_state else epsilon
     if grid.edges.shape[0] == 1:
         macro = _choose(learning.q, learning.visits, state, explore, learning.ucb_c, rng)
-    else:
-        table, row = _values(learning, grid, state, scratch)
-        macro = _choose(table, scratch.no_visits, row, explore, 0.0, rng)
+    else:  # Q(state, .) is the tilings' mean
+        _tiled_values(learning.q, state, grid.edges.shape[0], grid.n_tile_states, scratch.tiled)
+        macro = _choose(scratch.tiled, scratch.no_visits, 0, explore, 0.0, rng)
     if one_state:
         scratch.episode_choice[key] = macro
     return macro, deviated
@@ -373,22 +365,25 @@ def _run_macro(
     ``(macro_reward, tau, ended, tick)`` with ``macro_reward`` discounted by ``gamma`` per tick.
     """
     t, ret, last_distance, was_off, status = tick
+    # the tuples' fields as locals once, not read in the loops (numba counts references)
+    segments, track_info, car, course = model.segments, model.track_info, model.car, model.course
+    movements, primitive_ticks = macros.movements, macros.primitive_ticks
+    max_ticks = model.max_ticks
     time_cost, progress_weight = reward_parameters[0], reward_parameters[1]
     penalty, bonus, unfinished = reward_parameters[2], reward_parameters[3], reward_parameters[4]
-    section_length = model.course[sim.C_SECTION_LENGTH]
+    section_length = course[sim.C_SECTION_LENGTH]
     macro_reward = 0.0
     discount = 1.0
     tau = 0
     for p in range(macros.offsets[macro], macros.offsets[macro + 1]):
-        steer, accel, brake = macros.movements[p, 0], macros.movements[p, 1], macros.movements[p, 2]
-        for _ in range(macros.primitive_ticks[p]):
+        steer, accel, brake = movements[p, 0], movements[p, 1], movements[p, 2]
+        for _ in range(primitive_ticks[p]):
             status = sim.step_tick(
-                car_state, steer, accel, brake, model.segments, model.track_info, model.car,
-                model.course,
-            )  # fmt: skip
+                car_state, steer, accel, brake, segments, track_info, car, course
+            )
             t += 1
             terminated = status == sim.FINISHED or status == sim.OFF_TRACK
-            truncated = status == sim.TIMEOUT or (t >= model.max_ticks and not terminated)
+            truncated = status == sim.TIMEOUT or (t >= max_ticks and not terminated)
             distance = car_state[sim.S_PROGRESS]
             r = -time_cost + progress_weight * (distance - last_distance)
             last_distance = distance
@@ -422,12 +417,17 @@ def _q_update(
     ``decision`` is ``(state, macro, reward, tau, next_state, terminal)``.
     """
     state, macro, reward, tau, next_state, terminal = decision
+    q, visits, alpha = learning.q, learning.visits, learning.alpha
+    tilings = grid.edges.shape[0]
     target = reward
     if not terminal:
-        table, row = _values(learning, grid, next_state, scratch)
-        target += math.pow(learning.gamma, float(tau)) * _row_max(table, row)
-    q, visits, alpha = learning.q, learning.visits, learning.alpha
-    for tile in range(grid.edges.shape[0]):
+        if tilings == 1:
+            best_next = _row_max(q, next_state)
+        else:
+            _tiled_values(q, next_state, tilings, grid.n_tile_states, scratch.tiled)
+            best_next = _row_max(scratch.tiled, 0)
+        target += math.pow(learning.gamma, float(tau)) * best_next
+    for tile in range(tilings):
         row = _tile_row(state, tile, grid.n_tile_states)
         visits[row, macro] += 1
         q[row, macro] += alpha * (target - q[row, macro])
@@ -438,20 +438,24 @@ def _mc_backup(learning: Learning, grid: Grid, scratch: _Scratch, n_dec: int, st
     """Monte Carlo's update at the episode's end (:meth:`MonteCarlo.end_episode`), walking its
     ``n_dec`` decisions backwards; ``stamp`` (the episode number) marks first visits."""
     q, visits, alpha, gamma = learning.q, learning.visits, learning.alpha, learning.gamma
-    if learning.first_visit:
+    d_state, d_macro = scratch.d_state, scratch.d_macro
+    d_reward, d_ticks, first_flag = scratch.d_reward, scratch.d_ticks, scratch.first_flag
+    first_visit, visit_stamp = learning.first_visit, learning.visit_stamp
+    tilings, n_tile_states = grid.edges.shape[0], grid.n_tile_states
+    if first_visit:
         for j in range(n_dec):
-            s = scratch.d_state[j]
-            b = scratch.d_macro[j]
-            scratch.first_flag[j] = learning.visit_stamp[s, b] != stamp
-            learning.visit_stamp[s, b] = stamp
+            s = d_state[j]
+            b = d_macro[j]
+            first_flag[j] = visit_stamp[s, b] != stamp
+            visit_stamp[s, b] = stamp
     g = 0.0
     for j in range(n_dec - 1, -1, -1):
-        g = scratch.d_reward[j] + math.pow(gamma, float(scratch.d_ticks[j])) * g
-        if learning.first_visit and not scratch.first_flag[j]:
+        g = d_reward[j] + math.pow(gamma, float(d_ticks[j])) * g
+        if first_visit and not first_flag[j]:
             continue
-        b = scratch.d_macro[j]
-        for tile in range(grid.edges.shape[0]):
-            s = _tile_row(scratch.d_state[j], tile, grid.n_tile_states)
+        b = d_macro[j]
+        for tile in range(tilings):
+            s = _tile_row(d_state[j], tile, n_tile_states)
             visits[s, b] += 1
             if alpha * visits[s, b] > 1.0:  # constant step once 1/N is below it
                 q[s, b] += alpha * (g - q[s, b])
