@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_execution.py                # 8,000 MC episodes, 40 macros
     .venv/bin/python benchmarks/bench_execution.py --episodes 2000 --generic-episodes 50
+    .venv/bin/python benchmarks/bench_execution.py --against /tmp/main/src/macrolab/execution/compiled.py
 
 Measures, in one run on the built-in simulator's default E-Track 5 section:
 
@@ -16,15 +17,25 @@ Measures, in one run on the built-in simulator's default E-Track 5 section:
 3. ``train()`` on the generic path (``env.step()`` through gymnasium) on the same task;
 4. ``train()`` on the compiled path with 4 tilings (tile coding, the main job's grid).
 
-Prints the figures and the ratios (compiled / bare, generic / compiled, 4 tilings / 1).
+Prints the figures and the ratios (compiled / bare, generic / compiled, 4 tilings / 1), with
+the load average. ``--against FILE`` then times another version of ``execution/compiled.py``
+(a checkout of main's, say) against this one, alternating runs of both in this process, with one
+grid and with 4 tilings, in ticks per CPU second of the compiled loop: the best of ``--rounds``
+each and the median ratio (a change of the compiled loop must not make it slower).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
+import os
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 from hydra import compose, initialize_config_module
@@ -99,6 +110,78 @@ def run_train(cfg, library, episodes, path, out):
     )
 
 
+def load_average() -> str:
+    return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def load_compiled(path: str) -> ModuleType:
+    """Another version of ``macrolab/execution/compiled.py``, imported as a module of its own."""
+    spec = importlib.util.spec_from_file_location("macrolab.execution._compiled_against", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"error: --against {path}: not a Python file")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@contextlib.contextmanager
+def compiled_path(module: ModuleType) -> Iterator[None]:
+    """Training's compiled path runs ``module`` (``from macrolab.execution import compiled``)."""
+    import macrolab.execution
+    import macrolab.execution.compiled as this
+
+    sys.modules["macrolab.execution.compiled"] = macrolab.execution.compiled = module
+    try:
+        yield
+    finally:
+        sys.modules["macrolab.execution.compiled"] = macrolab.execution.compiled = this
+
+
+def cpu_timed(module: ModuleType) -> list[float]:
+    """Count the CPU seconds spent in ``module.CompiledRunner.run`` (the compiled loop and its
+    block bookkeeping, without setup and evaluation) into the returned one-element list."""
+    spent = [0.0]
+    run = module.CompiledRunner.run
+
+    def timed_run(self, *args, **kwargs):
+        began = time.process_time()
+        try:
+            return run(self, *args, **kwargs)
+        finally:
+            spent[0] += time.process_time() - began
+
+    module.CompiledRunner.run = timed_run
+    return spent
+
+
+def compare(cfg, library, against: str, episodes: int, rounds: int, out: Path) -> None:
+    """Alternate this compiled path and ``against``'s, ``rounds`` times; print each one's best
+    ticks per CPU second of its compiled loop (on a shared machine the wall clock measures the
+    load) and the median over rounds of this / against, measured back to back."""
+    import macrolab.execution.compiled as this
+
+    versions = {"this": this, "against": load_compiled(against)}
+    spent = {name: cpu_timed(module) for name, module in versions.items()}
+    for tilings in (1, 4):
+        run_cfg = {**cfg, "discretiser": {**cfg["discretiser"], "tilings": tilings}}
+        rates: dict[str, list[float]] = {name: [] for name in versions}
+        for r in range(rounds):
+            order = list(versions.items())
+            for name, module in order if r % 2 == 0 else order[::-1]:  # no order bias
+                with compiled_path(module):
+                    if r == 0:  # numba compile / cache load
+                        run_train(run_cfg, library, 4, "compiled", out / f"warm-{name}-{tilings}")
+                    spent[name][0] = 0.0
+                    result = run_train(
+                        run_cfg, library, episodes, "compiled", out / f"{name}-{tilings}-{r}"
+                    )
+                rates[name].append(int(result.curves.ticks.sum()) / spent[name][0])
+        paired = np.median(np.array(rates["this"]) / np.array(rates["against"]))
+        print(f"against    {tilings} tiling(s), {rounds} rounds: best this {max(rates['this']):,.0f}, "
+              f"against {max(rates['against']):,.0f} ticks per CPU s; median this / against = "
+              f"{paired:.1%}; {load_average()}")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=8000)
@@ -106,7 +189,10 @@ def main() -> None:
     parser.add_argument("--bare-ticks", type=int, default=5_000_000)
     parser.add_argument("--end-m", type=float, default=390.0, help="section end (start: 0)")
     parser.add_argument("--library", help="a macro library file (default: PbD from demos)")
+    parser.add_argument("--against", help="another execution/compiled.py to time against this")
+    parser.add_argument("--rounds", type=int, default=3, help="runs of each with --against")
     args = parser.parse_args()
+    print(load_average())
 
     cfg = composed([f"simulator.end_m={args.end_m}"])
     if args.library:
@@ -155,6 +241,10 @@ def main() -> None:
     print(f"tiled      4 tilings, {args.episodes:,} episodes in {tiled.wall_s:.2f} s: "
           f"{tiled.ticks_per_s:,.0f} ticks/s")  # fmt: skip
     print(f"ratio      4 tilings / 1 grid    = {tiled.ticks_per_s / compiled.ticks_per_s:.1%}")
+    print(load_average())
+    if args.against:
+        with tempfile.TemporaryDirectory() as tmp:
+            compare(cfg, library, args.against, args.episodes, args.rounds, Path(tmp))
 
 
 if __name__ == "__main__":
