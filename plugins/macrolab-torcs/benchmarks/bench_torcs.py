@@ -7,8 +7,11 @@ Prints, measured in this run (the machine is shared and noisy, so every speed is
 its peer measured in the same run):
 
 1. decision ticks/s of one TORCS instance, driven (a) by a plain SCR client loop (raw UDP,
-   SCR strings, a P controller) and (b) through ``TorcsEnv.step`` with the same controller; the
-   ratio (b)/(a) is the env's own cost; the issue's target is >= 1,500 ticks/s;
+   SCR strings, a P controller), (b) through ``TorcsEnv.step`` on SCR strings and (c) through
+   ``TorcsEnv.step`` on the binary wire (the default), with the same controller, interleaved
+   ``--rounds`` times (best of each), with the CPU per tick of the client and of TORCS (from
+   /proc: what one core of their own would allow, whatever the load); the issue's target is
+   >= 1,500 ticks/s;
 2. section episodes (the paper's: start line to 390 m, standing start) driven by the scripted
    driver: wall time each, and minutes of TORCS per 1,000 such episodes;
 3. restarts: ``--restarts`` in-process restarts timed one by one (target <= 50 ms), with the
@@ -34,7 +37,7 @@ from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 
 from macrolab_torcs.env import TorcsEnv
 from macrolab_torcs.leaks import torcs_pids, udp_port_open
-from macrolab_torcs.process import TorcsProcess
+from macrolab_torcs.process import WIRE_ENV, TorcsProcess
 
 SCR_ACTION = b"(accel %.4f)(brake 0)(gear %d)(steer %.4f)(clutch 0)(focus 0)(meta 0)"
 
@@ -44,49 +47,118 @@ def controller(yaw_error: float, to_middle: float) -> float:
     return max(-1.0, min(1.0, -(1.5 * yaw_error + 0.08 * to_middle)))
 
 
-def plain_scr_loop(ticks: int) -> float:
-    """Ticks/s of a bare SCR client: SCR strings over UDP, gear by rpm, no env."""
-    torcs = TorcsProcess("e-track-5")
+def cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) a process has used, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Rate:
+    """Ticks/s of one loop and the CPU per tick of this process and of its TORCS."""
+
+    def __init__(self, ticks: int, wall: float, python_cpu: float, torcs_cpu: float) -> None:
+        self.per_s = ticks / wall
+        self.python_us = python_cpu / ticks * 1e6
+        self.torcs_us = torcs_cpu / ticks * 1e6
+
+    @property
+    def one_core_per_s(self) -> float:
+        """Ticks/s both processes could reach on one core of their own (CPU-bound)."""
+        return 1e6 / (self.python_us + self.torcs_us)
+
+    def __str__(self) -> str:
+        return (
+            f"{self.per_s:7,.0f} ticks/s (CPU per tick: client {self.python_us:5.0f} us + "
+            f"TORCS {self.torcs_us:5.0f} us -> {self.one_core_per_s:6,.0f} ticks/s on one "
+            "free core)"
+        )
+
+
+def timed(loop, pid: int, ticks: int) -> Rate:
+    cpu0, torcs0, started = time.process_time(), cpu_s(pid), time.perf_counter()
+    loop(ticks)
+    wall = time.perf_counter() - started
+    return Rate(ticks, wall, time.process_time() - cpu0, cpu_s(pid) - torcs0)
+
+
+def plain_scr_loop(ticks: int) -> Rate:
+    """A bare SCR client: SCR strings over UDP, gear by rpm, no env."""
+    torcs = TorcsProcess("e-track-5", binary=False)
     try:
         torcs.start()
         sock, server = torcs.sock, torcs.server
-        assert sock is not None and server is not None
+        assert sock is not None and server is not None and torcs.pid is not None
         sock.settimeout(10)
-        message = torcs.last_message
-        gear = 1
-        started = time.perf_counter()
-        for _ in range(ticks):
-            fields = dict(part.split(" ", 1) for part in message.decode().strip("()").split(")("))
-            yaw = -float(fields["angle"])
-            to_middle = float(fields["trackPos"]) * 10.0
-            rpm = float(fields["rpm"])
-            gear = min(gear + 1, 6) if rpm > 8000 else max(gear - 1, 1) if rpm < 3500 else gear
-            sock.sendto(SCR_ACTION % (0.4, gear, controller(yaw, to_middle)), server)
-            message, _ = sock.recvfrom(65536)
-            if float(fields["distRaced"]) > 3000:
-                sock.sendto(b"(meta 1)", server)
+        state = {"message": torcs.last_message, "gear": 1}
+
+        def loop(count: int) -> None:
+            message, gear = state["message"], state["gear"]
+            for _ in range(count):
+                fields = dict(
+                    part.split(" ", 1) for part in message.decode().strip("()").split(")(")
+                )
+                yaw = -float(fields["angle"])
+                to_middle = float(fields["trackPos"]) * 10.0
+                rpm = float(fields["rpm"])
+                gear = min(gear + 1, 6) if rpm > 8000 else max(gear - 1, 1) if rpm < 3500 else gear
+                sock.sendto(SCR_ACTION % (0.4, gear, controller(yaw, to_middle)), server)
                 message, _ = sock.recvfrom(65536)
-        return ticks / (time.perf_counter() - started)
+                if float(fields["distRaced"]) > 3000:
+                    sock.sendto(b"(meta 1)", server)
+                    message, _ = sock.recvfrom(65536)
+            state.update(message=message, gear=gear)
+
+        loop(200)  # warm up
+        return timed(loop, torcs.pid, ticks)
     finally:
         torcs.close()
 
 
-def env_loop(ticks: int) -> float:
-    """Ticks/s through TorcsEnv.step with the same controller."""
+def env_loop(ticks: int, wire: str) -> Rate:
+    """Ticks/s through TorcsEnv.step with the same controller, on ``wire`` (binary, text)."""
+    previous = os.environ.get(WIRE_ENV)
+    os.environ[WIRE_ENV] = wire
     env = TorcsEnv(laps=2, terminate_off_track=False)
     try:
         observation, _ = env.reset(seed=0)
+        assert env.torcs is not None and env.torcs.pid is not None
         names = env.feature_names
         i_yaw, i_lat = names.index("heading_error_rad"), names.index("lateral_m")
-        started = time.perf_counter()
-        for _ in range(ticks):
-            action = [controller(observation[i_yaw], observation[i_lat]), 0.4, 0.0]
-            observation, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                observation, _ = env.reset()
-        return ticks / (time.perf_counter() - started)
+        state = {"observation": observation}
+
+        def loop(count: int) -> None:
+            observation = state["observation"]
+            for _ in range(count):
+                action = [controller(observation[i_yaw], observation[i_lat]), 0.4, 0.0]
+                observation, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    observation, _ = env.reset()
+            state["observation"] = observation
+
+        loop(200)
+        return timed(loop, env.torcs.pid, ticks)
     finally:
         env.close()
+        if previous is None:
+            os.environ.pop(WIRE_ENV, None)
+        else:
+            os.environ[WIRE_ENV] = previous
+
+
+def throughput(ticks: int, rounds: int) -> dict[str, Rate]:
+    """Each loop ``rounds`` times, interleaved (the load changes); the best round of each."""
+    loops = {
+        "plain SCR loop (SCR strings, no env)": plain_scr_loop,
+        "TorcsEnv.step, SCR strings (the earlier wire)": lambda n: env_loop(n, "text"),
+        "TorcsEnv.step, binary wire (the default)": lambda n: env_loop(n, "binary"),
+    }
+    best: dict[str, Rate] = {}
+    for _ in range(rounds):
+        for name, loop in loops.items():
+            rate = loop(ticks)
+            if name not in best or rate.per_s > best[name].per_s:
+                best[name] = rate
+    return best
 
 
 def section_episodes(episodes: int) -> tuple[float, float, int]:
@@ -204,18 +276,29 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--restarts", type=int, default=1000)
     parser.add_argument("--laps", type=int, default=10)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--only-throughput", action="store_true", help="part 1 only")
     parser.add_argument("--pin", action="store_true", help="pin this process and TORCS to one core")
     args = parser.parse_args()
     if args.pin:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     print(f"cores: {sorted(os.sched_getaffinity(0))}, load average: {os.getloadavg()[0]:.1f}")
 
-    plain = plain_scr_loop(args.ticks)
-    through_env = env_loop(args.ticks)
+    rates = throughput(args.ticks, args.rounds)
+    plain = next(iter(rates.values()))
+    print(f"1. decision ticks/s per TORCS, best of {args.rounds} interleaved rounds:")
+    for name, rate in rates.items():
+        print(f"   {name:46s} {rate}")
+    through_env = rates["TorcsEnv.step, binary wire (the default)"]
     print(
-        f"1. ticks/s per TORCS: plain SCR loop {plain:,.0f}, TorcsEnv.step {through_env:,.0f} "
-        f"(env/plain {through_env / plain:.2f}; env vs the 1,500 target {through_env / 1500:.2f}x)"
+        f"   env (binary) / plain SCR loop: {through_env.per_s / plain.per_s:.2f} measured, "
+        f"{through_env.one_core_per_s / plain.one_core_per_s:.2f} on one free core; vs the "
+        f"1,500 target: {through_env.per_s / 1500:.2f}x measured, "
+        f"{through_env.one_core_per_s / 1500:.2f}x on one free core; load average "
+        f"{os.getloadavg()[0]:.1f}"
     )
+    if args.only_throughput:
+        return
     wall, game, finished = section_episodes(args.episodes)
     print(
         f"2. section 0-390 m, scripted driver, {args.episodes} episodes ({finished} finished): "

@@ -20,6 +20,7 @@ import re
 import shutil
 import signal
 import socket
+import struct
 import subprocess
 import tempfile
 import time
@@ -41,8 +42,43 @@ STEP_TIMEOUT_S = 10.0
 #: The robot exits when its client has been silent this long (s): a safety net only.
 ROBOT_TIMEOUT_S = 600.0
 
+#: How often a client waiting for TORCS checks that TORCS is still alive (s).
+POLL_S = 0.5
+
 #: A scalar field of a state, ``(name number)``; list fields (values with spaces) never match.
 _FIELD = re.compile(rb"\((\w+) ([-+\d.eEnaif]+)\)")
+
+#: macrolab's binary wire (the robot's ``state_binary``, ``MACROLAB_TORCS_BINARY=1``): a state
+#: is ``MLS1``, the field count (uint32) and these fields as little-endian doubles; an action
+#: is ``MLA1``, 4 pad bytes, steer, accel, brake. It skips formatting ~70 fields as text in the
+#: robot and parsing them with a regex here (docs/torcs.md, "Throughput").
+BIN_FIELDS = (
+    "time",
+    "distFromStart",
+    "toMiddle",
+    "yawError",
+    "vx",
+    "vy",
+    "yawRate",
+    "wheelAngle",
+    "width",
+    "x",
+    "y",
+    "laps",
+    "lastLapTime",
+    "gear",
+    "yaw",
+    "curLapTime",
+    "distRaced",
+    "rpm",
+    "steerLock",
+    "segment",
+)
+BIN_STATE_MAGIC = b"MLS1"
+#: ``text`` makes TorcsProcess (and so the env) speak SCR strings instead (debugging, peers).
+WIRE_ENV = "MACROLAB_TORCS_WIRE"
+_BIN_STATE = struct.Struct(f"<4sI{len(BIN_FIELDS)}d")
+_BIN_ACTION = struct.Struct("<4s4x3d")
 _SEGMENT = re.compile(rb"\(seg (\d+) (\w+) (\S+) (\S+) (\S+) (\S+) (\S+) ([^()]*)\)")
 
 
@@ -51,8 +87,32 @@ class TorcsError(MacrolabError):
 
 
 def parse_state(message: bytes) -> dict[str, float]:
-    """An SCR state string as ``{field: value}`` (scalar fields only; lists are skipped)."""
+    """A state as ``{field: value}``: binary (:data:`BIN_FIELDS`) or an SCR string (scalar
+    fields only; lists are skipped)."""
+    if message[:4] == BIN_STATE_MAGIC:
+        return parse_binary_state(message)
     return {name.decode(): float(value) for name, value in _FIELD.findall(message)}
+
+
+def parse_binary_state(message: bytes) -> dict[str, float]:
+    """A binary state (:data:`BIN_FIELDS`); a robot of another version is one clear error."""
+    if len(message) != _BIN_STATE.size:
+        raise TorcsError(
+            f"the robot sent a binary state of {len(message)} bytes, this client reads "
+            f"{_BIN_STATE.size}: the installed robot is another version (run macrolab-torcs setup)"
+        )
+    _, count, *values = _BIN_STATE.unpack(message)
+    if count != len(BIN_FIELDS):
+        raise TorcsError(
+            f"the robot sends {count} binary fields, this client reads {len(BIN_FIELDS)}: "
+            "the installed robot is another version (run macrolab-torcs setup)"
+        )
+    return dict(zip(BIN_FIELDS, values, strict=True))
+
+
+def binary_action(steer: float, accel: float, brake: float) -> bytes:
+    """The binary action for one tick (the robot shifts itself)."""
+    return _BIN_ACTION.pack(b"MLA1", steer, accel, brake)
 
 
 def action_text(steer: float, accel: float, brake: float) -> bytes:
@@ -201,6 +261,9 @@ class TorcsProcess:
             at ``track length - distance_to_start_m`` along the track.
         car: TORCS car name (``car1-trb1``).
         installation: the TORCS folders (found when ``None``).
+        binary: use macrolab's binary wire for states and actions (faster than SCR strings:
+            docs/torcs.md); ``False``: SCR strings (the benchmarks' plain SCR loop); ``None``:
+            binary unless the environment variable ``MACROLAB_TORCS_WIRE`` is ``text``.
     """
 
     def __init__(
@@ -211,8 +274,12 @@ class TorcsProcess:
         distance_to_start_m: float = 0.0,
         car: str = "car1-trb1",
         installation: Installation | None = None,
+        binary: bool | None = None,
     ) -> None:
         self.installation = installation or find_installation()
+        if binary is None:
+            binary = os.environ.get(WIRE_ENV, "binary").strip().lower() != "text"
+        self.binary = bool(binary)
         self.track = track
         self.category = category or self.installation.tracks().get(track)
         self.installation.track_xml(track, self.category)  # a clear error if it is not there
@@ -281,6 +348,7 @@ class TorcsProcess:
                 self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 self.sock.bind(("127.0.0.1", 0))
                 env["MACROLAB_TORCS_CLIENT_PORT"] = str(self.sock.getsockname()[1])
+                env["MACROLAB_TORCS_BINARY"] = "1" if self.binary else "0"
             else:  # an SCR server: any SCR client connects to this port with SCR(init ...)
                 env.pop("MACROLAB_TORCS_CLIENT_PORT", None)
                 env["MACROLAB_TORCS_PORT"] = str(int(scr_port))
@@ -311,7 +379,11 @@ class TorcsProcess:
             self._finalizer.atexit = True
             if scr_port is not None:
                 return {}
-            message, self.server = self._receive(STARTUP_TIMEOUT_S, "start")
+            message, self.server = self._receive_from(STARTUP_TIMEOUT_S, "start")
+            self.sock.connect(self.server)  # send() and recv() without addresses from now on
+            self.sock.settimeout(POLL_S)
+            if self.binary and message[:4] != BIN_STATE_MAGIC:
+                self.binary = False  # a robot built before the binary wire: SCR strings
             return parse_state(message)
         except BaseException:
             self.close()
@@ -332,23 +404,16 @@ class TorcsProcess:
 
     # -- lockstep ------------------------------------------------------------------------
 
-    def _receive(self, timeout_s: float, doing: str) -> tuple[bytes, tuple[str, int]]:
+    def _receive_from(self, timeout_s: float, doing: str) -> tuple[bytes, tuple[str, int]]:
+        """The robot's first datagram and its address (its port is the kernel's choice)."""
         assert self.sock is not None
         deadline = time.monotonic() + timeout_s
         while True:
-            self.sock.settimeout(min(0.5, max(deadline - time.monotonic(), 1e-3)))
+            self.sock.settimeout(min(POLL_S, max(deadline - time.monotonic(), 1e-3)))
             try:
                 message, address = self.sock.recvfrom(65536)
             except TimeoutError:
-                if not self.running:
-                    raise self._died(doing) from None
-                if time.monotonic() >= deadline:
-                    error = TorcsError(
-                        f"TORCS did not answer within {timeout_s:g} s ({doing}); "
-                        f"stopped it (log: {self._log_tail()})"
-                    )
-                    self.close()
-                    raise error from None
+                self._check_alive(deadline, timeout_s, doing)
                 continue
             if message.startswith(b"***"):
                 if message.startswith(b"***shutdown***"):
@@ -356,6 +421,41 @@ class TorcsProcess:
                 continue  # ***identified*** and other SCR notices
             self.last_message = message
             return message, address
+
+    def _receive(self, timeout_s: float, doing: str) -> bytes:
+        """The robot's next message (the socket is connected to it, with a POLL_S timeout).
+
+        The fast path is one ``recv``; only a wait longer than POLL_S looks at the clock and
+        at TORCS's process.
+        """
+        sock = self.sock
+        assert sock is not None
+        deadline = None
+        while True:
+            try:
+                message = sock.recv(65536)
+            except TimeoutError:
+                if deadline is None:
+                    deadline = time.monotonic() + timeout_s - POLL_S
+                self._check_alive(deadline, timeout_s, doing)
+                continue
+            if message[:3] == b"***":
+                if message.startswith(b"***shutdown***"):
+                    raise self._died(doing)
+                continue
+            self.last_message = message
+            return message
+
+    def _check_alive(self, deadline: float, timeout_s: float, doing: str) -> None:
+        if not self.running:
+            raise self._died(doing) from None
+        if time.monotonic() >= deadline:
+            error = TorcsError(
+                f"TORCS did not answer within {timeout_s:g} s ({doing}); "
+                f"stopped it (log: {self._log_tail()})"
+            )
+            self.close()
+            raise error from None
 
     def _died(self, doing: str) -> TorcsError:
         code = None if self.process is None else self.process.wait(timeout=5)
@@ -379,12 +479,13 @@ class TorcsProcess:
     def _exchange(self, message: bytes, doing: str) -> bytes:
         if self.sock is None or self.server is None:
             raise TorcsError(f"TORCS is not running (cannot {doing}); reset the env to start it")
-        self.sock.sendto(message, self.server)
-        reply, _ = self._receive(STEP_TIMEOUT_S, doing)
-        return reply
+        self.sock.send(message)
+        return self._receive(STEP_TIMEOUT_S, doing)
 
     def step(self, steer: float, accel: float, brake: float) -> dict[str, float]:
         """Hold the action for one decision tick; returns the state after it."""
+        if self.binary:
+            return parse_state(self._exchange(binary_action(steer, accel, brake), "step"))
         return parse_state(self._exchange(action_text(steer, accel, brake), "step"))
 
     def step_raw(self, message: bytes) -> bytes:

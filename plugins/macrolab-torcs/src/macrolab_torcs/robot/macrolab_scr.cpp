@@ -71,8 +71,18 @@ static float g_angles[N_TRACK_SENSORS];
 static double g_clutch_time = 0.0; /* the launch clutch's clock (automatic mode) */
 static int g_ending = 0;           /* 1: restarting, 2: quitting (race ends at this tick) */
 static tTrack *g_track = NULL;
+static int g_binary = 0;          /* macrolab's binary wire (MACROLAB_TORCS_BINARY=1) */
 static char g_out[65000];
 static char g_in[65536];
+
+/* macrolab's binary wire: the same lockstep, without formatting and parsing text. A state is
+   BIN_STATE_MAGIC, the number of fields (uint32) and that many little-endian doubles in the
+   order of BIN_FIELDS in process.py; an action is BIN_ACTION_MAGIC then steer, accel, brake
+   (doubles). Commands ((restart), (track k), (state), (quit)) stay text. */
+#define BIN_STATE_MAGIC "MLS1"
+#define BIN_ACTION_MAGIC "MLA1"
+#define BIN_ACTION_SIZE (8 + 3 * 8)
+#define BIN_N_FIELDS 20
 
 static tRmInfo *engine(void)
 {
@@ -134,6 +144,8 @@ static void open_socket(void)
     for (int i = 0; i < N_TRACK_SENSORS; i++) {
         g_angles[i] = -90.0f + 10.0f * i;
     }
+    const char *binary = getenv("MACROLAB_TORCS_BINARY");
+    g_binary = g_have_client && binary && strcmp(binary, "1") == 0;
 }
 
 static void send_text(const char *text, size_t n)
@@ -293,6 +305,33 @@ static size_t state_text(tCarElt *car, tSituation *s)
     return sizeof(g_out) - left;
 }
 
+/* The state on the binary wire: the fields macrolab reads, as doubles (BIN_FIELDS). */
+static size_t state_binary(tCarElt *car, tSituation *s)
+{
+    tdble track_angle = RtTrackSideTgAngleL(&car->_trkPos);
+    double yaw_error = car->_yaw - track_angle;
+    NORM_PI_PI(yaw_error);
+    double width = car->_trkPos.seg->width;
+    double wheel = 0.5 * (car->priv.wheel[0].relPos.az + car->priv.wheel[1].relPos.az);
+    double v[BIN_N_FIELDS] = {
+        s->currentTime, car->_distFromStartLine, car->_trkPos.toMiddle, yaw_error,
+        car->_speed_x, car->_speed_y, car->_yaw_rate, wheel, width, car->_pos_X, car->_pos_Y,
+        (double)car->_laps, car->_lastLapTime, (double)car->_gear, car->_yaw,
+        car->_curLapTime, car->_distRaced, car->_enginerpm * 30.0 / M_PI, car->_steerLock,
+        (double)car->_trkPos.seg->id,
+    };
+    unsigned int count = BIN_N_FIELDS;
+    memcpy(g_out, BIN_STATE_MAGIC, 4);
+    memcpy(g_out + 4, &count, 4);
+    memcpy(g_out + 8, v, sizeof(v));
+    return 8 + sizeof(v);
+}
+
+static size_t state_message(tCarElt *car, tSituation *s)
+{
+    return g_binary ? state_binary(car, s) : state_text(car, s);
+}
+
 static size_t track_text(int from)
 {
     char *o = g_out;
@@ -411,12 +450,23 @@ static void drive(int index, tCarElt *car, tSituation *s)
         hold(car);
         return;
     }
-    size_t n = state_text(car, s);
+    size_t n = state_message(car, s);
     send_text(g_out, n);
     for (;;) {
-        receive();
+        int got = receive();
+        if (got == BIN_ACTION_SIZE && memcmp(g_in, BIN_ACTION_MAGIC, 4) == 0) {
+            double a[3];
+            memcpy(a, g_in + 8, sizeof(a));
+            car->_steerCmd = (float)fmin(fmax(a[0], -1.0), 1.0);
+            car->_accelCmd = (float)fmin(fmax(a[1], 0.0), 1.0);
+            car->_brakeCmd = (float)fmin(fmax(a[2], 0.0), 1.0);
+            car->_gearCmd = automatic_gear(car);
+            car->_clutchCmd = (float)automatic_clutch(car, car->_gearCmd);
+            return;
+        }
         if (strncmp(g_in, "SCR", 3) == 0 || strstr(g_in, "(init") != NULL) {
             g_scr_client = 1;
+            g_binary = 0; /* an SCR client reads text */
             drop_queued_inits();
             send_text("***identified***", 16);
             n = state_text(car, s);
@@ -431,7 +481,7 @@ static void drive(int index, tCarElt *car, tSituation *s)
             continue;
         }
         if (strncmp(g_in, "(state", 6) == 0) {
-            n = state_text(car, s);
+            n = state_message(car, s);
             send_text(g_out, n);
             continue;
         }

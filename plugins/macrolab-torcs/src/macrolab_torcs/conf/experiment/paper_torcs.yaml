@@ -47,13 +47,23 @@ learner:
 training:
   episodes: 4000
   eval_every: 500
-  checkpoint_every: 500
+  # resumable: the same command continues each job from its last checkpoint (Ctrl-C saves
+  # one; a kill loses at most checkpoint_every episodes); a finished job keeps its checkpoint
+  # so it is not trained again (macrolab_torcs.resume)
+  checkpoint_every: 100
+  keep_checkpoint: true
+  resume: ${macrolab_torcs_checkpoint:${hydra:runtime.output_dir}}
 
 evaluation:
   beam_search:
     enabled: false   # the macro-sequence searches run on the built-in simulator only
 
 hydra:
+  sweep:
+    dir: ${paths.outputs_dir}/multirun/paper_torcs   # fixed: the same command finds its jobs
+  callbacks:
+    macrolab_torcs_continue:
+      _target_: macrolab_torcs.resume.ContinueSweep
   sweeper:
     params:
       macros: human_table1,pbd
