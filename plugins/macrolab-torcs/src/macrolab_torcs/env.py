@@ -69,7 +69,11 @@ class TorcsPhysicsWarning(UserWarning):
 
 
 def _finite(state: dict[str, float]) -> bool:
-    return all(math.isfinite(state.get(name, math.nan)) for name in STATE_FIELDS)
+    """Every field the env reads is there and finite (a NaN or inf makes the sum non-finite)."""
+    try:
+        return math.isfinite(sum(map(state.__getitem__, STATE_FIELDS)))
+    except KeyError:
+        return False
 
 
 @dataclass(frozen=True)
@@ -205,6 +209,10 @@ class TorcsEnv(gym.Env):
         self.car = TorcsCar.from_xml(torcs_car, self.installation.car_xml(torcs_car))
 
         self.action_space = common.movement_space()
+        # the action space's bounds as floats, for step's fast path (see _movement)
+        self._action_bounds = tuple(
+            zip(map(float, self.action_space.low), map(float, self.action_space.high), strict=True)
+        )
         low, high = self._feature_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
@@ -303,9 +311,7 @@ class TorcsEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold ``[steer, accel, brake]`` for one decision tick of TORCS (20 or 22 ms)."""
-        steer, accel, brake = common.held_movement(
-            action, self.action_noise, self.np_random, self.action_space
-        )
+        steer, accel, brake = self._movement(action)
         if self.torcs is None:
             raise TorcsError("TORCS is not running: call reset() first")
         try:
@@ -322,6 +328,19 @@ class TorcsEnv(gym.Env):
         reward = float(self._progress - before)
         terminated, truncated = common.terminated_truncated(self._status)
         return self._observe(), reward, terminated, truncated, self._info_dict()
+
+    def _movement(self, action: Any) -> tuple[float, float, float]:
+        """``common.held_movement``, with a fast path for the usual case (3 finite numbers, no
+        action noise): the same numbers for about a tenth of its cost, which counts at
+        thousands of ticks a second (docs/torcs.md, "Throughput")."""
+        if self.action_noise is None and isinstance(action, list | tuple | np.ndarray):
+            if len(action) == 3 and getattr(action, "ndim", 1) == 1:
+                (sl, sh), (al, ah), (bl, bh) = self._action_bounds
+                steer, accel, brake = float(action[0]), float(action[1]), float(action[2])
+                if math.isfinite(steer + accel + brake):
+                    return (min(max(steer, sl), sh), min(max(accel, al), ah),
+                            min(max(brake, bl), bh))  # fmt: skip
+        return common.held_movement(action, self.action_noise, self.np_random, self.action_space)
 
     @property
     def physics_failures(self) -> int:
@@ -450,10 +469,14 @@ class TorcsEnv(gym.Env):
             float(state["wheelAngle"]),
             self.curvature_at(s_torcs),
         ] + [self.curvature_at(s_torcs + d) for d in self.lookahead_m]
-        observation = common.noisy_observation(
-            values, self.observation_noise, self.np_random, self.observation_space
-        )
-        return np.clip(observation, self.observation_space.low, self.observation_space.high)
+        if self.observation_noise is None:  # the same as below, without two copies and np.clip
+            observation = np.array(values, dtype=np.float32)
+        else:
+            observation = common.noisy_observation(
+                values, self.observation_noise, self.np_random, self.observation_space
+            )
+        np.maximum(observation, self.observation_space.low, out=observation)
+        return np.minimum(observation, self.observation_space.high, out=observation)
 
     def _info_dict(self) -> dict[str, Any]:
         state = self._state
