@@ -333,13 +333,17 @@ class TorcsEnv(gym.Env):
         """``common.held_movement``, with a fast path for the usual case (3 finite numbers, no
         action noise): the same numbers for about a tenth of its cost, which counts at
         thousands of ticks a second (docs/torcs.md, "Throughput")."""
-        if self.action_noise is None and isinstance(action, list | tuple | np.ndarray):
-            if len(action) == 3 and getattr(action, "ndim", 1) == 1:
-                (sl, sh), (al, ah), (bl, bh) = self._action_bounds
-                steer, accel, brake = float(action[0]), float(action[1]), float(action[2])
-                if math.isfinite(steer + accel + brake):
-                    return (min(max(steer, sl), sh), min(max(accel, al), ah),
-                            min(max(brake, bl), bh))  # fmt: skip
+        if (
+            self.action_noise is None
+            and isinstance(action, list | tuple | np.ndarray)
+            and len(action) == 3
+            and getattr(action, "ndim", 1) == 1
+        ):
+            (sl, sh), (al, ah), (bl, bh) = self._action_bounds
+            steer, accel, brake = float(action[0]), float(action[1]), float(action[2])
+            if math.isfinite(steer + accel + brake):
+                return (min(max(steer, sl), sh), min(max(accel, al), ah),
+                        min(max(brake, bl), bh))  # fmt: skip
         return common.held_movement(action, self.action_noise, self.np_random, self.action_space)
 
     @property
