@@ -16,8 +16,10 @@ Recorded TORCS drives, replayed on the built-in simulator with the same inputs:
    actions replayed open loop on the built-in car, default and fitted: heading error and
    lateral offset along the section, and where each leaves the track.
 
-Nelder-Mead on log-scales of :data:`FITTED` minimises the sum of the squared RMS errors, each
-divided by its scale (:data:`SCALES`: 1 m/s, 0.5 m, 0.05 rad, 0.01 rad). The fit is printed
+Nelder-Mead on log-scales, in two stages: the steering (:data:`STEERING`) from the front-wheel
+angle alone, then :data:`DYNAMICS` (grip, tyre stiffness, rear/front grip, yaw inertia, and
+the pedal forces, as mu limits traction too) on the sum of the squared RMS errors, each divided
+by its scale (:data:`SCALES`: 1 m/s, 0.5 m, 0.05 rad, 0.01 rad). The fit is printed
 (default, fitted), with each RMS before and after; ``--figure`` draws the check, ``--out``
 writes the numbers (JSON). A heuristic identification: one car, one track, inputs held
 constant; TORCS's simuv2 has load-sensitive tyres, a differential and suspension the bicycle
@@ -48,17 +50,17 @@ LONGITUDINAL = {
     "max_brake_force_n": 37_580.0,
     "mu": 2.396,
 }
-FITTED = (
+#: Stage 1 (the steering, from the front-wheel angle alone) and stage 2 (the rest).
+STEERING = ("steer_lock_rad", "steer_rate_radps")
+DYNAMICS = (
     "mu",
     "tyre_b",
     "rear_grip_ratio",
-    "steer_lock_rad",
-    "steer_rate_radps",
     "yaw_inertia_kgm2",
-    "power_w",
     "max_drive_force_n",
     "max_brake_force_n",
 )
+FITTED = STEERING + DYNAMICS + ("power_w",)
 #: Each error's scale in the objective (what counts as "one unit off").
 SCALES = {"speed_mps": 1.0, "lateral_m": 0.5, "heading_rad": 0.05, "wheel_rad": 0.01}
 STEP_SPEEDS_MPS = (15.0, 20.0, 25.0)
@@ -257,24 +259,47 @@ def cost(errors: dict[str, float]) -> float:
     return sum((errors[key] / scale) ** 2 for key, scale in SCALES.items())
 
 
-def fit(torcs: dict, half_width: float, maxfev: int) -> tuple[dict[str, float], int]:
-    default = {**CarParameters().as_dict(), **LONGITUDINAL}
-    start = np.array([default[name] for name in FITTED], dtype=float)
+def nelder_mead(
+    objective: Callable[[dict[str, float]], float],
+    base: dict[str, float],
+    names: Sequence[str],
+    maxfev: int,
+) -> tuple[dict[str, float], int]:
+    """Nelder-Mead on the log-scales of ``names`` from ``base``; the best parameters found."""
+    start = np.array([base[name] for name in names], dtype=float)
 
     def params_of(log_scale: np.ndarray) -> dict[str, float]:
-        return {**LONGITUDINAL, **dict(zip(FITTED, start * np.exp(log_scale), strict=True))}
+        return {**base, **dict(zip(names, start * np.exp(log_scale), strict=True))}
 
-    def objective(log_scale: np.ndarray) -> float:
+    def wrapped(log_scale: np.ndarray) -> float:
         try:
-            return cost(errors_of(torcs, run_builtin(params_of(log_scale)), half_width))
+            return objective(params_of(log_scale))
         except Exception:  # noqa: BLE001 - a parameter set the built-in car refuses
             return 1e9
 
-    simplex = np.vstack([np.zeros(len(FITTED)), 0.4 * np.eye(len(FITTED))])
-    result = minimize(objective, np.zeros(len(FITTED)), method="Nelder-Mead",
+    simplex = np.vstack([np.zeros(len(names)), 0.3 * np.eye(len(names))])
+    result = minimize(wrapped, np.zeros(len(names)), method="Nelder-Mead",
                       options={"initial_simplex": simplex, "xatol": 0.01, "fatol": 0.01,
                                "maxfev": maxfev})  # fmt: skip
     return params_of(result.x), int(result.nfev)
+
+
+def fit(torcs: dict, half_width: float, maxfev: int) -> tuple[dict[str, float], int]:
+    """Two stages: the steering from the wheel angle, then grip, tyre and yaw (and the pedal
+    forces, as mu limits traction too) from everything, the steering kept."""
+    base = {**CarParameters().as_dict(), **LONGITUDINAL}
+    base = {name: base[name] for name in FITTED}
+
+    def wheel_only(params: dict[str, float]) -> float:
+        errors = step_errors(torcs["steps"], run_builtin(params)["steps"], half_width)
+        return (errors["wheel_rad"] / SCALES["wheel_rad"]) ** 2
+
+    def everything(params: dict[str, float]) -> float:
+        return cost(errors_of(torcs, run_builtin(params), half_width))
+
+    steered, first = nelder_mead(wheel_only, base, STEERING, maxfev // 4)
+    fitted, second = nelder_mead(everything, steered, DYNAMICS, maxfev - first)
+    return fitted, first + second
 
 
 def figure(path: Path, torcs: dict, cases: dict[str, dict], steps: dict[str, list]) -> None:
@@ -328,7 +353,7 @@ def main(argv: Sequence[str] | None = None, say: Callable[[str], None] = print) 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figure", type=Path)
     parser.add_argument("--out", type=Path)
-    parser.add_argument("--maxfev", type=int, default=200)
+    parser.add_argument("--maxfev", type=int, default=300)
     args = parser.parse_args(argv)
     torcs = run_torcs()
     half_width = TrackDrivingEnv(end_m=None).track.half_width_m

@@ -11,6 +11,7 @@ from hydra import compose, initialize_config_module
 from macrolab import registry
 from macrolab.config import to_container
 from macrolab.errors import ConfigError
+from omegaconf import OmegaConf
 
 from macrolab_torcs.env import TorcsEnv
 from macrolab_torcs.installation import TorcsMissing, find_installation
@@ -39,6 +40,13 @@ def test_paper_torcs_composes_with_its_documented_size():
     assert cfg.learner.epsilon_decay_episodes == 3000
     sweep = cfg.hydra.sweeper.params if "hydra" in cfg else None
     assert sweep is None or "macros" in sweep
+    # resumable: a fixed sweep folder, each job's own checkpoint, kept when finished
+    assert cfg.training.keep_checkpoint is True
+    assert OmegaConf.to_container(cfg.training)["resume"].startswith("${macrolab_torcs_checkpoint:")
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+        hydra = compose("config", ["experiment=paper_torcs"], return_hydra_config=True).hydra
+    assert "${now:" not in OmegaConf.to_container(hydra.sweep)["dir"]
+    assert "macrolab_torcs_continue" in hydra.callbacks
 
 
 @pytest.mark.parametrize(

@@ -272,3 +272,35 @@ def test_the_main_jobs_default_section_is_the_paper_section(torcs_installation):
     env = TorcsEnv(section="default", end_m=None, installation=torcs_installation)
     assert (env.start_m, env.section_length_m) == (0.0, 390.0)
     env.close()
+
+
+def test_the_binary_wire_drives_as_the_scr_strings_do(torcs_installation):
+    """The same actions on both wires: the same states (to the text's 9 digits), every field
+    in its place; the binary one is the default."""
+
+    def drive(binary: bool) -> list[dict[str, float]]:
+        with TorcsProcess("e-track-5", installation=torcs_installation, binary=binary) as torcs:
+            states = [torcs.start()]
+            assert torcs.binary is binary
+            for tick in range(150):
+                states.append(torcs.step(0.2 if tick > 100 else 0.0, 1.0, 0.0))
+            states.append(torcs.restart())
+        return states
+
+    binary, text = drive(True), drive(False)
+    assert TorcsProcess("e-track-5", installation=torcs_installation).binary
+    for a, b in zip(binary, text, strict=True):
+        for name in ("time", "distFromStart", "toMiddle", "yawError", "vx", "yawRate", "x"):
+            assert a[name] == pytest.approx(b[name], rel=1e-6, abs=1e-4), name
+        assert a["gear"] == b["gear"] and a["laps"] == b["laps"]
+
+
+def test_the_fast_action_path_is_held_movement(env):
+    from macrolab.simulators import common
+
+    for action in ([0.1, 0.5, 0.0], (2.0, -1.0, 3.0), np.array([-0.3, 1.0, 0.2], np.float32)):
+        assert env._movement(action) == common.held_movement(
+            action, env.action_noise, env.np_random, env.action_space
+        )
+    with pytest.raises(Exception, match="3 finite numbers"):
+        env._movement([0.0, float("nan"), 0.0])
