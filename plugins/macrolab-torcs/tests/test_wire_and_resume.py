@@ -65,6 +65,8 @@ def test_the_same_command_clears_what_a_stopped_sweep_left(tmp_path, capsys):
     (job / CHECKPOINT).parent.mkdir(parents=True)
     (job / CHECKPOINT).write_bytes(b"x")
     (job / RESUME_FILE).write_text("resume: ...\n")
-    ContinueSweep().on_multirun_start(OmegaConf.create({"hydra": {"sweep": {"dir": str(tmp_path)}}}))
+    ContinueSweep().on_multirun_start(
+        OmegaConf.create({"hydra": {"sweep": {"dir": str(tmp_path)}}})
+    )
     assert not (tmp_path / MARKER).exists() and not (job / RESUME_FILE).exists()
     assert "continuing 0_human_seed0" in capsys.readouterr().out
