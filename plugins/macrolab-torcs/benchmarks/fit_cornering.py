@@ -17,9 +17,10 @@ Recorded TORCS drives, replayed on the built-in simulator with the same inputs:
    lateral offset along the section, and where each leaves the track.
 
 Nelder-Mead on log-scales, in two stages: the steering (:data:`STEERING`) from the front-wheel
-angle alone, then :data:`DYNAMICS` (grip, tyre stiffness, rear/front grip, yaw inertia, and
-the pedal forces, as mu limits traction too) on the sum of the squared RMS errors, each divided
-by its scale (:data:`SCALES`: 1 m/s, 0.5 m, 0.05 rad, 0.01 rad). The fit is printed
+angle alone, then :data:`DYNAMICS` (grip, tyre stiffness, rear/front grip, yaw inertia; the
+engine and brake forces stay at fit_car.py's, but mu limits traction too, so the speed error
+stays in the objective) on the sum of the squared RMS errors, each divided by its scale
+(:data:`SCALES`: 0.5 m/s, 0.5 m, 0.05 rad, 0.01 rad). The fit is printed
 (default, fitted), with each RMS before and after; ``--figure`` draws the check, ``--out``
 writes the numbers (JSON). A heuristic identification: one car, one track, inputs held
 constant; TORCS's simuv2 has load-sensitive tyres, a differential and suspension the bicycle
@@ -52,17 +53,10 @@ LONGITUDINAL = {
 }
 #: Stage 1 (the steering, from the front-wheel angle alone) and stage 2 (the rest).
 STEERING = ("steer_lock_rad", "steer_rate_radps")
-DYNAMICS = (
-    "mu",
-    "tyre_b",
-    "rear_grip_ratio",
-    "yaw_inertia_kgm2",
-    "max_drive_force_n",
-    "max_brake_force_n",
-)
-FITTED = STEERING + DYNAMICS + ("power_w",)
+DYNAMICS = ("mu", "tyre_b", "rear_grip_ratio", "yaw_inertia_kgm2")
+FITTED = STEERING + DYNAMICS + ("power_w", "max_drive_force_n", "max_brake_force_n")
 #: Each error's scale in the objective (what counts as "one unit off").
-SCALES = {"speed_mps": 1.0, "lateral_m": 0.5, "heading_rad": 0.05, "wheel_rad": 0.01}
+SCALES = {"speed_mps": 0.5, "lateral_m": 0.5, "heading_rad": 0.05, "wheel_rad": 0.01}
 STEP_SPEEDS_MPS = (15.0, 20.0, 25.0)
 STEP_STEERS = (0.08, -0.08, 0.2, -0.2)
 STEP_HOLD_S = 1.5
@@ -172,10 +166,13 @@ def step_errors(reference: list[dict], candidate: list[dict], half_width: float)
     for ref, got in zip(reference, candidate, strict=True):
         inside = np.abs(ref["lateral"]) < half_width - EDGE_MARGIN_M
         t = ref["t"][inside]
+        # both hold the step for STEP_HOLD_S, in ticks of 20 (built-in) or 20-22 ms (TORCS):
+        # compared where both have samples; a manoeuvre cut short counts as 1 unit off
+        ended_early = got["t"][-1] < STEP_HOLD_S - 0.05
         for key, field in (("heading_rad", "heading"), ("lateral_m", "lateral"), ("wheel_rad", "wheel")):  # fmt: skip
-            value = np.interp(t, got["t"], got[field], right=np.nan)
-            missing = ~np.isfinite(value)
-            value[missing] = ref[field][inside][missing] + 1.0  # ended early: a big error
+            value = np.interp(t, got["t"], got[field])
+            if ended_early:
+                value[t > got["t"][-1]] += 1.0
             errors[key].append(value - ref[field][inside])
     return {key: rms(np.concatenate(parts)) for key, parts in errors.items()}
 
@@ -285,8 +282,8 @@ def nelder_mead(
 
 
 def fit(torcs: dict, half_width: float, maxfev: int) -> tuple[dict[str, float], int]:
-    """Two stages: the steering from the wheel angle, then grip, tyre and yaw (and the pedal
-    forces, as mu limits traction too) from everything, the steering kept."""
+    """Two stages: the steering from the wheel angle, then grip, tyre and yaw from everything
+    (the steering and fit_car.py's engine and brakes kept)."""
     base = {**CarParameters().as_dict(), **LONGITUDINAL}
     base = {name: base[name] for name in FITTED}
 
@@ -353,7 +350,7 @@ def main(argv: Sequence[str] | None = None, say: Callable[[str], None] = print) 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figure", type=Path)
     parser.add_argument("--out", type=Path)
-    parser.add_argument("--maxfev", type=int, default=300)
+    parser.add_argument("--maxfev", type=int, default=200)
     args = parser.parse_args(argv)
     torcs = run_torcs()
     half_width = TrackDrivingEnv(end_m=None).track.half_width_m

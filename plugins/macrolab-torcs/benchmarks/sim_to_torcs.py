@@ -3,20 +3,26 @@ the same macro sequence driven on both.
 
     .venv/bin/python plugins/macrolab-torcs/benchmarks/sim_to_torcs.py RUN_DIR [RUN_DIR ...]
 
-Each RUN_DIR is a finished job of the main job on the built-in simulator (``macrolab
-hydra.mode=RUN ...``: its ``.hydra/config.yaml``, ``macro_library.json`` and
-``training/q_table.npz``). For each it prints:
+Each RUN_DIR is a finished job of the main job on the built-in simulator: its run folder
+(``.hydra/config.yaml``, ``macro_library.json``, ``training/q_table.npz``) or, as jobs now keep
+them, its MLflow artifact folder (``outputs/mlartifacts/<run id>/artifacts``: ``config.yaml``,
+``macros/macro_library.json``, ``training/q_table.npz``). For each it prints:
 
 1. the greedy policy (epsilon 0) on the built-in simulator and on TORCS, closed loop (the
    policy sees TORCS's states): section time, completed, metres driven, decisions;
 2. the built-in greedy run's macro sequence replayed open loop on TORCS (the same macros in
    the same order, whatever the state): where the two cars are after 2, 4, 6, ... s of the
-   episode (progress and lateral offset), and how each episode ended.
+   episode (progress and lateral offset), and how each episode ended; with ``--fit JSON``
+   (fit_cornering.py's ``--out``) or ``--car`` also on the built-in car with those parameters.
+
+``--out JSON`` writes it all: both simulators' greedy evaluations (section time, completed,
+decisions, metres, the macro sequence and the per-tick path) and the open-loop replays.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -26,20 +32,35 @@ from macrolab.execution.training import _build_learner, evaluate, prepare
 from omegaconf import OmegaConf
 
 
+def run_files(run: Path) -> tuple[Path, Path, Path]:
+    """(config, macro library, Q-table) of a run folder or of its MLflow artifact folder."""
+    for config, library in (
+        (run / ".hydra" / "config.yaml", run / "macro_library.json"),
+        (run / "config.yaml", run / "macros" / "macro_library.json"),
+    ):
+        if config.is_file() and library.is_file() and (run / "training" / "q_table.npz").is_file():
+            return config, library, run / "training" / "q_table.npz"
+    raise SystemExit(
+        f"error: {run}: expected a finished run (.hydra/config.yaml, macro_library.json and "
+        "training/q_table.npz) or its MLflow artifacts (config.yaml, macros/, training/)"
+    )
+
+
 def setup_for(run: Path, simulator: dict[str, Any]) -> Any:
     """The run's training parts on ``simulator``, with the run's learnt Q-table."""
-    cfg = OmegaConf.to_container(OmegaConf.load(run / ".hydra" / "config.yaml"), resolve=False)
+    config, library, q_table = run_files(run)
+    cfg = OmegaConf.to_container(OmegaConf.load(config), resolve=False)
     setup = prepare(
         simulator=simulator,
         discretiser=cfg["discretiser"],
         reward=cfg["reward"],
         learner=cfg["learner"],
         training={**cfg["training"], "resume": None, "progress": False},
-        library=run / "macro_library.json",
+        library=library,
         seed=int(cfg["seed"]),
     )
     setup.learner = _build_learner(setup)
-    q = np.load(run / "training" / "q_table.npz")
+    q = np.load(q_table)
     setup.learner.q[...] = q[q.files[0]]
     return setup, cfg
 
@@ -76,6 +97,79 @@ def cell(p: tuple[float, float] | None) -> str:
     return "   -   " if p is None else f"{p[0]:6.1f} m {p[1]:+5.1f}"
 
 
+def summary(ev: Any) -> dict[str, Any]:
+    """A greedy evaluation as JSON: section time, completed, decisions, metres, path."""
+    path = {key: np.asarray(value).tolist() for key, value in (ev.path or {}).items()}
+    return {
+        **ev.summary(),
+        "metres": path.get("progress_m", [math.nan])[-1] if path else math.nan,
+        "macros": list(map(int, ev.macros)),
+        "path": path,
+    }
+
+
+def trace_json(trace: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "status": trace["status"],
+        "section_time_s": trace["section_time_s"],
+        "end_m": float(trace["p"][-1]),
+        "t": list(map(float, trace["t"])),
+        "progress_m": list(map(float, trace["p"])),
+        "lateral_m": list(map(float, trace["l"])),
+    }
+
+
+def compare(run: Path, car: dict[str, float]) -> dict[str, Any]:
+    """Greedy on both simulators, then the built-in greedy macro sequence on each car."""
+    config, _, _ = run_files(run)
+    cfg_sim = OmegaConf.to_container(OmegaConf.load(config))["simulator"]
+    torcs_sim = {
+        "name": "torcs",
+        "track": cfg_sim["track"],
+        "section": cfg_sim.get("section"),
+        "start_m": cfg_sim["start_m"],
+        "end_m": cfg_sim["end_m"],
+    }
+    builtin, cfg = setup_for(run, cfg_sim)
+    torcs, _ = setup_for(run, torcs_sim)
+    setups = {"built-in": builtin, "TORCS": torcs}
+    if car:
+        fitted_sim = {**cfg_sim, "car": {**(cfg_sim.get("car") or {}), **car}}
+        setups["built-in fitted"] = setup_for(run, fitted_sim)[0]
+    label = f"{run.name} [{cfg['macros']['arm']} seed {cfg['seed']}]"
+    out: dict[str, Any] = {"run": str(run), "arm": cfg["macros"]["arm"], "seed": cfg["seed"]}
+    try:
+        evaluations = {}
+        for name, setup in setups.items():
+            ev = evaluate(setup, int(cfg["training"]["episodes"]))
+            evaluations[name] = summary(ev)
+            time = f"{ev.section_time_s:.3f} s" if ev.completed else "did not finish"
+            print(
+                f"{label} greedy on {name:15s}: {time}, {ev.decisions} decisions, "
+                f"{evaluations[name]['metres']:.0f} m, off track {ev.off_track}"
+            )
+        out["greedy"] = evaluations
+        sequence = evaluations["built-in"]["macros"]
+        traces = {name: replay(setup, sequence) for name, setup in setups.items()}
+        out["same_sequence"] = {name: trace_json(trace) for name, trace in traces.items()}
+        print(f"  the built-in greedy macro sequence ({len(sequence)} macros) on each car:")
+        for t in np.arange(2.0, 20.1, 2.0):
+            cells = {name: at(trace, t) for name, trace in traces.items()}
+            if all(c is None for c in cells.values()):
+                break
+            print(f"  t={t:4.1f} s  " + "   ".join(f"{n} {cell(c)}" for n, c in cells.items()))
+        for name, trace in traces.items():
+            end = trace["section_time_s"]
+            print(
+                f"  {name}: {trace['status']}"
+                + (f" in {end:.3f} s" if end is not None else f" at {trace['p'][-1]:.0f} m")
+            )
+    finally:
+        for setup in setups.values():
+            setup.env.close()
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
@@ -83,61 +177,18 @@ def main() -> None:
         "--car",
         nargs="*",
         default=[],
-        help="built-in car parameters for the open-loop replay, e.g. power_w=269600 mu=2.396 "
-        "(fit_car.py's fit)",
+        help="built-in car parameters for a third car, e.g. power_w=269600 mu=2.396",
     )
+    parser.add_argument("--fit", type=Path, help="fit_cornering.py --out JSON: its fitted car")
+    parser.add_argument("--out", type=Path, help="write the evaluations and replays (JSON)")
     args = parser.parse_args()
-    car = {key: float(value) for key, value in (item.split("=", 1) for item in args.car)}
-    for run in args.runs:
-        cfg_sim = OmegaConf.to_container(OmegaConf.load(run / ".hydra" / "config.yaml"))[
-            "simulator"
-        ]
-        torcs_sim = {
-            "name": "torcs",
-            "track": cfg_sim["track"],
-            "section": cfg_sim.get("section"),
-            "start_m": cfg_sim["start_m"],
-            "end_m": cfg_sim["end_m"],
-        }
-        builtin, cfg = setup_for(run, cfg_sim)
-        torcs, _ = setup_for(run, torcs_sim)
-        episodes = int(cfg["training"]["episodes"])
-        try:
-            results = {}
-            for name, setup in (("built-in", builtin), ("TORCS", torcs)):
-                ev = evaluate(setup, episodes)
-                results[name] = ev
-                time = f"{ev.section_time_s:.3f} s" if ev.completed else "did not finish"
-                metres = ev.path.get("progress_m", [math.nan])[-1] if ev.path else math.nan
-                print(
-                    f"{run.name} [{cfg['macros']['arm']} seed {cfg['seed']}] greedy on {name:8s}: {time}, "
-                    f"{ev.decisions} decisions, {metres:.0f} m, off track {ev.off_track}"
-                )
-            sequence = results["built-in"].macros
-            replayed = builtin
-            if car:
-                replayed, _ = setup_for(run, {**cfg_sim, "car": {**cfg_sim.get("car", {}), **car}})
-            a, b = replay(replayed, sequence), replay(torcs, sequence)
-            rows = []
-            for t in np.arange(2.0, 20.1, 2.0):
-                pa, pb = at(a, t), at(b, t)
-                if pa is None and pb is None:
-                    break
-                rows.append(f"  t={t:4.1f} s  built-in {cell(pa)}   TORCS {cell(pb)}")
-            fitted = f" (built-in car with {car})" if car else ""
-            print(f"  the built-in greedy macro sequence ({len(sequence)} macros) on both{fitted}:")
-            print("\n".join(rows))
-            for name, trace in (("built-in", a), ("TORCS", b)):
-                end = trace["section_time_s"]
-                print(
-                    f"  {name}: {trace['status']}"
-                    + (f" in {end:.3f} s" if end is not None else f" at {trace['p'][-1]:.0f} m")
-                )
-        finally:
-            if car:
-                replayed.env.close()
-            builtin.env.close()
-            torcs.env.close()
+    car = json.loads(args.fit.read_text())["fitted"] if args.fit else {}
+    car.update({key: float(value) for key, value in (item.split("=", 1) for item in args.car)})
+    results = [compare(run, car) for run in args.runs]
+    if args.out:
+        payload = {"fitted_car": car, "runs": results}
+        args.out.write_text(json.dumps(payload, default=lambda v: None if v != v else v))
+        print(f"written: {args.out}")
 
 
 if __name__ == "__main__":
