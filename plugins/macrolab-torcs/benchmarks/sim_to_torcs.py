@@ -97,9 +97,14 @@ def cell(p: tuple[float, float] | None) -> str:
     return "   -   " if p is None else f"{p[0]:6.1f} m {p[1]:+5.1f}"
 
 
+def rounded(values: Any) -> list[float]:
+    """A per-tick column for the JSON, to 4 decimals (0.1 mm, 0.1 ms)."""
+    return np.round(np.asarray(values, dtype=float), 4).tolist()
+
+
 def summary(ev: Any) -> dict[str, Any]:
     """A greedy evaluation as JSON: section time, completed, decisions, metres, path."""
-    path = {key: np.asarray(value).tolist() for key, value in (ev.path or {}).items()}
+    path = {key: rounded(value) for key, value in (ev.path or {}).items()}
     return {
         **ev.summary(),
         "metres": path.get("progress_m", [math.nan])[-1] if path else math.nan,
@@ -113,9 +118,9 @@ def trace_json(trace: dict[str, Any]) -> dict[str, Any]:
         "status": trace["status"],
         "section_time_s": trace["section_time_s"],
         "end_m": float(trace["p"][-1]),
-        "t": list(map(float, trace["t"])),
-        "progress_m": list(map(float, trace["p"])),
-        "lateral_m": list(map(float, trace["l"])),
+        "t": rounded(trace["t"]),
+        "progress_m": rounded(trace["p"]),
+        "lateral_m": rounded(trace["l"]),
     }
 
 
