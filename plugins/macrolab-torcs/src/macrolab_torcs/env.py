@@ -22,6 +22,7 @@ rewards, the scripted demonstrator and the learners work unchanged. What differs
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 import os
 import re
@@ -209,10 +210,6 @@ class TorcsEnv(gym.Env):
         self.car = TorcsCar.from_xml(torcs_car, self.installation.car_xml(torcs_car))
 
         self.action_space = common.movement_space()
-        # the action space's bounds as floats, for step's fast path (see _movement)
-        self._action_bounds = tuple(
-            zip(map(float, self.action_space.low), map(float, self.action_space.high), strict=True)
-        )
         low, high = self._feature_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
@@ -328,6 +325,12 @@ class TorcsEnv(gym.Env):
         reward = float(self._progress - before)
         terminated, truncated = common.terminated_truncated(self._status)
         return self._observe(), reward, terminated, truncated, self._info_dict()
+
+    @functools.cached_property
+    def _action_bounds(self) -> tuple[tuple[float, float], ...]:
+        """The action space's bounds as floats, for :meth:`_movement`."""
+        space = self.action_space
+        return tuple(zip(map(float, space.low), map(float, space.high), strict=True))
 
     def _movement(self, action: Any) -> tuple[float, float, float]:
         """``common.held_movement``, with a fast path for the usual case (3 finite numbers, no
