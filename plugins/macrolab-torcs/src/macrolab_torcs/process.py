@@ -479,8 +479,11 @@ class TorcsProcess:
     def _exchange(self, message: bytes, doing: str) -> bytes:
         if self.sock is None or self.server is None:
             raise TorcsError(f"TORCS is not running (cannot {doing}); reset the env to start it")
-        self.sock.send(message)
-        return self._receive(STEP_TIMEOUT_S, doing)
+        try:
+            self.sock.send(message)
+            return self._receive(STEP_TIMEOUT_S, doing)
+        except ConnectionRefusedError:  # the connected socket heard that the robot's port closed
+            raise self._died(doing) from None
 
     def step(self, steer: float, accel: float, brake: float) -> dict[str, float]:
         """Hold the action for one decision tick; returns the state after it."""
