@@ -6,9 +6,11 @@
 # here on TORCS; PbD = 40 macros by Maximin over Diff against the 40 human-defined ones of
 # Table 1; Monte Carlo on the section from the start line to 390 m, standing start), with
 # 4,000 episodes per run (the paper: 8,000) and 3 seeds per arm: 2 arms x 3 seeds = 6 jobs,
-# 2 at a time, each with its own TORCS: 24,000 episodes, about 40 min on an idle 2-core
-# machine and about 3 h on this shared one (extrapolated from a measured 1,000-episode job:
-# docs/torcs.md). 4,000 episodes is NOT the paper's budget: on the built-in simulator the PbD
+# 2 at a time, each with its own TORCS: 24,000 episodes. Measured on this shared 2-core machine
+# (docs/torcs.md): about 8,900 episodes/h with 2 jobs, so about 2.5-3 h here, about 30 min on
+# an idle machine (projected from measured per-job figures). Resumable: after Ctrl-C (or a
+# kill) the same command continues every job from its checkpoint in
+# outputs/multirun/paper_torcs/<job>/training/ (macrolab_torcs.resume). 4,000 episodes is NOT the paper's budget: on the built-in simulator the PbD
 # arm overtakes the human-defined one only after 5,000 (docs/experiment.md), and on TORCS no
 # episode of the first 1,000 finished the section; this config runs the paper's pipeline on
 # TORCS and its learning curves, not the paper's end point. The full budget:
