@@ -12,10 +12,8 @@ from macrolab.tracks.geometry import (
     Segment,
     Track,
     TrackPosition,
-    builtin_track_names,
-    load_track,
-    track_from_mapping,
 )
+from macrolab.tracks.loading import builtin_track_names, load_track, track_from_mapping
 
 __all__ = [
     "DEFAULT_SECTION",

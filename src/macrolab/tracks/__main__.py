@@ -14,7 +14,8 @@ import os
 import sys
 
 from macrolab.errors import exit_on_user_error
-from macrolab.tracks.geometry import DEFAULT_SECTION, load_track
+from macrolab.tracks.geometry import DEFAULT_SECTION
+from macrolab.tracks.loading import load_track
 
 
 def main(argv: list[str] | None = None) -> None:
