@@ -24,6 +24,8 @@ from macrolab.tracks.torcs_xml import _turn_pieces, torcs_track_files
 
 HERE = Path(__file__).parent
 TABLE = {row["track"]: row for row in csv.DictReader((HERE / "torcs_lengths.csv").open())}
+#: the lengths a running TORCS reports through the macrolab_scr robot (measure_robot_lengths.py)
+ROBOT = {row["track"]: row for row in csv.DictReader((HERE / "torcs_robot_lengths.csv").open())}
 INSTALLED = torcs_track_files()
 REQUIRED = os.environ.get("MACROLAB_REQUIRE_TORCS") == "1"
 
@@ -78,6 +80,45 @@ def test_lengths_against_torcs_itself_when_its_loader_is_installed() -> None:
         assert [r["track"] for r in rows] == [name]
         torcs_length = float(rows[0]["length_m"])
         assert abs(load_track(name).length_m - torcs_length) / torcs_length < 1e-3
+
+
+def test_the_robot_reports_the_same_lengths_for_all_38() -> None:
+    """The game's own length (robot) and the track module's (ctypes) agree to the millimetre,
+    with the same width and number of TORCS segments."""
+    assert sorted(ROBOT) == sorted(TABLE)
+    for name, row in ROBOT.items():
+        assert float(row["robot_length_m"]) == pytest.approx(
+            float(TABLE[name]["length_m"]), abs=1e-3
+        ), name
+        assert int(row["robot_segments"]) == int(TABLE[name]["torcs_segments"]), name
+        assert float(row["robot_width_m"]) == float(TABLE[name]["width_m"]), name
+
+
+@pytest.mark.parametrize("name", sorted(ROBOT))
+def test_length_within_0_1_percent_of_what_the_robot_reports(name: str) -> None:
+    _need_torcs()
+    reported = float(ROBOT[name]["robot_length_m"])
+    assert abs(load_track(name).length_m - reported) / reported < 1e-3
+
+
+def test_length_against_a_running_torcs_when_it_is_set_up() -> None:
+    """Live, one track (about 2 s): TORCS started with the robot reports e-track-4's length."""
+    _need_torcs()
+    pytest.importorskip("macrolab_torcs", reason="the macrolab-torcs plugin is not installed")
+    from macrolab_torcs.installation import TorcsMissing, find_installation
+    from macrolab_torcs.process import TorcsProcess
+
+    try:
+        installation = find_installation()
+    except TorcsMissing as error:
+        if REQUIRED:
+            pytest.fail(f"MACROLAB_REQUIRE_TORCS=1 but {error}", pytrace=False)
+        pytest.skip(f"TORCS is not set up: {error}")
+    with TorcsProcess("e-track-4", installation=installation) as torcs:
+        torcs.start()
+        reported = torcs.track_info().length_m
+    assert reported == pytest.approx(float(ROBOT["e-track-4"]["robot_length_m"]), abs=1e-3)
+    assert abs(load_track("e-track-4").length_m - reported) / reported < 1e-3
 
 
 def test_spiral_turns_kept_elevation_banking_and_side_widths() -> None:
