@@ -171,6 +171,35 @@ def narrow_track_caution(width_m: float, skill: float) -> float:
     return 1.0 if room >= 1.0 else 1.0 - (0.35 - 0.15 * skill) * (1.0 - room)
 
 
+#: In a bend taken at the grip he dares, the share of his braking a driver still has (the
+#: friction circle leaves none; engine braking, drag and a light foot remain).
+BEND_BRAKE_FLOOR = 0.3
+
+
+def braking_profile(
+    curvature: np.ndarray, corner_a: float, brake_a: float, step_m: float, circle: bool
+) -> np.ndarray:
+    """Speed per point of a closed loop: the bend speed ``sqrt(corner_a / |k|)`` (at most
+    90 m/s), lowered so that braking at ``brake_a`` reaches each bend in time.
+
+    With ``circle`` the braking shares the grip with the bend (friction circle): at a point of
+    curvature ``k`` passed at ``v`` he brakes at ``brake_a sqrt(1 - (v^2 k / corner_a)^2)``, at
+    least ``BEND_BRAKE_FLOOR`` of it."""
+    v = np.minimum(np.sqrt(corner_a / np.maximum(curvature, 1e-6)), 90.0)
+    n = len(v)
+    for _ in range(3):  # braking before each bend, around the closed loop
+        for i in range(n - 1, -1, -1):
+            ahead = v[(i + 1) % n]
+            reach = math.sqrt(ahead * ahead + 2.0 * brake_a * step_m)
+            if circle and reach < v[i]:
+                used = min(1.0, reach * reach * curvature[i] / corner_a)
+                share = max(BEND_BRAKE_FLOOR, math.sqrt(1.0 - used * used))
+                reach = math.sqrt(ahead * ahead + 2.0 * brake_a * share * step_m)
+            if reach < v[i]:
+                v[i] = reach
+    return v
+
+
 class TrackPlan:
     """What the driver knows about the track: a racing line and a target speed per metre."""
 
@@ -215,38 +244,27 @@ class TrackPlan:
         # a narrower track leaves less room to run wide: the driver dares less of the grip
         # (exactly 1 from E-Track 5's 20 m up; the less skilled, the more he keeps back)
         caution = narrow_track_caution(track.width_m, profile.skill)
+        corner_a *= caution
+        brake_a *= caution
         if caution != 1.0:
-            corner_a *= caution
-            brake_a *= caution
             # and no room to widen a short tight bend: the centreline's own curvature counts
             centre = np.abs(curvature)
             padded = np.concatenate((centre[-half:], centre, centre[:half]))
             centre = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
             tightest = np.maximum(tightest, centre)
-        v = np.minimum(np.sqrt(corner_a / np.maximum(tightest, 1e-6)), 90.0)
-        for _ in range(3):  # braking before each bend, around the closed loop
-            for i in range(n - 1, -1, -1):
-                ahead = v[(i + 1) % n]
-                v[i] = min(v[i], math.sqrt(ahead * ahead + 2.0 * brake_a * self.step_m))
-        self.speed = v
+        # on a narrow track he also brakes within the friction circle: in a bend the grip he
+        # uses sideways is not there for braking, so he slows before the bend that leads into a
+        # tighter one (a heuristic of ours; E-Track 5, 20 m wide, plans as before)
+        circle = caution != 1.0
+        self.speed = braking_profile(tightest, corner_a, brake_a, self.step_m, circle)
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
         # ahead; it overrides his pedals only where he is past it (never on E-Track 5 with the
         # default driver: tests/demonstrations/test_any_track_driver.py)
-        limit_corner_a = profile.limit_grip * mu * GRAVITY
-        limit_brake_a = profile.limit_brake * mu * GRAVITY
-        if caution != 1.0:
-            limit_corner_a *= caution
-            limit_brake_a *= caution
-        limit = np.minimum(np.sqrt(limit_corner_a / np.maximum(tightest, 1e-6)), 90.0)
-        for _ in range(3):
-            for i in range(n - 1, -1, -1):
-                ahead = limit[(i + 1) % n]
-                limit[i] = min(
-                    limit[i], math.sqrt(ahead * ahead + 2.0 * limit_brake_a * self.step_m)
-                )
-        self.limit = limit
+        limit_corner_a = profile.limit_grip * mu * GRAVITY * caution
+        limit_brake_a = profile.limit_brake * mu * GRAVITY * caution
+        self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, circle)
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
