@@ -7,13 +7,22 @@ import json
 from importlib import resources
 
 import numpy as np
+import pytest
 import yaml
 
 from macrolab import registry
 from macrolab.demonstrations.collect import collect_demonstrations
 from macrolab.demonstrations.demonstrators import ScriptedDemonstrator, race_seed
-from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
+from macrolab.demonstrations.scripted import (
+    GRAVITY,
+    DriverProfile,
+    ScriptedDriver,
+    TrackPlan,
+    braking_profile,
+    narrow_track_caution,
+)
 from macrolab.demonstrations.statistics import attempt_metrics, demo_statistics
+from macrolab.tracks import load_track
 
 S_BEND = """width_m: 10
 orientation: clockwise
@@ -109,3 +118,58 @@ def test_a_cached_demonstration_keeps_its_discarded_attempts(tmp_path) -> None:
     assert cached.resumed_races == 1
     assert cached.demo.metadata["discarded_attempts"] == 2
     assert attempt_metrics(cached.demo)["demo/off_track_rate"] == 1 / 3
+
+
+# a long straight, a fast R150 bend straight into a tight R70 (as alpine-2's first corner)
+INTO_TIGHTER = """width_m: {width}
+segments:
+  - {{name: s1, type: str, length_m: 320}}
+  - {{name: c1, type: lft, radius_m: 150, arc_deg: 40}}
+  - {{name: c2, type: lft, radius_m: 70, arc_deg: 140}}
+  - {{name: s2, type: str, length_m: 371.423}}
+  - {{name: c3, type: lft, radius_m: 79.358, arc_deg: 180}}
+"""
+
+
+def _plan(tmp_path, width: float) -> TrackPlan:
+    path = tmp_path / f"into_tighter_{width:g}.yaml"
+    path.write_text(INTO_TIGHTER.format(width=width))
+    return TrackPlan(load_track(path), DriverProfile().resolved(), 1.2)
+
+
+def test_braking_in_a_bend_shares_the_grip_on_a_narrow_track(tmp_path) -> None:
+    """On a 10 m track the driver slows before the R150 that leads into the R70: in the R150 he
+    cannot brake as hard as on the straight (friction circle); on a 20 m track he plans as
+    E-Track 5's driver always did (no circle)."""
+    narrow, roomy = _plan(tmp_path, 10.0), _plan(tmp_path, 20.0)
+    c1_entry = narrow.index(320.0)
+    tightest = np.abs(narrow.curvature)
+    caution = narrow_track_caution(10.0, 0.8)
+    corner_a = DriverProfile().resolved().corner_grip * 1.2 * GRAVITY * caution
+    brake_a = DriverProfile().resolved().brake_grip * 1.2 * GRAVITY * caution
+    # a narrow track's profile is the circle's: lower than straight-line braking would give
+    plain = braking_profile(np.maximum(tightest, 0.0), corner_a, brake_a, narrow.step_m, False)
+    assert narrow.speed[c1_entry] < plain[c1_entry] - 1.0
+    assert np.all(narrow.speed <= plain + 1e-9)
+    # the roomy track: the circle is off, its plan is straight-line braking
+    wide_tightest = np.abs(roomy.curvature)
+    assert roomy.speed[roomy.index(100.0)] > narrow.speed[c1_entry]
+    assert roomy.speed.shape == narrow.speed.shape
+    assert np.isfinite(wide_tightest).all()
+
+
+def test_braking_profile_reaches_each_bend_at_its_speed() -> None:
+    """A loop with a gentle bend into a tight one: the speed rises away from the tight one at
+    the braking rate; with the circle it is lower in the gentle bend (he brakes less hard
+    there) and never higher anywhere."""
+    n = 400
+    curvature = np.zeros(n)
+    curvature[150:200] = 1 / 150.0
+    curvature[200:210] = 1 / 50.0
+    plain = braking_profile(curvature, 10.0, 8.0, 1.0, False)
+    circle = braking_profile(curvature, 10.0, 8.0, 1.0, True)
+    assert plain[205] == pytest.approx(np.sqrt(10.0 * 50.0)) == circle[205]
+    assert plain[199] == pytest.approx(np.sqrt(plain[200] ** 2 + 2 * 8.0 * 1.0))
+    assert np.all(circle <= plain + 1e-12)
+    assert circle[180] < plain[180] - 0.5
+    assert circle[150] < plain[150] - 2.0  # the bend's entry: 33.9 m/s, not 36.1

@@ -6,11 +6,11 @@
 #   macrolab experiment=tracks                                   # the list below
 #   macrolab experiment=tracks 'hydra.sweeper.params.simulator\.track=aalborg,e-track-2'
 # One table per track and a summary across tracks (macrolab.experiment.tracks).
-# The list: E-Track 5 (the track every choice of this project was tuned on) and four TORCS road
-# tracks that nothing was tuned on (held out): g-track-2, corkscrew, alpine-2 and g-track-1,
-# road tracks on which the scripted driver left the track in none of 3 test races; in the 10
-# races x 2 laps it discards 1 attempt on g-track-2 and on alpine-2 (docs/tracks.md). 3 seeds,
-# not 10, to fit a few hours on 2 cores. TORCS's tracks by name need torcs-data.
+# The list: E-Track 5 (the track every choice of this project was tuned on), alpine-2 (the one
+# other track the learner's budget below was chosen on) and three TORCS road tracks that
+# nothing was tuned on (held out): g-track-2, corkscrew and g-track-1 (docs/tracks.md has the
+# scripted driver's discards on each). 3 seeds, not 10, to fit here on 2 shared cores. TORCS's
+# tracks by name need torcs-data.
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
@@ -30,6 +30,16 @@ simulator:
 demonstrator:
   races: 10
   laps: 2
+
+# The learner's budget, the same for both arms and every track: 12,000 episodes with epsilon
+# 0.2 -> 0 over 9,000 (the main job: 8,000 over 6,000). Monte Carlo pushes its frontier along the
+# section a stretch at a time; on alpine-2's 631 m section (E-Track 5's is 390 m) exploration
+# ended at 6,000 episodes with the frontier short of the end (human-defined seed 2 crashed 38 m
+# before it in every greedy run from 6,000 on). Chosen on E-Track 5 and alpine-2 (docs/tracks.md).
+training:
+  episodes: 12000
+learner:
+  epsilon_decay_episodes: 9000
 
 evaluation:
   beam_search:
