@@ -1,15 +1,19 @@
-"""Drive the default scripted driver on every installed TORCS track (docs/tracks.md's survey).
+"""Drive the default scripted driver on TORCS's tracks (docs/tracks.md's tables).
 
-    python tests/tracks/drive_torcs_tracks.py [--races 3] [--laps 1] [track ...]
+    python tests/tracks/drive_torcs_tracks.py [--races 3] [--laps 1] [--csv out.csv] [track ...]
 
 Per track: how many races (no retries) left the track and where, the mean time to finish, and
 how many ticks the driver's look-ahead limit braked. Races use the demonstrator's race seeds
-(demo seed 0), so race ``i`` is the demonstration's race ``i`` first attempt.
+(demo seed 0), so race ``i`` is the demonstration's race ``i`` first attempt: with
+``--races 10 --laps 2`` a track with no race off is one whose demonstration discards nothing.
+``--csv`` also writes the table (the committed ``driver_*.csv`` files beside this script).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import os
 
 import numpy as np
 
@@ -18,46 +22,71 @@ from macrolab.demonstrations.demonstrators import race_seed
 from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 from macrolab.tracks.torcs_xml import torcs_track_files
 
+COLUMNS = ("track", "length_m", "races", "laps", "off", "where", "mean_s", "limit_ticks")
+
+
+def drive(name: str, races: int, laps: int) -> dict[str, object]:
+    """One track's row: its races driven one after the other from a standing start."""
+    env = registry.build(
+        "simulator", {"name": "track_driving", "track": name, "laps": laps, "end_m": None}
+    )
+    fails, times, limit_ticks = [], [], 0
+    for race in range(races):
+        seed = race_seed(0, race, 0)
+        driver = ScriptedDriver(env, DriverProfile(), np.random.default_rng(seed))
+        _, info = env.reset(seed=seed % (2**31))
+        driver.reset(info)
+        tick = 0
+        while tick < 1200 * 1000 // 20:  # at most 20 minutes
+            _, _, terminated, truncated, info = env.step(driver.act())
+            driver.observe(info)
+            if terminated or truncated:
+                break
+            tick += 1
+        limit_ticks += driver.limit_ticks
+        if info.get("off_track") or not info.get("finished"):
+            fails.append(f"race {race} at {info.get('progress_m', 0.0):.0f}m")
+        else:
+            times.append(tick * 0.02)
+    row = {
+        "track": name,
+        "length_m": f"{env.unwrapped.track.length_m:.0f}",
+        "races": races,
+        "laps": laps,
+        "off": len(fails),
+        "where": "; ".join(fails) or "-",
+        "mean_s": f"{np.mean(times):.1f}" if times else "-",
+        "limit_ticks": limit_ticks,
+    }
+    env.close()
+    return row
+
 
 def main() -> None:
-    """Print one line per track."""
+    """Print one line per track (and write the CSV)."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("tracks", nargs="*", help="track names (default: e_track_5 + TORCS's)")
     parser.add_argument("--races", type=int, default=3)
     parser.add_argument("--laps", type=int, default=1)
+    parser.add_argument("--csv", help="also write the table to this CSV file")
     args = parser.parse_args()
     names = args.tracks or ["e_track_5", *sorted(torcs_track_files())]
+    rows = []
     for name in names:
-        env = registry.build(
-            "simulator",
-            {"name": "track_driving", "track": name, "laps": args.laps, "end_m": None},
-        )
-        fails, times, limit_ticks = [], [], 0
-        for race in range(args.races):
-            seed = race_seed(0, race, 0)
-            driver = ScriptedDriver(env, DriverProfile(), np.random.default_rng(seed))
-            _, info = env.reset(seed=seed % (2**31))
-            driver.reset(info)
-            tick = 0
-            while tick < 1200 * 1000 // 20:  # at most 20 minutes
-                _, _, terminated, truncated, info = env.step(driver.act())
-                driver.observe(info)
-                if terminated or truncated:
-                    break
-                tick += 1
-            limit_ticks += driver.limit_ticks
-            if info.get("off_track") or not info.get("finished"):
-                fails.append(f"{info.get('progress_m', 0.0):.0f}m")
-            else:
-                times.append(tick * 0.02)
-        length = env.unwrapped.track.length_m
-        mean = f"{np.mean(times):.1f}" if times else "nan"
+        row = drive(name, args.races, args.laps)
+        rows.append(row)
         print(
-            f"{name:14s} limit_ticks {limit_ticks} L={length:6.0f} fails "
-            f"{len(fails)}/{args.races} {fails} mean {mean}s",
+            f"{name:14s} off {row['off']}/{args.races} ({row['where']}) mean {row['mean_s']} s "
+            f"limit_ticks {row['limit_ticks']}",
             flush=True,
         )
-        env.close()
+    clean = sum(r["off"] == 0 for r in rows)
+    print(f"{len(rows)} tracks, {clean} with no race off; load average {os.getloadavg()[0]:.1f}")
+    if args.csv:
+        with open(args.csv, "w", newline="") as out:
+            writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
+            writer.writeheader()
+            writer.writerows(rows)
 
 
 if __name__ == "__main__":
