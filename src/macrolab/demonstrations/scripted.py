@@ -264,7 +264,7 @@ class TrackPlan:
         # default driver: tests/demonstrations/test_any_track_driver.py)
         limit_corner_a = profile.limit_grip * mu * GRAVITY * caution
         limit_brake_a = profile.limit_brake * mu * GRAVITY * caution
-        self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, circle)
+        self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, False)
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
