@@ -433,6 +433,15 @@ class ScriptedDriver:
                 self.last_steer_change_ms = now
             self.next_steer_ms = now + self._hold_ms()
 
+        self._pedals(seen, now, danger, sliding)
+        self.time_ms += self.dt_ms
+        return np.array([self.steer, self.accel, self.brake], np.float32)
+
+    def _pedals(self, seen: dict[str, float], now: float, danger: bool, sliding: bool) -> None:
+        """Set the accelerator and brake for this tick (held, noisy, quantised; hard braking
+        when past the limit)."""
+        p = self.profile
+        speed = seen["speed"]
         # pedals: the speed wanted a little ahead (where the car will be when the foot acts)
         # the slowest speed wanted over the next second (where the car will be when the foot acts)
         wanted_speed = self.plan.slowest_speed(seen["s"], seen["s"] + speed * 1.0 + 5.0)
@@ -484,9 +493,6 @@ class ScriptedDriver:
                 self.accel, self.brake = accel, brake
                 self.last_pedal_change_ms = now
             self.next_pedal_ms = now + self._hold_ms()
-
-        self.time_ms += self.dt_ms
-        return np.array([self.steer, self.accel, self.brake], np.float32)
 
 
 def _quantise(value: float, step: float, bounds: tuple[float, float]) -> float:
