@@ -63,3 +63,16 @@ def test_the_tracks_experiment_composes() -> None:
     assert tracks[0] == "e_track_5" and len(tracks) == 5
     assert cfg.simulator.section == "default"
     assert cfg.hydra.callbacks.macrolab_tracking._target_.endswith("TracksCallback")
+
+
+def test_both_arms_get_the_same_learner_budget() -> None:
+    """12,000 episodes, epsilon over 9,000, for either arm (no setting per arm or per track)."""
+    budgets = []
+    for macros in ("human_table1", "pbd"):
+        GlobalHydra.instance().clear()
+        with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+            cfg = compose("config", overrides=["experiment=tracks", f"macros={macros}"])
+        GlobalHydra.instance().clear()
+        budgets.append((cfg.training.episodes, cfg.learner.epsilon_decay_episodes, cfg.learner))
+    assert budgets[0] == budgets[1]
+    assert budgets[0][:2] == (12000, 9000)
