@@ -34,8 +34,8 @@ demonstrator:
 # The learner's budget, the same for both arms and every track: 12,000 episodes with epsilon
 # 0.2 -> 0 over 9,000 (the main job: 8,000 over 6,000). Monte Carlo pushes its frontier along the
 # section a stretch at a time; on alpine-2's 631 m section (E-Track 5's is 390 m) exploration
-# ended at 6,000 episodes with the frontier short of the end (human-defined seed 2 crashed 38 m
-# before it in every greedy run from 6,000 on). Chosen on E-Track 5 and alpine-2 (docs/tracks.md).
+# ended at 6,000 episodes with the frontier short of the end (human-defined seeds 0 and 2 never
+# finished a training episode). Chosen on E-Track 5 and alpine-2 (docs/tracks.md).
 training:
   episodes: 12000
 learner:
