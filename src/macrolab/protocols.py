@@ -51,6 +51,7 @@ CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
     "reward": frozenset({"section_length_m"}),
     # the discretiser's state count and the macro library's size
     "learner": frozenset({"n_states", "n_macros"}),
+    "callback": frozenset(),
 }
 
 #: ``info`` keys every simulator step must report (the executor, rewards and metrics read them).
@@ -363,6 +364,20 @@ class Learner(Protocol):
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
 
+@runtime_checkable
+class Callback(Protocol):
+    """A training callback: subclass :class:`macrolab.execution.callbacks.TrainingCallback`
+    (its hooks, their order and when the loop calls them are documented there)."""
+
+    def on_training_start(self, state: Any) -> None: ...
+
+    def on_episode_end(self, metrics: Any) -> None: ...
+
+    def on_evaluation(self, evaluation: Any) -> None: ...
+
+    def on_training_end(self, state: Any) -> None: ...
+
+
 #: The protocol of each kind.
 PROTOCOLS: dict[str, type] = {
     "simulator": Simulator,
@@ -372,6 +387,7 @@ PROTOCOLS: dict[str, type] = {
     "discretiser": Discretiser,
     "reward": Reward,
     "learner": Learner,
+    "callback": Callback,
 }
 
 
@@ -612,6 +628,7 @@ __all__ = [
     "PATH_INFO_KEYS",
     "PROTOCOLS",
     "REQUIRED_INFO_KEYS",
+    "Callback",
     "Demonstrator",
     "Discretiser",
     "Distance",

@@ -50,6 +50,7 @@ KINDS: tuple[str, ...] = (
     "discretiser",
     "reward",
     "learner",
+    "callback",  # training callbacks (macrolab.execution.callbacks), conf/callbacks/
 )
 
 #: Modules whose import registers the built-in components of each kind.
@@ -61,6 +62,7 @@ BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
     "discretiser": ("macrolab.execution.discretisers",),
     "reward": ("macrolab.execution.rewards",),
     "learner": ("macrolab.execution.learners",),
+    "callback": ("macrolab.execution.callbacks",),
 }
 
 T = TypeVar("T", bound=Callable[..., Any])

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from macrolab.execution.training import _build_learner, evaluate, prepare
+from macrolab.execution.training import evaluate, prepare
 from omegaconf import OmegaConf
 
 
@@ -38,7 +38,6 @@ def setup_for(run: Path, simulator: dict[str, Any]) -> Any:
         library=run / "macro_library.json",
         seed=int(cfg["seed"]),
     )
-    setup.learner = _build_learner(setup)
     q = np.load(run / "training" / "q_table.npz")
     setup.learner.q[...] = q[q.files[0]]
     return setup, cfg

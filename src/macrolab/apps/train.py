@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # training imports gymnasium and numba (about 1 s): not for -
 
 KEYS = {
     "simulator", "discretiser", "reward", "learner", "training", "library", "seed", "output",
-    "paths", "tracking",
+    "paths", "tracking", "callbacks",
 }  # fmt: skip
 from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
@@ -57,7 +57,6 @@ def run(
     echo: Callable[[str], None] = print,
 ) -> TrainingResult:
     """Validate the composed ``train`` config, train, write results, print a summary."""
-    from macrolab.execution.training import train
 
     values = to_container(cfg)
     values.pop("hydra", None)
@@ -73,27 +72,11 @@ def run(
     from macrolab.experiment import pipeline
 
     env = registry.build("simulator", values["simulator"])
-    tracker = pipeline.open_app_tracker(values.get("tracking") or {}, kind="train")
-    with tracker:  # tracking=sqlite|server: an MLflow run (tracking=none by default)
-        tracker.log_params({k: v for k, v in values.items() if k not in ("paths", "tracking")})
-        result = train(
-            simulator=env,
-            discretiser=values["discretiser"],
-            reward=values["reward"],
-            learner=values["learner"],
-            training=values.get("training"),
-            library=library,
-            seed=seed,
-            out_dir=out,
-        )
-        final = result.final
-        log.info("trained %d episodes on the %s path (%.1f s): greedy run %s", result.episodes,
-                 result.path_used, result.wall_s,
-                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
-        pipeline.log_training(tracker, result, env, library)
+    # tracking=sqlite|server: an MLflow run (tracking=none by default)
+    result, run_id = pipeline.tracked_training(values, env, library, out)
     echo(summary(result, library))
-    if tracker.run_id is not None:
-        echo(f"mlflow run   {tracker.run_id} ({values['tracking']['uri']})")
+    if run_id is not None:
+        echo(f"mlflow run   {run_id} ({values['tracking']['uri']})")
     return result
 
 

@@ -24,6 +24,7 @@ defaults:
   - reward: progress
   - learner: monte_carlo
   - training: default
+  - callbacks: default
   - macros: pbd
   # The main job's values for the built-in reward, discretiser and learner it uses (the
   # progress reward with penalty 25, 4 tilings, gamma 0.99: why, in each file). A choice

@@ -12,6 +12,7 @@ defaults:
   - reward: progress
   - learner: monte_carlo
   - training: default
+  - callbacks: default
   - optional tuned/reward@reward: ${reward}
   - optional tuned/discretiser@discretiser: ${discretiser}
   - optional tuned/learner@learner: ${learner}

@@ -62,6 +62,7 @@ TOP_LEVEL_KEYS = (
     "reward",
     "learner",
     "training",
+    "callbacks",
     "macros",
     "seed",
     "demo_seed",
@@ -120,22 +121,6 @@ def objective_s(
         return float(section_time_s)
     left = min(max(1.0 - float(progress_m) / float(section_length_m), 0.0), 1.0)
     return float(limit_s) * (1.0 + left)
-
-
-# -- small helpers ---------------------------------------------------------------------------
-class _NoTracker:
-    """Stands in for :class:`~macrolab.experiment.tracking.JobTracker` with tracking=none."""
-
-    run_id = None
-
-    def __enter__(self) -> _NoTracker:
-        return self
-
-    def __exit__(self, *args: Any) -> None:
-        return None
-
-    def __getattr__(self, name: str) -> Any:
-        return lambda *args, **kwargs: None
 
 
 # -- the stages ------------------------------------------------------------------------------
@@ -588,11 +573,12 @@ def _job_context() -> JobContext:
 
 def open_tracker(
     tracking: Mapping[str, Any], context: JobContext, *, tags: dict[str, str], fallback_name: str
-) -> Any:
+) -> tr.JobTracker | None:
     """The job's MLflow run, after macrolab's conventions (``tracking`` module doc): a child of
-    its multirun's parent run, named by its swept values; a single job in its own experiment."""
+    its multirun's parent run, named by its swept values; a single job in its own experiment.
+    None with tracking off (``tracking=none``: the job has no MLflow callback either)."""
     if not tracking.get("enabled", True):
-        return _NoTracker()
+        return None
     experiment = str(tracking["experiment"])
     parent = None
     if context.multirun is None:
@@ -617,11 +603,10 @@ def open_tracker(
     )
 
 
-def open_app_tracker(tracking: Mapping[str, Any], *, kind: str) -> Any:
+def open_app_tracker(tracking: Mapping[str, Any], *, kind: str) -> tr.JobTracker:
     """The MLflow run of a ``macrolab-generate`` or ``macrolab-train`` run (``tracking=sqlite``
-    or ``tracking=server``; off by default): run kind ``kind``, named by its overrides."""
-    if not tracking.get("enabled", False):
-        return _NoTracker()
+    or ``tracking=server``; off by default: callers open it only when ``tracking.enabled``):
+    run kind ``kind``, named by its overrides."""
     context = _job_context()
     return tr.JobTracker(
         tracking["uri"],
@@ -633,15 +618,47 @@ def open_app_tracker(tracking: Mapping[str, Any], *, kind: str) -> Any:
     )
 
 
-def log_training(tracker: Any, result: Any, env: Any, library_path: Path) -> None:
-    """A training run's curves (``train/*``), greedy evaluation (``eval/*``), files and policy
-    model into its MLflow run (``macrolab-train``; the main job logs more, see :func:`run_job`)."""
-    curves = result.curves
-    tracker.log_curve(tr.TRAIN_RETURN, curves.ret)
-    tracker.log_curve(tr.TRAIN_OFF_TRACK, curves.off_track.astype(np.float64))
-    tracker.log_curve(
-        tr.TRAIN_SECTION_TIME, np.where(curves.finished, curves.section_time_s, np.nan)
-    )
+def tracked_training(
+    values: Mapping[str, Any], env: Any, library: Path, out: Path
+) -> tuple[Any, str | None]:
+    """``macrolab-train``'s training: with ``tracking`` on, in an MLflow run of kind ``train``
+    (its config as params, the MLflow callback's curves, :func:`log_training`'s results);
+    returns (the training result, the run id or None)."""
+    from macrolab.execution.training import train
+
+    tracking = values.get("tracking") or {}
+    tracker = open_app_tracker(tracking, kind="train") if tracking.get("enabled") else None
+    extra = []
+    if tracker is not None:
+        from macrolab.experiment.mlflow_callback import MLflowCallback
+
+        tracker.log_params({k: v for k, v in values.items() if k not in ("paths", "tracking")})
+        extra.append(MLflowCallback(tracker))
+    with tracker if tracker is not None else contextlib.nullcontext():
+        result = train(
+            simulator=env,
+            discretiser=values["discretiser"],
+            reward=values["reward"],
+            learner=values["learner"],
+            training=values.get("training"),
+            library=library,
+            seed=values.get("seed", 0),
+            out_dir=out,
+            callbacks=extra,
+            callbacks_config=values.get("callbacks"),
+        )
+        final = result.final
+        log.info("trained %d episodes on the %s path (%.1f s): greedy run %s", result.episodes,
+                 result.path_used, result.wall_s,
+                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
+        if tracker is not None:
+            log_training(tracker, result, env, library)
+    return result, tracker.run_id if tracker is not None else None
+
+
+def log_training(tracker: tr.JobTracker, result: Any, env: Any, library_path: Path) -> None:
+    """A training run's greedy evaluation (``eval/*``), files and policy model into its MLflow
+    run (``macrolab-train``; its curves come from the MLflow callback)."""
     final = result.final
     tracker.log_metrics(
         {
@@ -650,27 +667,24 @@ def log_training(tracker: Any, result: Any, env: Any, library_path: Path) -> Non
             "eval/decisions": float(final.decisions),
             "train/wall_s": float(result.wall_s),
             "train/ticks_per_s": float(result.ticks_per_s),
-            "train/ticks": float(curves.ticks.sum()),
+            "train/ticks": float(result.curves.ticks.sum()),
         },
         missing={tr.EVAL_SECTION_TIME: "the greedy run did not finish the section"},
     )
     for name, path in result.files.items():
         if name != "checkpoint" and Path(path).exists():
             tracker.log_artifact(path, "training")
-    if tracker.run_id is not None:
-        _log_policy(tracker, result, env, library_path, Path(result.files["q_table"]).parent)
+    _log_policy(tracker, result, env, library_path, Path(result.files["q_table"]).parent)
 
 
-def keep_once(tracker: Any, out_dir: Path, logged: list[Path]) -> None:
+def keep_once(tracker: tr.JobTracker, out_dir: Path, logged: list[Path]) -> None:
     """Artifacts are stored once: remove the job folder's copies of what the run logged, and
     leave a link ``artifacts`` to the run's artifact folder (a local store) or ``mlflow_run.json``
-    (the run's id and store) in their place. Nothing changes without tracking."""
+    (the run's id and store) in their place (only for a tracked job)."""
     import shutil
     from urllib.parse import unquote
 
-    run_id = getattr(tracker, "run_id", None)
-    if run_id is None:
-        return
+    run_id = tracker.run_id
     for path in logged:
         if path.is_dir():
             shutil.rmtree(path, ignore_errors=True)
@@ -679,7 +693,7 @@ def keep_once(tracker: Any, out_dir: Path, logged: list[Path]) -> None:
     for folder in sorted({p.parent for p in logged if p.parent != out_dir}, reverse=True):
         with contextlib.suppress(OSError):
             folder.rmdir()  # empty now (a kept checkpoint keeps its folder)
-    artifact_uri = str(getattr(tracker, "artifact_uri", ""))
+    artifact_uri = str(tracker.artifact_uri)
     link = out_dir / "artifacts"
     if artifact_uri.startswith("file:"):
         link.unlink(missing_ok=True)
@@ -709,10 +723,80 @@ def check_settings(settings: Mapping[str, Any]) -> None:
         beam_settings(beam)
 
 
-def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
-    """Run one job of the experiment (see the module doc) and return its measurements."""
+# -- the job as stages: checked settings -> demonstrate -> macros -> train -> evaluate -> track
+@dataclass(frozen=True)
+class Job:
+    """Checked settings: the composed config as plain values, and where the job runs."""
+
+    settings: dict[str, Any]
+    env: Any
+    context: JobContext
+    out_dir: Path
+    cache_dir: Path
+    began: float
+
+    @property
+    def arm(self) -> str:
+        return str(self.settings["arm"])
+
+    @property
+    def seed(self) -> int:
+        return int(self.settings["seed"])
+
+    @property
+    def evaluation(self) -> dict[str, Any]:
+        return dict(self.settings.get("evaluation") or {})
+
+    @property
+    def deadband(self) -> float:
+        return float(self.evaluation.get("zigzag_deadband", 0.05))
+
+
+@dataclass
+class Demonstration:
+    """The demonstrate stage's output: the cached demonstration and the demonstrator's
+    passages through the section, with their metrics (``demo/*``)."""
+
+    collected: Any
+    reference: SectionReference
+    metrics: dict[str, float]
+    missing: dict[str, str]
+    seconds: float
+
+
+@dataclass
+class Macros:
+    """The macros stage's output: the arm's library, saved, and what it allows (beam search)."""
+
+    library: Any
+    path: Path
+    metrics: dict[str, float]
+    beam: dict[str, Any] | None
+    seconds: float
+
+
+@dataclass
+class Trained:
+    """The train stage's output: the training result and the learner's own section-time
+    curve (guided episodes left out)."""
+
+    result: Any
+    curve: np.ndarray
+    seconds: float
+
+
+@dataclass
+class Evaluated:
+    """The evaluate stage's output: the job's metrics (every stage's, for ``result.json``)."""
+
+    metrics: dict[str, float]
+    missing: dict[str, str]
+    video: Path | None = None
+
+
+def job_settings(cfg: DictConfig | Mapping[str, Any]) -> Job:
+    """Stage 0, checked settings: every value checked and the simulator built, before any work."""
     began = time.perf_counter()
-    seconds: dict[str, float] = {}
     settings = to_container(cfg)
     settings.pop("hydra", None)
     env = checked_job(settings)
@@ -720,242 +804,270 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
     out_dir = Path(settings["paths"].get("output_dir") or context.out_dir or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     cache_dir = Path(settings["paths"]["cache_dir"]).resolve()
-    evaluation = settings.get("evaluation") or {}
-    deadband = float(evaluation.get("zigzag_deadband", 0.05))
-    arm = str(settings["arm"])
-    seed = int(settings["seed"])
-    pbd = settings["macros"].get("source") == "generate"
-    tags = tr.run_tags(settings, multirun=context.multirun)
-    if not pbd:  # the selection stage does not apply to a library file
-        tags["selector"] = tags["distance"] = "none"
-    # 1-2. demonstrations and the demonstrator on the section (before the MLflow run opens, so
-    # a bad demonstration file leaves no failed run behind)
+    return Job(settings, env, context, out_dir, cache_dir, began)
+
+
+def demonstrate(job: Job) -> Demonstration:
+    """Stage 1: the demonstration (cached), the demonstrator on the section, its metrics."""
     t0 = time.perf_counter()
+    settings = job.settings
     progress = bool(settings["training"].get("progress", True))
-    collected = demonstrations(settings, cache_dir, progress=progress)
-    reference = section_reference(collected, env, zigzag_deadband=deadband)
-    seconds["demonstrate"] = time.perf_counter() - t0
-    log.info("demonstration: %d primitives (%.1f s)", len(collected.primitives),
-             seconds["demonstrate"])  # fmt: skip
+    collected = demonstrations(settings, job.cache_dir, progress=progress)
+    reference = section_reference(collected, job.env, zigzag_deadband=job.deadband)
+    times = reference.times_s
+    metrics = {
+        tr.DEMO_SECTION_TIME: float(np.mean(times)) if len(times) else math.nan,
+        "demo/section_time_min_s": float(np.min(times)) if len(times) else math.nan,
+        "demo/section_passages": float(len(times)),
+        "demo/zigzag": reference.zigzag_per_s,
+        "demo/primitives": float(len(collected.primitives)),
+        "demo/races": float(collected.primitives.n_races),
+    }
+    if len(reference.flying_times_s):
+        metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
+    from macrolab.demonstrations.statistics import attempt_metrics
 
-    tracking = settings["tracking"]
-    tracker: Any = open_tracker(tracking, context, tags=tags, fallback_name=f"{arm}-seed{seed}")
-    metrics: dict[str, float] = {}
-    logged: list[Path] = []  # job-folder files now in the artifact store (removed at the end)
-    with tracker:
-        tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
-        tracker.log_text(tr.mask_uri(OmegaConf.to_yaml(OmegaConf.create(settings))), "config.yaml")
-        tracker.log_text(yaml_list(context.overrides), "hydra/overrides.yaml")
-        tracker.set_tags({"output_dir": str(out_dir)})
-        demo_file = collected.demo_path or collected.primitives_path
-        tracker.log_dataset(
-            demo_file,
-            name=f"demonstration {demonstration_key(settings)}",
-            context="demonstration",
+    metrics.update(attempt_metrics(collected.demo))  # demo/discarded_attempts, ...
+    no_passage = (
+        "the demonstration has no per-tick states (a primitives file): nothing to time"
+        if collected.demo is None
+        else "the demonstrator never drove through the whole section"
+    )
+    missing = {key: no_passage for key in (tr.DEMO_SECTION_TIME, "demo/section_time_min_s",
+                                           "demo/zigzag")}  # fmt: skip
+    seconds = time.perf_counter() - t0
+    log.info("demonstration: %d primitives (%.1f s)", len(collected.primitives), seconds)
+    return Demonstration(collected, reference, metrics, missing, seconds)
+
+
+def make_macros(job: Job, demo: Demonstration) -> Macros:
+    """Stage 2: the arm's macro library (generated or read), saved, searched, and Fig. 4."""
+    t0 = time.perf_counter()
+    library, metrics = macro_library(job.settings, demo.collected)
+    seconds = time.perf_counter() - t0
+    path = job.out_dir / "macro_library.json"
+    library.save(path)
+    log.info("macros: %d (%.1f s)", len(library), seconds)
+    found = _beam_search(job, library, metrics)
+    figures = job.out_dir / "figures"
+    figures.mkdir(exist_ok=True)
+    try:
+        macro_figure(library, figures / "fig4_macros.png", job.cache_dir,
+                     title=f"Fig. 4: 16 of the {len(library)} {job.arm} macros")  # fmt: skip
+    except Exception as error:  # figures never fail a run
+        log.warning("Fig. 4 not drawn: %s", error)
+    return Macros(library, path, metrics, found, seconds)
+
+
+def _beam_search(job: Job, library: Any, metrics: dict[str, float]) -> dict[str, Any] | None:
+    """What the macros allow (``evaluation.beam_search``), into ``metrics``; None when off."""
+    beam = job.evaluation.get("beam_search") or {}
+    if not beam.get("enabled", False):
+        return None
+    t0 = time.perf_counter()
+    from macrolab.console import waiting
+
+    with waiting("searching what the macros allow (beam, cells)"):
+        found = library_beam_search(job.env, library, job.settings, beam, job.cache_dir)
+    if found is None:
+        return None
+    best = found["section_time_s"]
+    metrics["macros/beam_section_time_s"] = best if best is not None else math.nan
+    metrics["time/beam_search_s"] = time.perf_counter() - t0
+    log.info("what the macros allow: %s (%.1f s)",
+             "no finish" if best is None else f"{best:.3f} s", metrics["time/beam_search_s"])  # fmt: skip
+    return found
+
+
+def train_job(job: Job, macros: Macros, tracker: tr.JobTracker | None) -> Trained:
+    """Stage 3: training, with the ``callbacks`` config and, when tracked, MLflow logging."""
+    from macrolab.execution.training import train
+
+    settings = job.settings
+    extra = []
+    if tracker is not None:  # tracking=none: no MLflow callback
+        from macrolab.experiment.mlflow_callback import MLflowCallback
+
+        extra.append(MLflowCallback(tracker))
+    t0 = time.perf_counter()
+    result = train(
+        simulator=job.env,
+        discretiser=settings["discretiser"],
+        reward=settings["reward"],
+        learner=settings["learner"],
+        training=settings["training"],
+        library=macros.library,
+        seed=job.seed,
+        out_dir=job.out_dir / "training",
+        callbacks=extra,
+        callbacks_config=settings.get("callbacks"),
+    )
+    seconds = time.perf_counter() - t0
+    # the learner's own episodes: guided ones (training.guide_share) drove the guide
+    curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
+    if len(result.guided) == len(curve):
+        curve = curve[~result.guided]
+    final = result.final
+    log.info("trained %d episodes (%.1f s): greedy run %s", result.episodes, seconds,
+             f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
+    return Trained(result, curve, seconds)
+
+
+def evaluate_job(job: Job, demo: Demonstration, macros: Macros, trained: Trained) -> Evaluated:
+    """Stage 4: the greedy run measured against the demonstrator; Fig. 5 and 6."""
+    result, curve = trained.result, trained.curve
+    final = result.final
+    finished = np.isfinite(curve)
+    path = final.path
+    metrics = {**demo.metrics, **macros.metrics}
+    metrics.update({
+        tr.EVAL_COMPLETED: float(final.completed),
+        tr.EVAL_LATERAL_DEV: lateral_deviation_m(path, demo.reference),
+        tr.EVAL_ZIGZAG: zigzag_per_s(path.get("steer", np.zeros(0)),
+                                     path.get("time_s", np.zeros(0)), job.deadband),
+        "eval/off_track": float(final.off_track),
+        "eval/decisions": float(final.decisions),
+        "eval/progress_m": float(np.nanmax(path["progress_m"]))
+        if len(path.get("progress_m", [])) else 0.0,
+        "train/best_section_time_s": float(np.min(curve[finished])) if finished.any() else math.nan,
+        "train/completion_rate": float(finished.mean()) if len(curve) else math.nan,
+        "train/last1000_completion_rate": float(finished[-1000:].mean())
+        if len(curve) else math.nan,
+        "train/guided_episodes": float(result.guided.sum()),
+        "train/wall_s": float(result.wall_s),
+        "train/ticks_per_s": float(result.ticks_per_s),
+    })  # fmt: skip
+    if final.completed:
+        metrics[tr.EVAL_SECTION_TIME] = float(final.section_time_s)
+    metrics[OBJECTIVE] = objective_s(
+        metrics.get(tr.EVAL_SECTION_TIME),
+        metrics["eval/progress_m"],
+        float(job.env.unwrapped.section_length_m),
+        float(job.settings["training"].get("max_episode_s", 60.0)),
+    )
+    missing = {
+        **demo.missing,
+        tr.EVAL_SECTION_TIME: "the greedy run did not finish the section",
+        tr.EVAL_LATERAL_DEV: "the greedy run has fewer than 2 path samples, or the "
+        "demonstrator no path on the section",
+        tr.EVAL_ZIGZAG: "the greedy run has fewer than 2 path samples",
+        "train/best_section_time_s": "no training episode finished the section",
+        "macros/beam_section_time_s": "neither search found a macro sequence that finishes "
+        "the section",
+    }
+    _draw_run_figures(job.out_dir / "figures", job.arm, curve, path, demo.reference, job.env,
+                      job.evaluation)  # fmt: skip
+    return Evaluated(metrics, missing, _film(job, macros, result))
+
+
+def _film(job: Job, macros: Macros, result: Any) -> Path | None:
+    """``tracking.video=true``: the greedy evaluation filmed into the job folder."""
+    if not job.settings["tracking"].get("video", False):
+        return None
+    from macrolab.wrappers import film_evaluation
+
+    try:
+        return Path(film_evaluation(job.settings, macros.library, result, job.out_dir / "video"))
+    except Exception as error:  # like the figures, a video never fails a run
+        log.warning("no video of the evaluation: %s", error)
+        return None
+
+
+def track_start(job: Job, tracker: tr.JobTracker, demo: Demonstration) -> None:
+    """Stage 5, first part, as the run opens (so a run that fails later has them): the config,
+    the overrides, the demonstration as a dataset, its path on the section."""
+    settings = job.settings
+    tracker.log_params({k: v for k, v in settings.items() if k not in ("paths", "tracking")})
+    tracker.log_text(tr.mask_uri(OmegaConf.to_yaml(OmegaConf.create(settings))), "config.yaml")
+    tracker.log_text(yaml_list(job.context.overrides), "hydra/overrides.yaml")
+    tracker.set_tags({"output_dir": str(job.out_dir)})
+    collected = demo.collected
+    tracker.log_dataset(collected.demo_path or collected.primitives_path,
+                        name=f"demonstration {demonstration_key(settings)}",
+                        context="demonstration")  # fmt: skip
+    tracker.log_text(
+        columns_csv(demo.reference.paths[0]) if demo.reference.paths else "", "demo/path.csv"
+    )
+
+
+def track(
+    job: Job,
+    tracker: tr.JobTracker,
+    macros: Macros,
+    trained: Trained,
+    evaluated: Evaluated,
+) -> list[Path]:
+    """Stage 5: the job's metrics, files, policy and figures into its MLflow run (the training
+    callback logged the curves); return the job-folder files now in the artifact store."""
+    tracker.log_metrics(evaluated.metrics, missing=evaluated.missing)
+    if not trained.result.final.completed:
+        tracker.log_metric(
+            tr.EVAL_SECTION_TIME, None, missing=evaluated.missing[tr.EVAL_SECTION_TIME]
         )
-
-        demo_metrics = {
-            tr.DEMO_SECTION_TIME: float(np.mean(reference.times_s))
-            if len(reference.times_s)
-            else math.nan,
-            "demo/section_time_min_s": float(np.min(reference.times_s))
-            if len(reference.times_s)
-            else math.nan,
-            "demo/section_passages": float(len(reference.times_s)),
-            "demo/zigzag": reference.zigzag_per_s,
-            "demo/primitives": float(len(collected.primitives)),
-            "demo/races": float(collected.primitives.n_races),
-        }
-        if len(reference.flying_times_s):
-            demo_metrics["demo/section_time_flying_s"] = float(np.mean(reference.flying_times_s))
-        from macrolab.demonstrations.statistics import attempt_metrics
-
-        demo_metrics.update(attempt_metrics(collected.demo))  # demo/discarded_attempts, ...
-        metrics.update(demo_metrics)
-        no_passage = (
-            "the demonstration has no per-tick states (a primitives file): nothing to time"
-            if collected.demo is None
-            else "the demonstrator never drove through the whole section"
-        )
-        tracker.log_metrics(
-            demo_metrics,
-            missing={tr.DEMO_SECTION_TIME: no_passage, "demo/section_time_min_s": no_passage,
-                     "demo/zigzag": no_passage},
-        )  # fmt: skip
-        tracker.log_text(
-            columns_csv(reference.paths[0]) if reference.paths else "", "demo/path.csv"
-        )
-
-        # 3. the arm's macros
-        t0 = time.perf_counter()
-        library, library_metrics = macro_library(settings, collected)
-        seconds["macros"] = time.perf_counter() - t0
-        metrics.update(library_metrics)
-        tracker.log_metrics(library_metrics)
-        library_path = out_dir / "macro_library.json"
-        library.save(library_path)
-        tracker.log_artifact(library_path, "macros")
-        logged.append(library_path)
-        log.info("macros: %d (%.1f s)", len(library), seconds["macros"])
-        beam = evaluation.get("beam_search") or {}
-        if beam.get("enabled", False):
-            t0 = time.perf_counter()
-            from macrolab.console import waiting
-
-            with waiting("searching what the macros allow (beam, cells)"):
-                found = library_beam_search(env, library, settings, beam, cache_dir)
-            if found is not None:
-                beam_metrics = {
-                    "macros/beam_section_time_s": found["section_time_s"]
-                    if found["section_time_s"] is not None else math.nan,
-                    "time/beam_search_s": time.perf_counter() - t0,
-                }  # fmt: skip
-                metrics.update(beam_metrics)
-                tracker.log_metrics(
-                    beam_metrics,
-                    missing={"macros/beam_section_time_s": "neither search found a macro "
-                             "sequence that finishes the section"},
-                )  # fmt: skip
-                log.info("what the macros allow: %s (%.1f s)",
-                         "no finish" if found["section_time_s"] is None
-                         else f"{found['section_time_s']:.3f} s", beam_metrics["time/beam_search_s"])  # fmt: skip
-                tracker.log_text(json.dumps(found), "macros/beam_search.json")
-        figures = out_dir / "figures"
-        figures.mkdir(exist_ok=True)
-        try:
-            macro_figure(library, figures / "fig4_macros.png", cache_dir,
-                         title=f"Fig. 4: 16 of the {len(library)} {arm} macros")  # fmt: skip
-        except Exception as error:  # figures never fail a run
-            log.warning("Fig. 4 not drawn: %s", error)
-
-        # 4. training; the curves are logged once it ends (tr.CURVE_POINTS points each; every
-        # episode is in the curves artifact)
-        from macrolab.execution.training import train
-
-        logged_evaluations: set[int] = set()
-
-        def on_evaluation(ev: Any) -> None:
-            logged_evaluations.add(int(ev.episode))
-            tracker.log_metric("eval/progress_section_time_s",
-                               ev.section_time_s if ev.completed else math.nan, int(ev.episode),
-                               missing="logged only at the evaluations that finished")  # fmt: skip
-            tracker.log_metric("eval/progress_completed", float(ev.completed), int(ev.episode))
-
-        t0 = time.perf_counter()
-        result = train(
-            simulator=env,
-            discretiser=settings["discretiser"],
-            reward=settings["reward"],
-            learner=settings["learner"],
-            training=settings["training"],
-            library=library,
-            seed=seed,
-            out_dir=out_dir / "training",
-            evaluation_callbacks=[on_evaluation],
-        )
-        seconds["train"] = time.perf_counter() - t0
-        # the whole curve (a run resumed from a checkpoint holds the episodes before it too, as
-        # an uninterrupted run does), and the evaluations restored from a checkpoint
-        curves = result.curves
-        tracker.log_curve(tr.TRAIN_RETURN, curves.ret)
-        tracker.log_curve(tr.TRAIN_OFF_TRACK, curves.off_track.astype(np.float64))
-        tracker.log_curve(
-            tr.TRAIN_SECTION_TIME, np.where(curves.finished, curves.section_time_s, np.nan)
-        )
-        for restored in result.evaluations:
-            if int(restored.episode) not in logged_evaluations:
-                on_evaluation(restored)
-        # the learner's own episodes: guided ones (training.guide_share) drove the guide
-        curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
-        if len(result.guided) == len(curve):
-            curve = curve[~result.guided]
-        finished = np.isfinite(curve)
-
-        # 5. greedy evaluation
-        final = result.final
-        metrics.update(
-            {
-                tr.EVAL_COMPLETED: float(final.completed),
-                tr.EVAL_LATERAL_DEV: lateral_deviation_m(final.path, reference),
-                tr.EVAL_ZIGZAG: zigzag_per_s(
-                    final.path.get("steer", np.zeros(0)),
-                    final.path.get("time_s", np.zeros(0)),
-                    deadband,
-                ),
-                "eval/off_track": float(final.off_track),
-                "eval/decisions": float(final.decisions),
-                "eval/progress_m": float(np.nanmax(final.path["progress_m"]))
-                if len(final.path.get("progress_m", []))
-                else 0.0,
-                "train/best_section_time_s": float(np.min(curve[finished]))
-                if finished.any()
-                else math.nan,
-                "train/completion_rate": float(finished.mean()) if len(curve) else math.nan,
-                "train/last1000_completion_rate": float(finished[-1000:].mean())
-                if len(curve)
-                else math.nan,
-                "train/guided_episodes": float(result.guided.sum()),
-                "train/wall_s": float(result.wall_s),
-                "train/ticks_per_s": float(result.ticks_per_s),
-            }
-        )
-        if final.completed:
-            metrics[tr.EVAL_SECTION_TIME] = float(final.section_time_s)
-        metrics[OBJECTIVE] = objective_s(
-            metrics.get(tr.EVAL_SECTION_TIME),
-            metrics["eval/progress_m"],
-            float(env.unwrapped.section_length_m),
-            float(settings["training"].get("max_episode_s", 60.0)),
-        )
-        log.info("trained %d episodes (%.1f s): greedy run %s", result.episodes, seconds["train"],
-                 f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
-        unfinished = "the greedy run did not finish the section"
-        tracker.log_metrics(
-            {k: v for k, v in metrics.items() if not k.startswith("demo/")},
-            missing={
-                tr.EVAL_SECTION_TIME: unfinished,
-                tr.EVAL_LATERAL_DEV: "the greedy run has fewer than 2 path samples, or the "
-                "demonstrator no path on the section",
-                tr.EVAL_ZIGZAG: "the greedy run has fewer than 2 path samples",
-                "train/best_section_time_s": "no training episode finished the section",
-            },
-        )
-        if not final.completed:
-            tracker.log_metric(tr.EVAL_SECTION_TIME, None, missing=unfinished)
-        tracker.set_tags({"training_path": result.path_used})
-        for name, path in result.files.items():
-            if name != "checkpoint" and Path(path).exists():
-                tracker.log_artifact(path, "training")
-                logged.append(Path(path))
-        if tracker.run_id is not None:
-            _log_policy(tracker, result, env, library_path, out_dir)
-        if tracking.get("video", False):  # tracking.video=true: film the greedy evaluation
-            from macrolab.wrappers import film_evaluation
-
-            try:
-                video = film_evaluation(settings, library, result, out_dir / "video")
-                tracker.log_artifact(video, "video")
-                logged.append(Path(video))
-            except Exception as error:  # like the figures, a video never fails a run
-                log.warning("no video of the evaluation: %s", error)
-
-        # 6. figures for this run
-        _draw_run_figures(figures, arm, curve, final.path, reference, env, evaluation)
-        tracker.log_artifact(figures, "figures")
-        logged.append(figures)
-        seconds["total"] = time.perf_counter() - began
-        tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
-        summary = {"arm": arm, "seed": seed, "metrics": metrics, "seconds": seconds}
-        atomic_write_text(
-            out_dir / "result.json", json.dumps(summary, indent=2, default=str) + "\n"
-        )
-        tracker.log_artifact(out_dir / "result.json")
-        logged.append(out_dir / "result.json")
-    keep_once(tracker, out_dir, logged)
-    return JobResult(arm, seed, metrics, tracker.run_id, out_dir, seconds)
+    logged = [macros.path]
+    tracker.log_artifact(macros.path, "macros")
+    if macros.beam is not None:
+        tracker.log_text(json.dumps(macros.beam), "macros/beam_search.json")
+    result = trained.result
+    tracker.set_tags({"training_path": result.path_used})
+    for name, path in result.files.items():
+        if name != "checkpoint" and Path(path).exists():
+            tracker.log_artifact(path, "training")
+            logged.append(Path(path))
+    _log_policy(tracker, result, job.env, macros.path, job.out_dir)
+    if evaluated.video is not None:
+        tracker.log_artifact(evaluated.video, "video")
+        logged.append(evaluated.video)
+    figures = job.out_dir / "figures"
+    tracker.log_artifact(figures, "figures")
+    logged.append(figures)
+    return logged
 
 
-def _log_policy(tracker: Any, result: Any, env: Any, library_path: Path, out_dir: Path) -> None:
+def write_job_result(job: Job, metrics: Mapping[str, float], seconds: Mapping[str, float]) -> Path:
+    """``result.json`` in the job folder: the arm, seed, metrics and stage times."""
+    summary = {"arm": job.arm, "seed": job.seed, "metrics": dict(metrics), "seconds": dict(seconds)}
+    path = job.out_dir / "result.json"
+    atomic_write_text(path, json.dumps(summary, indent=2, default=str) + "\n")
+    return path
+
+
+def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
+    """Run one job of the experiment (see the module doc) and return its measurements."""
+    job = job_settings(cfg)
+    demo = demonstrate(job)  # before the MLflow run opens: a bad demonstration leaves no run
+    tracker = open_tracker(job.settings["tracking"], job.context, tags=job_tags(job),
+                           fallback_name=f"{job.arm}-seed{job.seed}")  # fmt: skip
+    with tracker if tracker is not None else contextlib.nullcontext():
+        if tracker is not None:
+            track_start(job, tracker, demo)
+        macros = make_macros(job, demo)
+        trained = train_job(job, macros, tracker)
+        evaluated = evaluate_job(job, demo, macros, trained)
+        seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
+                   "train": trained.seconds, "total": time.perf_counter() - job.began}  # fmt: skip
+        result_file = write_job_result(job, evaluated.metrics, seconds)
+        if tracker is not None:
+            logged = track(job, tracker, macros, trained, evaluated)
+            tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
+            tracker.log_artifact(result_file)
+            keep_once(tracker, job.out_dir, [*logged, result_file])
+    run_id = tracker.run_id if tracker is not None else None
+    return JobResult(job.arm, job.seed, evaluated.metrics, run_id, job.out_dir, seconds)
+
+
+def job_tags(job: Job) -> dict[str, str]:
+    """The job's run tags (:func:`tracking.run_tags`; no selection stage for a library file)."""
+    settings = job.settings
+    tags = tr.run_tags(settings, multirun=job.context.multirun)
+    if settings["macros"].get("source") != "generate":
+        tags["selector"] = tags["distance"] = "none"
+    return tags
+
+
+def _log_policy(
+    tracker: tr.JobTracker, result: Any, env: Any, library_path: Path, out_dir: Path
+) -> None:
     """The greedy policy as an MLflow pyfunc model (``policy/``; see :mod:`.policy_model`)."""
     import shutil
     import tempfile

@@ -74,8 +74,6 @@ CURVES_ARTIFACT = "training/curves.npz"
 #: 4 s of a job's 46 s; the full curves are the artifact above.
 CURVE_POINTS = 200
 
-#: The tags every run carries (values taken from the composed config).
-RUN_TAGS = ("arm", "seed", "selector", "distance", "learner", "simulator")
 MULTIRUN_TAG = "multirun"
 #: What a run is: ``multirun`` (a sweep's parent), ``job`` (a sweep's child), ``single`` (one
 #: ``hydra.mode=RUN`` job), ``train`` / ``generate`` (those apps, when tracked).
