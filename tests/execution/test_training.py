@@ -220,3 +220,80 @@ def test_a_broken_plugin_stops_in_one_line_before_training(tmp_path, scratch_reg
             run(tmp_path, "broken", **parts)
         assert str(raised.value).startswith(message) and "\n" not in str(raised.value)
         assert not list((tmp_path / "broken").glob("*"))  # nothing written
+
+
+def test_callbacks_see_every_hook_in_order(tmp_path):
+    from macrolab.execution.callbacks import TrainingCallback
+
+    class Recorder(TrainingCallback):
+        def __init__(self):
+            self.calls = []
+
+        def on_training_start(self, state):
+            self.calls.append(("start", state.episode, state.runner))
+
+        def on_episode_end(self, metrics):
+            self.calls.append(("episode", metrics.episode))
+
+        def on_evaluation(self, evaluation):
+            self.calls.append(("evaluation", evaluation.episode))
+
+        def on_training_end(self, state):
+            self.calls.append(("end", state.episode, sorted(state.files)))
+
+        def close(self):
+            self.calls.append(("close",))
+
+    recorder = Recorder()
+    run(tmp_path, "a", episodes=40, callbacks=[recorder])
+    calls = recorder.calls
+    assert calls[0] == ("start", 0, "generic")
+    assert [c[1] for c in calls if c[0] == "episode"] == list(range(40))
+    assert [c[1] for c in calls if c[0] == "evaluation"] == [20, 40]
+    assert calls.index(("evaluation", 20)) == calls.index(("episode", 19)) + 1
+    assert calls[-2][:2] == ("end", 40) and "checkpoint" in calls[-2][2]  # keep_checkpoint
+    assert calls[-1] == ("close",)
+
+
+def test_callbacks_config_chooses_them_and_none_changes_what_is_learnt(tmp_path):
+    whole = run(tmp_path, "whole", episodes=40)
+    bare = train(simulator=Corridor(goal=10.0), discretiser=DISCRETISER, reward=REWARD,
+                 learner=LEARNER, training={"episodes": 40, "eval_every": 20, "progress": False,
+                                            "max_episode_s": 2.0},
+                 library=corridor_library(MACROS), seed=7, out_dir=tmp_path / "bare",
+                 callbacks_config={"progress": None})  # fmt: skip
+    np.testing.assert_array_equal(whole.q, bare.q)
+    assert [e.episode for e in bare.evaluations] == [40]  # only the loop's final evaluation
+    assert not (tmp_path / "bare" / "checkpoint.npz").exists()
+    assert "checkpoint" not in bare.files
+
+
+def test_a_registered_callback_is_chosen_by_config(tmp_path, scratch_registry):
+    from macrolab.execution.callbacks import TrainingCallback
+
+    seen = []
+
+    @scratch_registry.register("callback", "_test_every")
+    class Every(TrainingCallback):
+        """Records every ``every``-th episode."""
+
+        def __init__(self, every: int = 5):
+            self.every = every
+
+        def on_episode_end(self, metrics):
+            if metrics.episode % self.every == 0:
+                seen.append(metrics.episode)
+
+    train(simulator=Corridor(goal=10.0), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+          training={"episodes": 30, "progress": False, "max_episode_s": 2.0},
+          library=corridor_library(MACROS), seed=7,
+          callbacks_config={"mine": {"name": "_test_every", "every": 10}})  # fmt: skip
+    assert seen == [0, 10, 20]
+    with pytest.raises(ConfigError, match="callback._test_every.*evry"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"episodes": 2, "progress": False}, library=corridor_library(MACROS),
+              seed=0, callbacks_config={"mine": {"name": "_test_every", "evry": 10}})  # fmt: skip
+    with pytest.raises(ConfigError, match="callbacks.progress must be a mapping"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"episodes": 2, "progress": False}, library=corridor_library(MACROS),
+              seed=0, callbacks_config={"progress": "yes"})  # fmt: skip

@@ -308,11 +308,13 @@ def section_reference(collected: Any, env: Any, *, zigzag_deadband: float) -> Se
     If the episode starts from rest at the start line (TORCS's race start), only each race's
     first passage is comparable (a standing start); otherwise every passage is used.
     """
+    from macrolab.execution.setup import simulator_attr
+
     base = env.unwrapped
-    start_m = float(getattr(base, "start_m", 0.0))
+    start_m = float(simulator_attr(env, "start_m", 0.0))
     length = float(base.section_length_m)
     track_length = float(base.track.length_m)
-    standing = start_m == 0.0 and float(getattr(base, "start_speed_mps", 0.0)) == 0.0
+    standing = start_m == 0.0 and float(simulator_attr(env, "start_speed_mps", 0.0)) == 0.0
     passages: list[dict[str, np.ndarray]] = []
     times, flying = [], []
     races = collected.demo.races if collected.demo is not None else []  # primitives only
@@ -1044,11 +1046,11 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         macros = make_macros(job, demo)
         trained = train_job(job, macros, tracker)
         evaluated = evaluate_job(job, demo, macros, trained)
+        logged = track(job, tracker, macros, trained, evaluated) if tracker is not None else []
         seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
                    "train": trained.seconds, "total": time.perf_counter() - job.began}  # fmt: skip
         result_file = write_job_result(job, evaluated.metrics, seconds)
         if tracker is not None:
-            logged = track(job, tracker, macros, trained, evaluated)
             tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
             tracker.log_artifact(result_file)
             keep_once(tracker, job.out_dir, [*logged, result_file])
@@ -1140,9 +1142,11 @@ def track_outline(env: Any) -> dict[str, np.ndarray]:
 
 def section_marks(env: Any) -> dict[str, np.ndarray]:
     """World points of the section's start and end."""
+    from macrolab.execution.setup import simulator_attr
+
     base = env.unwrapped
     track = base.track
-    start = float(getattr(base, "start_m", 0.0))
+    start = float(simulator_attr(env, "start_m", 0.0))
     end = (start + float(base.section_length_m)) % track.length_m
     return {
         "start": np.asarray(track.pose_at(start)[:2]),

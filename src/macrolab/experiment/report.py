@@ -14,7 +14,7 @@ demonstrator's skill) each group gets its own demonstrator column;
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -445,6 +445,42 @@ def _versus_demonstrator_line(group: str, pct: float, p: float, test: str) -> st
 REPORT_COLUMNS = 100
 
 
+def _comparison_notes(report: Report) -> list[str]:
+    """The report's lines on the comparison: its tests, or why none was made."""
+    c = report.comparison
+    notes: list[str] = []
+    if c is not None:
+        verdict = "significant" if c.significant else "NOT significant"
+        notes.append(
+            f"{c.treatment} vs {c.baseline}: {c.improvement_pct:.1f}% "
+            f"{'shorter' if c.improvement_pct >= 0 else 'LONGER'} section time "
+            f"(Welch t = {c.welch_t:.2f}, p = {_p(c.welch_p)}; Mann-Whitney U = "
+            f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
+        )
+        if np.isfinite(c.vs_demonstrator_pct):
+            notes.append(
+                _versus_demonstrator_line(
+                    c.treatment, c.vs_demonstrator_pct, c.vs_demonstrator_p, c.vs_demonstrator_test
+                )
+            )
+    elif {"human", "pbd"} & {g.group for g in report.groups}:
+        finished = {g.group: len(g.section_times) for g in report.groups}
+        notes.append(
+            f"comparison: not made: it needs both arms (human, pbd) with >= {MIN_RUNS_PER_ARM} "
+            f"finished runs each (finished: human {finished.get('human', 0)}, pbd "
+            f"{finished.get('pbd', 0)}); no improvement or p-value is given from fewer, as one "
+            "run has no spread to test against"
+        )
+        pbd = next((g for g in report.groups if g.group == "pbd"), None)
+        if (
+            pbd is not None
+            and len(pbd.section_times) >= MIN_RUNS_PER_ARM
+            and np.isfinite(pbd.vs_demonstrator_pct)
+        ):
+            notes.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
+    return notes
+
+
 def format_report(report: Report) -> str:
     """The table as text, at most :data:`REPORT_COLUMNS` wide (one screen).
 
@@ -479,37 +515,7 @@ def format_report(report: Report) -> str:
     if per_group_demo:
         lines += ["", f"{group_label:<{width}}demonstrator s, agent vs it"]
         lines += [f"{g.group:<{width}}{_demonstrator_text(g)}" for g in report.groups]
-    c = report.comparison
-    notes: list[str] = []
-    if c is not None:
-        verdict = "significant" if c.significant else "NOT significant"
-        notes.append(
-            f"{c.treatment} vs {c.baseline}: {c.improvement_pct:.1f}% "
-            f"{'shorter' if c.improvement_pct >= 0 else 'LONGER'} section time "
-            f"(Welch t = {c.welch_t:.2f}, p = {_p(c.welch_p)}; Mann-Whitney U = "
-            f"{c.mannwhitney_u:.0f}, p = {_p(c.mannwhitney_p)}): {verdict} at 0.05"
-        )
-        if np.isfinite(c.vs_demonstrator_pct):
-            notes.append(
-                _versus_demonstrator_line(
-                    c.treatment, c.vs_demonstrator_pct, c.vs_demonstrator_p, c.vs_demonstrator_test
-                )
-            )
-    elif {"human", "pbd"} & {g.group for g in report.groups}:
-        finished = {g.group: len(g.section_times) for g in report.groups}
-        notes.append(
-            f"comparison: not made: it needs both arms (human, pbd) with >= {MIN_RUNS_PER_ARM} "
-            f"finished runs each (finished: human {finished.get('human', 0)}, pbd "
-            f"{finished.get('pbd', 0)}); no improvement or p-value is given from fewer, as one "
-            "run has no spread to test against"
-        )
-        pbd = next((g for g in report.groups if g.group == "pbd"), None)
-        if (
-            pbd is not None
-            and len(pbd.section_times) >= MIN_RUNS_PER_ARM
-            and np.isfinite(pbd.vs_demonstrator_pct)
-        ):
-            notes.append(_versus_demonstrator_line(pbd.group, *versus_demonstrator(pbd)))
+    notes = _comparison_notes(report)
     notes.append(
         "(done: runs whose greedy run finished; lateral m: mean distance from the demonstrator's "
         "line; best train s: the fastest training episode, the paper's 'minimum'; allows s: the "
@@ -891,41 +897,51 @@ def paper_claims(
         ),
     ]
     if curves:
+        claims += _curve_claims(names, curve_values)
+    return claims
+
+
+def _curve_claims(
+    names: tuple[str, str], curve_values: Callable[[str, Any], list[float]]
+) -> list[Claim]:
+    """The claims measured on the runs' curves: convergence and the initial running time."""
+    baseline, treatment = names
+    claims: list[Claim] = []
+    claims.append(_two_sample_claim(
+        "PbD converges in fewer episodes",
+        "episodes until the greedy policy first finishes (never: counted as episodes + 1)",
+        "PbD's time first fell at episode 3,045", "episodes", names,
+        curve_values(baseline, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
+        curve_values(treatment, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
+        censored=True,
+    ))  # fmt: skip
+    claims.append(_two_sample_claim(
+        "PbD converges in fewer episodes",
+        "area under the training curve / episodes (unfinished = the episode limit)",
+        "Fig. 5 (no figure given)", "s", names,
+        curve_values(baseline, lambda c: c.training_mean_s),
+        curve_values(treatment, lambda c: c.training_mean_s), censored=True,
+    ))  # fmt: skip
+    for episodes in CLAIM_EPISODES:
+
+        def at(c: RunCurve, n: int = episodes) -> float:
+            return min(c.greedy_at.get(n, math.nan), c.limit_s)  # unfinished: the limit
+
+        b, t = curve_values(baseline, at), curve_values(treatment, at)
+        if not np.isfinite(b + t).any():
+            continue  # not evaluated at this episode count
         claims.append(_two_sample_claim(
             "PbD converges in fewer episodes",
-            "episodes until the greedy policy first finishes (never: counted as episodes + 1)",
-            "PbD's time first fell at episode 3,045", "episodes", names,
-            curve_values(baseline, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
-            curve_values(treatment, lambda c: min(c.first_greedy_finish, c.episodes + 1)),
-            censored=True,
+            f"greedy section time after {episodes:,} episodes (unfinished: the episode limit)",
+            "Fig. 5 (no figure given)", "s", names, b, t, censored=True,
         ))  # fmt: skip
-        claims.append(_two_sample_claim(
-            "PbD converges in fewer episodes",
-            "area under the training curve / episodes (unfinished = the episode limit)",
-            "Fig. 5 (no figure given)", "s", names,
-            curve_values(baseline, lambda c: c.training_mean_s),
-            curve_values(treatment, lambda c: c.training_mean_s), censored=True,
-        ))  # fmt: skip
-        for episodes in CLAIM_EPISODES:
-
-            def at(c: RunCurve, n: int = episodes) -> float:
-                return min(c.greedy_at.get(n, math.nan), c.limit_s)  # unfinished: the limit
-
-            b, t = curve_values(baseline, at), curve_values(treatment, at)
-            if not np.isfinite(b + t).any():
-                continue  # not evaluated at this episode count
-            claims.append(_two_sample_claim(
-                "PbD converges in fewer episodes",
-                f"greedy section time after {episodes:,} episodes (unfinished: the episode limit)",
-                "Fig. 5 (no figure given)", "s", names, b, t, censored=True,
-            ))  # fmt: skip
-        claims.append(_two_sample_claim(
-            "PbD's initial running time is faster",
-            "time of the first training episode that finished",
-            "Fig. 5 (no figure given)", "s", names,
-            curve_values(baseline, lambda c: c.first_finish_s),
-            curve_values(treatment, lambda c: c.first_finish_s),
-        ))  # fmt: skip
+    claims.append(_two_sample_claim(
+        "PbD's initial running time is faster",
+        "time of the first training episode that finished",
+        "Fig. 5 (no figure given)", "s", names,
+        curve_values(baseline, lambda c: c.first_finish_s),
+        curve_values(treatment, lambda c: c.first_finish_s),
+    ))  # fmt: skip
     return claims
 
 
