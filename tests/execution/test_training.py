@@ -291,9 +291,11 @@ def test_a_registered_callback_is_chosen_by_config(tmp_path, scratch_registry):
     assert seen == [0, 10, 20]
     with pytest.raises(ConfigError, match="callback._test_every.*evry"):
         train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
-              training={"episodes": 2, "progress": False}, library=corridor_library(MACROS),
+              training={"episodes": 2, "progress": False, "max_episode_s": 2.0},
+              library=corridor_library(MACROS),
               seed=0, callbacks_config={"mine": {"name": "_test_every", "evry": 10}})  # fmt: skip
     with pytest.raises(ConfigError, match="callbacks.progress must be a mapping"):
         train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
-              training={"episodes": 2, "progress": False}, library=corridor_library(MACROS),
+              training={"episodes": 2, "progress": False, "max_episode_s": 2.0},
+              library=corridor_library(MACROS),
               seed=0, callbacks_config={"progress": "yes"})  # fmt: skip

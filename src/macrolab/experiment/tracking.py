@@ -564,9 +564,11 @@ class JobTracker:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: Any
     ) -> None:
+        from macrolab.execution.settings import TrainingInterrupted
+
         if exc_type is None:
             status = "FINISHED"
-        elif issubclass(exc_type, KeyboardInterrupt) or exc_type.__name__ == "TrainingInterrupted":
+        elif issubclass(exc_type, KeyboardInterrupt | TrainingInterrupted):
             status = "KILLED"  # Ctrl-C (training saved a checkpoint first)
         else:
             status = "FAILED"
