@@ -40,7 +40,7 @@ from tqdm.auto import tqdm
 from macrolab import registry
 from macrolab.errors import ConfigError
 from macrolab.execution.checkpoint import save_checkpoint
-from macrolab.execution.results import EpisodeMetrics, Evaluation
+from macrolab.execution.results import Curves, EpisodeMetrics, Evaluation
 from macrolab.execution.settings import CHECKPOINT_NAME, TrainingInterrupted
 from macrolab.execution.setup import Setup, discretiser_spec
 
@@ -68,7 +68,7 @@ class TrainingState:
 
     setup: Setup
     rng: np.random.Generator
-    curves: Any
+    curves: Curves
     evaluations: list[Evaluation]
     episode: int
     runner: str

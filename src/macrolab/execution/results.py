@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.protocols import Discretiser
+
 
 @dataclass(frozen=True)
 class EpisodeMetrics:
@@ -203,7 +205,7 @@ class TrainingResult:
     evaluations: list[Evaluation]
     final: Evaluation
     path_used: str
-    discretiser: Any
+    discretiser: Discretiser
     episodes: int
     wall_s: float
     ticks_per_s: float
