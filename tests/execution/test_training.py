@@ -299,3 +299,31 @@ def test_a_registered_callback_is_chosen_by_config(tmp_path, scratch_registry):
               training={"episodes": 2, "progress": False, "max_episode_s": 2.0},
               library=corridor_library(MACROS),
               seed=0, callbacks_config={"progress": "yes"})  # fmt: skip
+
+
+@pytest.mark.parametrize("tilings", [1, 4])
+def test_the_compiled_greedy_evaluation_equals_the_generic_one(tilings):
+    """Issue 21: evaluations run in numba when training does; the same draws, ticks and path."""
+    from macrolab.execution.evaluation import evaluate
+    from macrolab.execution.setup import prepare
+
+    from .test_paths_agree import DISCRETISER as GRID
+    from .test_paths_agree import REWARD as DRIVING_REWARD
+    from .test_paths_agree import SIMULATOR, driving_library
+
+    setup = prepare(simulator=SIMULATOR, discretiser={**GRID, "tilings": tilings},
+                    reward=DRIVING_REWARD, learner={"name": "monte_carlo"},
+                    training={"episodes": 10, "progress": False, "max_episode_s": 30.0},
+                    library=driving_library(), seed=3)  # fmt: skip
+    rng = np.random.default_rng(0)
+    shape = setup.learner.q.shape
+    tables = [np.zeros(shape), rng.normal(size=shape), rng.integers(0, 2, size=shape) * 1.0]
+    for q in tables:  # ties everywhere, none, many
+        setup.learner.q[...] = q
+        for episodes in (0, 7):
+            generic = evaluate(setup, episodes)
+            compiled = evaluate(setup, episodes, path="compiled")
+            assert compiled.summary() == generic.summary()
+            assert sorted(compiled.path) == sorted(generic.path)
+            for column, values in generic.path.items():
+                np.testing.assert_array_equal(compiled.path[column], values, err_msg=column)

@@ -78,6 +78,12 @@ class TrainingState:
     checkpoint_path: Path | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
+    def evaluate(self, episodes_done: int) -> Evaluation:
+        """A greedy evaluation on the path training runs on (compiled: in numba, same result)."""
+        from macrolab.execution.evaluation import evaluate
+
+        return evaluate(self.setup, episodes_done, path=self.runner)
+
 
 class TrainingCallback:
     """The base class: override the hooks you need (each default does nothing).
@@ -213,8 +219,6 @@ class PeriodicEvaluation(TrainingCallback):
         self.episodes = 0
 
     def on_training_start(self, state: TrainingState) -> None:
-        from macrolab.execution.evaluation import evaluate
-
         self.every = state.setup.settings.eval_every
         self.episodes = state.setup.settings.episodes
         start = state.episode
@@ -222,17 +226,15 @@ class PeriodicEvaluation(TrainingCallback):
         if 0 < start < self.episodes and start % self.every == 0 and start not in done:
             # a finished run's checkpoint is saved before its final evaluation: continued with
             # more episodes, the run owes the periodic one an uninterrupted run makes here
-            state.evaluations.append(evaluate(state.setup, start))
+            state.evaluations.append(state.evaluate(start))
 
     def stop_at(self, episode: int) -> int | None:
         return _next_multiple(episode, self.every)
 
     def on_block_end(self, state: TrainingState) -> None:
-        from macrolab.execution.evaluation import evaluate
-
         e = state.episode
         if e % self.every == 0 and e < self.episodes:
-            evaluation = evaluate(state.setup, e)
+            evaluation = state.evaluate(e)
             state.evaluations.append(evaluation)
             state.emit_evaluation(evaluation)
 

@@ -11,8 +11,16 @@ from macrolab.execution.results import Evaluation
 from macrolab.execution.setup import Setup, episode_seed, evaluation_rng
 
 
-def evaluate(setup: Setup, episodes_done: int) -> Evaluation:
-    """One greedy episode (epsilon 0, random tie-breaking), recording the per-tick path."""
+def evaluate(setup: Setup, episodes_done: int, *, path: str = "generic") -> Evaluation:
+    """One greedy episode (epsilon 0, random tie-breaking), recording the per-tick path.
+
+    ``path="compiled"`` (for a setup the compiled runner takes) runs it in numba, with the
+    same result (:mod:`~macrolab.execution.compiled_evaluation`).
+    """
+    if path == "compiled":
+        from macrolab.execution.compiled_evaluation import evaluate_compiled
+
+        return evaluate_compiled(setup, episodes_done)
     executor = MacroExecutor(
         setup.env,
         setup.macros,

@@ -115,7 +115,7 @@ def train(
     try:
         chosen.on_training_start(state)
         ticks, wall = _run_blocks(state, runner, chosen, guided)
-        final = evaluate(setup, settings.episodes)
+        final = state.evaluate(settings.episodes)
         state.evaluations.append(final)
         chosen.on_evaluation(final)
         result = TrainingResult(
