@@ -15,6 +15,11 @@
    demonstrator's path, steering reversals per second;
 6. logs everything to one MLflow run (tags, flattened config, per-episode metrics, artifacts and
    the paper's Fig. 4, 5 and 6 for this run).
+
+Each step is a stage function of typed inputs and outputs (:func:`job_settings` -> :class:`Job`,
+:func:`demonstrate` -> :class:`Demonstration`, :func:`make_macros` -> :class:`Macros`,
+:func:`train_job` -> :class:`Trained`, :func:`evaluate_job` -> :class:`Evaluated`,
+:func:`track_start` and :func:`track`), and :func:`run_job` is those few lines.
 """
 
 from __future__ import annotations
