@@ -161,6 +161,7 @@ class MainSchema:
     reward: Any = None
     learner: Any = None
     training: Any = None
+    callbacks: Any = None
     macros: Any = None
 
 
@@ -196,6 +197,7 @@ class TrainSchema:
     reward: Any = None
     learner: Any = None
     training: Any = None
+    callbacks: Any = None
     paths: Any = None
     tracking: Any = None
 

@@ -9,13 +9,13 @@ from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.errors import ConfigError
-from macrolab.experiment.human_macros import table1_library
-from macrolab.experiment.library_search import (
+from macrolab.execution.library_search import (
     beam_search_section_time,
     best_beam_search,
     cell_search_section_time,
     library_allows,
 )
+from macrolab.experiment.human_macros import table1_library
 from macrolab.experiment.pipeline import (
     SectionReference,
     lateral_deviation_m,
@@ -95,7 +95,7 @@ def test_a_search_finds_a_finish_that_the_env_reproduces(search):
 def test_a_stationary_search_runs_one_macro_per_learner_state():
     """With ``state_code`` the beam keeps only sequences a policy over those states can drive."""
     from macrolab.execution.executor import MacroExecutor, pack_for_simulator
-    from macrolab.experiment.library_search import learner_state_code
+    from macrolab.execution.library_search import learner_state_code
 
     env = registry.build("simulator", SHORT_SECTION)
     library = table1_library()

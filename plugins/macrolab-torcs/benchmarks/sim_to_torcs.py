@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from macrolab.execution.training import _build_learner, evaluate, prepare
+from macrolab.execution.training import evaluate, prepare
 from omegaconf import OmegaConf
 
 
@@ -59,7 +59,6 @@ def setup_for(run: Path, simulator: dict[str, Any]) -> Any:
         library=library,
         seed=int(cfg["seed"]),
     )
-    setup.learner = _build_learner(setup)
     q = np.load(q_table)
     setup.learner.q[...] = q[q.files[0]]
     return setup, cfg
