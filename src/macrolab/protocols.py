@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from macrolab.registry import CONTEXT_PARAMETERS
+
 if TYPE_CHECKING:
     import gymnasium as gym
 
@@ -35,24 +37,6 @@ if TYPE_CHECKING:
     from macrolab.generation.distances import Spans
     from macrolab.primitives import Primitives
 
-#: Values the program (not the user's config) passes to a component's factory, by kind. A
-#: factory receives one only if its signature names it; a config key of the same name is refused
-#: with one line, so do not use these names for config parameters of that kind.
-CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
-    "simulator": frozenset(),
-    "demonstrator": frozenset(),
-    "distance": frozenset(),
-    "selector": frozenset(),
-    # the simulator's observation feature names, in observation order; the section's length in m
-    # (None for a simulator without one), for bins given as fractions of the section; how the
-    # track compares with E-Track 5 (simulators.common.track_scales), for track-relative bins
-    "discretiser": frozenset({"feature_names", "section_length_m", "track_scales"}),
-    # the section's length in m (None without one), for rewards that charge the distance left
-    "reward": frozenset({"section_length_m"}),
-    # the discretiser's state count and the macro library's size
-    "learner": frozenset({"n_states", "n_macros"}),
-    "callback": frozenset(),
-}
 
 #: ``info`` keys every simulator step must report (the executor, rewards and metrics read them).
 REQUIRED_INFO_KEYS: tuple[str, ...] = ("progress_m", "finished", "off_track", "section_time_s")

@@ -64,6 +64,25 @@ KINDS: tuple[str, ...] = (
     "callback",  # training callbacks (macrolab.execution.callbacks), conf/callbacks/
 )
 
+#: Values the program (not the user's config) passes to a component's factory, by kind. A
+#: factory receives one only if its signature names it; a config key of the same name is refused
+#: with one line, so do not use these names for config parameters of that kind.
+CONTEXT_PARAMETERS: dict[str, frozenset[str]] = {
+    "simulator": frozenset(),
+    "demonstrator": frozenset(),
+    "distance": frozenset(),
+    "selector": frozenset(),
+    # the simulator's observation feature names, in observation order; the section's length in m
+    # (None for a simulator without one), for bins given as fractions of the section; how the
+    # track compares with E-Track 5 (simulators.common.track_scales), for track-relative bins
+    "discretiser": frozenset({"feature_names", "section_length_m", "track_scales"}),
+    # the section's length in m (None without one), for rewards that charge the distance left
+    "reward": frozenset({"section_length_m"}),
+    # the discretiser's state count and the macro library's size
+    "learner": frozenset({"n_states", "n_macros"}),
+    "callback": frozenset(),
+}
+
 #: Modules whose import registers the built-in components of each kind.
 BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
     "simulator": ("macrolab.simulators",),
@@ -507,8 +526,6 @@ def __getattr__(name: str) -> Any:
 def store_schema(component: Component) -> None:
     """Store ``component``'s schema in Hydra's ConfigStore as ``schema/<kind>/<name>``."""
     from hydra.core.config_store import ConfigStore
-
-    from macrolab.protocols import CONTEXT_PARAMETERS
 
     title = "".join(part.capitalize() for part in f"{component.kind}_{component.name}".split("_"))
     schema = schema_of(

@@ -25,6 +25,7 @@ Each step is a stage function of typed inputs and outputs (:func:`job_settings` 
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import math
@@ -387,19 +388,28 @@ def lateral_deviation_m(path: Mapping[str, np.ndarray], reference: SectionRefere
     return float(np.mean(np.abs(agent - demo)))
 
 
-def macro_library(settings: Mapping[str, Any], collected: Any) -> tuple[Any, dict[str, float]]:
-    """The arm's macro library: generated from the demonstrations or loaded from a file."""
+def macro_library(
+    settings: Mapping[str, Any], collected: Any, cache_dir: Path | None = None
+) -> tuple[Any, dict[str, float]]:
+    """The arm's macro library: generated from the demonstrations or loaded from a file. With
+    ``cache_dir``, a selection is made once per distinct input and shared by every job that has
+    it (every seed of a Maximin arm: :func:`macrolab.generation.stage.cached_library`)."""
     from macrolab.generation.library import MacroLibrary
 
     macros = settings["macros"]
     require_keys(macros, MACROS_KEYS, where="macros")
     source = macros.get("source")
     if source == "generate":
-        from macrolab.generation.stage import generate_library
+        from macrolab.generation.stage import cached_library, generate_library
 
         k = positive_int(macros, "k", where="macros")
         primitives = first_races(collected.primitives, macros.get("candidate_races"))
-        result = generate_library(
+        generate = (
+            generate_library
+            if cache_dir is None
+            else functools.partial(cached_library, cache_dir=cache_dir)
+        )
+        result = generate(
             primitives,
             k=k,
             eps_duration_ms=float(macros["eps_duration_ms"]),
@@ -835,7 +845,7 @@ def demonstrate(job: Job) -> Demonstration:
 def make_macros(job: Job, demo: Demonstration) -> Macros:
     """Stage 2: the arm's macro library (generated or read), saved, searched, and Fig. 4."""
     t0 = time.perf_counter()
-    library, metrics = macro_library(job.settings, demo.collected)
+    library, metrics = macro_library(job.settings, demo.collected, job.cache_dir)
     seconds = time.perf_counter() - t0
     path = job.out_dir / "macro_library.json"
     library.save(path)
