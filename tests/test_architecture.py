@@ -28,21 +28,11 @@ NUMBA_KERNELS: dict[str, str] = {
 
 #: Functions still over the limit, with the area whose work shortens them (temporary: trim it).
 STILL_TOO_LONG: dict[str, str] = {
-    "macrolab/apps/hydra_app.py:command_line_error": "apps (config schemas)",
-    "macrolab/apps/hydra_app.py:_sweep_job_error": "apps (config schemas)",
     "macrolab/baselines.py:run": "baselines",
     "macrolab/demonstrations/collect.py:collect_demonstrations": "demonstrations",
     "macrolab/demonstrations/demofile.py:_build": "demonstrations",
-    "macrolab/demonstrations/scripted.py:ScriptedDriver.act": "demonstrations (scripted driver)",
     "macrolab/demonstrations/telemetry.py:import_telemetry": "demonstrations",
-    "macrolab/execution/training.py:prepare": "execution (training callbacks)",
-    "macrolab/execution/training.py:train": "execution (training callbacks)",
     "macrolab/experiment/figures.py:plot_section_time_curves": "experiment (figures)",
-    "macrolab/experiment/pipeline.py:run_job": "experiment (the job as named stages)",
-    "macrolab/experiment/report.py:format_report": "experiment (report)",
-    "macrolab/experiment/report.py:paper_claims": "experiment (report)",
-    "macrolab/generation/figures.py:macro_figure": "generation (figures)",
-    "macrolab/generation/stage.py:generate_library": "generation",
     "macrolab/simulators/highway_racetrack.py:HighwayRacetrackEnv.__init__": "simulators (one skeleton)",
     "macrolab/simulators/pymunk_car.py:PymunkCarEnv.__init__": "simulators (one skeleton)",
 }
