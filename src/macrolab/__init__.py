@@ -63,9 +63,9 @@ _interrupt_quietly_while_starting()
 
 #: gymnasium ids of the built-in simulators and their entry points (imported on ``make``).
 GYMNASIUM_ENVS: dict[str, str] = {
-    "macrolab/TrackDriving-v0": "macrolab.simulators.track_driving.env:TrackDrivingEnv",
-    "macrolab/PymunkCar-v0": "macrolab.simulators.pymunk_car:PymunkCarEnv",
-    "macrolab/HighwayRacetrack-v0": "macrolab.simulators.highway_racetrack:HighwayRacetrackEnv",
+    "macrolab/TrackDriving-v0": "macrolab.simulators.track_driving.env:make_env",
+    "macrolab/PymunkCar-v0": "macrolab.simulators.pymunk_car:make_env",
+    "macrolab/HighwayRacetrack-v0": "macrolab.simulators.highway_racetrack:make_env",
 }
 
 

@@ -1,5 +1,6 @@
 """Macros for any Gymnasium RL library: :class:`MacroActions` turns a macro library into
-``Discrete(K)``.
+``Discrete(K)``. The simulators' noise wrappers (:class:`ActionNoise`, :class:`ObservationNoise`,
+:class:`StartNoise`, from :mod:`macrolab.simulators.noise`) are importable from here too.
 
 Stable-Baselines3, CleanRL, RLlib and the rest learn over ``gymnasium.Env`` objects. Wrapped in
 :class:`MacroActions`, any macrolab simulator (or any env with the same interface:
@@ -41,6 +42,9 @@ from gymnasium import spaces
 from macrolab import registry
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.execution.executor import MacroExecutor, pack_for_simulator
+from macrolab.simulators.common import wrapper_attr
+from macrolab.simulators.noise import ActionNoise, ObservationNoise, StartNoise
+from macrolab.units import TICK_MS
 
 #: The reward the main job (``macrolab``, ``conf/config.yaml``) chooses; a test checks the two
 #: agree.
@@ -70,7 +74,7 @@ def build_reward(reward: Any, env: gym.Env) -> Any:
     if hasattr(reward, "reset") and callable(reward):
         return reward
     config = reward_config(reward) if isinstance(reward, str) else dict(reward)
-    section = getattr(env.unwrapped, "section_length_m", None)
+    section = wrapper_attr(env, "section_length_m")
     return registry.build(
         "reward", config, section_length_m=None if section is None else float(section)
     )
@@ -102,11 +106,10 @@ class MacroActions(gym.Wrapper):
         super().__init__(env)
         from macrolab.execution.training import load_library
 
-        base = env.unwrapped
-        movement_names = tuple(getattr(base, "movement_names", ()))
+        movement_names = tuple(wrapper_attr(env, "movement_names", ()))
         if not movement_names:
             raise ConfigError(
-                f"MacroActions: the simulator {type(base).__name__} has no movement_names"
+                f"MacroActions: the simulator {type(env.unwrapped).__name__} has no movement_names"
             )
         if not 0.0 < float(gamma) <= 1.0:
             raise ConfigError(f"MacroActions: gamma must be in (0, 1], got {gamma!r}")
@@ -114,7 +117,7 @@ class MacroActions(gym.Wrapper):
         self.macros = pack_for_simulator(self.library, movement_names)
         self.reward = build_reward(reward, env)
         self.gamma = float(gamma)
-        self.tick_s = float(getattr(base, "tick_ms", 20)) / 1000.0
+        self.tick_s = float(wrapper_attr(env, "tick_ms", TICK_MS)) / 1000.0
         max_ticks = None
         if max_episode_s is not None:
             if not float(max_episode_s) > 0:
@@ -208,7 +211,7 @@ def record_video(
     folder = Path(folder)
     config = {**dict(simulator), "render_mode": "rgb_array"}
     base = build_simulator(config)
-    fps = int(round(1000.0 / float(getattr(base.unwrapped, "tick_ms", 20))))
+    fps = int(round(1000.0 / float(wrapper_attr(base, "tick_ms", TICK_MS))))
     base.metadata = {**base.metadata, "render_fps": fps}
     filmed = RecordVideo(
         base, str(folder), episode_trigger=lambda episode: True, name_prefix=name_prefix,
@@ -248,3 +251,17 @@ def film_evaluation(
             f"the filmed episode ended otherwise ({filmed}) than the evaluation ({wanted})"
         )
     return video
+
+
+__all__ = [
+    "MAIN_JOB_REWARD",
+    "ActionNoise",
+    "MacroActions",
+    "ObservationNoise",
+    "StartNoise",
+    "build_reward",
+    "film_evaluation",
+    "macro_env",
+    "record_video",
+    "reward_config",
+]

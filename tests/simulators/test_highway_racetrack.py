@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.errors import ConfigError
-from macrolab.simulators.highway_racetrack import HighwayRacetrackEnv
+from macrolab.simulators.highway_racetrack import HighwayRacetrackEnv, make_env
 from macrolab.units import DRIVING_MOVEMENTS, TICK_S
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
@@ -220,7 +220,7 @@ def test_built_from_hydra_config_by_name():
 )
 def test_bad_config_is_one_clear_error(overrides, message):
     with pytest.raises(ConfigError, match=message):
-        HighwayRacetrackEnv(**overrides)
+        make_env(**overrides)
 
 
 def test_start_offset_is_to_the_left_and_noise_is_reproducible_by_seed():
@@ -231,7 +231,7 @@ def test_start_offset_is_to_the_left_and_noise_is_reproducible_by_seed():
     assert _features(env, observation)["lateral_frac"] == pytest.approx(2.0 / 5.0)
 
     def run(seed: int) -> np.ndarray:
-        noisy = HighwayRacetrackEnv(
+        noisy = make_env(
             start_speed_mps=8.0,
             action_noise_std={"steer": 0.05},
             start_noise_std={"lateral_m": 0.3},

@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from macrolab import registry
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
-from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv, _friction_circle
+from macrolab.simulators.noise import noise_wrappers
+from macrolab.simulators.pymunk_car import GRAVITY_MPS2, PymunkCarEnv, _friction_circle, make_env
 from macrolab.units import DRIVING_MOVEMENTS, TICK_S
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*infinity.*:UserWarning")
@@ -191,10 +192,11 @@ def test_named_section_and_hydra_config():
                 "+simulator.action_noise_std.steer=0.01",  # a new key: + (Hydra struct mode)
             ]
         )
-    env = registry.build("simulator", cfg.simulator)
+    noisy = registry.build("simulator", cfg.simulator)
+    assert noise_wrappers(noisy) == ["action_noise_std"]
+    env = noisy.unwrapped
     assert isinstance(env, PymunkCarEnv)
     assert env.car.mu == 1.0 and env.car.mass_kg == 1150.0
-    assert env.action_noise is not None
     section = env.track.section("t1_to_t3")
     assert env.start_m == section.start_m
     assert env.section_length_m == pytest.approx(section.end_m - section.start_m)
@@ -233,7 +235,7 @@ def test_render_rgb_array_draws_track_and_car():
 )
 def test_bad_config_is_one_clear_error(overrides, error, message):
     with pytest.raises(error, match=message) as caught:
-        PymunkCarEnv(**overrides)
+        make_env(**overrides)
     assert isinstance(caught.value, MacrolabError)
     assert "\n" not in str(caught.value)
 
@@ -255,7 +257,7 @@ def test_a_lap_is_timed_and_closes_on_the_start_line():
 
 def test_configured_noise_is_reproducible_by_seed():
     def run(seed: int) -> np.ndarray:
-        env = PymunkCarEnv(
+        env = make_env(
             start_speed_mps=20.0,
             action_noise_std={"steer": 0.05},
             start_noise_std={"lateral_m": 0.5},

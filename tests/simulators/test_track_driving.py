@@ -20,7 +20,7 @@ from macrolab.simulators.track_driving.car import (
     cornering_speed_mps,
     top_speed_mps,
 )
-from macrolab.simulators.track_driving.env import TrackDrivingEnv
+from macrolab.simulators.track_driving.env import TrackDrivingEnv, make_env
 from macrolab.tracks import Segment, Track
 
 T1_START_M = 100.0
@@ -155,7 +155,7 @@ def test_full_lock_at_speed_is_violent_and_small_steering_is_smooth() -> None:
         _, _, _, _, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
         headings.append(info["heading"])
         if len(headings) == 25:
-            features = dict(zip(env.feature_names, env._features, strict=True))
+            features = dict(zip(env.feature_names, env._features(), strict=True))
             lateral_accel = features["speed_mps"] * features["yaw_rate_radps"]
             assert lateral_accel > 0.8 * car.mu * GRAVITY  # at the grip limit within 0.5 s
             assert features["lateral_speed_mps"] < -2.0  # the car slides (body slip)
@@ -168,7 +168,7 @@ def test_full_lock_at_speed_is_violent_and_small_steering_is_smooth() -> None:
     env.reset(seed=0)
     for _ in range(50):
         _, _, _, _, info = env.step(np.array([0.05, 0.3, 0.0], np.float32))
-    features = dict(zip(env.feature_names, env._features, strict=True))
+    features = dict(zip(env.feature_names, env._features(), strict=True))
     kinematic_yaw_rate = info["speed_mps"] * math.tan(0.05 * car.steer_lock_rad) / car.wheelbase_m
     assert features["yaw_rate_radps"] == pytest.approx(kinematic_yaw_rate, rel=0.3)
     assert abs(features["lateral_speed_mps"]) < 0.5
@@ -212,7 +212,7 @@ def test_off_track_events_are_counted_when_not_terminating() -> None:
 
 
 def test_deterministic_per_seed_with_noise_and_identical_without() -> None:
-    def rollout(env: TrackDrivingEnv, seed: int) -> np.ndarray:
+    def rollout(env: gym.Env, seed: int) -> np.ndarray:
         observation, _ = env.reset(seed=seed)
         rows = [observation]
         for i in range(150):
@@ -221,7 +221,7 @@ def test_deterministic_per_seed_with_noise_and_identical_without() -> None:
             rows.append(observation)
         return np.array(rows)
 
-    noisy = TrackDrivingEnv(
+    noisy = make_env(
         start_speed_mps=20.0,
         action_noise_std={"steer": 0.05},
         observation_noise_std={"lateral_m": 0.1},
@@ -314,4 +314,4 @@ def test_human_window_opens_headless() -> None:
 )
 def test_bad_configuration_gets_one_line(kwargs, error, message) -> None:
     with pytest.raises(error, match=message):
-        TrackDrivingEnv(**kwargs)
+        make_env(**kwargs)

@@ -12,7 +12,7 @@ from macrolab import registry
 from macrolab.config import to_container
 from macrolab.errors import ConfigError
 
-from macrolab_torcs.env import TorcsEnv
+from macrolab_torcs.env import make_env
 from macrolab_torcs.installation import TorcsMissing, find_installation
 
 
@@ -54,7 +54,7 @@ def test_paper_torcs_composes_with_its_documented_size():
 def test_bad_values_are_one_line_before_torcs_starts(key, value, message):
     config = {"end_m": None} if key == "laps" else {}
     with pytest.raises(ConfigError, match=message):
-        TorcsEnv(**{**config, key: value})
+        make_env(**{**config, key: value})  # the registered factory: noise keys too
 
 
 def test_missing_torcs_names_what_is_missing(monkeypatch, tmp_path):

@@ -173,12 +173,13 @@ def _crossing_time(distance: np.ndarray, times: np.ndarray, target: float) -> fl
 
 def track_length_of(env: gym.Env) -> float | None:
     """The track length of a simulator, if it exposes one (used to unwrap progress)."""
-    base = env.unwrapped
+    from macrolab.simulators.common import wrapper_attr  # here: reading logs needs no simulator
+
     for attribute in ("track_length_m", "length_m"):
-        value = getattr(base, attribute, None)
+        value = wrapper_attr(env, attribute)
         if isinstance(value, int | float):
             return float(value)
-    track = getattr(base, "track", None)
+    track = wrapper_attr(env, "track")
     for attribute in ("length_m", "length", "total_length"):
         value = getattr(track, attribute, None)
         if callable(value):
@@ -199,11 +200,12 @@ class RecordingWrapper(gym.Wrapper):
 
     def __init__(self, env: gym.Env, *, track_length_m: float | None = None) -> None:
         super().__init__(env)
-        base = env.unwrapped
+        from macrolab.simulators.common import wrapper_attr  # here: reading logs needs no simulator
+
         self.movement_names: tuple[str, ...] = tuple(
-            getattr(base, "movement_names", DRIVING_MOVEMENTS)
+            wrapper_attr(env, "movement_names", DRIVING_MOVEMENTS)
         )
-        self.dt_ms = int(getattr(base, "tick_ms", TICK_MS))
+        self.dt_ms = int(wrapper_attr(env, "tick_ms", TICK_MS))
         self.track_length_m = track_length_m if track_length_m else track_length_of(env)
         low = np.array([MOVEMENT_RANGES.get(n, (-np.inf, np.inf))[0] for n in self.movement_names])
         high = np.array([MOVEMENT_RANGES.get(n, (-np.inf, np.inf))[1] for n in self.movement_names])

@@ -95,9 +95,12 @@ def unsupported_reason(setup: Any) -> str | None:
     base = setup.env.unwrapped
     if not isinstance(base, TrackDrivingEnv):
         return f"the simulator {type(base).__name__} has no compiled model (only track_driving has)"
-    for kind in ("start_noise", "action_noise", "observation_noise"):
-        if getattr(base, kind, None) is not None:
-            return f"the simulator is configured with {kind.replace('_', ' ')} (the compiled path is noise-free)"
+    from macrolab.simulators.noise import noise_wrappers
+
+    noisy = noise_wrappers(setup.env)  # start, action, observation noise
+    if noisy:
+        kind = noisy[0].removesuffix("_std").replace("_", " ")
+        return f"the simulator is configured with {kind} (the compiled path is noise-free)"
     if not isinstance(setup.discretiser, GridDiscretiser):
         return f"the discretiser {type(setup.discretiser).__name__} is not a grid"
     if not isinstance(setup.reward, SectionTimeReward):

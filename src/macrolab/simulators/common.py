@@ -1,9 +1,12 @@
-"""What the built-in driving simulators share: config checks, noise, action and feature spaces,
+"""What the driving simulators share: status codes, config checks, action and feature spaces,
 section clocks and the ``info`` dict.
 
-``track_driving``, ``pymunk`` and ``highway_racetrack`` offer one interface (the same config keys,
-movement names, feature names and ``info`` keys); the code that makes them agree lives here, so
-a fix to, say, the noise config or the lap clock reaches all three.
+``track_driving``, ``pymunk``, ``highway_racetrack`` and the TORCS plugin's ``torcs`` offer one
+interface (the same config keys, movement names, feature names and ``info`` keys); the helpers
+that make them agree live here and the skeleton that calls them in
+:mod:`macrolab.simulators.base`, so a fix to, say, the lap clock reaches all four. This module
+imports nothing of a simulator (the status codes are defined here, and the compiled step imports
+them), so it sits below every simulator module.
 """
 
 from __future__ import annotations
@@ -18,20 +21,53 @@ import numpy as np
 from gymnasium import spaces
 
 from macrolab.errors import ConfigError, MacrolabError
-from macrolab.simulators.track_driving.compiled import (
-    FINISHED,
-    OFF_TRACK,
-    RUNNING,
-    STATUS_NAMES,
-    TIMEOUT,
-)
 from macrolab.tracks import DEFAULT_SECTION, Track
 from macrolab.units import TICK_S
 
 log = logging.getLogger(__name__)
 
-#: Keys of ``start_noise_std``, in the order :func:`draw_start_noise` returns them.
+# Episode status codes (``info["status"]`` is the name; the compiled step returns the code).
+RUNNING = 0
+FINISHED = 1
+OFF_TRACK = 2
+TIMEOUT = 3
+STATUS_NAMES = ("running", "finished", "off_track", "timeout")
+
+#: Names of the start offsets (``start_noise_std`` keys, ``reset(options={"start_offsets":
+#: ...})`` keys), in the order the simulators take them.
 START_NOISE_NAMES: tuple[str, ...] = ("lateral_m", "speed_mps", "heading_rad")
+
+#: The fixed observation features, in order (the compiled step's ``F_*`` indices) (units in the names; fractions are of the section
+#: length and of the half width).
+BASE_FEATURE_NAMES: tuple[str, ...] = (
+    "progress_m",
+    "progress_frac",
+    "lateral_m",
+    "lateral_frac",
+    "heading_error_rad",
+    "speed_mps",
+    "lateral_speed_mps",
+    "yaw_rate_radps",
+    "wheel_angle_rad",
+    "curvature_1pm",
+)
+
+DEFAULT_LOOKAHEAD_M: tuple[float, ...] = (25.0, 50.0, 100.0)
+
+
+def lookahead_feature_name(distance_m: float) -> str:
+    """``curvature_ahead_<d>m_1pm``: the signed curvature ``d`` metres ahead."""
+    return f"curvature_ahead_{f'{float(distance_m):g}'.replace('.', 'p')}m_1pm"
+
+
+def feature_names(lookahead_m: tuple[float, ...] = DEFAULT_LOOKAHEAD_M) -> tuple[str, ...]:
+    """The observation's feature names for these lookahead distances."""
+    return BASE_FEATURE_NAMES + tuple(lookahead_feature_name(d) for d in lookahead_m)
+
+
+#: Feature names with the default lookahead distances.
+FEATURE_NAMES: tuple[str, ...] = feature_names()
+
 
 #: Bounds are widened by this factor so values exactly on them (pi, full lock) stay inside
 #: after float32 rounding.
@@ -112,6 +148,18 @@ def section_min_radius_m(track: Track, start_m: float, length_m: float) -> float
     return min(radii) if radii else track.min_radius_m
 
 
+def wrapper_attr(env: Any, name: str, default: Any = None) -> Any:
+    """``env.get_wrapper_attr(name)``: the attribute from the outermost wrapper or the simulator
+    that has it, through any wrappers (``default`` when none has it)."""
+    getter = getattr(env, "get_wrapper_attr", None)  # an env that is no gymnasium.Env has none
+    if getter is None:
+        return getattr(env, name, default)
+    try:
+        return getter(name)
+    except AttributeError:
+        return default
+
+
 def track_scales(env: Any) -> dict[str, float]:
     """How this simulator's track and section compare with E-Track 5's, for track-relative bins.
 
@@ -121,13 +169,12 @@ def track_scales(env: Any) -> dict[str, float]:
     bins stay the numbers written in conf/discretiser/grid.yaml. Empty for a simulator without a
     macrolab track.
     """
-    base = getattr(env, "unwrapped", env)
-    track = getattr(base, "track", None)
+    track = wrapper_attr(env, "track")
     if not isinstance(track, Track):
         return {}
-    start = float(getattr(base, "start_m", 0.0))
-    length = float(getattr(base, "section_length_m", track.length_m))
-    car = getattr(base, "car", None)
+    start = float(wrapper_attr(env, "start_m", 0.0))
+    length = float(wrapper_attr(env, "section_length_m", track.length_m))
+    car = wrapper_attr(env, "car")
     mu = float(getattr(car, "mu", REFERENCE_MU) or REFERENCE_MU)
     radius = section_min_radius_m(track, start, length)
     reference = corner_speed_mps(REFERENCE_MU, REFERENCE_CORNER_RADIUS_M)
@@ -231,29 +278,22 @@ def movement_space() -> spaces.Box:
     )
 
 
-def held_movement(
-    action: Any, noise: np.ndarray | None, rng: np.random.Generator, space: spaces.Box
-) -> tuple[float, float, float]:
-    """``(steer, accel, brake)`` for one tick: checked, plus the action noise, clipped to ``space``."""
+def checked_movement(action: Any) -> np.ndarray:
+    """``action`` as a float64 vector, checked to be 3 finite numbers (one line otherwise)."""
     movement = np.asarray(action, dtype=np.float64).reshape(-1)
     if movement.shape != (3,) or not np.all(np.isfinite(movement)):
         raise MacrolabError(
             f"action must be 3 finite numbers [steer, accel, brake], got {action!r}"
         )
-    if noise is not None:
-        movement = movement + rng.normal(0.0, noise)
-    steer, accel, brake = (float(m) for m in np.clip(movement, space.low, space.high))
+    return movement
+
+
+def held_movement(action: Any, space: spaces.Box) -> tuple[float, float, float]:
+    """``(steer, accel, brake)`` for one tick: checked and clipped to ``space``."""
+    steer, accel, brake = (
+        float(m) for m in np.clip(checked_movement(action), space.low, space.high)
+    )
     return steer, accel, brake
-
-
-def draw_start_noise(
-    noise: np.ndarray | None, rng: np.random.Generator
-) -> tuple[float, float, float]:
-    """``(lateral, speed, heading)`` offsets of the start (zeros without start noise)."""
-    if noise is None:
-        return 0.0, 0.0, 0.0
-    lateral, speed, heading = rng.normal(0.0, noise)
-    return lateral, speed, heading
 
 
 def curvature_bound(min_radius_m: float) -> float:
@@ -292,21 +332,6 @@ def feature_bounds(
         elif name.startswith("curvature_ahead_"):
             low[i], high[i] = -k, k
     return low, high
-
-
-def noisy_observation(
-    values: Sequence[float] | np.ndarray,
-    noise: np.ndarray | None,
-    rng: np.random.Generator,
-    space: spaces.Box,
-) -> np.ndarray:
-    """float32 observation: the feature values plus observation noise, clipped to ``space``
-    when noise was added."""
-    observation = np.asarray(values, dtype=np.float64)
-    if noise is not None:
-        observation = observation + rng.normal(0.0, noise)
-        observation = np.clip(observation, space.low, space.high)
-    return observation.astype(np.float32)
 
 
 # -- section clock and info -------------------------------------------------------------------

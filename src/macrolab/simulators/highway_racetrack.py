@@ -35,22 +35,18 @@ from __future__ import annotations
 import bisect
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from macrolab.errors import ConfigError
 from macrolab.registry import register
 from macrolab.simulators import common
-from macrolab.simulators.track_driving.compiled import (
-    DEFAULT_LOOKAHEAD_M,
-    feature_names,
-)
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
+from macrolab.simulators.base import DrivingEnv, with_noise
+from macrolab.units import TICK_MS, TICK_S
 
 #: Racetrack envs of highway-env this adapter can drive (they share the lane-graph layout).
 SUPPORTED_ENV_IDS: tuple[str, ...] = (
@@ -202,7 +198,7 @@ def _wrap_to_pi(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-class HighwayRacetrackEnv(gym.Env):
+class HighwayRacetrackEnv(DrivingEnv):
     """highway-env's racetrack driven with ``[steer, accel, brake]``, one 20 ms tick per step.
 
     Observation: the built-in simulator's named features
@@ -226,10 +222,6 @@ class HighwayRacetrackEnv(gym.Env):
         terminate_off_track: end the episode when the car leaves the road (else drive on).
         max_time_s: truncate after this long; ``None``: 30 s + 1 s per 5 m of section.
         lookahead_m: distances ahead for the ``curvature_ahead_<d>m_1pm`` features.
-        action_noise_std: Gaussian noise added to each movement every tick, by name.
-        observation_noise_std: Gaussian noise added to features, by feature name.
-        start_noise_std: Gaussian noise on the start: ``lateral_m``, ``speed_mps``,
-            ``heading_rad``.
         max_accel_mps2: acceleration at full throttle.
         max_brake_mps2: deceleration at full brake.
         max_steering_rad: front-wheel angle at full steer.
@@ -238,11 +230,10 @@ class HighwayRacetrackEnv(gym.Env):
         dynamical: highway-env's dynamic bicycle model (tyre slip) instead of its kinematic one.
         render_mode: ``"rgb_array"`` or ``"human"``.
         render_size_px: side of the square rendering.
-    """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": POLICY_FREQUENCY_HZ}
-    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
-    tick_ms: int = TICK_MS
+    The registered factory (:data:`make_env`) also takes ``action_noise_std``,
+    ``observation_noise_std`` and ``start_noise_std`` (:mod:`macrolab.simulators.noise`).
+    """
 
     def __init__(
         self,
@@ -255,10 +246,7 @@ class HighwayRacetrackEnv(gym.Env):
         off_track_margin_m: float = 0.0,
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
-        lookahead_m: Sequence[float] = DEFAULT_LOOKAHEAD_M,
-        action_noise_std: Mapping[str, float] | None = None,
-        observation_noise_std: Mapping[str, float] | None = None,
-        start_noise_std: Mapping[str, float] | None = None,
+        lookahead_m: Sequence[float] = common.DEFAULT_LOOKAHEAD_M,
         max_accel_mps2: float = 5.0,
         max_brake_mps2: float = 5.0,
         max_steering_rad: float = math.pi / 4,
@@ -270,22 +258,7 @@ class HighwayRacetrackEnv(gym.Env):
     ) -> None:
         import highway_env  # noqa: F401  (registers the racetrack envs with gymnasium)
 
-        if env_id not in SUPPORTED_ENV_IDS:
-            raise ConfigError(
-                f"simulator.env_id: unknown racetrack {env_id!r}; "
-                f"expected one of: {', '.join(SUPPORTED_ENV_IDS)}"
-            )
-        if (
-            isinstance(simulation_frequency_hz, bool)
-            or not isinstance(simulation_frequency_hz, int)
-            or simulation_frequency_hz <= 0
-            or simulation_frequency_hz % POLICY_FREQUENCY_HZ
-        ):
-            raise ConfigError(
-                "simulator.simulation_frequency_hz must be a positive multiple of "
-                f"{POLICY_FREQUENCY_HZ} (one step = one {TICK_MS} ms tick), "
-                f"got {simulation_frequency_hz!r}"
-            )
+        _check_racetrack(env_id, simulation_frequency_hz)
         for key, value in (
             ("max_accel_mps2", max_accel_mps2),
             ("max_brake_mps2", max_brake_mps2),
@@ -301,20 +274,36 @@ class HighwayRacetrackEnv(gym.Env):
                 f"simulator.start_speed_mps must be in [0, max_speed_mps={max_speed_mps}], "
                 f"got {start_speed_mps!r}"
             )
-        common.check_render_mode(render_mode, self.metadata["render_modes"])
-        lookahead = common.check_lookahead(lookahead_m)
-        self.render_mode = render_mode
+        super().__init__(
+            render_mode=render_mode,
+            lookahead_m=lookahead_m,
+            start_speed_mps=start_speed_mps,
+            start_lateral_m=start_lateral_m,
+            terminate_off_track=terminate_off_track,
+        )
         self.env_id = env_id
         self.max_accel_mps2 = float(max_accel_mps2)
         self.max_brake_mps2 = float(max_brake_mps2)
         self.max_steering_rad = float(max_steering_rad)
         self.max_speed_mps = float(max_speed_mps)
-        self.start_speed_mps = float(start_speed_mps)
-        self.start_lateral_m = float(start_lateral_m)
-        self.terminate_off_track = bool(terminate_off_track)
         self.off_track_margin_m = float(off_track_margin_m)
-        self.lookahead_m = lookahead
+        self.highway = self._make_highway(simulation_frequency_hz, dynamical, render_size_px)
+        self.centreline = RacetrackCentreline(self.highway.road.network)
+        self._set_racetrack_section(start_m, end_m, laps, max_time_s)
+        self.max_ticks = int(round(self.max_time_s / TICK_S))
+        self._set_observation_bounds(
+            *common.feature_bounds(
+                self.feature_names,
+                max_curvature_1pm=max(abs(edge.curvature_1pm) for edge in self.centreline.edges),
+                wheel_lock_rad=self.max_steering_rad,
+            )
+        )
+        self._clear_clocks()
 
+    def _make_highway(
+        self, simulation_frequency_hz: int, dynamical: bool, render_size_px: int
+    ) -> Any:
+        """highway-env's racetrack, configured to one tick per step, reset once."""
         config = {
             # Our features replace highway-env's observation; the cheapest type keeps
             # highway-env from building a pandas frame every tick that nobody reads.
@@ -334,7 +323,7 @@ class HighwayRacetrackEnv(gym.Env):
             "simulation_frequency": int(simulation_frequency_hz),
             "duration": 1e9,  # the adapter truncates by max_time_s itself
             "terminate_off_road": False,
-            "show_trajectories": render_mode is not None,
+            "show_trajectories": self.render_mode is not None,
             "screen_width": int(render_size_px),
             "screen_height": int(render_size_px),
         }
@@ -342,9 +331,14 @@ class HighwayRacetrackEnv(gym.Env):
             # racetrack-v0 is "out of date" for gymnasium's registry: v1 only changes how
             # neighbouring vehicles are found, which does not matter without other vehicles.
             warnings.simplefilter("ignore", DeprecationWarning)
-            self.highway = gym.make(env_id, config=config, render_mode=render_mode).unwrapped
-        self.highway.reset(seed=0)
-        self.centreline = RacetrackCentreline(self.highway.road.network)
+            highway = gym.make(self.env_id, config=config, render_mode=self.render_mode).unwrapped
+        highway.reset(seed=0)
+        return highway
+
+    def _set_racetrack_section(
+        self, start_m: float, end_m: float | None, laps: int, max_time_s: float | None
+    ) -> None:
+        """The section on the racetrack's centre line (checked against its length)."""
         track_length = self.centreline.length_m
         if not 0 <= start_m < track_length:
             raise ConfigError(
@@ -356,39 +350,16 @@ class HighwayRacetrackEnv(gym.Env):
                 f"simulator.end_m must be in [0, {track_length:.2f}] m, got {end_m!r}"
             )
         half_width = self.centreline.edges[self.centreline.edge_at(start_m)].half_width_m
-        if not abs(start_lateral_m) < half_width:
+        if not abs(self.start_lateral_m) < half_width:
             raise ConfigError(
                 f"simulator.start_lateral_m must be on the road (|lateral| < {half_width} m), "
-                f"got {start_lateral_m!r}"
+                f"got {self.start_lateral_m!r}"
             )
-        self.start_m = float(start_m)
-        self.end_m = None if end_m is None else float(end_m)
-        self.laps = int(laps)
         if end_m is None:
-            self.section_length_m = laps * track_length
+            length = laps * track_length
         else:
-            self.section_length_m = (float(end_m) - float(start_m)) % track_length or track_length
-        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
-        self.max_ticks = int(round(self.max_time_s / TICK_S))
-
-        self.feature_names: tuple[str, ...] = feature_names(lookahead)
-        self.action_noise = common.noise_vector(
-            "simulator.action_noise_std", action_noise_std, self.movement_names
-        )
-        self.observation_noise = common.noise_vector(
-            "simulator.observation_noise_std", observation_noise_std, self.feature_names
-        )
-        self.start_noise = common.noise_vector(
-            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
-        )
-        self.action_space = common.movement_space()
-        low, high = common.feature_bounds(
-            self.feature_names,
-            max_curvature_1pm=max(abs(edge.curvature_1pm) for edge in self.centreline.edges),
-            wheel_lock_rad=self.max_steering_rad,
-        )
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self._clear_clocks()
+            length = (float(end_m) - float(start_m)) % track_length or track_length
+        self._set_section(start_m, end_m, length, laps, max_time_s)
 
     def _clear_clocks(self) -> None:
         self._ticks = 0
@@ -402,33 +373,23 @@ class HighwayRacetrackEnv(gym.Env):
         self._off_track = False
         self._off_track_events = 0
 
-    # -- gymnasium API -------------------------------------------------------------------
+    # -- the simulator's own part of the skeleton ----------------------------------------
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car at the section start (plus the configured start noise)."""
-        super().reset(seed=seed)
+    def _before_start(self) -> None:
+        """Reset highway-env's road, seeded from this episode's generator."""
         self.highway.reset(seed=int(self.np_random.integers(2**31 - 1)))
-        lateral, speed, heading_noise = common.draw_start_noise(self.start_noise, self.np_random)
+
+    def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
         vehicle = self.highway.vehicle
-        position, heading = self.centreline.pose_at(self.start_m, self.start_lateral_m + lateral)
+        position, heading = self.centreline.pose_at(self.start_m, self.start_lateral_m + lateral_m)
         vehicle.position = position
-        vehicle.heading = heading - heading_noise  # highway-env's headings turn the other way
-        vehicle.speed = min(max(self.start_speed_mps + speed, 0.0), self.max_speed_mps)
+        vehicle.heading = heading - heading_rad  # highway-env's headings turn the other way
+        vehicle.speed = min(max(self.start_speed_mps + speed_mps, 0.0), self.max_speed_mps)
         vehicle.on_state_update()
         self._clear_clocks()
         self._project()
-        observation, info = self._observe()
-        if self.render_mode == "human":
-            self.render()
-        return observation, info
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        steer, accel, brake = common.held_movement(
-            action, self.action_noise, self.np_random, self.action_space
-        )
+    def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
         vehicle = self.highway.vehicle
         acceleration = accel * self.max_accel_mps2 - brake * self.max_brake_mps2
         # Braking stops the car rather than reversing it, and the speed limit is a hard cap
@@ -445,7 +406,24 @@ class HighwayRacetrackEnv(gym.Env):
         if vehicle.speed < 0.0:  # rounding of the stopping deceleration: a stop is a stop
             vehicle.speed = 0.0
         self._ticks += 1
+        before = self._progress_m
+        self._advance_progress()
+        was_off = self._off_track
+        self._off_track = abs(self._lateral) > self._half_width() + self.off_track_margin_m
+        if self._off_track and not was_off:
+            self._off_track_events += 1
+        self._status, self._section_time_s = common.tick_status(
+            progress_m=self._progress_m,
+            before_m=before,
+            section_length_m=self.section_length_m,
+            failed=self._off_track and self.terminate_off_track,
+            ticks=self._ticks,
+            max_ticks=self.max_ticks,
+        )
+        return self._progress_m - before, self._status
 
+    def _advance_progress(self) -> None:
+        """Progress along the centre line since the last tick, and the laps it completed."""
         before = self._progress_m
         track_m = self._project()
         length = self.centreline.length_m
@@ -460,29 +438,12 @@ class HighwayRacetrackEnv(gym.Env):
             before_m=before,
             after_m=self._progress_m,
         )
-        was_off = self._off_track
-        self._off_track = abs(self._lateral) > self._half_width() + self.off_track_margin_m
-        if self._off_track and not was_off:
-            self._off_track_events += 1
-        self._status, self._section_time_s = common.tick_status(
-            progress_m=self._progress_m,
-            before_m=before,
-            section_length_m=self.section_length_m,
-            failed=self._off_track and self.terminate_off_track,
-            ticks=self._ticks,
-            max_ticks=self.max_ticks,
-        )
-        observation, info = self._observe()
-        if self.render_mode == "human":
-            self.render()
-        terminated, truncated = common.terminated_truncated(self._status)
-        return observation, self._progress_m - before, terminated, truncated, info
 
-    def render(self) -> np.ndarray | None:
+    def _mark_trail(self) -> None:
+        """Nothing: highway-env draws the car's trajectory itself."""
+
+    def _render(self) -> np.ndarray | None:
         """highway-env's view of the road, centred on the car (``rgb_array``: H x W x 3)."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
-            return None
         if self.highway.viewer is None and self.render_mode == "rgb_array":
             from highway_env.envs.common.graphics import EnvViewer
 
@@ -525,10 +486,9 @@ class HighwayRacetrackEnv(gym.Env):
         yaw_rate = lateral_speed / (vehicle.LENGTH / 2)
         return -lateral_speed, -yaw_rate, -steering
 
-    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
+    def _features(self) -> list[float]:
         vehicle = self.highway.vehicle
         track_m = self._track_m
-        speed = float(vehicle.speed)
         lateral_speed, yaw_rate, wheel_angle = self._body_rates()
         values = [
             self._progress_m,
@@ -536,19 +496,19 @@ class HighwayRacetrackEnv(gym.Env):
             self._lateral,
             self._lateral / self._half_width(),
             self._heading_error,
-            speed,
+            float(vehicle.speed),
             lateral_speed,
             yaw_rate,
             wheel_angle,
             self.centreline.curvature_at(track_m),
         ]
-        values += [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
-        observation = common.noisy_observation(
-            values, self.observation_noise, self.np_random, self.observation_space
-        )
-        info = common.driving_info(
+        return values + [self.centreline.curvature_at(track_m + d) for d in self.lookahead_m]
+
+    def _info(self) -> dict[str, Any]:
+        vehicle = self.highway.vehicle
+        return common.driving_info(
             progress_m=self._progress_m,
-            track_position_m=track_m,
+            track_position_m=self._track_m,
             status=self._status,
             off_track=self._off_track,
             off_track_events=self._off_track_events,
@@ -559,9 +519,33 @@ class HighwayRacetrackEnv(gym.Env):
             y=-float(vehicle.position[1]),
             heading_rad=-_wrap_to_pi(float(vehicle.heading)),
             lateral_m=self._lateral,
-            speed_mps=speed,
+            speed_mps=float(vehicle.speed),
         )
-        return observation, info
 
 
-register("simulator", "highway_racetrack")(HighwayRacetrackEnv)
+def _check_racetrack(env_id: str, simulation_frequency_hz: Any) -> None:
+    """One line unless ``env_id`` is a supported racetrack and the rate a multiple of 50 Hz."""
+    if env_id not in SUPPORTED_ENV_IDS:
+        raise ConfigError(
+            f"simulator.env_id: unknown racetrack {env_id!r}; "
+            f"expected one of: {', '.join(SUPPORTED_ENV_IDS)}"
+        )
+    if (
+        isinstance(simulation_frequency_hz, bool)
+        or not isinstance(simulation_frequency_hz, int)
+        or simulation_frequency_hz <= 0
+        or simulation_frequency_hz % POLICY_FREQUENCY_HZ
+    ):
+        raise ConfigError(
+            "simulator.simulation_frequency_hz must be a positive multiple of "
+            f"{POLICY_FREQUENCY_HZ} (one step = one {TICK_MS} ms tick), "
+            f"got {simulation_frequency_hz!r}"
+        )
+
+
+#: The registered factory of ``simulator=highway_racetrack`` and ``macrolab/HighwayRacetrack-v0``:
+#: :class:`HighwayRacetrackEnv`'s parameters plus the noise keys
+#: (:func:`~macrolab.simulators.base.with_noise`).
+make_env = with_noise(HighwayRacetrackEnv)
+
+register("simulator", "highway_racetrack")(make_env)

@@ -36,25 +36,18 @@ does not depend on the ones before it.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
 import pymunk
-from gymnasium import spaces
 
 from macrolab.errors import ConfigError
 from macrolab.registry import register
 from macrolab.simulators import common
-from macrolab.simulators.track_driving.compiled import (
-    DEFAULT_LOOKAHEAD_M,
-    feature_names,
-)
-from macrolab.tracks import Track, kernels, load_track
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
+from macrolab.simulators.base import DrivingEnv, with_noise
+from macrolab.tracks import Track, kernels
+from macrolab.units import TICK_S
 
 GRAVITY_MPS2 = 9.81
 CAR_COLLISION_TYPE = 1
@@ -64,7 +57,6 @@ LOW_SPEED_MPS = 1.0
 #: Wall segments: chord length along the edge (m; 5 mm sagitta on an R100) and thickness.
 WALL_STEP_M = 2.0
 WALL_RADIUS_M = 0.1
-TRAIL_POINTS = 5000
 
 
 @dataclass(frozen=True)
@@ -174,7 +166,7 @@ class PymunkCarParameters:
         return asdict(self)
 
 
-class PymunkCarEnv(gym.Env):
+class PymunkCarEnv(DrivingEnv):
     """A pymunk rigid-body car on a track with walls, driven by ``[steer, accel, brake]``.
 
     Observation: the built-in simulator's named features
@@ -196,21 +188,16 @@ class PymunkCarEnv(gym.Env):
         terminate_off_track: end the episode when the car touches a wall (else drive on).
         max_time_s: truncate after this long; ``None``: 30 s + 1 s per 5 m of section.
         lookahead_m: distances ahead for the ``curvature_ahead_<d>m_1pm`` features.
-        action_noise_std: Gaussian noise added to each movement every tick, by name.
-        observation_noise_std: Gaussian noise added to features, by feature name.
-        start_noise_std: Gaussian noise on the start: ``lateral_m``, ``speed_mps``,
-            ``heading_rad``.
         car: car parameters (:class:`PymunkCarParameters`).
         wall_offset_m: the walls stand this far outside the track edges.
         wall_elasticity, wall_friction: contact properties of the walls (pymunk multiplies
             them with the chassis', which are 1).
         render_mode: ``"rgb_array"`` or ``"human"``.
         render_size_px: side of the square rendering.
-    """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 1000 // TICK_MS}
-    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
-    tick_ms: int = TICK_MS
+    The registered factory (:data:`make_env`) also takes ``action_noise_std``,
+    ``observation_noise_std`` and ``start_noise_std`` (:mod:`macrolab.simulators.noise`).
+    """
 
     def __init__(
         self,
@@ -223,10 +210,7 @@ class PymunkCarEnv(gym.Env):
         start_lateral_m: float = 0.0,
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
-        lookahead_m: Sequence[float] = DEFAULT_LOOKAHEAD_M,
-        action_noise_std: Mapping[str, float] | None = None,
-        observation_noise_std: Mapping[str, float] | None = None,
-        start_noise_std: Mapping[str, float] | None = None,
+        lookahead_m: Sequence[float] = common.DEFAULT_LOOKAHEAD_M,
         car: Mapping[str, Any] | None = None,
         wall_offset_m: float = 0.0,
         wall_elasticity: float = 0.3,
@@ -234,50 +218,18 @@ class PymunkCarEnv(gym.Env):
         render_mode: str | None = None,
         render_size_px: int = 600,
     ) -> None:
-        common.check_render_mode(render_mode, self.metadata["render_modes"])
-        self.render_mode = render_mode
-        self.track: Track = track if isinstance(track, Track) else load_track(track)
+        super().__init__(
+            render_mode=render_mode,
+            lookahead_m=lookahead_m,
+            start_speed_mps=start_speed_mps,
+            start_lateral_m=start_lateral_m,
+            terminate_off_track=terminate_off_track,
+        )
+        self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.car = PymunkCarParameters.from_config(car)
-
-        self.start_m, self.end_m, self.section_length_m = common.track_section(
-            self.track, section, start_m, end_m, laps
-        )
-        self.laps = int(laps)
-        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
         self.max_ticks = int(round(self.max_time_s / TICK_S))
-        lookahead = common.check_lookahead(lookahead_m)
-        self.lookahead_m = lookahead
-        if not start_speed_mps >= 0:
-            raise ConfigError(f"simulator.start_speed_mps must be >= 0, got {start_speed_mps!r}")
-        if not abs(start_lateral_m) < self.track.half_width_m + wall_offset_m:
-            raise ConfigError(
-                f"simulator.start_lateral_m must be inside the walls "
-                f"(|lateral| < {self.track.half_width_m + wall_offset_m} m), got {start_lateral_m!r}"
-            )
-        for key, value in (
-            ("wall_offset_m", wall_offset_m),
-            ("wall_elasticity", wall_elasticity),
-            ("wall_friction", wall_friction),
-        ):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
-                raise ConfigError(f"simulator.{key} must be a number >= 0, got {value!r}")
-        self.start_speed_mps = float(start_speed_mps)
-        self.start_lateral_m = float(start_lateral_m)
-        self.terminate_off_track = bool(terminate_off_track)
-        self.wall_offset_m = float(wall_offset_m)
-        self.wall_elasticity = float(wall_elasticity)
-        self.wall_friction = float(wall_friction)
-
-        self.feature_names: tuple[str, ...] = feature_names(lookahead)
-        self.action_noise = common.noise_vector(
-            "simulator.action_noise_std", action_noise_std, self.movement_names
-        )
-        self.observation_noise = common.noise_vector(
-            "simulator.observation_noise_std", observation_noise_std, self.feature_names
-        )
-        self.start_noise = common.noise_vector(
-            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
-        )
+        self._set_walls(wall_offset_m, wall_elasticity, wall_friction)
+        self.render_size_px = int(render_size_px)
 
         c = self.car
         self.substep_s = TICK_S / int(c.substeps)
@@ -286,39 +238,40 @@ class PymunkCarEnv(gym.Env):
         self.drag_factor = 0.5 * c.air_density_kgpm3 * c.drag_area_m2
         self.rolling_force_n = c.rolling_coefficient * c.mass_kg * GRAVITY_MPS2
 
-        self._segments, self._info = self.track.arrays()
+        self._segments, self._track_info = self.track.arrays()
         self._walls = self.track.edges(step_m=WALL_STEP_M, margin_m=self.wall_offset_m)
-        self.action_space = common.movement_space()
-        low, high = common.feature_bounds(
-            self.feature_names,
-            max_curvature_1pm=common.curvature_bound(self.track.min_radius_m),
-            wheel_lock_rad=self.car.steer_lock_rad,
+        self._set_observation_bounds(
+            *common.feature_bounds(
+                self.feature_names,
+                max_curvature_1pm=common.curvature_bound(self.track.min_radius_m),
+                wheel_lock_rad=self.car.steer_lock_rad,
+            )
         )
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.render_size_px = int(render_size_px)
-        self._renderer = None
-        self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
         self._build_walls()
-        self._place_car(0.0, 0.0, 0.0)
+        self._start(0.0, 0.0, 0.0)
 
-    # -- gymnasium API -------------------------------------------------------------------
+    def _set_walls(self, offset_m: float, elasticity: float, friction: float) -> None:
+        """Check and keep the walls' settings (the start must be inside the walls)."""
+        if not abs(self.start_lateral_m) < self.track.half_width_m + offset_m:
+            raise ConfigError(
+                f"simulator.start_lateral_m must be inside the walls "
+                f"(|lateral| < {self.track.half_width_m + offset_m} m), "
+                f"got {self.start_lateral_m!r}"
+            )
+        for key, value in (
+            ("wall_offset_m", offset_m),
+            ("wall_elasticity", elasticity),
+            ("wall_friction", friction),
+        ):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+                raise ConfigError(f"simulator.{key} must be a number >= 0, got {value!r}")
+        self.wall_offset_m = float(offset_m)
+        self.wall_elasticity = float(elasticity)
+        self.wall_friction = float(friction)
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car at the section start (plus the configured start noise)."""
-        super().reset(seed=seed)
-        self._place_car(*common.draw_start_noise(self.start_noise, self.np_random))
-        observation, info = self._observe()
-        if self.render_mode == "human":
-            self.render()
-        return observation, info
+    # -- the simulator's own part of the skeleton ----------------------------------------
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        steer, accel, brake = common.held_movement(
-            action, self.action_noise, self.np_random, self.action_space
-        )
+    def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
         self._wall_hit = False
         for _ in range(int(self.car.substeps)):
             self._apply_tyre_forces(steer, accel, brake)
@@ -335,46 +288,21 @@ class PymunkCarEnv(gym.Env):
             ticks=self._ticks,
             max_ticks=self.max_ticks,
         )
-        if self.render_mode is not None:
-            self._trail.append((float(self.body.position.x), float(self.body.position.y)))
-        observation, info = self._observe()
-        if self.render_mode == "human":
-            self.render()
-        terminated, truncated = common.terminated_truncated(self._status)
-        return observation, self._progress_m - before, terminated, truncated, info
+        return self._progress_m - before, self._status
 
-    def render(self) -> np.ndarray | None:
-        """``rgb_array``: uint8[H, W, 3] track map with the car and its trail; ``human``: window."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
-            return None
-        if self._renderer is None:
-            from macrolab.simulators.track_driving.rendering import TrackRenderer
+    def _pose(self) -> tuple[float, float, float]:
+        x, y = self.body.position
+        return float(x), float(y), float(self.body.angle)
 
-            marks = common.section_marks_m(self.start_m, self.end_m)
-            self._renderer = TrackRenderer(
-                self.track,
-                self.render_size_px,
-                section_marks_m=marks,
-                window_title="macrolab pymunk car",
-            )
+    def _caption(self) -> str:
         speed = math.hypot(*self.body.velocity)
-        caption = (
+        return (
             f"{self.track.name} (pymunk)  t={self._ticks * TICK_S:6.2f} s  "
             f"v={speed * 3.6:5.1f} km/h  {self._progress_m:7.1f}/{self.section_length_m:.0f} m"
         )
-        x, y = self.body.position
-        args = (float(x), float(y), float(self.body.angle), self._trail)
-        if self.render_mode == "rgb_array":
-            return self._renderer.rgb_array(*args, caption=caption)
-        self._renderer.show(*args, caption=caption, fps=self.metadata["render_fps"])
-        return None
 
-    def close(self) -> None:
-        """Close the render window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+    def _window(self) -> dict[str, str]:
+        return {"window_title": "macrolab pymunk car"}
 
     # -- physics -------------------------------------------------------------------------
 
@@ -396,7 +324,7 @@ class PymunkCarEnv(gym.Env):
         self.space = space
         self.body: pymunk.Body | None = None
 
-    def _place_car(self, lateral_noise: float, speed_noise: float, heading_noise: float) -> None:
+    def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
         """A new car body at the section start (the old one and its contacts removed)."""
         c = self.car
         if self.body is not None:
@@ -412,16 +340,16 @@ class PymunkCarEnv(gym.Env):
         chassis.elasticity = 1.0
         chassis.friction = 1.0
         chassis.collision_type = CAR_COLLISION_TYPE
-        x, y, track_heading = self.track.pose_at(self.start_m, self.start_lateral_m + lateral_noise)
-        heading = track_heading + heading_noise
-        speed = max(self.start_speed_mps + speed_noise, 0.0)
+        x, y, track_heading = self.track.pose_at(self.start_m, self.start_lateral_m + lateral_m)
+        heading = track_heading + heading_rad
+        speed = max(self.start_speed_mps + speed_mps, 0.0)
         body.position = (x, y)
         body.angle = heading
         body.velocity = (speed * math.cos(heading), speed * math.sin(heading))
         self.space.add(body, chassis)
         self.body, self._chassis = body, chassis
 
-        s, lateral, self._segment = kernels.project(self._segments, self._info, x, y, -1)
+        s, lateral, self._segment = kernels.project(self._segments, self._track_info, x, y, -1)
         self._track_s = float(s)
         self._lateral = float(lateral)
         self._progress_m = 0.0
@@ -434,9 +362,6 @@ class PymunkCarEnv(gym.Env):
         self._wall_contacts = 0
         self._wheel_angle = 0.0
         self._long_accel = 0.0
-        self._trail.clear()
-        if self.render_mode is not None:
-            self._trail.append((x, y))
 
     def _on_wall_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         """pymunk ``begin`` callback: the car started touching a wall (pymunk solves it)."""
@@ -521,7 +446,9 @@ class PymunkCarEnv(gym.Env):
     def _update_progress(self) -> None:
         """Follow the car along the track: progress grows by the signed distance moved."""
         x, y = self.body.position
-        s, lateral, self._segment = kernels.project(self._segments, self._info, x, y, self._segment)
+        s, lateral, self._segment = kernels.project(
+            self._segments, self._track_info, x, y, self._segment
+        )
         self._lateral = float(lateral)
         delta = float(s) - self._track_s
         if self.track.closed:
@@ -540,36 +467,37 @@ class PymunkCarEnv(gym.Env):
             after_m=self._progress_m,
         )
 
-    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
+    def _features(self) -> list[float]:
         body = self.body
-        x, y = (float(p) for p in body.position)
         heading = float(body.angle)
         s, lateral = self._track_s, self._lateral
-        track_heading = kernels.heading_at(self._segments, self._info, s)
+        track_heading = kernels.heading_at(self._segments, self._track_info, s)
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         vx, vy = body.velocity
-        speed = math.hypot(vx, vy)
         values = [
             self._progress_m,
             self._progress_m / self.section_length_m,
             lateral,
             lateral / self.track.half_width_m,
             kernels.wrap_angle(heading - track_heading),
-            speed,
+            math.hypot(vx, vy),
             -sin_h * vx + cos_h * vy,
             body.angular_velocity,
             self._wheel_angle,
-            kernels.curvature_at(self._segments, self._info, s),
+            kernels.curvature_at(self._segments, self._track_info, s),
         ]
-        values += [
-            kernels.curvature_at(self._segments, self._info, s + d) for d in self.lookahead_m
+        return values + [
+            kernels.curvature_at(self._segments, self._track_info, s + d) for d in self.lookahead_m
         ]
-        observation = common.noisy_observation(
-            values, self.observation_noise, self.np_random, self.observation_space
-        )
+
+    def _info(self) -> dict[str, Any]:
+        body = self.body
+        x, y = (float(p) for p in body.position)
+        heading = float(body.angle)
+        vx, vy = body.velocity
         info = common.driving_info(
             progress_m=self._progress_m,
-            track_position_m=float(s),
+            track_position_m=float(self._track_s),
             status=self._status,
             off_track=self._wall_hit,
             off_track_events=self._wall_contacts,
@@ -579,11 +507,11 @@ class PymunkCarEnv(gym.Env):
             x=x,
             y=y,
             heading_rad=float(math.remainder(heading, 2 * math.pi)),
-            lateral_m=float(lateral),
-            speed_mps=float(speed),
+            lateral_m=float(self._lateral),
+            speed_mps=float(math.hypot(vx, vy)),
         )
-        info["forward_speed_mps"] = float(cos_h * vx + sin_h * vy)
-        return observation, info
+        info["forward_speed_mps"] = float(math.cos(heading) * vx + math.sin(heading) * vy)
+        return info
 
 
 def _friction_circle(fx: float, fy: float, limit: float) -> tuple[float, float]:
@@ -595,4 +523,8 @@ def _friction_circle(fx: float, fy: float, limit: float) -> tuple[float, float]:
     return fx * scale, fy * scale
 
 
-register("simulator", "pymunk")(PymunkCarEnv)
+#: The registered factory of ``simulator=pymunk`` and ``macrolab/PymunkCar-v0``:
+#: :class:`PymunkCarEnv`'s parameters plus the noise keys (:func:`~macrolab.simulators.base.with_noise`).
+make_env = with_noise(PymunkCarEnv)
+
+register("simulator", "pymunk")(make_env)

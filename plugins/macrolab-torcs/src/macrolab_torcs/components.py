@@ -9,11 +9,11 @@ from __future__ import annotations
 import gymnasium
 from macrolab.registry import register
 
-from macrolab_torcs.env import TorcsEnv
+from macrolab_torcs.env import make_env
 
 GYMNASIUM_ID = "macrolab/Torcs-v0"
 
-register("simulator", "torcs")(TorcsEnv)
+register("simulator", "torcs")(make_env)
 
 if GYMNASIUM_ID not in gymnasium.registry:
-    gymnasium.register(id=GYMNASIUM_ID, entry_point="macrolab_torcs.env:TorcsEnv")
+    gymnasium.register(id=GYMNASIUM_ID, entry_point="macrolab_torcs.env:make_env")

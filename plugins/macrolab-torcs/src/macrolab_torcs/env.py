@@ -10,13 +10,18 @@ rewards, the scripted demonstrator and the learners work unchanged. What differs
   ``time_s``, lap and section times come from the clock the robot reports, never from a count
   of ticks; an episode's clock starts at its first observation;
 * the car starts from rest on the centreline at ``start_m`` (TORCS's starting grid):
-  ``start_speed_mps``, ``start_lateral_m`` and ``start_noise_std`` other than 0 are refused;
+  ``start_speed_mps``, ``start_lateral_m`` and ``start_noise_std`` other than 0 are refused
+  (:attr:`TorcsEnv.fixed_start`);
 * the gearbox is automatic (the robot shifts), as the action has no gear;
 * ``x``, ``y`` and ``heading_rad`` in ``info`` are in the macrolab track's frame (TORCS's
   track-relative position put on the macrolab track), so the scripted demonstrator, which
   projects them on ``env.unwrapped.track``, sees what TORCS sees; TORCS's own coordinates are
   ``torcs_x`` / ``torcs_y``;
 * the curvature features come from TORCS's own segment list (asked once from the robot).
+
+The env is built on macrolab's simulator skeleton (:class:`macrolab.simulators.base.DrivingEnv`:
+the shared checks, ``reset`` / ``step``); noise comes from the wrappers of
+:mod:`macrolab.simulators.noise`, applied by the registered factory :data:`make_env`.
 """
 
 from __future__ import annotations
@@ -26,20 +31,18 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from macrolab.errors import ConfigError
 from macrolab.simulators import common
-from macrolab.simulators.track_driving import compiled
-from macrolab.simulators.track_driving.compiled import FINISHED, OFF_TRACK, RUNNING, TIMEOUT
-from macrolab.tracks import Track, load_track
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS
+from macrolab.simulators.base import DrivingEnv, with_noise
+from macrolab.simulators.common import FINISHED, OFF_TRACK, RUNNING, TIMEOUT
+from macrolab.tracks import Track
+from macrolab.units import TICK_MS
 
 from macrolab_torcs.installation import Installation, find_installation
 from macrolab_torcs.process import TorcsError, TorcsProcess, TrackInfo
@@ -111,7 +114,7 @@ def default_torcs_track(track: str | Track) -> str:
     return name.replace("_", "-")
 
 
-class TorcsEnv(gym.Env):
+class TorcsEnv(DrivingEnv):
     """TORCS's car on a TORCS track: action ``[steer, accel, brake]`` held for one decision tick.
 
     Observation: the features of ``track_driving`` (:attr:`feature_names`), from TORCS's state.
@@ -129,15 +132,17 @@ class TorcsEnv(gym.Env):
         torcs_category: its category (``oval``...; ``None``: found in TORCS's data).
         torcs_car: TORCS car (``car1-trb1``, the class the built-in car imitates).
         section, start_m, end_m, laps, off_track_margin_m, terminate_off_track, max_time_s,
-        lookahead_m, action_noise_std, observation_noise_std: as in ``track_driving``.
-        start_speed_mps, start_lateral_m, start_noise_std: accepted for the shared interface;
-            only 0 / empty (TORCS's grid is a standing start on the centreline).
+        lookahead_m: as in ``track_driving``.
+        start_speed_mps, start_lateral_m: accepted for the shared interface; only 0 (TORCS's
+            grid is a standing start on the centreline).
         render_mode: ``None`` only (results-only TORCS has no window).
+
+    The registered factory (:data:`make_env`) also takes ``action_noise_std`` and
+    ``observation_noise_std`` as in ``track_driving``, and ``start_noise_std``, only empty.
     """
 
     metadata = {"render_modes": [], "render_fps": 1000 // TICK_MS}
-    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
-    tick_ms: int = TICK_MS
+    fixed_start = "the torcs simulator starts every episode on TORCS's grid"
 
     def __init__(
         self,
@@ -154,19 +159,11 @@ class TorcsEnv(gym.Env):
         off_track_margin_m: float = 0.0,
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
-        lookahead_m: Sequence[float] = compiled.DEFAULT_LOOKAHEAD_M,
-        action_noise_std: Mapping[str, float] | None = None,
-        observation_noise_std: Mapping[str, float] | None = None,
-        start_noise_std: Mapping[str, float] | None = None,
+        lookahead_m: Sequence[float] = common.DEFAULT_LOOKAHEAD_M,
         render_mode: str | None = None,
         installation: Installation | None = None,
     ) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"simulator.render_mode: the torcs simulator runs TORCS without a window "
-                f"(results-only); use null, got {render_mode!r}"
-            )
-        self.render_mode = None
+        self._check_render_mode(render_mode)
         for key, value in (
             ("start_speed_mps", start_speed_mps),
             ("start_lateral_m", start_lateral_m),
@@ -176,44 +173,37 @@ class TorcsEnv(gym.Env):
                     f"simulator.{key}: TORCS's starting grid is a standing start on the "
                     f"centreline, so the torcs simulator takes only 0, got {value!r}"
                 )
-        if start_noise_std and any(float(v) != 0 for v in dict(start_noise_std).values()):
-            raise ConfigError(
-                "simulator.start_noise_std: the torcs simulator starts every episode on "
-                "TORCS's grid; give {} (no start noise)"
-            )
-        self.track: Track = track if isinstance(track, Track) else load_track(track)
-        self.start_m, self.end_m, self.section_length_m = common.track_section(
-            self.track, section, start_m, end_m, laps
+        super().__init__(
+            render_mode=render_mode,
+            lookahead_m=lookahead_m,
+            start_speed_mps=0.0,
+            start_lateral_m=0.0,
+            terminate_off_track=terminate_off_track,
         )
-        self.laps = int(laps)
-        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
-        self.lookahead_m = common.check_lookahead(lookahead_m)
-        self.terminate_off_track = bool(terminate_off_track)
+        self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.off_track_margin_m = float(off_track_margin_m)
-        self.feature_names: tuple[str, ...] = compiled.feature_names(self.lookahead_m)
-        self.action_noise = common.noise_vector(
-            "simulator.action_noise_std", action_noise_std, self.movement_names
-        )
-        self.observation_noise = common.noise_vector(
-            "simulator.observation_noise_std", observation_noise_std, self.feature_names
-        )
 
         self.installation = installation or find_installation()
         self.torcs_track = torcs_track or default_torcs_track(track)
         self.installation.track_xml(self.torcs_track, torcs_category)
         self.torcs_category = torcs_category or self.installation.tracks()[self.torcs_track]
         self.car = TorcsCar.from_xml(torcs_car, self.installation.car_xml(torcs_car))
-
-        self.action_space = common.movement_space()
-        low, high = self._feature_bounds()
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._set_observation_bounds(*self._feature_bounds())
 
         self.torcs: TorcsProcess | None = None
         self._physics_failures = 0  # episodes cut short by a non-finite TORCS state
+        self._failed_now = False  # this tick's TORCS state was not finite
         self.torcs_track_info: TrackInfo | None = None
         self._fresh = False  # the process has just started: its first state is unused
         self._state: dict[str, float] = {}
         self._reset_clocks()
+
+    def _check_render_mode(self, render_mode: str | None) -> None:
+        if render_mode is not None:
+            raise ConfigError(
+                f"simulator.render_mode: the torcs simulator runs TORCS without a window "
+                f"(results-only); use null, got {render_mode!r}"
+            )
 
     # -- bounds and geometry -------------------------------------------------------------
 
@@ -260,13 +250,11 @@ class TorcsEnv(gym.Env):
         i = bisect.bisect_right(self._seg_start, s) - 1
         return self._seg_curvature[max(i, 0)]
 
-    # -- gymnasium API -------------------------------------------------------------------
+    # -- the simulator's own part of the skeleton ----------------------------------------
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car on TORCS's grid at the section start (restarting the race in-process)."""
-        super().reset(seed=seed)
+    def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
+        """Put the car on TORCS's grid at the section start (restarting the race in-process);
+        the offsets are always 0 (:attr:`fixed_start`)."""
         try:
             if self.torcs is None or not self.torcs.running:
                 self._start_torcs()
@@ -284,7 +272,6 @@ class TorcsEnv(gym.Env):
             raise TorcsError(f"TORCS's first state of a race is not finite: {message!r}")
         self._reset_clocks()
         self._take(state, first=True)
-        return self._observe(), self._info_dict()
 
     def _start_torcs(self) -> None:
         self.close()
@@ -301,11 +288,8 @@ class TorcsEnv(gym.Env):
             self._set_track_info(self.torcs.track_info())
         self._fresh = True
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Hold ``[steer, accel, brake]`` for one decision tick of TORCS (20 or 22 ms)."""
-        steer, accel, brake = common.held_movement(
-            action, self.action_noise, self.np_random, self.action_space
-        )
+    def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
+        """Hold the movement for one decision tick of TORCS (20 or 22 ms)."""
         if self.torcs is None:
             raise TorcsError("TORCS is not running: call reset() first")
         try:
@@ -313,15 +297,12 @@ class TorcsEnv(gym.Env):
         except BaseException:
             self.close()
             raise
-        if not _finite(state):
-            self._actions.append((steer, accel, brake))
-            return self._physics_failure()
         self._actions.append((steer, accel, brake))
+        if not _finite(state):
+            return self._physics_failure()
         before = self._progress
         self._take(state, first=False)
-        reward = float(self._progress - before)
-        terminated, truncated = common.terminated_truncated(self._status)
-        return self._observe(), reward, terminated, truncated, self._info_dict()
+        return float(self._progress - before), self._status
 
     @property
     def physics_failures(self) -> int:
@@ -332,7 +313,7 @@ class TorcsEnv(gym.Env):
         """
         return self._physics_failures
 
-    def _physics_failure(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def _physics_failure(self) -> tuple[float, int]:
         """TORCS's simuv2 sent NaN: end the episode as truncated, at the last finite state.
 
         TORCS's physics occasionally diverges (measured: docs/torcs.md); that is the
@@ -351,14 +332,13 @@ class TorcsEnv(gym.Env):
                 "TORCS's physics sent a non-finite state; the episode is truncated there "
                 "(counted in env.unwrapped.physics_failures)",
                 TorcsPhysicsWarning,
-                stacklevel=3,
+                stacklevel=4,
             )
         self._status = TIMEOUT
-        info = self._info_dict()
-        info["torcs_physics_failure"] = True
-        return self._observe(), 0.0, False, True, info
+        self._failed_now = True
+        return 0.0, TIMEOUT
 
-    def render(self) -> None:
+    def render(self) -> None:  # type: ignore[override]
         """Results-only TORCS has no window; there is nothing to render."""
         return None
 
@@ -372,6 +352,7 @@ class TorcsEnv(gym.Env):
     # -- internals -----------------------------------------------------------------------
 
     def _reset_clocks(self) -> None:
+        self._failed_now = False
         self._actions: list[tuple[float, float, float]] = []  # this episode's, after noise
         self._progress = 0.0
         self._last_dfs = 0.0
@@ -388,6 +369,7 @@ class TorcsEnv(gym.Env):
 
     def _take(self, state: dict[str, float], *, first: bool) -> None:
         """Advance the episode's clocks and progress with a TORCS state."""
+        self._failed_now = False
         self._state = state
         length = self.torcs_track_info.length_m if self.torcs_track_info else self.track.length_m
         dfs = float(state["distFromStart"])
@@ -434,7 +416,7 @@ class TorcsEnv(gym.Env):
         elif self._time >= self.max_time_s - 1e-9:
             self._status = TIMEOUT
 
-    def _observe(self) -> np.ndarray:
+    def _features(self) -> list[float]:
         state = self._state
         s_torcs = self.start_m + self._progress
         vx, vy = float(state["vx"]), float(state["vy"])
@@ -449,13 +431,10 @@ class TorcsEnv(gym.Env):
             float(state["yawRate"]),
             float(state["wheelAngle"]),
             self.curvature_at(s_torcs),
-        ] + [self.curvature_at(s_torcs + d) for d in self.lookahead_m]
-        observation = common.noisy_observation(
-            values, self.observation_noise, self.np_random, self.observation_space
-        )
-        return np.clip(observation, self.observation_space.low, self.observation_space.high)
+        ]
+        return values + [self.curvature_at(s_torcs + d) for d in self.lookahead_m]
 
-    def _info_dict(self) -> dict[str, Any]:
+    def _info(self) -> dict[str, Any]:
         state = self._state
         s_track = (self.start_m + self._progress) % self.track.length_m
         lateral = float(state["toMiddle"])
@@ -477,7 +456,7 @@ class TorcsEnv(gym.Env):
             speed_mps=math.hypot(float(state["vx"]), float(state["vy"])),
         )
         info["distance_m"] = self._progress
-        info["torcs_physics_failure"] = False
+        info["torcs_physics_failure"] = self._failed_now
         info["torcs_time_s"] = float(state["time"])
         info["torcs_lap_times_s"] = list(self._torcs_laps)
         info["torcs_x"] = float(state["x"])
@@ -486,4 +465,8 @@ class TorcsEnv(gym.Env):
         return info
 
 
-__all__ = ["TorcsCar", "TorcsEnv", "FINISHED", "OFF_TRACK", "RUNNING", "TIMEOUT"]
+#: The registered factory of ``simulator=torcs`` and ``macrolab/Torcs-v0``: :class:`TorcsEnv`'s
+#: parameters plus the noise keys (:func:`~macrolab.simulators.base.with_noise`).
+make_env = with_noise(TorcsEnv)
+
+__all__ = ["TorcsCar", "TorcsEnv", "FINISHED", "OFF_TRACK", "RUNNING", "TIMEOUT", "make_env"]

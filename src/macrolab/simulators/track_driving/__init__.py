@@ -10,8 +10,8 @@
 from macrolab.registry import register
 from macrolab.simulators.track_driving.car import CarParameters
 from macrolab.simulators.track_driving.compiled import FEATURE_NAMES, feature_names
-from macrolab.simulators.track_driving.env import TrackDrivingEnv
+from macrolab.simulators.track_driving.env import TrackDrivingEnv, make_env
 
-register("simulator", "track_driving")(TrackDrivingEnv)
+register("simulator", "track_driving")(make_env)
 
 __all__ = ["FEATURE_NAMES", "CarParameters", "TrackDrivingEnv", "feature_names"]

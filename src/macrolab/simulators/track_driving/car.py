@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from macrolab.errors import ConfigError
+from macrolab.simulators.common import parameters_from_config
 
 GRAVITY = 9.81
 
@@ -133,9 +134,6 @@ class CarParameters:
     @classmethod
     def from_config(cls, config: dict | None) -> CarParameters:
         """Build from a config node, naming any unknown key and the accepted ones."""
-        # Imported here: common imports compiled, which imports this module.
-        from macrolab.simulators.common import parameters_from_config
-
         return parameters_from_config(cls, config)
 
     @property

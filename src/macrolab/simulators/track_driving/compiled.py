@@ -65,6 +65,18 @@ import numpy as np
 from numba import njit
 
 from macrolab.compiling import announce
+from macrolab.simulators.common import (  # noqa: F401  (status codes and feature names)
+    BASE_FEATURE_NAMES,
+    DEFAULT_LOOKAHEAD_M,
+    FEATURE_NAMES,
+    FINISHED,
+    OFF_TRACK,
+    RUNNING,
+    STATUS_NAMES,
+    TIMEOUT,
+    feature_names,
+    lookahead_feature_name,
+)
 from macrolab.simulators.track_driving.car import (
     CAR_BLEND_SPEED,
     CAR_BRAKE_FRONT_SHARE,
@@ -97,12 +109,6 @@ from macrolab.units import TICK_S
 
 announce()  # one line on stderr if this process compiles a kernel
 
-# -- status codes returned by step_tick ---------------------------------------------------
-RUNNING = 0
-FINISHED = 1
-OFF_TRACK = 2
-TIMEOUT = 3
-STATUS_NAMES = ("running", "finished", "off_track", "timeout")
 
 # -- state layout ---------------------------------------------------------------------------
 S_X = 0  # world position of the centre of gravity (m)
@@ -152,36 +158,8 @@ F_WHEEL_ANGLE = 8
 F_CURVATURE = 9
 N_BASE_FEATURES = 10
 
-#: The fixed observation features, in order (units in the names; fractions are of the section
-#: length and of the half width).
-BASE_FEATURE_NAMES: tuple[str, ...] = (
-    "progress_m",
-    "progress_frac",
-    "lateral_m",
-    "lateral_frac",
-    "heading_error_rad",
-    "speed_mps",
-    "lateral_speed_mps",
-    "yaw_rate_radps",
-    "wheel_angle_rad",
-    "curvature_1pm",
-)
-
-DEFAULT_LOOKAHEAD_M: tuple[float, ...] = (25.0, 50.0, 100.0)
-
-
-def lookahead_feature_name(distance_m: float) -> str:
-    """``curvature_ahead_<d>m_1pm``: the signed curvature ``d`` metres ahead."""
-    return f"curvature_ahead_{f'{float(distance_m):g}'.replace('.', 'p')}m_1pm"
-
-
-def feature_names(lookahead_m: tuple[float, ...] = DEFAULT_LOOKAHEAD_M) -> tuple[str, ...]:
-    """The observation's feature names for these lookahead distances."""
-    return BASE_FEATURE_NAMES + tuple(lookahead_feature_name(d) for d in lookahead_m)
-
-
-#: Feature names with the default lookahead distances.
-FEATURE_NAMES: tuple[str, ...] = feature_names()
+# The feature names (BASE_FEATURE_NAMES in F_* order, feature_names(), ...) are the interface
+# every simulator shares: they live in macrolab.simulators.common and are imported above.
 
 
 def make_course(

@@ -1,34 +1,30 @@
 """``macrolab/TrackDriving-v0``: a TORCS-style car on a TORCS track, one 20 ms tick per step.
 
 The physics is the compiled step of :mod:`macrolab.simulators.track_driving.compiled`; this Env
-wraps it in the gymnasium API, adds the configured noise with its seeded generator, keeps the
-lap and section clocks for ``info`` and renders.
+puts it on the simulator skeleton (:class:`~macrolab.simulators.base.DrivingEnv`: checks,
+``reset`` / ``step``, rendering) and keeps the lap clock for ``info``. Noise is added around it
+by the wrappers of :mod:`macrolab.simulators.noise` (the registered factory, :data:`make_env`,
+applies them from the config).
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from macrolab.errors import ConfigError
 from macrolab.simulators import common
+from macrolab.simulators.base import DrivingEnv, with_noise
 from macrolab.simulators.track_driving import compiled
 from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
-from macrolab.tracks import Track, load_track
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS
+from macrolab.tracks import Track
 
-RENDER_FPS = 1000 // TICK_MS
-TRAIL_POINTS = 5000
 MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
 
 
-class TrackDrivingEnv(gym.Env):
+class TrackDrivingEnv(DrivingEnv):
     """A bicycle-model car on a track: action ``[steer, accel, brake]`` held for one tick.
 
     Observation: a flat float32 Box of named track-relative features (:attr:`feature_names`,
@@ -53,19 +49,13 @@ class TrackDrivingEnv(gym.Env):
         terminate_off_track: end the episode on leaving the track (else drive on, on grass).
         max_time_s: truncate after this long; ``None``: 30 s + 1 s per 5 m of section.
         lookahead_m: distances ahead for the ``curvature_ahead_<d>m_1pm`` features.
-        action_noise_std: Gaussian noise added to each movement every tick, by name
-            (``{steer: 0.02}``), then clipped to the action range.
-        observation_noise_std: Gaussian noise added to features, by feature name.
-        start_noise_std: Gaussian noise on the start: ``lateral_m``, ``speed_mps``,
-            ``heading_rad``.
         car: car parameters (:class:`~macrolab.simulators.track_driving.car.CarParameters`).
         render_mode: ``"rgb_array"`` or ``"human"``.
         render_size_px: side of the square rendering.
-    """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": RENDER_FPS}
-    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
-    tick_ms: int = TICK_MS
+    The registered factory (:data:`make_env`) also takes ``action_noise_std``,
+    ``observation_noise_std`` and ``start_noise_std`` (:mod:`macrolab.simulators.noise`).
+    """
 
     def __init__(
         self,
@@ -80,43 +70,23 @@ class TrackDrivingEnv(gym.Env):
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
         lookahead_m: Sequence[float] = compiled.DEFAULT_LOOKAHEAD_M,
-        action_noise_std: Mapping[str, float] | None = None,
-        observation_noise_std: Mapping[str, float] | None = None,
-        start_noise_std: Mapping[str, float] | None = None,
         car: Mapping[str, Any] | None = None,
         render_mode: str | None = None,
         render_size_px: int = 600,
     ) -> None:
-        common.check_render_mode(render_mode, self.metadata["render_modes"])
-        self.render_mode = render_mode
-        self.track: Track = track if isinstance(track, Track) else load_track(track)
+        super().__init__(
+            render_mode=render_mode,
+            lookahead_m=lookahead_m,
+            start_speed_mps=start_speed_mps,
+            start_lateral_m=start_lateral_m,
+            terminate_off_track=terminate_off_track,
+        )
+        self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.car = CarParameters.from_config(dict(car) if car is not None else None)
-
-        self.start_m, self.end_m, self.section_length_m = common.track_section(
-            self.track, section, start_m, end_m, laps
-        )
-        self.laps = int(laps)
-        self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
-        lookahead = common.check_lookahead(lookahead_m)
-        if not start_speed_mps >= 0:
-            raise ConfigError(f"simulator.start_speed_mps must be >= 0, got {start_speed_mps!r}")
-        self.start_speed_mps = float(start_speed_mps)
-        self.start_lateral_m = float(start_lateral_m)
-        self.terminate_off_track = bool(terminate_off_track)
         self.off_track_margin_m = float(off_track_margin_m)
+        self.render_size_px = int(render_size_px)
 
-        self.feature_names: tuple[str, ...] = compiled.feature_names(lookahead)
-        self.action_noise = common.noise_vector(
-            "simulator.action_noise_std", action_noise_std, self.movement_names
-        )
-        self.observation_noise = common.noise_vector(
-            "simulator.observation_noise_std", observation_noise_std, self.feature_names
-        )
-        self.start_noise = common.noise_vector(
-            "simulator.start_noise_std", start_noise_std, common.START_NOISE_NAMES
-        )
-
-        self._segments, self._info = self.track.arrays()
+        self._segments, self._info_table = self.track.arrays()
         self._car = self.car.to_array()
         self.course = compiled.make_course(
             self.track,
@@ -125,20 +95,13 @@ class TrackDrivingEnv(gym.Env):
             off_track_margin_m=self.off_track_margin_m,
             terminate_off_track=self.terminate_off_track,
             max_time_s=self.max_time_s,
-            lookahead_m=lookahead,
+            lookahead_m=self.lookahead_m,
         )
         self.state = compiled.new_state()
-        self._features = np.zeros(len(self.feature_names))
-
-        self.action_space = common.movement_space()
-        low, high = self._feature_bounds()
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
-
-        self.render_size_px = int(render_size_px)
-        self._renderer = None
-        self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
+        self._features_out = np.zeros(len(self.feature_names))
+        self._set_observation_bounds(*self._feature_bounds())
         self._lap_times: list[float] = []
-        self._reset_state(0.0, 0.0, 0.0)
+        self._start(0.0, 0.0, 0.0)
 
     def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Finite bounds no episode can leave: how far and fast the car can go in max_time_s."""
@@ -159,39 +122,21 @@ class TrackDrivingEnv(gym.Env):
             },
         )
 
-    # -- gymnasium API -------------------------------------------------------------------
+    # -- the simulator's own part of the skeleton ----------------------------------------
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car at the section start (plus the configured start noise)."""
-        super().reset(seed=seed)
-        self._reset_state(*common.draw_start_noise(self.start_noise, self.np_random))
-        observation = self._observe()
-        info = self._info_dict()
-        if self.render_mode == "human":
-            self.render()
-        return observation, info
-
-    def _reset_state(self, lateral_noise: float, speed_noise: float, heading_noise: float) -> None:
+    def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
         compiled.reset(
             self.state,
             self._segments,
-            self._info,
+            self._info_table,
             self.course,
-            self.start_lateral_m + lateral_noise,
-            max(self.start_speed_mps + speed_noise, 0.0),
-            heading_noise,
+            self.start_lateral_m + lateral_m,
+            max(self.start_speed_mps + speed_mps, 0.0),
+            heading_rad,
         )
         self._lap_times = []
-        self._trail.clear()
-        self._trail.append((self.state[compiled.S_X], self.state[compiled.S_Y]))
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Hold ``[steer, accel, brake]`` for one 20 ms tick."""
-        steer, accel, brake = common.held_movement(
-            action, self.action_noise, self.np_random, self.action_space
-        )
+    def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
         state = self.state
         before = state[compiled.S_PROGRESS]
         laps_before = state[compiled.S_LAPS_DONE]
@@ -201,60 +146,21 @@ class TrackDrivingEnv(gym.Env):
             accel,
             brake,
             self._segments,
-            self._info,
+            self._info_table,
             self._car,
             self.course,
         )
         if state[compiled.S_LAPS_DONE] > laps_before:
             self._lap_times.append(float(state[compiled.S_LAST_LAP_TIME]))
-        if self.render_mode is not None:
-            self._trail.append((state[compiled.S_X], state[compiled.S_Y]))
-        reward = float(state[compiled.S_PROGRESS] - before)
-        terminated, truncated = common.terminated_truncated(status)
-        observation = self._observe()
-        info = self._info_dict()
-        if self.render_mode == "human":
-            self.render()
-        return observation, reward, terminated, truncated, info
+        return float(state[compiled.S_PROGRESS] - before), int(status)
 
-    def render(self) -> np.ndarray | None:
-        """``rgb_array``: uint8[H, W, 3] track map with the car and its trail; ``human``: window."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
-            return None
-        if self._renderer is None:
-            from macrolab.simulators.track_driving.rendering import TrackRenderer
-
-            marks = common.section_marks_m(self.start_m, self.end_m)
-            self._renderer = TrackRenderer(self.track, self.render_size_px, section_marks_m=marks)
-        state = self.state
-        caption = (
-            f"{self.track.name}  t={state[compiled.S_TIME]:6.2f} s  "
-            f"v={compiled.speed_of(state) * 3.6:5.1f} km/h  "
-            f"{state[compiled.S_PROGRESS]:7.1f}/{self.section_length_m:.0f} m"
+    def _features(self) -> np.ndarray:
+        compiled.observe(
+            self.state, self._segments, self._info_table, self.course, self._features_out
         )
-        args = (state[compiled.S_X], state[compiled.S_Y], state[compiled.S_HEADING], self._trail)
-        if self.render_mode == "rgb_array":
-            return self._renderer.rgb_array(*args, caption=caption)
-        self._renderer.show(*args, caption=caption, fps=self.metadata["render_fps"])
-        return None
+        return self._features_out
 
-    def close(self) -> None:
-        """Close the render window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    # -- internals -----------------------------------------------------------------------
-
-    def _observe(self) -> np.ndarray:
-        compiled.observe(self.state, self._segments, self._info, self.course, self._features)
-        features = common.noisy_observation(
-            self._features, self.observation_noise, self.np_random, self.observation_space
-        )
-        return np.clip(features, self.observation_space.low, self.observation_space.high)
-
-    def _info_dict(self) -> dict[str, Any]:
+    def _info(self) -> dict[str, Any]:
         state = self.state
         return common.driving_info(
             progress_m=float(state[compiled.S_PROGRESS]),
@@ -272,6 +178,23 @@ class TrackDrivingEnv(gym.Env):
             speed_mps=float(compiled.speed_of(state)),
         )
 
+    def _pose(self) -> tuple[float, float, float]:
+        state = self.state
+        return state[compiled.S_X], state[compiled.S_Y], state[compiled.S_HEADING]
+
+    def _caption(self) -> str:
+        state = self.state
+        return (
+            f"{self.track.name}  t={state[compiled.S_TIME]:6.2f} s  "
+            f"v={compiled.speed_of(state) * 3.6:5.1f} km/h  "
+            f"{state[compiled.S_PROGRESS]:7.1f}/{self.section_length_m:.0f} m"
+        )
+
     def compiled_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(segments, info, car, course)``: this Env's configuration for the compiled path."""
-        return self._segments, self._info, self._car, self.course
+        return self._segments, self._info_table, self._car, self.course
+
+
+#: The registered factory of ``simulator=track_driving`` and ``macrolab/TrackDriving-v0``:
+#: :class:`TrackDrivingEnv`'s parameters plus the noise keys (:func:`~macrolab.simulators.base.with_noise`).
+make_env = with_noise(TrackDrivingEnv)
