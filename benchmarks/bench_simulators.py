@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_simulators.py              # default run, under a minute
     .venv/bin/python benchmarks/bench_simulators.py --seconds 5  # longer timing windows
+    .venv/bin/python benchmarks/bench_simulators.py --against main  # this code vs. a commit's
 
 Measures, each for about ``--seconds`` of this process's CPU time after a warm-up (CPU time, not
 wall time, so other work on a shared machine does not count against a figure; every figure is
@@ -17,14 +18,26 @@ single-threaded, so it is also the rate on one core):
 4. ``pymunk`` and ``highway_racetrack`` (our adapter) through ``env.step()`` if registered.
 
 A random but fixed action sequence drives the Env benchmarks; episodes that end are reset.
+
+``--against REV`` measures the simulators' ``env.step()`` rates and the compiled path of this
+checkout and of git revision ``REV`` (its ``src/`` extracted to a temporary folder and put first
+on ``PYTHONPATH``) in the same run, alternating the two ``--rounds`` times in subprocesses, and
+prints each figure's best rate and the ratio now / then, with the load average.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
+import json
 import os
+import subprocess
+import sys
+import tarfile
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
@@ -112,10 +125,68 @@ def racetrack_baseline() -> gym.Env:
         return gym.make("racetrack-v0", config=config)
 
 
+def rates(seconds: float) -> dict[str, float]:
+    """The figures ``--against`` compares: env.step() rates and the compiled path's ticks/s."""
+    rng = np.random.default_rng(0)
+    figures = {"compiled step+observe": compiled_ticks_per_second(seconds)[0]}
+    actions = env_actions(2000, np.array([-1.0, 0, 0]), np.ones(3), rng)
+    actions[:, 0] *= 0.1  # mostly on the track
+    for name in ("track_driving", "pymunk", "highway_racetrack"):
+        config = {"name": name, "start_speed_mps": 20.0 if name == "track_driving" else 0.0}
+        env = registry.build("simulator", config)
+        figures[f"{name} env.step()"] = steps_per_second(env, actions, seconds)
+        env.close()
+    return figures
+
+
+def against(revision: str, seconds: float, rounds: int) -> None:
+    """This checkout's figures against ``revision``'s, alternating, in one run."""
+    root = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory(prefix="bench-simulators-") as folder:
+        archive = subprocess.run(
+            ["git", "-C", str(root), "archive", revision, "src"], capture_output=True, check=True
+        ).stdout
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(folder, filter="data")
+        trees = {"then": str(Path(folder) / "src"), "now": str(root / "src")}
+        best: dict[str, dict[str, float]] = {"then": {}, "now": {}}
+        for _ in range(rounds):
+            for label, tree in trees.items():
+                env = {
+                    **os.environ,
+                    "PYTHONPATH": os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]),
+                }
+                out = subprocess.run(
+                    [sys.executable, __file__, "--rates-json", "--seconds", str(seconds)],
+                    capture_output=True, text=True, check=True, env=env,
+                ).stdout  # fmt: skip
+                for key, value in json.loads(out.strip().splitlines()[-1]).items():
+                    best[label][key] = max(best[label].get(key, 0.0), value)
+    load = os.getloadavg()
+    print(
+        f"simulators now vs. {revision} ({rounds} alternating rounds, {seconds:g} s CPU per "
+        f"figure, best round; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})"
+    )
+    for key, now in best["now"].items():
+        then = best["then"][key]
+        print(
+            f"  {key:<32} then {then:>12,.0f}/s   now {now:>12,.0f}/s   now/then {now / then:5.3f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="CPU seconds per figure")
+    parser.add_argument("--against", metavar="REV", help="compare with git revision REV")
+    parser.add_argument("--rounds", type=int, default=3, help="alternations with --against")
+    parser.add_argument("--rates-json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.rates_json:
+        print(json.dumps(rates(args.seconds)))
+        return
+    if args.against:
+        against(args.against, args.seconds, args.rounds)
+        return
     rng = np.random.default_rng(0)
     print(
         f"simulator benchmark ({args.seconds:g} s CPU per figure, rates per CPU-second, one core)"

@@ -254,6 +254,22 @@ def noise_vector(
     return vector if vector.any() else None
 
 
+def check_car_numbers(parameters: Any, may_be_zero: Sequence[str] = ()) -> None:
+    """One line unless every field of a car-parameters dataclass is a finite number > 0 (>= 0
+    for the fields in ``may_be_zero``) and ``substeps`` is whole: the checks both cars share."""
+    for item in fields(parameters):
+        value = getattr(parameters, item.name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"simulator.car.{item.name} must be a number, got {value!r}")
+        allow_zero = item.name in may_be_zero
+        if not (value >= 0 if allow_zero else value > 0) or not math.isfinite(value):
+            bound = ">= 0" if allow_zero else "> 0"
+            raise ConfigError(f"simulator.car.{item.name} must be {bound}, got {value!r}")
+    substeps = getattr(parameters, "substeps", 1)
+    if int(substeps) != substeps:
+        raise ConfigError(f"simulator.car.substeps must be a whole number, got {substeps}")
+
+
 def parameters_from_config(cls: type[_Dataclass], config: Mapping[str, Any] | None) -> _Dataclass:
     """Build a parameters dataclass from a ``simulator.car`` node, naming any unknown key."""
     config = dict(config or {})

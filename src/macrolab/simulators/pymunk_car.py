@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import pymunk
@@ -57,6 +57,15 @@ LOW_SPEED_MPS = 1.0
 #: Wall segments: chord length along the edge (m; 5 mm sagitta on an R100) and thickness.
 WALL_STEP_M = 2.0
 WALL_RADIUS_M = 0.1
+#: Car parameters that may be 0 (the others must be > 0).
+MAY_BE_ZERO = (
+    "cg_height_m",
+    "engine_brake_force_n",
+    "rolling_coefficient",
+    "drag_area_m2",
+    "drive_front_share",
+    "brake_front_share",
+)
 
 
 @dataclass(frozen=True)
@@ -118,29 +127,12 @@ class PymunkCarParameters:
     substeps: int = 4
 
     def __post_init__(self) -> None:
-        may_be_zero = (
-            "cg_height_m",
-            "engine_brake_force_n",
-            "rolling_coefficient",
-            "drag_area_m2",
-            "drive_front_share",
-            "brake_front_share",
-        )
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"simulator.car.{item.name} must be a number, got {value!r}")
-            ok = value >= 0 if item.name in may_be_zero else value > 0
-            if not ok or not math.isfinite(value):
-                bound = ">= 0" if item.name in may_be_zero else "> 0"
-                raise ConfigError(f"simulator.car.{item.name} must be {bound}, got {value!r}")
+        common.check_car_numbers(self, MAY_BE_ZERO)
         for name in ("drive_front_share", "brake_front_share"):
             if getattr(self, name) > 1:
                 raise ConfigError(
                     f"simulator.car.{name} must be in [0, 1], got {getattr(self, name)}"
                 )
-        if int(self.substeps) != self.substeps:
-            raise ConfigError(f"simulator.car.substeps must be a whole number, got {self.substeps}")
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any] | None) -> PymunkCarParameters:

@@ -17,12 +17,12 @@ Every parameter is a keyword of the simulator config's ``car:`` node
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from macrolab.errors import ConfigError
-from macrolab.simulators.common import parameters_from_config
+from macrolab.simulators.common import check_car_numbers, parameters_from_config
 
 GRAVITY = 9.81
 
@@ -112,14 +112,7 @@ class CarParameters:
     rear_grip_ratio: float = 1.1
 
     def __post_init__(self) -> None:
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"simulator.car.{item.name} must be a number, got {value!r}")
-            allow_zero = item.name in ("tyre_e", "engine_brake_force_n", "rolling_coefficient")
-            if not (value >= 0 if allow_zero else value > 0) or not math.isfinite(value):
-                bound = ">= 0" if allow_zero else "> 0"
-                raise ConfigError(f"simulator.car.{item.name} must be {bound}, got {value!r}")
+        check_car_numbers(self, ("tyre_e", "engine_brake_force_n", "rolling_coefficient"))
         if not 0 <= self.brake_front_share <= 1:
             raise ConfigError(
                 f"simulator.car.brake_front_share must be in [0, 1], got {self.brake_front_share}"
@@ -128,8 +121,6 @@ class CarParameters:
             raise ConfigError(
                 f"simulator.car.off_track_grip must be in (0, 1], got {self.off_track_grip}"
             )
-        if int(self.substeps) != self.substeps:
-            raise ConfigError(f"simulator.car.substeps must be a whole number, got {self.substeps}")
 
     @classmethod
     def from_config(cls, config: dict | None) -> CarParameters:
