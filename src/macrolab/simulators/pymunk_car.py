@@ -46,6 +46,7 @@ from macrolab.errors import ConfigError
 from macrolab.registry import register
 from macrolab.simulators import common
 from macrolab.simulators.base import DrivingEnv, with_noise
+from macrolab.simulators.track_driving.car import CarParameters
 from macrolab.tracks import Track, kernels
 from macrolab.units import TICK_S
 
@@ -57,6 +58,8 @@ LOW_SPEED_MPS = 1.0
 #: Wall segments: chord length along the edge (m; 5 mm sagitta on an R100) and thickness.
 WALL_STEP_M = 2.0
 WALL_RADIUS_M = 0.1
+#: The built-in simulator's car: the defaults the pymunk car shares with it (one source).
+_BUILT_IN_CAR = CarParameters()
 #: Car parameters that may be 0 (the others must be > 0).
 MAY_BE_ZERO = (
     "cg_height_m",
@@ -72,7 +75,7 @@ MAY_BE_ZERO = (
 class PymunkCarParameters:
     """The pymunk car's physical parameters (SI units).
 
-    Names and defaults follow the built-in simulator's
+    Names and defaults follow (and, where the quantity is the same, are) the built-in simulator's
     :class:`~macrolab.simulators.track_driving.car.CarParameters` (a TORCS car1-trb1-like car)
     where the quantity is the same; the tyre is linear up to the friction circle instead of
     Pacejka, so it has cornering stiffnesses, and the drive is split between the axles.
@@ -102,28 +105,28 @@ class PymunkCarParameters:
         substeps: pymunk steps per 20 ms tick.
     """
 
-    mass_kg: float = 1150.0
-    yaw_inertia_kgm2: float = 1800.0
-    cg_to_front_m: float = 1.25
-    cg_to_rear_m: float = 1.35
-    cg_height_m: float = 0.35
+    mass_kg: float = _BUILT_IN_CAR.mass_kg
+    yaw_inertia_kgm2: float = _BUILT_IN_CAR.yaw_inertia_kgm2
+    cg_to_front_m: float = _BUILT_IN_CAR.cg_to_front_m
+    cg_to_rear_m: float = _BUILT_IN_CAR.cg_to_rear_m
+    cg_height_m: float = _BUILT_IN_CAR.cg_height_m
     length_m: float = 4.6
     width_m: float = 1.95
-    mu: float = 1.2
-    rear_grip_ratio: float = 1.1
+    mu: float = _BUILT_IN_CAR.mu
+    rear_grip_ratio: float = _BUILT_IN_CAR.rear_grip_ratio
     cornering_stiffness_front_npr: float = 80_000.0
     cornering_stiffness_rear_npr: float = 90_000.0
-    power_w: float = 200_000.0
-    max_drive_force_n: float = 8_000.0
+    power_w: float = _BUILT_IN_CAR.power_w
+    max_drive_force_n: float = _BUILT_IN_CAR.max_drive_force_n
     drive_front_share: float = 0.5
-    engine_brake_force_n: float = 1_000.0
-    max_brake_force_n: float = 15_000.0
-    brake_front_share: float = 0.6
-    air_density_kgpm3: float = 1.2
-    drag_area_m2: float = 0.8
-    rolling_coefficient: float = 0.015
-    steer_lock_rad: float = 0.366
-    steer_rate_radps: float = 2 * math.pi
+    engine_brake_force_n: float = _BUILT_IN_CAR.engine_brake_force_n
+    max_brake_force_n: float = _BUILT_IN_CAR.max_brake_force_n
+    brake_front_share: float = _BUILT_IN_CAR.brake_front_share
+    air_density_kgpm3: float = _BUILT_IN_CAR.air_density_kgpm3
+    drag_area_m2: float = _BUILT_IN_CAR.drag_area_m2
+    rolling_coefficient: float = _BUILT_IN_CAR.rolling_coefficient
+    steer_lock_rad: float = _BUILT_IN_CAR.steer_lock_rad
+    steer_rate_radps: float = _BUILT_IN_CAR.steer_rate_radps
     substeps: int = 4
 
     def __post_init__(self) -> None:
