@@ -23,11 +23,15 @@ A random but fixed action sequence drives the Env benchmarks; episodes that end 
 checkout and of git revision ``REV`` (its ``src/`` extracted to a temporary folder and put first
 on ``PYTHONPATH``) in the same run, alternating the two ``--rounds`` times in subprocesses, and
 prints each figure's best rate and the ratio now / then, with the load average.
+``--same-episodes REV`` drives each simulator, plain and with each kind of noise, through the
+same seeded episodes in this checkout and in ``REV`` and prints how far the observations, and
+on how many ticks the rewards and positions, differ (0 and 0: the same episodes).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import os
@@ -37,7 +41,9 @@ import tarfile
 import tempfile
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
@@ -139,8 +145,10 @@ def rates(seconds: float) -> dict[str, float]:
     return figures
 
 
-def against(revision: str, seconds: float, rounds: int) -> None:
-    """This checkout's figures against ``revision``'s, alternating, in one run."""
+@contextlib.contextmanager
+def trees(revision: str) -> Iterator[dict[str, str]]:
+    """``{"then": revision's src/, "now": this checkout's src/}`` (the revision's extracted to a
+    temporary folder while the block runs)."""
     root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory(prefix="bench-simulators-") as folder:
         archive = subprocess.run(
@@ -148,24 +156,34 @@ def against(revision: str, seconds: float, rounds: int) -> None:
         ).stdout
         with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
             tar.extractall(folder, filter="data")
-        trees = {"then": str(Path(folder) / "src"), "now": str(root / "src")}
-        best: dict[str, dict[str, float]] = {"then": {}, "now": {}}
-        for _ in range(rounds):
-            for label, tree in trees.items():
-                env = {
-                    **os.environ,
-                    "PYTHONPATH": os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]),
-                }
-                out = subprocess.run(
-                    [sys.executable, __file__, "--rates-json", "--seconds", str(seconds)],
-                    capture_output=True, text=True, check=True, env=env,
-                ).stdout  # fmt: skip
-                for key, value in json.loads(out.strip().splitlines()[-1]).items():
-                    best[label][key] = max(best[label].get(key, 0.0), value)
+        yield {"then": str(Path(folder) / "src"), "now": str(root / "src")}
+
+
+def run_in(tree: str, *arguments: str) -> Any:
+    """This script's JSON output for ``arguments``, run with ``tree`` first on PYTHONPATH."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run(
+        [sys.executable, __file__, *arguments], capture_output=True, text=True, check=True, env=env
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def load_line() -> str:
     load = os.getloadavg()
+    return f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+
+
+def against(revision: str, seconds: float, rounds: int) -> None:
+    """This checkout's figures against ``revision``'s, alternating, in one run."""
+    best: dict[str, dict[str, float]] = {"then": {}, "now": {}}
+    with trees(revision) as folders:
+        for _ in range(rounds):
+            for label, tree in folders.items():
+                for key, value in run_in(tree, "--rates-json", "--seconds", str(seconds)).items():
+                    best[label][key] = max(best[label].get(key, 0.0), value)
     print(
         f"simulators now vs. {revision} ({rounds} alternating rounds, {seconds:g} s CPU per "
-        f"figure, best round; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})"
+        f"figure, best round; {load_line()})"
     )
     for key, now in best["now"].items():
         then = best["then"][key]
@@ -174,15 +192,81 @@ def against(revision: str, seconds: float, rounds: int) -> None:
         )
 
 
+#: Configs ``--same-episodes`` drives: each simulator plain and with every kind of noise.
+NOISE = {
+    "action_noise_std": {"steer": 0.05, "accel": 0.02},
+    "observation_noise_std": {"lateral_m": 0.1, "speed_mps": 0.2},
+    "start_noise_std": {"lateral_m": 0.3, "speed_mps": 0.5, "heading_rad": 0.02},
+}
+EPISODE_CASES = {
+    f"{name}{label}": {"name": name, **extra}
+    for name in ("track_driving", "pymunk", "highway_racetrack")
+    for label, extra in (
+        ("", {}),
+        (" +action noise", {"action_noise_std": NOISE["action_noise_std"]}),
+        (" +start noise", {"start_noise_std": NOISE["start_noise_std"]}),
+        (" +all noise", NOISE),
+    )
+}
+
+
+def episodes_json() -> dict[str, list]:
+    """300 ticks of fixed random driving after ``reset(seed=0)``, ``(1)``, ``()`` per case."""
+    actions = env_actions(
+        300, np.array([-0.3, 0.3, 0.0]), np.array([0.3, 1.0, 0.0]), np.random.default_rng(5)
+    )
+    out: dict[str, list] = {}
+    for key, config in EPISODE_CASES.items():
+        env = registry.build("simulator", config)
+        rows = []
+        for seed in (0, 1, None):
+            observation, info = env.reset(seed=seed)
+            rows.append([observation.tolist(), 0.0, info["x"], info["y"], info["progress_m"]])
+            for action in actions:
+                observation, reward, terminated, truncated, info = env.step(action)
+                rows.append(
+                    [observation.tolist(), reward, info["x"], info["y"], info["progress_m"]]
+                )
+                if terminated or truncated:
+                    break
+        out[key] = rows
+        env.close()
+    return out
+
+
+def same_episodes(revision: str) -> None:
+    """Whether this checkout drives the episodes ``revision`` drove, seed for seed."""
+    with trees(revision) as folders:
+        runs = {label: run_in(tree, "--episodes-json") for label, tree in folders.items()}
+    print(f"episodes now vs. {revision} (300 ticks x 3 resets per case; {load_line()})")
+    for key, then in runs["then"].items():
+        now = runs["now"][key]
+        obs = max(
+            float(np.max(np.abs(np.subtract(a[0], b[0])))) for a, b in zip(then, now, strict=True)
+        )
+        rest = sum(a[1:] != b[1:] for a, b in zip(then, now, strict=True))
+        print(
+            f"  {key:<36} ticks {len(now):4d}   max |observation change| {obs:.3g}   "
+            f"ticks with another reward/x/y/progress {rest}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="CPU seconds per figure")
     parser.add_argument("--against", metavar="REV", help="compare with git revision REV")
     parser.add_argument("--rounds", type=int, default=3, help="alternations with --against")
+    parser.add_argument(
+        "--same-episodes", metavar="REV", help="compare episodes, seed for seed, with REV"
+    )
     parser.add_argument("--rates-json", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--episodes-json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.rates_json:
-        print(json.dumps(rates(args.seconds)))
+    if args.rates_json or args.episodes_json:
+        print(json.dumps(rates(args.seconds) if args.rates_json else episodes_json()))
+        return
+    if args.same_episodes:
+        same_episodes(args.same_episodes)
         return
     if args.against:
         against(args.against, args.seconds, args.rounds)
