@@ -185,9 +185,10 @@ class DrivingEnv(gym.Env):
 
     def _emit(self) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation (float32, clipped to the space) and ``info``; draws a human frame."""
-        values = np.asarray(self._features(), dtype=np.float64).astype(np.float32)
+        observation = np.asarray(self._features(), dtype=np.float64).astype(np.float32)
         space = self.observation_space
-        observation = np.clip(values, space.low, space.high)
+        # np.clip's values, in place and at half its cost on these short vectors
+        np.minimum(np.maximum(observation, space.low, out=observation), space.high, out=observation)
         info = self._info()
         if self.render_mode == "human":
             self.render()
