@@ -469,6 +469,8 @@ class PymunkCarEnv(DrivingEnv):
         track_heading = kernels.heading_at(self._segments, self._track_info, s)
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         vx, vy = body.velocity
+        # read once per tick: _info (called right after, by the skeleton's _emit) uses them
+        self._kinematics = (heading, vx, vy, cos_h * vx + sin_h * vy)
         values = [
             self._progress_m,
             self._progress_m / self.section_length_m,
@@ -486,10 +488,8 @@ class PymunkCarEnv(DrivingEnv):
         ]
 
     def _info(self) -> dict[str, Any]:
-        body = self.body
-        x, y = (float(p) for p in body.position)
-        heading = float(body.angle)
-        vx, vy = body.velocity
+        x, y = (float(p) for p in self.body.position)
+        heading, vx, vy, forward_speed = self._kinematics
         info = common.driving_info(
             progress_m=self._progress_m,
             track_position_m=float(self._track_s),
@@ -505,7 +505,7 @@ class PymunkCarEnv(DrivingEnv):
             lateral_m=float(self._lateral),
             speed_mps=float(math.hypot(vx, vy)),
         )
-        info["forward_speed_mps"] = float(math.cos(heading) * vx + math.sin(heading) * vy)
+        info["forward_speed_mps"] = float(forward_speed)
         return info
 
 
