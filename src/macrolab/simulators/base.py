@@ -54,6 +54,9 @@ class DrivingEnv(gym.Env):
     tick_ms: int = TICK_MS
     #: Why the start cannot be moved (start noise and offsets refused), or None when it can.
     fixed_start: str | None = None
+    #: Whether the features can leave the observation bounds (then they are clipped to them);
+    #: False where they stay inside by construction, which saves the clip on every tick.
+    clip_observation: bool = True
 
     def __init__(
         self,
@@ -187,8 +190,10 @@ class DrivingEnv(gym.Env):
         """The observation (float32, clipped to the space) and ``info``; draws a human frame."""
         observation = np.asarray(self._features(), dtype=np.float64).astype(np.float32)
         space = self.observation_space
-        # np.clip's values, in place and at half its cost on these short vectors
-        np.minimum(np.maximum(observation, space.low, out=observation), space.high, out=observation)
+        if self.clip_observation:  # np.clip's values, in place, at half its cost on short vectors
+            np.minimum(
+                np.maximum(observation, space.low, out=observation), space.high, out=observation
+            )
         info = self._info()
         if self.render_mode == "human":
             self.render()

@@ -235,6 +235,10 @@ class HighwayRacetrackEnv(DrivingEnv):
     ``observation_noise_std`` and ``start_noise_std`` (:mod:`macrolab.simulators.noise`).
     """
 
+    #: Heading error and wheel angle are wrapped and limited, the speed is >= 0, the rest is
+    #: unbounded: the features never leave the bounds, so they are not clipped.
+    clip_observation = False
+
     def __init__(
         self,
         env_id: str = "racetrack-v0",

@@ -194,6 +194,10 @@ class PymunkCarEnv(DrivingEnv):
     ``observation_noise_std`` and ``start_noise_std`` (:mod:`macrolab.simulators.noise`).
     """
 
+    #: Heading error and wheel angle are wrapped and limited, the speed is >= 0, the rest is
+    #: unbounded: the features never leave the bounds, so they are not clipped.
+    clip_observation = False
+
     def __init__(
         self,
         track: str | Track = "e_track_5",
