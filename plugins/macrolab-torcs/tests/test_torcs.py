@@ -295,12 +295,12 @@ def test_the_binary_wire_drives_as_the_scr_strings_do(torcs_installation):
         assert a["gear"] == b["gear"] and a["laps"] == b["laps"]
 
 
-def test_the_fast_action_path_is_held_movement(env):
+def test_the_fast_action_path_is_the_checked_one(env):
     from macrolab.simulators import common
 
+    space = env.action_space
     for action in ([0.1, 0.5, 0.0], (2.0, -1.0, 3.0), np.array([-0.3, 1.0, 0.2], np.float32)):
-        assert env._movement(action) == common.held_movement(
-            action, env.action_noise, env.np_random, env.action_space
-        )
+        checked = np.clip(common.checked_movement(action), space.low, space.high)
+        assert common.held_movement(action, space) == tuple(float(m) for m in checked)
     with pytest.raises(Exception, match="3 finite numbers"):
-        env._movement([0.0, float("nan"), 0.0])
+        common.held_movement([0.0, float("nan"), 0.0], space)

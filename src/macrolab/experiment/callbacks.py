@@ -27,19 +27,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from macrolab.experiment.interrupts import resolved_node
+
 log = logging.getLogger(__name__)
-
-
-def _resolved(config: DictConfig, key: str) -> Any:
-    """A node of the launching process's config, interpolations (``${hydra:...}``) resolved."""
-    if not HydraConfig.initialized():
-        HydraConfig.instance().set_config(config)
-    node = OmegaConf.select(config, key, throw_on_missing=False)
-    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 
 
 def launcher_workers(config: DictConfig) -> int:
@@ -79,7 +72,7 @@ class TrackingCallback(Callback):
         from macrolab.errors import ConfigError
         from macrolab.experiment import tracking as tr
 
-        tracking = _resolved(config, "tracking")
+        tracking = resolved_node(config, "tracking")
         if not tracking or not tracking.get("enabled", True):
             return
         if not tracking.get("experiment"):
@@ -87,8 +80,8 @@ class TrackingCallback(Callback):
         tr.prepare_database(tracking["uri"])
         self.started = time.perf_counter()
         overrides = [str(o) for o in (OmegaConf.select(config, "hydra.overrides.task") or [])]
-        params = _resolved(config, "hydra.sweeper.params") or {}
-        sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
+        params = resolved_node(config, "hydra.sweeper.params") or {}
+        sweep_dir = str(resolved_node(config, "hydra.sweep.dir"))
         tr.write_sweep(
             sweep_dir,
             swept=tr.swept_keys(overrides, {k: str(v) for k, v in params.items()}),
@@ -125,7 +118,7 @@ class TrackingCallback(Callback):
 
     # -- after -----------------------------------------------------------------------------
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        tracking = _resolved(config, "tracking")
+        tracking = resolved_node(config, "tracking")
         if not tracking or not tracking.get("enabled", True):
             return
         try:
@@ -140,7 +133,7 @@ class TrackingCallback(Callback):
         from macrolab.experiment import tracking as tr
         from macrolab.files import atomic_save_figure
 
-        sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
+        sweep_dir = str(resolved_node(config, "hydra.sweep.dir"))
         began = time.perf_counter()
         with waiting("report: reading the runs"):
             records = reporting.load_runs(

@@ -26,8 +26,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 LAUNCHER_PID_ENV = "MACROLAB_LAUNCHER_PID"
 MARKER = ".interrupted"
@@ -107,14 +108,20 @@ def die_with_launcher() -> None:
             os._exit(1)
 
 
+def resolved_node(config: DictConfig, key: str) -> Any:
+    """A node of the launching process's config, interpolations (``${hydra:...}``) resolved."""
+    if not HydraConfig.initialized():
+        HydraConfig.instance().set_config(config)
+    node = OmegaConf.select(config, key, throw_on_missing=False)
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
 class SweepInterruptCallback(Callback):
     """In the launching process: the first Ctrl-C stops the sweep after every job has saved."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from macrolab.experiment.callbacks import _resolved
-
         os.environ[LAUNCHER_PID_ENV] = str(os.getpid())  # inherited by the workers
-        _state.update(interrupted=False, sweep_dir=str(_resolved(config, "hydra.sweep.dir")))
+        _state.update(interrupted=False, sweep_dir=str(resolved_node(config, "hydra.sweep.dir")))
         import threading
 
         if threading.current_thread() is not threading.main_thread():

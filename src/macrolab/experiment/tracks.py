@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from macrolab.experiment.callbacks import TrackingCallback, _resolved
+from macrolab.experiment.callbacks import TrackingCallback
+from macrolab.experiment.interrupts import resolved_node
 from macrolab.experiment.report import RunRecord, build_report, format_report
 
 log = logging.getLogger(__name__)
@@ -101,13 +102,13 @@ class TracksCallback(TrackingCallback):
     """The multirun callback of ``experiment=tracks``: MLflow as usual, then the per-track report."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        tracking = _resolved(config, "tracking")
+        tracking = resolved_node(config, "tracking")
         if not self.report or not tracking or not tracking.get("enabled", True):
             return
         from macrolab.experiment import report as reporting
         from macrolab.files import atomic_write_text
 
-        sweep_dir = str(_resolved(config, "hydra.sweep.dir"))
+        sweep_dir = str(resolved_node(config, "hydra.sweep.dir"))
         records = reporting.load_runs(tracking["uri"], tracking["experiment"], multirun=sweep_dir)
         if not records:
             print(f"macrolab report: no finished runs recorded for {sweep_dir}", flush=True)

@@ -71,7 +71,7 @@ def _main(argv: list[str] | None = None) -> None:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
         import pygame
 
-        from macrolab.simulators.track_driving.rendering import TrackRenderer
+        from macrolab.simulators.rendering import TrackRenderer
 
         default = track.section(DEFAULT_SECTION)  # marked on the map
         renderer = TrackRenderer(track, args.size, section_marks_m=[default.start_m, default.end_m])
