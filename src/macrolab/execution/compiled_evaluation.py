@@ -17,7 +17,14 @@ import numpy as np
 from numba import njit
 
 from macrolab.compiling import announce
-from macrolab.execution.compiled import _choose, _state_code, _tiled_values, simulator_model
+from macrolab.execution.compiled import (
+    Grid,
+    _choose,
+    _contiguous,
+    _state_code,
+    _tiled_values,
+    simulator_model,
+)
 from macrolab.execution.results import Evaluation
 from macrolab.execution.setup import Setup, evaluation_rng, simulator_attr, tiling
 from macrolab.simulators.track_driving import compiled as sim
@@ -46,9 +53,7 @@ def greedy_episode(
     movements: np.ndarray,
     primitive_ticks: np.ndarray,
     offsets: np.ndarray,
-    grid: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-    bounds: tuple[np.ndarray, np.ndarray],
-    n_tile_states: int,
+    grid: Grid,
     tilings: int,
     reward_parameters: np.ndarray,
     q: np.ndarray,
@@ -61,8 +66,7 @@ def greedy_episode(
     """One greedy episode (the reward as in ``run_episodes``); fills ``path[t]`` (the state
     after tick t+1, :data:`PATH_COLUMNS`) and ``macros_out``; returns (ticks, decisions,
     return, status, section time)."""
-    feature_index, edges, edge_offsets, strides = grid
-    obs_low, obs_high = bounds
+    n_tile_states = grid.n_tile_states
     segments, track_info, car, course, start = model
     state_arr = np.zeros(sim.N_STATE)
     obs = np.zeros(n_features)
@@ -71,8 +75,7 @@ def greedy_episode(
     section_length = course[sim.C_SECTION_LENGTH]
     sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
     sim.observe(state_arr, segments, track_info, course, obs)
-    state = _state_code(obs, feature_index, edges, edge_offsets, strides, obs_low, obs_high,
-                        n_tile_states)  # fmt: skip
+    state = _state_code(obs, grid)
     last_distance = state_arr[sim.S_PROGRESS]
     was_off = state_arr[sim.S_IS_OFF_TRACK] > 0.5
     ret, t, n_dec, status, ended = 0.0, 0, 0, sim.RUNNING, False
@@ -112,8 +115,7 @@ def greedy_episode(
                 break
         if not ended:
             sim.observe(state_arr, segments, track_info, course, obs)
-            state = _state_code(obs, feature_index, edges, edge_offsets, strides, obs_low,
-                                obs_high, n_tile_states)  # fmt: skip
+            state = _state_code(obs, grid)
     return t, n_dec, ret, status, state_arr[sim.S_FINISH_TIME]
 
 
@@ -123,11 +125,10 @@ def evaluate_compiled(setup: Setup, episodes_done: int) -> Evaluation:
     model = simulator_model(setup.env)
     tick_s = float(simulator_attr(setup.env, "tick_ms", 20)) / 1000.0
     index, edges, edge_offsets, strides = setup.discretiser.grid_arrays()  # type: ignore[attr-defined]
-    grid = (np.ascontiguousarray(index, dtype=np.int64),
-            np.ascontiguousarray(edges, dtype=np.float64),
-            np.ascontiguousarray(edge_offsets, dtype=np.int64),
-            np.ascontiguousarray(strides, dtype=np.int64))  # fmt: skip
     tilings, cells = tiling(setup.discretiser)
+    grid = Grid(_contiguous(index, np.int64), _contiguous(edges, np.float64),
+                _contiguous(edge_offsets, np.int64), _contiguous(strides, np.int64),
+                model["observation_low"], model["observation_high"], int(cells))  # fmt: skip
     capacity = int(setup.max_episode_ticks) + 1
     path = np.zeros((capacity, len(PATH_COLUMNS)))
     macros = np.zeros(capacity, np.int64)
@@ -137,8 +138,6 @@ def evaluate_compiled(setup: Setup, episodes_done: int) -> Evaluation:
         np.ascontiguousarray(setup.macros.ticks, dtype=np.int64),
         np.ascontiguousarray(setup.macros.offsets, dtype=np.int64),
         grid,
-        (model["observation_low"], model["observation_high"]),
-        cells,
         tilings,
         setup.reward.compiled_parameters(),  # type: ignore[attr-defined]
         setup.learner.q,
