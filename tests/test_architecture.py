@@ -33,8 +33,6 @@ STILL_TOO_LONG: dict[str, str] = {
     "macrolab/demonstrations/demofile.py:_build": "demonstrations",
     "macrolab/demonstrations/telemetry.py:import_telemetry": "demonstrations",
     "macrolab/experiment/figures.py:plot_section_time_curves": "experiment (figures)",
-    "macrolab/simulators/highway_racetrack.py:HighwayRacetrackEnv.__init__": "simulators (one skeleton)",
-    "macrolab/simulators/pymunk_car.py:PymunkCarEnv.__init__": "simulators (one skeleton)",
 }
 
 
