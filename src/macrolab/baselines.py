@@ -129,6 +129,100 @@ def decision_gamma(settings: dict[str, Any], library: Any) -> float:
     return per_tick**ticks
 
 
+def _import_sb3() -> tuple[Any, Any, Any, Any, Any]:
+    """SB3's ``(DQN, PPO, BaseCallback, DummyVecEnv, VecNormalize)``, or a one-line error
+    saying how to install it."""
+    try:
+        from stable_baselines3 import DQN, PPO
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    except ImportError:
+        raise MacrolabError(
+            "Stable-Baselines3 is not installed: pip install torch==2.13.0 (a CPU build) "
+            'then pip install -e ".[sb3]"'
+        ) from None
+    return DQN, PPO, BaseCallback, DummyVecEnv, VecNormalize
+
+
+def _arm(
+    actions: str, library_name: str, algorithm: str, hold_ms: int, settings: dict[str, Any]
+) -> tuple[Any, str]:
+    """The arm's action library and its one-line name."""
+    if actions == "macros":
+        library = resolve_library(library_name, settings)
+        return library, f"{algorithm} over {library_name} macros"
+    library = primitive_library(hold_ms)
+    return library, f"{algorithm} over {len(library)} primitives held {hold_ms} ms"
+
+
+def _counting_callback(base: Any, counts: dict[str, int]) -> Any:
+    """An SB3 callback (subclass of ``base``) adding simulator ticks, episodes and finishes
+    while learning into ``counts``."""
+
+    class Count(base):  # type: ignore[misc, valid-type]
+        """Simulator ticks, episodes and finishes while learning."""
+
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+                counts["ticks"] += int(info["ticks"])
+                if done:
+                    counts["episodes"] += 1
+                    counts["finished"] += int(bool(info.get("finished", False)))
+            return True
+
+    return Count()
+
+
+def _model(
+    sb3: tuple[Any, ...],
+    venv: Any,
+    algorithm: str,
+    *,
+    gamma: float,
+    seed: int,
+    steps: int,
+    n_steps: int,
+) -> Any:
+    """The untrained PPO or DQN agent: SB3's defaults but for ``gamma`` (and PPO's rollout)."""
+    dqn, ppo = sb3[0], sb3[1]
+    if algorithm == "ppo":
+        batch = min(64, n_steps)
+        return ppo("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
+                   n_steps=n_steps, batch_size=batch)  # fmt: skip
+    return dqn("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
+               learning_starts=min(100, steps))  # fmt: skip
+
+
+def _greedy_episode(
+    settings: dict[str, Any], library: Any, venv: Any, model: Any, seed: int
+) -> dict[str, Any]:
+    """One deterministic episode of the learnt policy from the same start; its last info."""
+    venv.training = False
+    env = make_env(settings, library)
+    observation, info = env.reset(seed=seed)
+    while True:
+        normalised = venv.normalize_obs(np.asarray(observation)[None])
+        action, _ = model.predict(normalised, deterministic=True)
+        observation, _, terminated, truncated, info = env.step(int(action[0]))
+        if terminated or truncated:
+            return info
+
+
+def _summary(result: dict[str, Any]) -> str:
+    """The one line :func:`run` prints about its result."""
+    time_text = (
+        f"{result['eval_section_time_s']:.3f} s"
+        if result["eval_finished"]
+        else f"did not finish ({result['eval_status']} at {result['eval_progress_m']:.0f} m)"
+    )
+    return (
+        f"{result['arm']}: {result['decisions_trained']:,} decisions, "
+        f"{result['training_ticks']:,} simulator ticks, {result['training_episodes']:,} episodes "
+        f"({result['training_finished']:,} finished), {result['wall_s']:.0f} s; "
+        f"greedy episode {time_text}"
+    )
+
+
 def run(
     *,
     actions: str,
@@ -143,63 +237,25 @@ def run(
     echo: Any = print,
 ) -> dict[str, Any]:
     """Train one SB3 agent on the task and evaluate it (see the module doc); returns the result."""
-    try:
-        from stable_baselines3 import DQN, PPO
-        from stable_baselines3.common.callbacks import BaseCallback
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-    except ImportError:
-        raise MacrolabError(
-            "Stable-Baselines3 is not installed: pip install torch==2.13.0 (a CPU build) "
-            'then pip install -e ".[sb3]"'
-        ) from None
+    sb3 = _import_sb3()
+    dummy_vec_env, vec_normalize = sb3[3], sb3[4]
     import torch
 
     torch.set_num_threads(1)
     settings = main_job_settings(overrides)
-    if actions == "macros":
-        library = resolve_library(library_name, settings)
-        arm = f"{algorithm} over {library_name} macros"
-    else:
-        library = primitive_library(hold_ms)
-        arm = f"{algorithm} over {len(library)} primitives held {hold_ms} ms"
+    library, arm = _arm(actions, library_name, algorithm, hold_ms, settings)
     gamma = decision_gamma(settings, library) if gamma is None else float(gamma)
     counts = {"ticks": 0, "episodes": 0, "finished": 0}
-
-    class Count(BaseCallback):
-        """Simulator ticks, episodes and finishes while learning."""
-
-        def _on_step(self) -> bool:
-            for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
-                counts["ticks"] += int(info["ticks"])
-                if done:
-                    counts["episodes"] += 1
-                    counts["finished"] += int(bool(info.get("finished", False)))
-            return True
-
-    venv = VecNormalize(
-        DummyVecEnv([lambda: make_env(settings, library)]), norm_obs=True, norm_reward=False
+    venv = vec_normalize(
+        dummy_vec_env([lambda: make_env(settings, library)]), norm_obs=True, norm_reward=False
     )
     venv.seed(seed)
-    if algorithm == "ppo":
-        batch = min(64, n_steps)
-        model = PPO("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
-                    n_steps=n_steps, batch_size=batch)  # fmt: skip
-    else:
-        model = DQN("MlpPolicy", venv, gamma=gamma, seed=seed, verbose=0, device="cpu",
-                    learning_starts=min(100, steps))  # fmt: skip
+    model = _model(sb3, venv, algorithm, gamma=gamma, seed=seed, steps=steps, n_steps=n_steps)
     began = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=Count())
+    model.learn(total_timesteps=steps, callback=_counting_callback(sb3[2], counts))
     wall = time.perf_counter() - began
 
-    venv.training = False
-    env = make_env(settings, library)
-    observation, info = env.reset(seed=seed)
-    while True:
-        normalised = venv.normalize_obs(np.asarray(observation)[None])
-        action, _ = model.predict(normalised, deterministic=True)
-        observation, _, terminated, truncated, info = env.step(int(action[0]))
-        if terminated or truncated:
-            break
+    info = _greedy_episode(settings, library, venv, model, seed)
     finished = bool(info.get("finished", False))
     result = {
         "arm": arm,
@@ -218,16 +274,7 @@ def run(
         "eval_progress_m": float(info.get("progress_m", math.nan)),
         "eval_status": str(info.get("status", "")),
     }
-    time_text = (
-        f"{result['eval_section_time_s']:.3f} s"
-        if finished
-        else f"did not finish ({result['eval_status']} at {result['eval_progress_m']:.0f} m)"
-    )
-    echo(
-        f"{arm}: {model.num_timesteps:,} decisions, {counts['ticks']:,} simulator ticks, "
-        f"{counts['episodes']:,} episodes ({counts['finished']:,} finished), {wall:.0f} s; "
-        f"greedy episode {time_text}"
-    )
+    echo(_summary(result))
     return result
 
 
