@@ -17,7 +17,7 @@ extends it, since race ``r`` is the same whatever the total).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -134,6 +134,89 @@ def existing_demo_conflict(
     )
 
 
+@dataclass
+class _Recording:
+    """One collection's shared state: the configs, the track the simulator reported, and the
+    attempt counts of the races it resumes (what the demonstrator's callbacks need)."""
+
+    simulator_node: dict[str, Any]
+    demonstrator_node: dict[str, Any]
+    seed: int
+    demo_key: str
+    demo_path: Path
+    demonstrator: Any
+    track_info: dict[str, Any] = field(default_factory=dict)
+    earlier_attempts: dict[str, int] = field(default_factory=dict)
+
+    def make_env(self, laps: int | None) -> gym.Env:
+        """The simulator set to ``laps`` per episode; notes the track it drives."""
+        env = registry.build("simulator", simulator_for_laps(self.simulator_node, laps))
+        track = getattr(env.unwrapped, "track", None)
+        self.track_info["track"] = getattr(track, "name", self.simulator_node.get("track"))
+        self.track_info["track_length_m"] = track_length_of(env)
+        self.track_info["dt_ms"] = int(getattr(env.unwrapped, "tick_ms", TICK_MS))
+        return env
+
+    def metadata(self, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The demo file's metadata: the configs, the track, the seed, plus ``extra``."""
+        meta = {
+            "simulator": self.simulator_node,
+            "track": self.track_info.get("track", self.simulator_node.get("track")),
+            "track_length_m": self.track_info.get("track_length_m"),
+            "dt_ms": self.track_info.get("dt_ms", TICK_MS),
+            "demonstrator": self.demonstrator_node,
+            "seed": self.seed,
+            "fingerprint": self.demo_key,
+        }
+        meta.update(dict(extra or {}))
+        return meta
+
+    def resumable_races(self) -> list[RaceLog]:
+        """The races of a matching earlier demo file (its track and attempt counts kept), or
+        none; a damaged leftover is recorded afresh (it is replaced atomically)."""
+        try:
+            earlier = load_demo(self.demo_path)
+        except DataFileError:
+            return []
+        if earlier.metadata.get("fingerprint") != self.demo_key:
+            return []
+        self.track_info.update(
+            {k: earlier.metadata.get(k) for k in ("track", "track_length_m", "dt_ms")}
+        )
+        self.earlier_attempts = _attempts_of(earlier.metadata, len(earlier.races))
+        return earlier.races
+
+    def attempts_so_far(self) -> dict[str, int]:
+        """The resumed races' attempt counts plus this call's (a cached demonstration keeps the
+        counts it was recorded with)."""
+        live = getattr(self.demonstrator, "attempt_counts", None)
+        if live is None:
+            return {}
+        return {key: self.earlier_attempts.get(key, 0) + value for key, value in live().items()}
+
+    def save_so_far(self, races: list[RaceLog]) -> None:
+        """Write the races driven so far (the demonstrator calls this after every race)."""
+        save_demo(DemoSet(races, self.metadata(self.attempts_so_far())), self.demo_path)
+
+    def finish(
+        self, demo: DemoSet, options: SegmentationOptions
+    ) -> tuple[DemoSet, Primitives, Path]:
+        """Save the demonstration with its final metadata, reload it, segment it."""
+        if self.demonstrator_node.get("name") in ("file", "telemetry"):
+            kept = {"demonstrator": self.demonstrator_node, "fingerprint": self.demo_key}
+            meta = {**demo.metadata, **kept}
+        else:
+            meta = self.metadata({**demo.metadata, **self.attempts_so_far()})
+        demo = DemoSet(demo.races, meta)
+        if not demo.races:
+            raise DataFileError(self.demo_path, "the demonstration holds no finished race")
+        written_demo = save_demo(demo, self.demo_path)
+        # what is on disk (6 decimals), so a fresh recording and a resumed or cached one give
+        # the same primitives and the same demonstrator metrics, to the bit
+        demo = load_demo(written_demo)
+        return demo, segment_races(demo.races, options), written_demo
+
+
 def collect_demonstrations(
     simulator_cfg: Mapping[str, Any],
     demonstrator_cfg: Mapping[str, Any],
@@ -165,78 +248,26 @@ def collect_demonstrations(
     options = SegmentationOptions.from_config(segmentation_node)
     demonstrator = registry.build("demonstrator", demonstrator_node)
     out = Path(out_dir)
-    demo_path = out / DEMO_FILE
-    demo_key = demo_fingerprint(simulator_node, demonstrator_node, seed)
-
-    track_info: dict[str, Any] = {}
-
-    def make_env(laps: int | None) -> gym.Env:
-        env = registry.build("simulator", simulator_for_laps(simulator_node, laps))
-        track = getattr(env.unwrapped, "track", None)
-        track_info["track"] = getattr(track, "name", simulator_node.get("track"))
-        track_info["track_length_m"] = track_length_of(env)
-        track_info["dt_ms"] = int(getattr(env.unwrapped, "tick_ms", TICK_MS))
-        return env
-
-    def metadata(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        meta = {
-            "simulator": simulator_node,
-            "track": track_info.get("track", simulator_node.get("track")),
-            "track_length_m": track_info.get("track_length_m"),
-            "dt_ms": track_info.get("dt_ms", TICK_MS),
-            "demonstrator": demonstrator_node,
-            "seed": seed,
-            "fingerprint": demo_key,
-        }
-        meta.update(dict(extra or {}))
-        return meta
-
-    previous: list[RaceLog] = []
-    earlier_attempts: dict[str, int] = {}
-    if resume and demo_path.exists():
-        try:
-            earlier = load_demo(demo_path)
-        except DataFileError:
-            earlier = None  # a damaged leftover: record afresh (it is replaced atomically)
-        if earlier is not None and earlier.metadata.get("fingerprint") == demo_key:
-            previous = earlier.races
-            track_info.update(
-                {k: earlier.metadata.get(k) for k in ("track", "track_length_m", "dt_ms")}
-            )
-            earlier_attempts = _attempts_of(earlier.metadata, len(previous))
-
-    def attempts_so_far() -> dict[str, int]:
-        """The resumed races' attempt counts plus this call's (a cached demonstration keeps the
-        counts it was recorded with)."""
-        live = getattr(demonstrator, "attempt_counts", None)
-        if live is None:
-            return {}
-        return {key: earlier_attempts.get(key, 0) + value for key, value in live().items()}
-
-    def save_so_far(races: list[RaceLog]) -> None:
-        save_demo(DemoSet(races, metadata(attempts_so_far())), demo_path)
-
+    recording = _Recording(
+        simulator_node,
+        demonstrator_node,
+        seed,
+        demo_fingerprint(simulator_node, demonstrator_node, seed),
+        out / DEMO_FILE,
+        demonstrator,
+    )
+    previous = recording.resumable_races() if resume and recording.demo_path.exists() else []
     result = demonstrator.demonstrate(
-        make_env, seed=seed, previous=previous, on_race=save_so_far, progress=progress
+        recording.make_env,
+        seed=seed,
+        previous=previous,
+        on_race=recording.save_so_far,
+        progress=progress,
     )
     if isinstance(result, Primitives):
-        primitives = result
-        demo = None
-        written_demo = None
+        demo, primitives, written_demo = None, result, None
     else:
-        demo = result
-        if demonstrator_node.get("name") in ("file", "telemetry"):
-            meta = {**demo.metadata, "demonstrator": demonstrator_node, "fingerprint": demo_key}
-        else:
-            meta = metadata({**demo.metadata, **attempts_so_far()})
-        demo = DemoSet(demo.races, meta)
-        if not demo.races:
-            raise DataFileError(demo_path, "the demonstration holds no finished race")
-        written_demo = save_demo(demo, demo_path)
-        # what is on disk (6 decimals), so a fresh recording and a resumed or cached one give
-        # the same primitives and the same demonstrator metrics, to the bit
-        demo = load_demo(written_demo)
-        primitives = segment_races(demo.races, options)
+        demo, primitives, written_demo = recording.finish(result, options)
     primitives_path = out / PRIMITIVE_FILE
     write_primitive_csv(primitives_path, primitives)
     return Collected(demo, primitives, written_demo, primitives_path, resumed_races=len(previous))
