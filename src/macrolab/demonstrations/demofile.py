@@ -368,18 +368,14 @@ def _parse_table(path: Path, lines: list[str], columns: list[str], first_row: in
     return table
 
 
-def _build(
+def _check_columns(
     path: Path,
-    metadata: dict[str, Any],
-    columns: list[str],
     table: np.ndarray,
+    col: dict[str, int],
     first_row: int,
     movement_names: tuple[str, ...],
-) -> DemoSet:
-    col = {name: j for j, name in enumerate(columns)}
-    dt = int(metadata["dt_ms"])
-    race_ids = table[:, col["race"]]
-    t_ms = table[:, col["t_ms"]]
+) -> None:
+    """Whole numbers in ``race``, ``t_ms`` (and ``lap``); every movement within its range."""
     for name in ("race", "t_ms", *(["lap"] if "lap" in col else [])):
         values = table[:, col[name]]
         frac = np.flatnonzero(values != np.round(values))
@@ -390,7 +386,7 @@ def _build(
                 f"column {name!r} must hold whole numbers, got {values[i]!r}",
                 row=first_row + i,
             )
-    for j, name in enumerate(movement_names):
+    for name in movement_names:
         low, high = MOVEMENT_RANGES.get(name, (-np.inf, np.inf))
         values = table[:, col[name]]
         out = np.flatnonzero((values < low - 1e-6) | (values > high + 1e-6))
@@ -401,9 +397,11 @@ def _build(
                 f"column {name!r}: {values[i]:g} is outside its range [{low:g}, {high:g}]",
                 row=first_row + i,
             )
-        del j
 
-    expected = metadata["races"]
+
+def _race_bounds(path: Path, race_ids: np.ndarray, first_row: int) -> np.ndarray:
+    """The first row of every race and the end of the last, once the races are checked to be
+    numbered 0..R-1, one after the other."""
     if len(race_ids):
         jumps = np.flatnonzero(np.diff(race_ids) != 0) + 1
         previous = np.concatenate(([-1.0], race_ids[jumps - 1]))
@@ -418,67 +416,112 @@ def _build(
                 row=first_row + i,
             )
     starts = np.flatnonzero(np.diff(race_ids) != 0) + 1 if len(race_ids) else np.zeros(0, int)
-    bounds = (
+    return (
         np.concatenate(([0], starts, [len(race_ids)])).astype(int)
         if len(race_ids)
         else np.zeros(1, int)
     )
+
+
+def _check_race(
+    path: Path,
+    r: int,
+    rows: tuple[int, int],
+    race_ids: np.ndarray,
+    t_ms: np.ndarray,
+    dt: int,
+    expected: list[dict[str, Any]],
+    first_row: int,
+) -> None:
+    """Race ``r`` (table rows ``lo..hi``): its number, ticks of ``dt`` from 0, and a tick count
+    that matches its metadata entry."""
+    lo, hi = rows
+    if race_ids[lo] != r:
+        raise DataFileError(
+            path,
+            f"race {int(race_ids[lo])} where race {r} was expected "
+            "(races are numbered 0..R-1, one after the other)",
+            row=first_row + lo,
+        )
+    times = t_ms[lo:hi]
+    if times[0] != 0:
+        raise DataFileError(
+            path, f"race {r} starts at t_ms {times[0]:g}, expected 0", row=first_row + lo
+        )
+    steps = np.diff(times)
+    wrong = np.flatnonzero(steps != dt)
+    if len(wrong):
+        i = lo + int(wrong[0]) + 1
+        if steps[wrong[0]] < 0:
+            problem = f"time goes backwards: t_ms {t_ms[i]:g} after {t_ms[i - 1]:g}"
+        else:
+            problem = (
+                f"tick of {steps[wrong[0]]:g} ms (t_ms {t_ms[i - 1]:g} -> {t_ms[i]:g}), "
+                f"expected dt_ms = {dt}"
+            )
+        raise DataFileError(path, problem, row=first_row + i)
+    if r >= len(expected):
+        raise DataFileError(
+            path,
+            f"race {r} is not listed in the metadata ({len(expected)} races)",
+            row=first_row + lo,
+        )
+    if hi - lo != expected[r]["n_ticks"]:
+        problem = "file truncated?" if hi - lo < expected[r]["n_ticks"] else "extra rows?"
+        raise DataFileError(
+            path,
+            f"race {r} has {hi - lo} ticks, the metadata says {expected[r]['n_ticks']} ({problem})",
+            row=first_row + hi - 1,
+        )
+
+
+def _race_log(
+    table: np.ndarray,
+    col: dict[str, int],
+    rows: tuple[int, int],
+    info: dict[str, Any],
+    movement_names: tuple[str, ...],
+    dt: int,
+) -> RaceLog:
+    """The checked table rows ``lo..hi`` with their metadata entry ``info`` as one race."""
+    lo, hi = rows
+    states = {name: table[lo:hi, col[name]].copy() for name in STATE_FIELDS if name in col}
+    return RaceLog(
+        t_ms=table[lo:hi, col["t_ms"]].astype(np.int64),
+        movements=table[lo:hi, [col[n] for n in movement_names]].astype(np.float32),
+        states=states,
+        lap=table[lo:hi, col["lap"]].astype(np.int32) if "lap" in col else None,
+        start={k: float(v) for k, v in dict(info.get("start") or {}).items()},
+        lap_times_s=[float(t) for t in info.get("lap_times_s", [])],
+        finished=bool(info.get("finished", False)),
+        off_track=bool(info.get("off_track", False)),
+        movement_names=movement_names,
+        dt_ms=dt,
+    )
+
+
+def _build(
+    path: Path,
+    metadata: dict[str, Any],
+    columns: list[str],
+    table: np.ndarray,
+    first_row: int,
+    movement_names: tuple[str, ...],
+) -> DemoSet:
+    """The parsed table and metadata as a :class:`DemoSet`, every race checked against its
+    metadata entry (the first problem raises :class:`DataFileError` naming its row)."""
+    col = {name: j for j, name in enumerate(columns)}
+    dt = int(metadata["dt_ms"])
+    race_ids = table[:, col["race"]]
+    t_ms = table[:, col["t_ms"]]
+    _check_columns(path, table, col, first_row, movement_names)
+    expected = metadata["races"]
+    bounds = _race_bounds(path, race_ids, first_row)
     races: list[RaceLog] = []
     for r in range(len(bounds) - 1):
-        lo, hi = int(bounds[r]), int(bounds[r + 1])
-        if race_ids[lo] != r:
-            raise DataFileError(
-                path,
-                f"race {int(race_ids[lo])} where race {r} was expected "
-                "(races are numbered 0..R-1, one after the other)",
-                row=first_row + lo,
-            )
-        times = t_ms[lo:hi]
-        if times[0] != 0:
-            raise DataFileError(
-                path, f"race {r} starts at t_ms {times[0]:g}, expected 0", row=first_row + lo
-            )
-        steps = np.diff(times)
-        wrong = np.flatnonzero(steps != dt)
-        if len(wrong):
-            i = lo + int(wrong[0]) + 1
-            if steps[wrong[0]] < 0:
-                problem = f"time goes backwards: t_ms {t_ms[i]:g} after {t_ms[i - 1]:g}"
-            else:
-                problem = (
-                    f"tick of {steps[wrong[0]]:g} ms (t_ms {t_ms[i - 1]:g} -> {t_ms[i]:g}), "
-                    f"expected dt_ms = {dt}"
-                )
-            raise DataFileError(path, problem, row=first_row + i)
-        if r >= len(expected):
-            raise DataFileError(
-                path,
-                f"race {r} is not listed in the metadata ({len(expected)} races)",
-                row=first_row + lo,
-            )
-        if hi - lo != expected[r]["n_ticks"]:
-            problem = "file truncated?" if hi - lo < expected[r]["n_ticks"] else "extra rows?"
-            raise DataFileError(
-                path,
-                f"race {r} has {hi - lo} ticks, the metadata says {expected[r]['n_ticks']} ({problem})",
-                row=first_row + hi - 1,
-            )
-        info = expected[r]
-        states = {name: table[lo:hi, col[name]].copy() for name in STATE_FIELDS if name in col}
-        races.append(
-            RaceLog(
-                t_ms=times.astype(np.int64),
-                movements=table[lo:hi, [col[n] for n in movement_names]].astype(np.float32),
-                states=states,
-                lap=table[lo:hi, col["lap"]].astype(np.int32) if "lap" in col else None,
-                start={k: float(v) for k, v in dict(info.get("start") or {}).items()},
-                lap_times_s=[float(t) for t in info.get("lap_times_s", [])],
-                finished=bool(info.get("finished", False)),
-                off_track=bool(info.get("off_track", False)),
-                movement_names=movement_names,
-                dt_ms=dt,
-            )
-        )
+        rows = int(bounds[r]), int(bounds[r + 1])
+        _check_race(path, r, rows, race_ids, t_ms, dt, expected, first_row)
+        races.append(_race_log(table, col, rows, expected[r], movement_names, dt))
     if len(races) < len(expected):
         missing = len(expected) - len(races)
         raise DataFileError(
