@@ -186,20 +186,8 @@ def _count(node: Mapping[str, Any], key: str) -> int:
     return value
 
 
-def import_telemetry(
-    path: str | Path,
-    mapping: Mapping[str, Any] | TelemetryMapping,
-    *,
-    dt_ms: int = TICK_MS,
-    metadata: Mapping[str, Any] | None = None,
-) -> DemoSet:
-    """Read a telemetry CSV, map and scale its columns, resample to ``dt_ms`` ticks.
-
-    Every problem with the file (missing column, text where a number belongs, NaN, time not
-    increasing) raises :class:`DataFileError` naming the file and the line.
-    """
-    path = Path(path)
-    spec = mapping if isinstance(mapping, TelemetryMapping) else TelemetryMapping(mapping)
+def _read_lines(path: Path) -> list[str]:
+    """The telemetry file's lines (UTF-8, a byte-order mark dropped)."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -210,7 +198,13 @@ def import_telemetry(
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as error:
         raise DataFileError(path, f"not a text CSV (byte {error.start} is not UTF-8)") from None
-    lines = text.splitlines()
+    return text.splitlines()
+
+
+def _header_index(
+    path: Path, lines: list[str], spec: TelemetryMapping
+) -> tuple[int, dict[str, int]]:
+    """The header's number of fields and the field index of every column ``spec`` reads."""
     header_row = spec.skip_rows + 1
     if len(lines) < header_row:
         raise DataFileError(path, "file is empty (no header line)")
@@ -223,6 +217,14 @@ def import_telemetry(
                 path, f"missing column {name!r} (header has: {shown})", row=header_row
             )
         index[name] = header.index(name)
+    return len(header), index
+
+
+def _parse_body(
+    path: Path, lines: list[str], spec: TelemetryMapping, fields_per_row: int, index: dict[str, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The data rows as numbers, one column per :meth:`TelemetryMapping.columns`, and each
+    row's line number in the file."""
     first = spec.skip_rows + 1 + spec.skip_after_header
     body = [(first + i + 1, line) for i, line in enumerate(lines[first:]) if line.strip()]
     if not body:
@@ -231,9 +233,9 @@ def import_telemetry(
     values = np.empty((len(body), len(wanted)), np.float64)
     for r, (row, line) in enumerate(body):
         fields = line.split(spec.delimiter)
-        if len(fields) < len(header):
+        if len(fields) < fields_per_row:
             raise DataFileError(
-                path, f"expected {len(header)} fields, got {len(fields)} (truncated?)", row=row
+                path, f"expected {fields_per_row} fields, got {len(fields)} (truncated?)", row=row
             )
         for c, name in enumerate(wanted):
             text_value = fields[index[name]].strip().strip('"')
@@ -248,10 +250,20 @@ def import_telemetry(
                     path, f"column {name!r}: {text_value!r} is not a finite number", row=row
                 )
             values[r, c] = value
-    rows = np.array([row for row, _ in body])
-    col = {name: j for j, name in enumerate(wanted)}
+    return values, np.array([row for row, _ in body])
 
-    time_ms = values[:, col[spec.time_column]] * spec.time_to_ms
+
+def _split_races(
+    path: Path,
+    spec: TelemetryMapping,
+    values: np.ndarray,
+    rows: np.ndarray,
+    time_ms: np.ndarray,
+    dt_ms: int,
+) -> list[RaceLog]:
+    """The recording cut into races (where ``race_column`` changes), each resampled to
+    ``dt_ms`` ticks; races shorter than one tick are dropped."""
+    col = {name: j for j, name in enumerate(spec.columns())}
     if spec.race_column:
         race_key = values[:, col[spec.race_column]]
         cuts = np.flatnonzero(np.diff(race_key) != 0) + 1
@@ -273,7 +285,28 @@ def import_telemetry(
                 row=int(rows[i]),
             )
         races.append(_resample_race(spec, values[lo:hi], col, t - t[0], dt_ms))
-    races = [race for race in races if len(race)]
+    return [race for race in races if len(race)]
+
+
+def import_telemetry(
+    path: str | Path,
+    mapping: Mapping[str, Any] | TelemetryMapping,
+    *,
+    dt_ms: int = TICK_MS,
+    metadata: Mapping[str, Any] | None = None,
+) -> DemoSet:
+    """Read a telemetry CSV, map and scale its columns, resample to ``dt_ms`` ticks.
+
+    Every problem with the file (missing column, text where a number belongs, NaN, time not
+    increasing) raises :class:`DataFileError` naming the file and the line.
+    """
+    path = Path(path)
+    spec = mapping if isinstance(mapping, TelemetryMapping) else TelemetryMapping(mapping)
+    lines = _read_lines(path)
+    fields_per_row, index = _header_index(path, lines, spec)
+    values, rows = _parse_body(path, lines, spec, fields_per_row, index)
+    time_ms = values[:, spec.columns().index(spec.time_column)] * spec.time_to_ms
+    races = _split_races(path, spec, values, rows, time_ms, dt_ms)
     if not races:
         raise DataFileError(path, f"the recording is shorter than one tick ({dt_ms} ms)")
     meta = {
