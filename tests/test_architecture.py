@@ -28,7 +28,6 @@ NUMBA_KERNELS: dict[str, str] = {
 
 #: Functions still over the limit, with the area whose work shortens them (temporary: trim it).
 STILL_TOO_LONG: dict[str, str] = {
-    "macrolab/experiment/figures.py:plot_section_time_curves": "experiment (figures)",
     "macrolab/simulators/highway_racetrack.py:HighwayRacetrackEnv.__init__": "simulators (one skeleton)",
     "macrolab/simulators/pymunk_car.py:PymunkCarEnv.__init__": "simulators (one skeleton)",
 }

@@ -66,6 +66,89 @@ def mean_band(
     return mean, mean - half, mean + half, n
 
 
+def _plot_unfinished_arm(ax: Any, arm: str, per_seed: list[np.ndarray], colour: str) -> str:
+    """An arm with no completed episode: an empty legend entry; returns the note saying so."""
+    episodes = max((len(c) for c in per_seed), default=0)
+    ax.plot([], [], color=colour, lw=1.6, label=f"{arm}: none finished")
+    return (
+        f"{arm}: no training episode finished the section "
+        f"({episodes} episodes x {len(per_seed)} seed{'s' if len(per_seed) != 1 else ''})"
+    )
+
+
+def _plot_arm(
+    ax: Any,
+    arm: str,
+    per_seed: list[np.ndarray],
+    finished: list[int],
+    colour: str,
+    *,
+    window: int,
+    dots: bool,
+) -> np.ndarray:
+    """One arm's dots, mean line and band; returns the band's values from a quarter of
+    training on (what the y axis must span)."""
+    mean, low, high, n = mean_band(per_seed, window)
+    episodes = np.arange(1, len(mean) + 1)
+    if dots:
+        for curve in per_seed:
+            done = np.isfinite(curve)
+            ax.plot(np.flatnonzero(done) + 1, curve[done], ".", ms=1.0, alpha=0.3 / len(per_seed),
+                    color=colour, rasterized=True)  # fmt: skip
+    seeds = len(per_seed)
+    never = sum(1 for f in finished if f == 0)
+    label = f"{arm} (mean of {seeds} seed{'s' if seeds != 1 else ''}"
+    label += f"; {never} never finished)" if never else ")"
+    ax.plot(episodes, mean, color=colour, lw=1.6, label=label, zorder=3)
+    if np.isfinite(low).any():
+        ax.fill_between(episodes, low, high, color=colour, alpha=0.35, lw=0, zorder=2)
+    skip = len(mean) // 4
+    lows = np.where(np.isfinite(low), low, mean)[skip:]
+    highs = np.where(np.isfinite(high), high, mean)[skip:]
+    return np.concatenate((lows[np.isfinite(lows)], highs[np.isfinite(highs)]))
+
+
+def _fit_axes(
+    ax: Any,
+    curves: Mapping[str, Sequence[np.ndarray]],
+    shown: list[np.ndarray],
+    plotted: list[str],
+    dots: bool,
+) -> None:
+    """Axis limits: x over the longest run, y over the ``shown`` values; the single episodes
+    of the ``plotted`` arms left above the y axis are counted in the legend."""
+    values = np.concatenate(shown) if shown else np.zeros(0)
+    longest = max((len(c) for per_seed in curves.values() for c in per_seed), default=0)
+    if longest:
+        ax.set_xlim(0, longest + 1)
+    if len(values):
+        low, high = float(np.min(values)), float(np.max(values))
+        pad = max(0.15 * (high - low), 0.05 if plotted else 2.0)
+        ax.set_ylim(low - pad, high + pad)
+        top = high + pad
+        hidden = sum(
+            int(sum(int((np.asarray(c) > top).sum()) for c in curves[arm])) for arm in plotted
+        )
+        if dots and hidden:
+            ax.plot([], [], ".", color="0.5", label=f"single episodes ({hidden:,} above the axis)")
+
+
+def _label_axes(
+    ax: Any, curves: Mapping[str, Sequence[np.ndarray]], notes: list[str], window: int
+) -> None:
+    """The notes of arms that never finished, the axis labels, the title and the legend."""
+    if notes:
+        ax.text(0.5, 0.5, "\n".join(notes), transform=ax.transAxes, ha="center", va="center",
+                fontsize=9, color="tab:red", wrap=True,
+                bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.9})  # fmt: skip
+    ax.set_xlabel("learning episode")
+    ax.set_ylabel("section time of completed episodes [s]")
+    several = any(len(per_seed) > 1 for per_seed in curves.values())
+    band = ", 95% band over seeds" if several else ""
+    ax.set_title(f"Fig. 5: section time per episode (mean of {window}{band})", fontsize=10)
+    ax.legend(fontsize=7, loc="upper right")
+
+
 def plot_section_time_curves(
     ax: Any,
     curves: Mapping[str, Sequence[np.ndarray]],
@@ -86,67 +169,22 @@ def plot_section_time_curves(
     """
     colours = {"human": "tab:blue", "pbd": "tab:orange"}
     shown: list[np.ndarray] = []
-    above: dict[str, int] = {}
+    plotted: list[str] = []
     notes: list[str] = []
     for i, (arm, per_seed) in enumerate(curves.items()):
         colour = colours.get(arm, f"C{i + 2}")
         per_seed = [np.asarray(c, dtype=np.float64) for c in per_seed]
         finished = [int(np.isfinite(c).sum()) for c in per_seed]
         if not any(finished):
-            episodes = max((len(c) for c in per_seed), default=0)
-            notes.append(
-                f"{arm}: no training episode finished the section "
-                f"({episodes} episodes x {len(per_seed)} seed{'s' if len(per_seed) != 1 else ''})"
-            )
-            ax.plot([], [], color=colour, lw=1.6, label=f"{arm}: none finished")
+            notes.append(_plot_unfinished_arm(ax, arm, per_seed, colour))
             continue
-        mean, low, high, n = mean_band(per_seed, window)
-        episodes = np.arange(1, len(mean) + 1)
-        if dots:
-            for curve in per_seed:
-                done = np.isfinite(curve)
-                ax.plot(np.flatnonzero(done) + 1, curve[done], ".", ms=1.0, alpha=0.3 / len(per_seed),
-                        color=colour, rasterized=True)  # fmt: skip
-        seeds = len(per_seed)
-        never = sum(1 for f in finished if f == 0)
-        label = f"{arm} (mean of {seeds} seed{'s' if seeds != 1 else ''}"
-        label += f"; {never} never finished)" if never else ")"
-        ax.plot(episodes, mean, color=colour, lw=1.6, label=label, zorder=3)
-        if np.isfinite(low).any():
-            ax.fill_between(episodes, low, high, color=colour, alpha=0.35, lw=0, zorder=2)
-        skip = len(mean) // 4
-        lows = np.where(np.isfinite(low), low, mean)[skip:]
-        highs = np.where(np.isfinite(high), high, mean)[skip:]
-        shown.append(np.concatenate((lows[np.isfinite(lows)], highs[np.isfinite(highs)])))
-        above[arm] = 0
+        shown.append(_plot_arm(ax, arm, per_seed, finished, colour, window=window, dots=dots))
+        plotted.append(arm)
     if demonstrator_s is not None and np.isfinite(demonstrator_s):
         ax.axhline(demonstrator_s, ls="--", color="gray", label="demonstrator")
         shown.append(np.array([demonstrator_s]))
-    values = np.concatenate(shown) if shown else np.zeros(0)
-    longest = max((len(c) for per_seed in curves.values() for c in per_seed), default=0)
-    if longest:
-        ax.set_xlim(0, longest + 1)
-    if len(values):
-        low, high = float(np.min(values)), float(np.max(values))
-        pad = max(0.15 * (high - low), 0.05 if above else 2.0)
-        ax.set_ylim(low - pad, high + pad)
-        top = high + pad
-        for arm, per_seed in curves.items():
-            if arm in above:
-                above[arm] = int(sum(int((np.asarray(c) > top).sum()) for c in per_seed))
-        hidden = sum(above.values())
-        if dots and hidden:
-            ax.plot([], [], ".", color="0.5", label=f"single episodes ({hidden:,} above the axis)")
-    if notes:
-        ax.text(0.5, 0.5, "\n".join(notes), transform=ax.transAxes, ha="center", va="center",
-                fontsize=9, color="tab:red", wrap=True,
-                bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.9})  # fmt: skip
-    ax.set_xlabel("learning episode")
-    ax.set_ylabel("section time of completed episodes [s]")
-    several = any(len(per_seed) > 1 for per_seed in curves.values())
-    band = ", 95% band over seeds" if several else ""
-    ax.set_title(f"Fig. 5: section time per episode (mean of {window}{band})", fontsize=10)
-    ax.legend(fontsize=7, loc="upper right")
+    _fit_axes(ax, curves, shown, plotted, dots)
+    _label_axes(ax, curves, notes, window)
 
 
 def section_time_figure(
