@@ -540,6 +540,31 @@ def store_schema(component: Component) -> None:
         )
 
 
+def load_config_file(path: str | pathlib.Path) -> dict[str, Any]:
+    """A component's config file read without Hydra's composition (``conf/<kind>/<name>.yaml``):
+    the values of the schemas its ``defaults`` list names (``/schema/<kind>/<name>@_here_``,
+    that is, the component's signature), then the file's own values over them."""
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.load(str(path))
+    defaults = node.pop("defaults", []) if "defaults" in node else []
+    merged = OmegaConf.create()
+    for entry in defaults:
+        if not isinstance(entry, str) or not entry.startswith(f"/{SCHEMA_GROUP}/"):
+            continue  # _self_ (the file's values come last either way)
+        kind, _, name = entry.removeprefix(f"/{SCHEMA_GROUP}/").split("@")[0].partition("/")
+        component = get(kind, name)
+        schema = schema_of(
+            component.factory,
+            name=component.name,
+            exclude=CONTEXT_PARAMETERS.get(kind, frozenset()),
+            title="".join(part.capitalize() for part in f"{kind}_{name}".split("_")),
+        )
+        if schema is not None:
+            merged = OmegaConf.merge(merged, OmegaConf.structured(schema))
+    return dict(OmegaConf.to_container(OmegaConf.merge(merged, node), resolve=True))  # type: ignore[arg-type]
+
+
 def _type_hints(factory: Callable[..., Any]) -> dict[str, Any]:
     """``factory``'s parameter annotations as objects; a name that cannot be resolved is Any."""
     target = factory.__init__ if inspect.isclass(factory) else factory  # type: ignore[misc]

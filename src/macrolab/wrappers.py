@@ -61,7 +61,7 @@ def reward_config(name: str = MAIN_JOB_REWARD) -> dict[str, Any]:
     if not base.is_file():
         names = sorted(p.name.removesuffix(".yaml") for p in conf.joinpath("reward").iterdir())
         raise ConfigError(f"reward={name}: no config {name!r}; available: {', '.join(names)}")
-    node = OmegaConf.load(str(base))
+    node = OmegaConf.create(registry.load_config_file(str(base)))
     tuned = conf.joinpath("tuned", "reward", f"{name}.yaml")
     if tuned.is_file():
         node = OmegaConf.merge(node, OmegaConf.load(str(tuned)))
