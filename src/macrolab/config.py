@@ -115,7 +115,7 @@ class PathsSchema:
     root_dir: str = MISSING
     outputs_dir: str = MISSING
     cache_dir: str = MISSING
-    output_dir: str = MISSING
+    output_dir: str | None = MISSING  # ${hydra:runtime.output_dir}: None in a composed config
 
 
 @dataclass

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from omegaconf import OmegaConf
 
 from macrolab import registry
 from macrolab.errors import ConfigError
@@ -126,9 +125,7 @@ def test_unfinished_term_charges_the_distance_left_on_the_last_tick():
     ],
 )
 def test_reward_configs_build_with_their_documented_defaults(name, parameters):
-    shipped = OmegaConf.to_container(
-        OmegaConf.load(str(files("macrolab.conf") / "reward" / f"{name}.yaml"))
-    )
+    shipped = registry.load_config_file(str(files("macrolab.conf") / "reward" / f"{name}.yaml"))
     for config in ({"name": name}, shipped):  # the class defaults and the shipped config agree
         reward = registry.build("reward", config)
         np.testing.assert_allclose(reward.compiled_parameters(), parameters)
@@ -254,8 +251,8 @@ def test_shipped_quantile_config_fits_on_a_recorded_demonstration(tmp_path):
         {"name": "track_driving"}, {"name": "scripted", "races": 1, "laps": 1}, {},
         seed=0, out_dir=tmp_path / "demo", progress=False,
     )  # fmt: skip
-    shipped = OmegaConf.to_container(
-        OmegaConf.load(str(files("macrolab.conf") / "discretiser" / "quantile.yaml"))
+    shipped = registry.load_config_file(
+        str(files("macrolab.conf") / "discretiser" / "quantile.yaml")
     )
     shipped["demonstrations"] = str(collected.demo_path)
     result = train(
