@@ -92,7 +92,7 @@ def test_import_macrolab_leaves_gymnasium_until_it_is_used():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "macrolab.simulators.track_driving.env:TrackDrivingEnv"
+    assert done.stdout.strip() == "macrolab.simulators.track_driving.env:make_env"  # + noise
 
 
 def test_help_lists_every_config_group_as_hydra_does():

@@ -42,13 +42,13 @@ def one_error_line(done) -> str:
 
 def test_a_write_past_the_limit_is_one_line_naming_the_file(tmp_path):
     # first unlimited, so numba's cache of the compiled distances is written (a fresh clone has
-    # none, and numba's own cache write past the limit fails naming no file); then 30 kB:
+    # none, and numba's own cache write past the limit fails naming no file); then 20 kB:
     # Hydra's files and the library fit, the figure does not
     warm = run(
         ["-m", "macrolab.apps.generate", "output=warm", "k=10"], tmp_path, resource.RLIM_INFINITY
     )
     assert warm.returncode == 0, warm.stderr[-2000:]
-    done = run(["-m", "macrolab.apps.generate", "output=out", "k=10"], tmp_path, 30_000)
+    done = run(["-m", "macrolab.apps.generate", "output=out", "k=10"], tmp_path, 20_000)
     line = one_error_line(done)
     assert line.startswith("error: file size limit reached writing ") and "macros.png" in line
     assert not list((tmp_path / "out").glob(".*.tmp"))  # no temporary file left behind

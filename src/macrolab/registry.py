@@ -553,13 +553,9 @@ def load_config_file(path: str | pathlib.Path) -> dict[str, Any]:
         if not isinstance(entry, str) or not entry.startswith(f"/{SCHEMA_GROUP}/"):
             continue  # _self_ (the file's values come last either way)
         kind, _, name = entry.removeprefix(f"/{SCHEMA_GROUP}/").split("@")[0].partition("/")
-        component = get(kind, name)
-        schema = schema_of(
-            component.factory,
-            name=component.name,
-            exclude=CONTEXT_PARAMETERS.get(kind, frozenset()),
-            title="".join(part.capitalize() for part in f"{kind}_{name}".split("_")),
-        )
+        get(kind, name)  # registers it, which makes its schema class (store_schema)
+        title = "".join(part.capitalize() for part in f"{kind}_{name}".split("_"))
+        schema = globals().get(f"{title}Schema")  # the very class composed configs refer to
         if schema is not None:
             merged = OmegaConf.merge(merged, OmegaConf.structured(schema))
     return dict(OmegaConf.to_container(OmegaConf.merge(merged, node), resolve=True))  # type: ignore[arg-type]

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_module
+from hydra.errors import ConfigCompositionException
 
 from macrolab.apps.record import run
 from macrolab.demonstrations.collect import collect_demonstrations
@@ -125,8 +126,9 @@ def test_a_demo_recorded_with_other_settings_is_never_replaced_silently(tmp_path
     assert "resumed: 1 races" in capsys.readouterr().out
     run(_compose(*one_lap, "seed=4", "resume=false"), tmp_path)
     assert (tmp_path / "demo.csv.gz").read_bytes() != before
-    with pytest.raises(ConfigError, match="resume must be true or false"):
-        run(_compose(*one_lap, "resume=maybe"), tmp_path)
+    # resume's schema (config.RecordSchema: a bool) refuses "maybe" while Hydra composes
+    with pytest.raises(ConfigCompositionException, match="resume=maybe"):
+        _compose(*one_lap, "resume=maybe")
 
 
 def test_file_demonstrator_names_an_unknown_demo_version(tmp_path, one_lap_demo):
