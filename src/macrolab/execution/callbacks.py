@@ -19,7 +19,7 @@ The built-ins, registered as components of kind ``callback`` and listed in
 They run in the order of their ``order`` (progress, evaluation, checkpoint, then yours, MLflow,
 then the interrupt), so a checkpoint holds the evaluation of its episode and Ctrl-C stops after
 the checkpoint. The experiment adds MLflow logging
-(:class:`macrolab.experiment.tracking.MLflowCallback`) when tracking is on.
+(:class:`macrolab.experiment.mlflow_callback.MLflowCallback`) when tracking is on.
 
 A plugin adds its own with ``@registry.register("callback", "<name>")`` on a
 :class:`TrainingCallback` subclass and ``+callbacks.<key>={name: <name>, ...}``.
