@@ -90,7 +90,9 @@ def _job_figures(folder: Path) -> tuple[list[float], list[float]]:
     """(seconds per job, MLflow seconds per job) of the multirun in ``folder``."""
     sweeps = sorted(folder.glob("outputs/multirun/*/*/"), key=lambda p: p.stat().st_mtime)
     latest = sweeps[-1] if sweeps else folder  # this run's multirun, not an earlier one's
-    results = [json.loads(p.read_text()) for p in latest.glob("*/result.json")]
+    # a tracked job keeps result.json in its run's artifacts, linked from its folder
+    found = [*latest.glob("*/result.json"), *latest.glob("*/artifacts/result.json")]
+    results = [json.loads(p.read_text()) for p in found]
     totals = [result["seconds"]["total"] for result in results]
     evaluated = sorted(
         (r["arm"], r["seed"], r["metrics"].get("eval/section_time_s")) for r in results
