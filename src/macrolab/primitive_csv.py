@@ -55,8 +55,11 @@ def read_primitive_csv(
         DataFileError: the file is missing, not text, empty, lacks a column, or a row is bad.
     """
     path = Path(path)
-    rows, header, line_numbers = _read_rows(path)
     names = tuple(movement_names)
+    fast = _read_fast(path, names)
+    if fast is not None:
+        return fast
+    rows, header, line_numbers = _read_rows(path)
     columns = _column_indices(path, header, names)
     if not rows:
         raise DataFileError(path, "has a header but no primitive rows")
@@ -117,6 +120,50 @@ def write_primitive_csv(path: str | os.PathLike[str], primitives: Primitives) ->
     ):
         writer.writerow([race, *moves, duration])
     atomic_write_text(path, buffer.getvalue())
+
+
+def _read_fast(path: Path, names: tuple[str, ...]) -> Primitives | None:
+    """The common case in C (``numpy.loadtxt``): a plain all-numeric file whose every value
+    passes the checks; None otherwise, and :func:`read_primitive_csv` reads the file again
+    row by row, to name the first bad row (or returns what this would have).
+
+    Plain means: UTF-8, the header on the first line, no quotes, no ``_`` (Python's float()
+    reads ``1_000``; a CSV number has none), every column numeric. A file that is not plain
+    or holds a bad value costs this attempt (a fraction of the row-by-row read) on top.
+    """
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError):
+        return None
+    first, _, body = text.partition("\n")
+    header = [field.strip() for field in first.split(",")]
+    wanted = (RACE_COLUMN, *names, DURATION_COLUMN)
+    if '"' in text or "_" in body or "\x00" in text or len(set(header)) != len(header):
+        return None
+    if not set(wanted) <= set(header):
+        return None
+    try:
+        table = np.loadtxt(io.StringIO(body), delimiter=",", comments=None, ndmin=2)
+    except ValueError:
+        return None
+    if table.shape[0] == 0 or table.shape[1] != len(header) or not np.isfinite(table).all():
+        return None
+    column = {name: table[:, header.index(name)] for name in wanted}
+    race, duration = column[RACE_COLUMN], column[DURATION_COLUMN]
+    movements = np.column_stack([column[name] for name in names])
+    whole = (race == np.floor(race)).all() and (duration == np.floor(duration)).all()
+    int32_max = np.iinfo(np.int32).max
+    if not (whole and (race >= 0).all() and (race <= int32_max).all()):
+        return None
+    if not ((duration > 0).all() and (duration <= int32_max).all()) or (np.diff(race) < 0).any():
+        return None
+    for j, name in enumerate(names):
+        low, high = MOVEMENT_RANGES.get(name, (-np.finfo(np.float32).max, np.finfo(np.float32).max))
+        if ((movements[:, j] < low) | (movements[:, j] > high)).any():
+            return None
+    return Primitives.from_arrays(
+        movements.astype(np.float32), duration.astype(np.int64), race.astype(np.int32), names
+    )
 
 
 def _read_rows(path: Path) -> tuple[list[list[str]], list[str], list[int]]:
