@@ -140,7 +140,7 @@ def _read_fast(path: Path, names: tuple[str, ...]) -> Primitives | None:
     wanted = (RACE_COLUMN, *names, DURATION_COLUMN)
     if '"' in text or "_" in body or "\x00" in text or len(set(header)) != len(header):
         return None
-    if not set(wanted) <= set(header):
+    if not set(wanted) <= set(header) or not body.strip():
         return None
     try:
         table = np.loadtxt(io.StringIO(body), delimiter=",", comments=None, ndmin=2)
