@@ -16,7 +16,7 @@ import importlib.resources
 import logging
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,13 +33,19 @@ from macrolab.config import (
     schema_keys,
 )
 from macrolab.errors import ConfigError, DataFileError
-from macrolab.units import DRIVING_MOVEMENTS
 
 log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:  # the stage imports numba (about 1 s): not for --help
     from macrolab.generation.stage import GenerationResult
 
+
+def _driving_movements() -> tuple[str, ...]:
+    """macrolab.units' movement names, imported when needed: units imports numpy (0.1-0.3 s),
+    which ``--help`` does not need."""
+    from macrolab.units import DRIVING_MOVEMENTS
+
+    return DRIVING_MOVEMENTS
 
 
 @dataclass(frozen=True)
@@ -57,7 +63,7 @@ class GenerateSettings:
     figure_file: str | None
     figure_max_macros: int | None
     movement_scale: Any = "none"
-    movement_names: tuple[str, ...] = DRIVING_MOVEMENTS
+    movement_names: tuple[str, ...] = field(default_factory=_driving_movements)
     tracking: dict[str, Any] | None = None  # tracking=sqlite|server: an MLflow run
 
 
@@ -99,7 +105,7 @@ def settings_from_config(cfg: DictConfig | Mapping[str, Any]) -> GenerateSetting
             f"movement_scale must be one of {', '.join(MOVEMENT_SCALES)} or a mapping "
             f"{{movement: divisor}}, got {scale!r}"
         )
-    names = values.get("movement_names", list(DRIVING_MOVEMENTS))
+    names = values.get("movement_names", list(_driving_movements()))
     if (
         not isinstance(names, list)
         or not names
