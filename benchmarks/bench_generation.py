@@ -14,8 +14,11 @@
    it, for growing N; with --kmedoids-sweep, N grows until matrix + FasterPAM exceed 60 s.
 5. With --command: ``macrolab-generate`` as a user runs it (a process: start-up, reading the
    CSV, checks, selection, the library file and the Fig. 4 figure) on the 100 synthetic races
-   (about 210,000 candidates), cold (an empty numba cache) and warm, against the naive NumPy
-   selection (tick matrix + selection) in the same run.
+   (about 210,000 candidates), cold (an empty numba cache) and warm, against the vectorised
+   NumPy baseline in the same run twice over: as a command (``naive_generate.py``: the same
+   reader, library file and figure, the naive selection; no Hydra, no numba) and in process
+   (tick matrix + selection only). Then what a process pays before its work: the interpreter,
+   numpy, numba's import and first cached kernel, and ``--help`` (imports + one composition).
 4. With --kmedoids-scale: selector=kmedoids at 200,000 candidates (CLARA, the default above
    25,000), its time and peak memory in a process of its own (target 60 s, 2 GB), and at
    20,000 its loss beside FasterPAM's on the full matrix (both losses summed over all 20,000).
@@ -37,13 +40,12 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import kmedoids  # noqa: E402
 import numpy as np  # noqa: E402
+from naive_generate import naive_maximin, naive_tick_matrix  # noqa: E402 - benchmarks/
 
-from macrolab.generation.candidates import Candidates, generate_candidates  # noqa: E402
+from macrolab.generation.candidates import generate_candidates  # noqa: E402
 from macrolab.generation.distances import DTW, Diff, Spans  # noqa: E402
 from macrolab.generation.selectors import maximin_select  # noqa: E402
 from macrolab.generation.synthetic import synthetic_driving_primitives  # noqa: E402
-from macrolab.primitives import Primitives  # noqa: E402
-from macrolab.units import TICK_MS  # noqa: E402
 
 K = 40
 EPS_MS = 1500
@@ -61,37 +63,6 @@ def timed(func, repeats: int = 1) -> tuple[float, object]:
         result = func()
         times.append(time.perf_counter() - started)
     return min(times), result
-
-
-def naive_tick_matrix(primitives: Primitives, candidates: Candidates) -> np.ndarray:
-    """Every candidate expanded to ticks and zero-padded: float64[N, T_max * M]."""
-    ticks = primitives.duration_ms.astype(np.int64) // TICK_MS
-    cumulative = np.concatenate(([0], np.cumsum(ticks)))
-    n_ticks = cumulative[candidates.stop] - cumulative[candidates.start]
-    t_max = int(n_ticks.max())
-    m = primitives.movements.shape[1]
-    series = np.repeat(primitives.movements.astype(np.float64), ticks, axis=0)
-    out = np.zeros((len(candidates), t_max, m))
-    # position of each tick inside its candidate, laid out candidate by candidate
-    rows = np.repeat(np.arange(len(candidates)), n_ticks)
-    offsets = np.arange(int(n_ticks.sum())) - np.repeat(np.cumsum(n_ticks) - n_ticks, n_ticks)
-    source = np.repeat(cumulative[candidates.start], n_ticks) + offsets
-    out[rows, offsets] = series[source]
-    return out.reshape(len(candidates), t_max * m)
-
-
-def naive_maximin(matrix: np.ndarray, k: int) -> np.ndarray:
-    """Eq. 5-7 with one broadcast per step over the padded tick matrix."""
-    chosen = [0]
-    nearest = np.sqrt(((matrix - matrix[0]) ** 2).sum(axis=1))
-    taken = np.zeros(len(matrix), bool)
-    taken[0] = True
-    for _ in range(1, k):
-        best = int(np.argmax(np.where(taken, -1.0, nearest)))
-        chosen.append(best)
-        taken[best] = True
-        np.minimum(nearest, np.sqrt(((matrix - matrix[best]) ** 2).sum(axis=1)), out=nearest)
-    return np.array(chosen)
 
 
 def paper_scale() -> None:
@@ -242,8 +213,58 @@ def _child_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def whole_command() -> None:
+def _process(args: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
+    """One child process: (wall s, CPU s, its stdout); a failure stops the benchmark."""
     import subprocess
+
+    began, began_cpu = time.perf_counter(), _child_cpu()
+    done = subprocess.run(args, check=True, capture_output=True, text=True, env=env)
+    return time.perf_counter() - began, _child_cpu() - began_cpu, done.stdout
+
+
+def _same_macros(a_path, b_path) -> bool:
+    """Two library files hold the same macros in the same order (metadata aside)."""
+    from macrolab.generation.library import MacroLibrary
+
+    a, b = MacroLibrary.load(a_path), MacroLibrary.load(b_path)
+    return len(a) == len(b) and all(
+        np.array_equal(x.movements, y.movements) and np.array_equal(x.duration_ms, y.duration_ms)
+        for x, y in zip(a.macros, b.macros, strict=True)
+    )
+
+
+TINY_KERNEL = """
+import numba
+@numba.njit(cache=True)
+def tiny(x):
+    return x + 1
+"""
+
+
+def _floor(scratch, env: dict[str, str]) -> list[tuple[str, float, float]]:
+    """What every run of the command pays before its own work, each as its own process."""
+    from pathlib import Path
+
+    python = sys.executable
+    app = str(Path(python).parent / "macrolab-generate")
+    (Path(scratch) / "tiny_kernel.py").write_text(TINY_KERNEL)
+    kernel = [python, "-c", "import tiny_kernel; tiny_kernel.tiny(1)"]
+    kernel_env = {**env, "PYTHONPATH": str(scratch)}
+    _process(kernel, kernel_env)  # compile it once: the rows are warm
+    _process([app, "--help"], env)  # the schema cache --help reads
+    rows = []
+    for label, args, child_env in (
+        ("python -c pass", [python, "-c", "pass"], env),
+        ("python -c 'import numpy'", [python, "-c", "import numpy"], env),
+        ("numba: import + first cached kernel", kernel, kernel_env),
+        ("macrolab-generate --help (Hydra: one composition)", [app, "--help"], env),
+    ):
+        best = min((_process(args, child_env)[:2] for _ in range(3)), key=lambda r: r[1])
+        rows.append((label, *best))
+    return rows
+
+
+def whole_command() -> None:
     import tempfile
     from pathlib import Path
 
@@ -252,6 +273,7 @@ def whole_command() -> None:
     primitives = synthetic_driving_primitives(n_races=100, seed=0)
     candidates = generate_candidates(primitives, EPS_MS)
     app = Path(sys.executable).parent / "macrolab-generate"
+    naive_app = Path(__file__).with_name("naive_generate.py")
     print(
         f"5. macrolab-generate as a command, {len(candidates):,} candidates, K={K}, "
         f"maximin + diff, figure included (load {os.getloadavg()[0]:.1f})"
@@ -260,19 +282,20 @@ def whole_command() -> None:
     with tempfile.TemporaryDirectory() as scratch:
         csv = Path(scratch) / "races.csv"
         write_primitive_csv(csv, primitives)
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(scratch) / "numba")}
         for name in ("cold", "warm", "warm"):  # one numba cache: empty, then filled
             out = Path(scratch) / name
-            began, began_cpu = time.perf_counter(), _child_cpu()
-            subprocess.run(
-                [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"],
-                check=True,
-                capture_output=True,
-                env={**os.environ, "NUMBA_CACHE_DIR": str(Path(scratch) / "numba")},
-            )
-            wall, cpu = time.perf_counter() - began, _child_cpu() - began_cpu
-            best = runs.get(name, (math.inf, math.inf))
-            runs[name] = (min(best[0], wall), min(best[1], cpu))
+            args = [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"]
+            wall, cpu, summary = _process(args, env)
+            best = runs.get(name, (math.inf, math.inf, ""))
+            runs[name] = (min(best[0], wall), min(best[1], cpu), summary)
             assert (out / "macros.png").is_file() and (out / "macro_library.json").is_file()
+        naive_out = Path(scratch) / "naive"
+        naive_wall, naive_cpu, _ = _process(
+            [sys.executable, str(naive_app), str(csv), str(naive_out), str(K)], env
+        )
+        same = _same_macros(naive_out / "macro_library.json", out / "macro_library.json")
+        floor = _floor(scratch, env)
     began_cpu = time.process_time()
     build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
     naive_s, naive = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
@@ -284,12 +307,24 @@ def whole_command() -> None:
     select_s, chosen = timed(lambda: maximin_select(spans, diff, K), 3)
     baseline = build_s + naive_s
     print(
-        f"   naive NumPy: tick matrix {build_s:.2f} s + selection {naive_s:.2f} s = {baseline:.2f} s"
-        f" wall, {baseline_cpu:.2f} s CPU; identical selection: {np.array_equal(chosen, naive)}"
+        f"   baseline as a command (benchmarks/naive_generate.py: read, tick matrix, selection, "
+        f"library, figure): {naive_wall:.2f} s wall, {naive_cpu:.2f} s CPU; same macros: {same}"
     )
-    for name, (wall, cpu) in runs.items():
-        print(f"   command, {name:4s} numba cache: {wall:6.2f} s wall, ratio {baseline / wall:5.1f}x;"
-              f" {cpu:5.2f} s CPU, ratio {baseline_cpu / cpu:5.1f}x  (target >= 10x warm)")  # fmt: skip
+    print(
+        f"   baseline in process: tick matrix {build_s:.2f} s + selection {naive_s:.2f} s = "
+        f"{baseline:.2f} s wall, {baseline_cpu:.2f} s CPU; identical selection: "
+        f"{np.array_equal(chosen, naive)}"
+    )
+    for name, (wall, cpu, _) in runs.items():
+        print(f"   command, {name:4s} numba cache: {wall:6.2f} s wall, {cpu:5.2f} s CPU; against the "
+              f"baseline command {naive_wall / wall:5.1f}x wall, {naive_cpu / cpu:5.1f}x CPU; "
+              f"against the in-process baseline {baseline / wall:5.1f}x wall, "
+              f"{baseline_cpu / cpu:5.1f}x CPU  (target >= 10x warm)")  # fmt: skip
+    phases = next(line for line in runs["warm"][2].splitlines() if "seconds" in line)
+    print(f"   the warm command's own phases (wall, from its summary): {phases.split(None, 1)[1]}")
+    print("   what a process pays before that work (best of 3, warm caches):")
+    for label, wall, cpu in floor:
+        print(f"     {label:<52s} {wall:6.2f} s wall {cpu:6.2f} s CPU")
     print(
         f"   in-process selection {select_s:.3f} s  ratio {baseline / select_s:5.1f}x  (target >= 30x)"
         f"  (load {os.getloadavg()[0]:.1f})"
