@@ -24,6 +24,8 @@ import time
 APPS = {
     "macrolab --help": ["-m", "macrolab.apps.main", "--help"],
     "macrolab-generate --help": ["-m", "macrolab.apps.generate", "--help"],
+    "macrolab-record --help": ["-m", "macrolab.apps.record", "--help"],
+    "macrolab-train --help": ["-m", "macrolab.apps.train", "--help"],
 }
 BASELINE = ("python -c pass", ["-c", "pass"])
 
