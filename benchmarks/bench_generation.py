@@ -329,6 +329,8 @@ def whole_command() -> None:
         f"   in-process selection {select_s:.3f} s  ratio {baseline / select_s:5.1f}x  (target >= 30x)"
         f"  (load {os.getloadavg()[0]:.1f})"
     )
+    if not (same and np.array_equal(chosen, naive)):
+        raise SystemExit("the command and the baseline chose different macros")
 
 
 def main(argv: list[str] | None = None) -> int:
