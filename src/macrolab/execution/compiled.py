@@ -6,11 +6,14 @@ learners (Monte Carlo every/first visit, constant step; SMDP Q-learning; epsilon
 one explored state per episode) as numba code over the built-in simulator's compiled step
 (:mod:`macrolab.simulators.track_driving.compiled`), one small kernel per part:
 :func:`_next_macro` (the learner's choice), :func:`_run_macro` (the executor and the reward, tick
-by tick), :func:`_q_update` (SMDP Q-learning, after each decision), :func:`_mc_backup` (Monte
-Carlo, after each episode), :func:`_run_episode` and the block loop :func:`run_episodes`. Their
-arrays travel in a few named tuples (:class:`MacroArrays`, :class:`Grid`, :class:`Learning`,
-:class:`Model`, :class:`Outputs`). Python runs once per block of episodes (progress bar,
-callbacks, checkpoints, Ctrl-C), never per tick or per decision.
+by tick, and the path when one is recorded), :func:`_q_update` (SMDP Q-learning, after each
+decision), :func:`_mc_backup` (Monte Carlo, after each episode), both through
+:func:`_move_towards` (the update they share), :func:`_run_episode` and the block loop
+:func:`run_episodes`. The greedy evaluation (:mod:`macrolab.execution.compiled_evaluation`)
+runs the same :func:`_run_episode` with the :data:`GREEDY` kind, which learns nothing. Their
+arrays travel in a few named tuples (:class:`Task`: :class:`MacroArrays`, :class:`Grid`, the
+reward, :class:`Model`; :class:`Learning`, :class:`Outputs`). Python runs once per block of
+episodes (progress bar, callbacks, checkpoints, Ctrl-C), never per tick or per decision.
 
 One meaning on both paths: the same ticks per primitive, the same cut at episode end, the same
 per-tick reward in the same floating-point order, the same learner updates, and the same random
@@ -35,6 +38,10 @@ from macrolab.execution.rewards import SectionTimeReward
 from macrolab.simulators.track_driving import compiled as sim
 
 announce()  # one line on stderr if this process compiles a kernel
+
+#: The learner kind code of the greedy evaluation: choose on Q alone, learn nothing
+#: (:mod:`macrolab.execution.compiled_evaluation`; training's codes are MONTE_CARLO, Q_LEARNING).
+GREEDY = -1
 
 #: Episode outcome codes in :attr:`Outputs.status`.
 ENDED_FINISHED = 1
@@ -174,6 +181,23 @@ class Model(NamedTuple):
     start: np.ndarray  # reset(lateral_m, speed_mps, heading_offset_rad)
     n_features: int
     max_ticks: int
+
+
+class Task(NamedTuple):
+    """What an episode runs, the same for every episode: the macros, the grid, the reward
+    (:meth:`SectionTimeReward.compiled_parameters`: time cost per tick, progress per m,
+    off-track penalty, finish bonus, cost per unfinished m) and the simulator."""
+
+    macros: MacroArrays
+    grid: Grid
+    reward_parameters: np.ndarray
+    model: Model
+
+
+#: Columns of the per-tick path :func:`_run_macro` records, in this order: the car after the
+#: tick and the steer it was given (the evaluation adds ``time_s``).
+PATH_COLUMNS = ("x", "y", "progress_m", "lateral_m", "speed_mps", "steer")
+N_PATH_COLUMNS = len(PATH_COLUMNS)
 
 
 class Outputs(NamedTuple):
@@ -352,38 +376,53 @@ def _next_macro(
 
 
 @njit(cache=True)
+def _record(path: np.ndarray, t: int, car_state: np.ndarray, steer: float) -> None:
+    """Row ``t`` of the path: the car after tick ``t + 1`` (:data:`PATH_COLUMNS`)."""
+    path[t, 0] = car_state[sim.S_X]
+    path[t, 1] = car_state[sim.S_Y]
+    path[t, 2] = car_state[sim.S_PROGRESS]
+    path[t, 3] = car_state[sim.S_LATERAL]
+    path[t, 4] = sim.speed_of(car_state)
+    path[t, 5] = steer
+
+
+@njit(cache=True)
 def _run_macro(
     macro: int,
-    macros: MacroArrays,
-    model: Model,
-    reward_parameters: np.ndarray,
+    task: Task,
     gamma: float,
     car_state: np.ndarray,
     tick: tuple,
+    path: np.ndarray,
 ) -> tuple:
     """Hold each primitive of ``macro`` for its ticks until the episode ends (the executor),
-    with the ``SectionTimeReward`` of every tick.
+    with the ``SectionTimeReward`` of every tick; each tick's row of ``path`` is recorded
+    unless ``path`` has no rows.
 
     ``tick`` is the episode so far, ``(t, ret, last_distance, was_off, status)``; returns
     ``(macro_reward, tau, ended, tick)`` with ``macro_reward`` discounted by ``gamma`` per tick.
     """
     t, ret, last_distance, was_off, status = tick
     # the tuples' fields as locals once, not read in the loops (numba counts references)
+    model, reward_parameters = task.model, task.reward_parameters
     segments, track_info, car, course = model.segments, model.track_info, model.car, model.course
-    movements, primitive_ticks = macros.movements, macros.primitive_ticks
+    movements, primitive_ticks = task.macros.movements, task.macros.primitive_ticks
     max_ticks = model.max_ticks
     time_cost, progress_weight = reward_parameters[0], reward_parameters[1]
     penalty, bonus, unfinished = reward_parameters[2], reward_parameters[3], reward_parameters[4]
     section_length = course[sim.C_SECTION_LENGTH]
+    recording = path.shape[0] > 0
     macro_reward = 0.0
     discount = 1.0
     tau = 0
-    for p in range(macros.offsets[macro], macros.offsets[macro + 1]):
+    for p in range(task.macros.offsets[macro], task.macros.offsets[macro + 1]):
         steer, accel, brake = movements[p, 0], movements[p, 1], movements[p, 2]
         for _ in range(primitive_ticks[p]):
             status = sim.step_tick(
                 car_state, steer, accel, brake, segments, track_info, car, course
             )
+            if recording:
+                _record(path, t, car_state, steer)
             t += 1
             terminated = status == sim.FINISHED or status == sim.OFF_TRACK
             truncated = status == sim.TIMEOUT or (t >= max_ticks and not terminated)
@@ -408,43 +447,57 @@ def _run_macro(
 
 
 @njit(cache=True)
-def _q_update(
-    learning: Learning,
-    grid: Grid,
-    scratch: _Scratch,
-    decision: tuple,
-) -> None:
+def _move_towards(learning: Learning, grid: Grid, state: int, macro: int, target: float) -> None:
+    """The update both learners share (:meth:`TabularLearner.move_towards`): each tiling's
+    entry of (``state``, ``macro``) counts the visit and moves towards ``target`` by the
+    learner's own step (:func:`_increment`)."""
+    q, visits = learning.q, learning.visits
+    for tile in range(grid.edges.shape[0]):
+        row = _tile_row(state, tile, grid.n_tile_states)
+        visits[row, macro] += 1
+        q[row, macro] += _increment(learning, target - q[row, macro], visits[row, macro])
+
+
+@njit(cache=True)
+def _increment(learning: Learning, error: float, n: int) -> float:
+    """The learner's step towards its target, ``error`` away, at the ``n``-th visit: SMDP
+    Q-learning's ``alpha error``; Monte Carlo's ``error / n`` (Eq. 8, the plain average), or
+    its constant ``alpha error`` once ``1/n`` is below alpha (:meth:`MonteCarlo.increment`)."""
+    alpha = learning.alpha
+    if learning.kind == Q_LEARNING:
+        return alpha * error
+    if alpha * n > 1.0:  # constant step once 1/N is below it
+        return alpha * error
+    return error / n  # Eq. 8: the plain average of every return so far
+
+
+@njit(cache=True)
+def _q_update(learning: Learning, grid: Grid, scratch: _Scratch, decision: tuple) -> None:
     """SMDP Q-learning's online update (:meth:`SMDPQLearning.observe`): every tiling's entry
     moves towards ``R + gamma^tau max_b' Q(s', b')`` (no bootstrap from a terminal state).
 
     ``decision`` is ``(state, macro, reward, tau, next_state, terminal)``.
     """
     state, macro, reward, tau, next_state, terminal = decision
-    q, visits, alpha = learning.q, learning.visits, learning.alpha
     tilings = grid.edges.shape[0]
     target = reward
     if not terminal:
         if tilings == 1:
-            best_next = _row_max(q, next_state)
+            best_next = _row_max(learning.q, next_state)
         else:
-            _tiled_values(q, next_state, tilings, grid.n_tile_states, scratch.tiled)
+            _tiled_values(learning.q, next_state, tilings, grid.n_tile_states, scratch.tiled)
             best_next = _row_max(scratch.tiled, 0)
         target += math.pow(learning.gamma, float(tau)) * best_next
-    for tile in range(tilings):
-        row = _tile_row(state, tile, grid.n_tile_states)
-        visits[row, macro] += 1
-        q[row, macro] += alpha * (target - q[row, macro])
+    _move_towards(learning, grid, state, macro, target)
 
 
 @njit(cache=True)
 def _mc_backup(learning: Learning, grid: Grid, scratch: _Scratch, n_dec: int, stamp: int) -> None:
     """Monte Carlo's update at the episode's end (:meth:`MonteCarlo.end_episode`), walking its
     ``n_dec`` decisions backwards; ``stamp`` (the episode number) marks first visits."""
-    q, visits, alpha, gamma = learning.q, learning.visits, learning.alpha, learning.gamma
     d_state, d_macro = scratch.d_state, scratch.d_macro
     d_reward, d_ticks, first_flag = scratch.d_reward, scratch.d_ticks, scratch.first_flag
     first_visit, visit_stamp = learning.first_visit, learning.visit_stamp
-    tilings, n_tile_states = grid.edges.shape[0], grid.n_tile_states
     if first_visit:
         for j in range(n_dec):
             s = d_state[j]
@@ -453,17 +506,10 @@ def _mc_backup(learning: Learning, grid: Grid, scratch: _Scratch, n_dec: int, st
             visit_stamp[s, b] = stamp
     g = 0.0
     for j in range(n_dec - 1, -1, -1):
-        g = d_reward[j] + math.pow(gamma, float(d_ticks[j])) * g
+        g = d_reward[j] + math.pow(learning.gamma, float(d_ticks[j])) * g
         if first_visit and not first_flag[j]:
             continue
-        b = d_macro[j]
-        for tile in range(tilings):
-            s = _tile_row(d_state[j], tile, n_tile_states)
-            visits[s, b] += 1
-            if alpha * visits[s, b] > 1.0:  # constant step once 1/N is below it
-                q[s, b] += alpha * (g - q[s, b])
-            else:  # Eq. 8: the plain average of every return so far
-                q[s, b] += (g - q[s, b]) / visits[s, b]
+        _move_towards(learning, grid, d_state[j], d_macro[j], g)
 
 
 @njit(cache=True)
@@ -478,17 +524,16 @@ def _run_episode(
     epsilon: float,
     guide: np.ndarray,
     rng: Any,
-    macros: MacroArrays,
-    grid: Grid,
-    reward_parameters: np.ndarray,
+    task: Task,
     learning: Learning,
-    model: Model,
     scratch: _Scratch,
     usage: np.ndarray,
+    path: np.ndarray,
 ) -> tuple:
-    """One training episode from the section start, learning as it goes; drives ``guide``
-    first (empty: none). Returns ``(decisions, tick)``, ``tick`` as in :func:`_run_macro`."""
-    car_state = scratch.car_state
+    """One episode from the section start, learning as it goes (the :data:`GREEDY` kind:
+    not); drives ``guide`` first (empty: none) and records ``path`` (no rows: none). Returns
+    ``(decisions, tick)``, ``tick`` as in :func:`_run_macro`; the decisions are in ``scratch``."""
+    car_state, model, grid = scratch.car_state, task.model, task.grid
     start = model.start
     sim.reset(car_state, model.segments, model.track_info, model.course, start[0], start[1],
               start[2])  # fmt: skip
@@ -502,7 +547,7 @@ def _run_episode(
         )
         usage[macro] += 1
         macro_reward, tau, ended, tick = _run_macro(
-            macro, macros, model, reward_parameters, learning.gamma, car_state, tick
+            macro, task, learning.gamma, car_state, tick, path
         )
         next_state = _observe_state(model, grid, scratch)
         terminal = tick[4] == sim.FINISHED or tick[4] == sim.OFF_TRACK
@@ -545,32 +590,27 @@ def run_episodes(
     guided: np.ndarray,
     guide: np.ndarray,
     rng: Any,
-    macros: MacroArrays,
-    grid: Grid,
-    reward_parameters: np.ndarray,
+    task: Task,
     learning: Learning,
-    model: Model,
     out: Outputs,
 ) -> int:
     """Train ``len(epsilons)`` episodes in place (Q, visits, rng, ``out``); return ticks run.
 
     Episode ``i`` explores with ``epsilons[i]``; ``guided[i]`` makes it drive ``guide`` first.
-    ``reward_parameters`` is :meth:`SectionTimeReward.compiled_parameters`: time cost per tick,
-    progress per m, off-track penalty, finish bonus, cost per unfinished m.
     """
-    scratch = _scratch(learning, model)
+    scratch = _scratch(learning, task.model)
     no_guide = np.zeros(0, np.int64)
+    no_path = np.zeros((0, N_PATH_COLUMNS))
+    n_tile_states = task.grid.n_tile_states
     total_ticks = 0
     for i in range(len(epsilons)):
-        n_dec, tick = _run_episode(
-            epsilons[i], guide if guided[i] else no_guide, rng, macros, grid, reward_parameters,
-            learning, model, scratch, out.usage[i],
-        )  # fmt: skip
+        n_dec, tick = _run_episode(epsilons[i], guide if guided[i] else no_guide, rng, task,
+                                   learning, scratch, out.usage[i], no_path)  # fmt: skip
         if learning.kind == MONTE_CARLO:  # backwards over the episode
-            _mc_backup(learning, grid, scratch, n_dec, first_episode + i)
+            _mc_backup(learning, task.grid, scratch, n_dec, first_episode + i)
         if learning.one_state_per_episode:
             for j in range(n_dec):
-                scratch.episode_choice[scratch.d_state[j] % grid.n_tile_states] = -1
+                scratch.episode_choice[scratch.d_state[j] % n_tile_states] = -1
         t, ret, _, _, status = tick
         out.ret[i] = ret
         out.decisions[i] = n_dec
@@ -596,24 +636,20 @@ def _contiguous(array: Any, dtype: Any) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=dtype)
 
 
-class CompiledRunner:
-    """Runs training episodes in blocks through :func:`run_episodes`."""
-
-    name = "compiled"
-
-    def __init__(self, setup: Any) -> None:
-        self.setup = setup
-        model = simulator_model(setup.env)
-        self.block_episodes = setup.settings.block_episodes
-        macros = setup.macros
-        self.macros = MacroArrays(
+def pack(setup: Any) -> Task:
+    """The setup's macros, grid discretiser, reward and simulator as the compiled loop takes
+    them (a setup :func:`unsupported_reason` accepts)."""
+    model = simulator_model(setup.env)
+    macros = setup.macros
+    discretiser = setup.discretiser  # a GridDiscretiser
+    index, edges, edge_offsets, strides = discretiser.grid_arrays()
+    return Task(
+        MacroArrays(
             _contiguous(macros.movements, np.float64),
             _contiguous(macros.ticks, np.int64),
             _contiguous(macros.offsets, np.int64),
-        )
-        discretiser = setup.discretiser  # a GridDiscretiser (unsupported_reason)
-        index, edges, edge_offsets, strides = discretiser.grid_arrays()
-        self.grid = Grid(
+        ),
+        Grid(
             _contiguous(index, np.int64),
             _contiguous(edges, np.float64),
             _contiguous(edge_offsets, np.int64),
@@ -621,8 +657,9 @@ class CompiledRunner:
             model["observation_low"],
             model["observation_high"],
             int(discretiser.n_tile_states),
-        )
-        self.model = Model(
+        ),
+        _contiguous(setup.reward.compiled_parameters(), np.float64),
+        Model(
             model["segments"],
             model["track_info"],
             model["car"],
@@ -630,8 +667,19 @@ class CompiledRunner:
             model["start"],
             int(model["n_features"]),
             int(setup.max_episode_ticks),
-        )
-        self.reward_parameters = setup.reward.compiled_parameters()
+        ),
+    )
+
+
+class CompiledRunner:
+    """Runs training episodes in blocks through :func:`run_episodes`."""
+
+    name = "compiled"
+
+    def __init__(self, setup: Any) -> None:
+        self.setup = setup
+        self.block_episodes = setup.settings.block_episodes
+        self.task = pack(setup)
         learner = setup.learner  # a TabularLearner (unsupported_reason)
         kind, gamma, alpha, first_visit = learner.compiled_parameters()
         self.learner_settings = (
@@ -671,11 +719,8 @@ class CompiledRunner:
             _contiguous(guided, np.bool_),
             self.guide,
             rng,
-            self.macros,
-            self.grid,
-            self.reward_parameters,
+            self.task,
             Learning(*self.learner_settings, learner.q, learner.visits, self.visit_stamp),
-            self.model,
             out,
         )
         sl = slice(first, first + count)

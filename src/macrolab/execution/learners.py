@@ -261,6 +261,19 @@ class TabularLearner:
     def observe(self, decision: Decision) -> None:
         """Called after each decision, before the next is chosen."""
 
+    def move_towards(self, state: int, macro: int, target: float) -> None:
+        """The update every learner shares: each tiling's entry of (``state``, ``macro``)
+        counts one more visit and moves towards ``target`` by :meth:`increment`."""
+        for row in self.rows(state):
+            self.visits[row, macro] += 1
+            self.q[row, macro] += self.increment(
+                target - self.q[row, macro], self.visits[row, macro]
+            )
+
+    def increment(self, error: float, n: int) -> float:
+        """The learner's own step towards a target ``error`` away, at the ``n``-th visit."""
+        raise NotImplementedError
+
     def end_episode(self, decisions: list[Decision]) -> None:
         """Called once when an episode ends, with all its decisions in order."""
 
@@ -348,13 +361,14 @@ class MonteCarlo(TabularLearner):
             ret = d.reward + (self.gamma**d.ticks) * ret
             if first is not None and not first[j]:
                 continue
-            for row in self.rows(d.state):
-                self.visits[row, d.macro] += 1
-                n = self.visits[row, d.macro]
-                if self.step_size is not None and self.step_size * n > 1.0:
-                    self.q[row, d.macro] += self.step_size * (ret - self.q[row, d.macro])
-                else:  # Eq. 8 (and constant-alpha MC's first 1/alpha returns)
-                    self.q[row, d.macro] += (ret - self.q[row, d.macro]) / n
+            self.move_towards(d.state, d.macro, ret)
+
+    def increment(self, error: float, n: int) -> float:
+        """Eq. 8's incremental mean, ``error / n`` (also constant-alpha MC's first 1/alpha
+        returns), then the constant step ``alpha error``."""
+        if self.step_size is not None and self.step_size * n > 1.0:
+            return self.step_size * error
+        return error / n
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
         return MONTE_CARLO, self.gamma, self.step_size or 0.0, self.first_visit
@@ -418,9 +432,11 @@ class SMDPQLearning(TabularLearner):
         target = d.reward
         if not d.terminal:
             target += (self.gamma**d.ticks) * self.values(d.next_state).max()
-        for row in self.rows(d.state):
-            self.visits[row, d.macro] += 1
-            self.q[row, d.macro] += self.alpha * (target - self.q[row, d.macro])
+        self.move_towards(d.state, d.macro, target)
+
+    def increment(self, error: float, n: int) -> float:
+        """The constant step ``alpha error``."""
+        return self.alpha * error
 
     def compiled_parameters(self) -> tuple[int, float, float, bool]:
         return Q_LEARNING, self.gamma, self.alpha, False
