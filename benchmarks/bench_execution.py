@@ -120,6 +120,8 @@ def load_compiled(path: str) -> ModuleType:
     if spec is None or spec.loader is None:
         raise SystemExit(f"error: --against {path}: not a Python file")
     module = importlib.util.module_from_spec(spec)
+    # importable by name, so that numba's cache finds it again on the next run
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 

@@ -197,7 +197,6 @@ class Task(NamedTuple):
 #: Columns of the per-tick path :func:`_run_macro` records, in this order: the car after the
 #: tick and the steer it was given (the evaluation adds ``time_s``).
 PATH_COLUMNS = ("x", "y", "progress_m", "lateral_m", "speed_mps", "steer")
-N_PATH_COLUMNS = len(PATH_COLUMNS)
 
 
 class Outputs(NamedTuple):
@@ -393,11 +392,12 @@ def _run_macro(
     gamma: float,
     car_state: np.ndarray,
     tick: tuple,
-    path: np.ndarray,
+    path: np.ndarray | None,
 ) -> tuple:
     """Hold each primitive of ``macro`` for its ticks until the episode ends (the executor),
     with the ``SectionTimeReward`` of every tick; each tick's row of ``path`` is recorded
-    unless ``path`` has no rows.
+    unless ``path`` is None (numba then compiles the recording out: training's loop keeps
+    its speed).
 
     ``tick`` is the episode so far, ``(t, ret, last_distance, was_off, status)``; returns
     ``(macro_reward, tau, ended, tick)`` with ``macro_reward`` discounted by ``gamma`` per tick.
@@ -411,7 +411,6 @@ def _run_macro(
     time_cost, progress_weight = reward_parameters[0], reward_parameters[1]
     penalty, bonus, unfinished = reward_parameters[2], reward_parameters[3], reward_parameters[4]
     section_length = course[sim.C_SECTION_LENGTH]
-    recording = path.shape[0] > 0
     macro_reward = 0.0
     discount = 1.0
     tau = 0
@@ -421,7 +420,7 @@ def _run_macro(
             status = sim.step_tick(
                 car_state, steer, accel, brake, segments, track_info, car, course
             )
-            if recording:
+            if path is not None:
                 _record(path, t, car_state, steer)
             t += 1
             terminated = status == sim.FINISHED or status == sim.OFF_TRACK
@@ -528,10 +527,10 @@ def _run_episode(
     learning: Learning,
     scratch: _Scratch,
     usage: np.ndarray,
-    path: np.ndarray,
+    path: np.ndarray | None,
 ) -> tuple:
     """One episode from the section start, learning as it goes (the :data:`GREEDY` kind:
-    not); drives ``guide`` first (empty: none) and records ``path`` (no rows: none). Returns
+    not); drives ``guide`` first (empty: none) and records ``path`` (None: none). Returns
     ``(decisions, tick)``, ``tick`` as in :func:`_run_macro`; the decisions are in ``scratch``."""
     car_state, model, grid = scratch.car_state, task.model, task.grid
     start = model.start
@@ -600,12 +599,11 @@ def run_episodes(
     """
     scratch = _scratch(learning, task.model)
     no_guide = np.zeros(0, np.int64)
-    no_path = np.zeros((0, N_PATH_COLUMNS))
     n_tile_states = task.grid.n_tile_states
     total_ticks = 0
     for i in range(len(epsilons)):
         n_dec, tick = _run_episode(epsilons[i], guide if guided[i] else no_guide, rng, task,
-                                   learning, scratch, out.usage[i], no_path)  # fmt: skip
+                                   learning, scratch, out.usage[i], None)  # fmt: skip
         if learning.kind == MONTE_CARLO:  # backwards over the episode
             _mc_backup(learning, task.grid, scratch, n_dec, first_episode + i)
         if learning.one_state_per_episode:
