@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import importlib.util
 import os
 import sys
@@ -115,8 +116,21 @@ def load_average() -> str:
 
 
 def load_compiled(path: str) -> ModuleType:
-    """Another version of ``macrolab/execution/compiled.py``, imported as a module of its own."""
-    spec = importlib.util.spec_from_file_location("macrolab.execution._compiled_against", path)
+    """Another version of ``macrolab/execution/compiled.py``, imported as a module of its own.
+
+    It is imported from a copy in a folder of its own (named by its content), so that its
+    numba cache, made under this module name, is never the one its checkout's own runs load."""
+    try:
+        text = Path(path).read_bytes()
+    except OSError as err:
+        raise SystemExit(f"error: --against {path}: {err.strerror}") from None
+    copy = Path(tempfile.gettempdir(), "macrolab-against", hashlib.sha256(text).hexdigest()[:16])
+    copy.mkdir(parents=True, exist_ok=True)
+    if not (copy / "compiled.py").exists():  # written once: numba's cache keys on its mtime
+        (copy / "compiled.py").write_bytes(text)
+    spec = importlib.util.spec_from_file_location(
+        "macrolab.execution._compiled_against", copy / "compiled.py"
+    )
     if spec is None or spec.loader is None:
         raise SystemExit(f"error: --against {path}: not a Python file")
     module = importlib.util.module_from_spec(spec)

@@ -57,10 +57,11 @@ def evaluate_compiled(setup: Setup, episodes_done: int) -> Evaluation:
     be one the compiled runner takes: ``compiled.unsupported_reason(setup)`` is None)."""
     task = pack(setup)
     tick_s = float(simulator_attr(setup.env, "tick_ms", 20)) / 1000.0
-    q = setup.learner.q
-    # Q alone: no exploration, no UCB bonus (its visits are never read), one policy per state
-    learning = Learning(GREEDY, float(setup.learner.gamma), 0.0, False, 0.0, False, q,
-                        np.zeros(q.shape, np.int64), np.zeros(q.shape, np.int64))  # fmt: skip
+    learner = setup.learner
+    # Q alone: no exploration, no UCB bonus (so the visits are never read), no first-visit
+    # stamps (GREEDY learns nothing)
+    learning = Learning(GREEDY, float(learner.gamma), 0.0, False, 0.0, False, learner.q,
+                        learner.visits, np.zeros((0, 0), np.int64))  # fmt: skip
     capacity = int(setup.max_episode_ticks) + 1
     path = np.zeros((capacity, len(PATH_COLUMNS)))
     macros = np.zeros(capacity, np.int64)
