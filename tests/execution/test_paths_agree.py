@@ -297,3 +297,28 @@ def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
     np.testing.assert_array_equal(whole.q, resumed.q)
     np.testing.assert_array_equal(whole.curves.ret, resumed.curves.ret)
     assert whole.final.summary() == resumed.final.summary()
+
+
+def test_a_learner_that_changes_only_its_increment_runs_on_the_generic_path(scratch_registry):
+    """``increment`` is the one step each learner owns in the shared update (move_towards):
+    a subclass's own step must be used, so it cannot run the built-in's compiled maths."""
+    from macrolab.execution.learners import MonteCarlo
+    from macrolab.execution.training import train
+
+    @scratch_registry.register("learner", "_test_half_step")
+    class HalfStepMonteCarlo(MonteCarlo):
+        def increment(self, error: float, n: int) -> float:
+            return 0.5 * error
+
+    def run(learner):
+        return train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
+                     learner={"name": learner}, training={"episodes": 1, "progress": False},
+                     library=driving_library(), seed=0)  # fmt: skip
+
+    half, plain = run("_test_half_step"), run("monte_carlo")
+    assert (half.path_used, plain.path_used) == ("generic", "compiled")
+    # one episode, Q still 0 while it runs (Monte Carlo learns at its end): the same decisions
+    np.testing.assert_array_equal(half.visits, plain.visits)
+    visited = plain.visits > 0
+    assert plain.q[visited].any()
+    assert not np.array_equal(half.q[visited], plain.q[visited])  # but its own step
