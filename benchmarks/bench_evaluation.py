@@ -5,6 +5,8 @@
 On the learnt Q-table of an 8,000-episode compiled training run (``macrolab-train``'s config,
 the human_table1 library, E-Track 5 0..390 m): the same evaluations through ``env.step()`` and
 in numba (issue 21), their ratio in the same run, whether they agree to the bit, and the load.
+Each path's time is the best of ``ROUNDS`` rounds in CPU seconds (on a shared machine the wall
+clock measures the load).
 """
 
 import os
@@ -39,17 +41,22 @@ setup = prepare(**parts)
 setup.learner.q[...] = result.q
 episodes = list(range(500, 8001, 500)) + [8000]
 evaluate(setup, 0, path="compiled")  # numba load
+ROUNDS = 5
 timings = {}
 for path in ("generic", "compiled"):
-    began = time.perf_counter()
-    runs = [evaluate(setup, e, path=path) for e in episodes]
-    timings[path] = (time.perf_counter() - began, runs)
+    best = float("inf")
+    for _ in range(ROUNDS):
+        began = time.process_time()
+        runs = [evaluate(setup, e, path=path) for e in episodes]
+        best = min(best, time.process_time() - began)
+    timings[path] = (best, runs)
 (g, gr), (c, cr) = timings["generic"], timings["compiled"]
 same = all(
     a.summary() == b.summary() and all(np.array_equal(a.path[k], b.path[k]) for k in a.path)
     for a, b in zip(gr, cr, strict=True)
 )
 print(
-    f"17 greedy evaluations: generic {g:.2f} s, compiled {c * 1000:.1f} ms ({g / c:,.0f}x), equal: {same}, "
+    f"17 greedy evaluations, best of {ROUNDS} in CPU time: generic {g:.2f} s, "
+    f"compiled {c * 1000:.1f} ms ({g / c:,.0f}x), equal: {same}, "
     f"final {cr[-1].section_time_s:.3f} s, load {os.getloadavg()[0]:.2f}"
 )
