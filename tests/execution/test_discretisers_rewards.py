@@ -97,7 +97,7 @@ def test_section_time_reward_ranks_finished_runs_by_time():
     assert episode_return(25, 200) == pytest.approx(10 - 4)
     # leaving the track even at the very end is worse than any finish within the time limit
     assert episode_return(20, 249, finish=False, off=True) < episode_return(1.67, 3000)
-    np.testing.assert_allclose(reward.compiled_parameters(), [0.02, 0.1, 100.0, 0.0, 0.0])
+    np.testing.assert_allclose(reward.compiled_parameters(), [0.02, 0.1, 100.0, 0.0, 0.0, 0.0])
 
 
 def test_unfinished_term_charges_the_distance_left_on_the_last_tick():
@@ -115,13 +115,31 @@ def test_unfinished_term_charges_the_distance_left_on_the_last_tick():
         registry.build("reward", {"name": "time_only", "unfinished_per_m": 0.5})
 
 
+def test_timeout_penalty_charges_running_out_of_time_only():
+    reward = registry.build("reward", {"name": "progress", "progress_per_m": 1.0,
+                                       "off_track_penalty": 25.0, "timeout_penalty": 25.0})  # fmt: skip
+    reward.reset(None, {"progress_m": 0.0})
+    assert reward(None, None, {"progress_m": 10.0}, False, False) == pytest.approx(10.0)
+    # out of time: the metres of the tick, minus the penalty
+    assert reward(None, None, {"progress_m": 12.0}, False, True) == pytest.approx(2.0 - 25.0)
+    reward.reset(None, {"progress_m": 0.0})
+    # leaving the track pays the off-track penalty once, not the timeout's too
+    assert reward(None, None, {"progress_m": 5.0, "off_track": True}, True, False) == (
+        pytest.approx(5.0 - 25.0)
+    )
+    reward.reset(None, {"progress_m": 0.0})
+    assert reward(None, None, {"progress_m": 5.0, "finished": True}, True, False) == 5.0
+    np.testing.assert_allclose(reward.compiled_parameters(), [0.0, 1.0, 25.0, 0.0, 0.0, 25.0])
+
+
 @pytest.mark.parametrize(
     "name, parameters",
     [
-        # time cost per 20 ms tick, progress per m, off-track penalty, finish bonus, unfinished/m
-        ("section_time", [0.02, 0.1, 150.0, 0.0, 0.0]),
-        ("progress", [0.0, 0.1, 100.0, 0.0, 0.0]),
-        ("time_only", [0.02, 0.0, 100.0, 0.0, 0.0]),
+        # time cost per 20 ms tick, progress per m, off-track penalty, finish bonus, unfinished/m,
+        # timeout penalty
+        ("section_time", [0.02, 0.1, 150.0, 0.0, 0.0, 0.0]),
+        ("progress", [0.0, 0.1, 100.0, 0.0, 0.0, 0.0]),
+        ("time_only", [0.02, 0.0, 100.0, 0.0, 0.0, 0.0]),
     ],
 )
 def test_reward_configs_build_with_their_documented_defaults(name, parameters):

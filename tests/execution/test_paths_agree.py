@@ -184,6 +184,19 @@ def test_paths_agree_when_the_car_drives_on_off_the_track(tmp_path):
     assert_same_training(generic, compiled)
 
 
+def test_paths_agree_on_the_timeout_penalty(tmp_path):
+    """``timeout_penalty`` (running out of time costs like leaving the track): both paths."""
+    simulator = {**SIMULATOR, "max_time_s": 6.0}  # short: many episodes run out of time
+    learner = {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.5}
+    reward = {"name": "progress", "progress_per_m": 1.0, "off_track_penalty": 25.0,
+              "timeout_penalty": 1000.0}  # fmt: skip
+    generic, compiled = both_paths(tmp_path, learner, simulator=simulator, reward=reward)
+    out_of_time = generic.curves.truncated
+    assert out_of_time.any() and (generic.curves.ret[out_of_time] < -800).all()
+    assert (generic.curves.ret[~out_of_time] > -800).all()
+    assert_same_training(generic, compiled)
+
+
 def test_off_track_penalty_is_charged_once_per_excursion():
     """Full lock at speed leaves the track and stays off: one excursion, one penalty."""
     from macrolab import registry

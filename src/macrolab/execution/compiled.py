@@ -374,6 +374,7 @@ def _run_macro(
     max_ticks = model.max_ticks
     time_cost, progress_weight = reward_parameters[0], reward_parameters[1]
     penalty, bonus, unfinished = reward_parameters[2], reward_parameters[3], reward_parameters[4]
+    timeout_penalty = reward_parameters[5]
     section_length = course[sim.C_SECTION_LENGTH]
     macro_reward = 0.0
     discount = 1.0
@@ -398,6 +399,8 @@ def _run_macro(
                 r += bonus
             elif (terminated or truncated) and unfinished > 0.0:
                 r -= unfinished * (section_length - distance)
+            if truncated and not terminated and not is_off:  # out of time
+                r -= timeout_penalty
             macro_reward += discount * r
             discount *= gamma
             ret += r

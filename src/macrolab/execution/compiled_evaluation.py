@@ -72,6 +72,7 @@ def greedy_episode(
     obs = np.zeros(n_features)
     tiled = np.zeros((1, q.shape[1]))
     time_cost, progress_weight, penalty, bonus, unfinished = reward_parameters[:5]
+    timeout_penalty = reward_parameters[5]
     section_length = course[sim.C_SECTION_LENGTH]
     sim.reset(state_arr, segments, track_info, course, start[0], start[1], start[2])
     sim.observe(state_arr, segments, track_info, course, obs)
@@ -107,6 +108,8 @@ def greedy_episode(
                     r += bonus
                 elif (terminated or truncated) and unfinished > 0.0:
                     r -= unfinished * (section_length - distance)
+                if truncated and not terminated and not is_off:  # out of time
+                    r -= timeout_penalty
                 ret += r
                 if terminated or truncated:
                     ended = True

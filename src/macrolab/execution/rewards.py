@@ -12,8 +12,9 @@ fast as possible without leaving the track*::
           - off_track_penalty                     on the tick the car leaves the track
           + finish_bonus                          on the tick the car crosses the section end
           - unfinished_per_m * (L - progress_t)   on the last tick of an unfinished episode
+          - timeout_penalty                       on the last tick of an episode out of time
 
-with defaults 1 /s, 0.1 /m, 150, 0, 0. Why this shape:
+with defaults 1 /s, 0.1 /m, 150, 0, 0, 0. Why this shape:
 
 - Every run that finishes gets ``progress_per_m * L - time_cost_per_s * T + finish_bonus`` for
   section length ``L`` and time ``T``: the return ranks finished runs exactly by section time.
@@ -71,12 +72,14 @@ class SectionTimeReward:
         unfinished_per_m: float = 0.0,
         section_length_m: float | None = None,
         tick_s: float = TICK_S,
+        timeout_penalty: float = 0.0,
     ) -> None:
         for key, value in (
             ("time_cost_per_s", time_cost_per_s),
             ("progress_per_m", progress_per_m),
             ("off_track_penalty", off_track_penalty),
             ("unfinished_per_m", unfinished_per_m),
+            ("timeout_penalty", timeout_penalty),
         ):
             if not value >= 0:
                 raise ConfigError(f"reward.{key} must be >= 0, got {value!r}")
@@ -85,6 +88,7 @@ class SectionTimeReward:
         self.off_track_penalty = float(off_track_penalty)
         self.finish_bonus = float(finish_bonus)
         self.unfinished_per_m = float(unfinished_per_m)
+        self.timeout_penalty = float(timeout_penalty)
         if self.unfinished_per_m > 0 and section_length_m is None:
             raise ConfigError(
                 "reward.unfinished_per_m needs a simulator with a section length (section_length_m)"
@@ -119,11 +123,14 @@ class SectionTimeReward:
             reward += self.finish_bonus
         elif (terminated or truncated) and self.unfinished_per_m > 0:
             reward -= self.unfinished_per_m * (self.section_length_m - distance)
+        if truncated and not terminated and not off_track:  # out of time
+            reward -= self.timeout_penalty
         return reward
 
     def compiled_parameters(self) -> np.ndarray:
-        """float64[5]: time cost per tick, progress per m, off-track penalty, finish bonus,
-        penalty per metre short of the finish at an unfinished end.
+        """float64[6]: time cost per tick, progress per m, off-track penalty, finish bonus,
+        penalty per metre short of the finish at an unfinished end, penalty for running out
+        of time.
 
         The compiled path evaluates the same formula in the same order from these numbers.
         """
@@ -134,6 +141,7 @@ class SectionTimeReward:
                 self.off_track_penalty,
                 self.finish_bonus,
                 self.unfinished_per_m,
+                self.timeout_penalty,
             ],
             dtype=np.float64,
         )
@@ -170,13 +178,16 @@ def progress(
     progress_per_m: float = 0.1,
     off_track_penalty: float = 100.0,
     finish_bonus: float = 0.0,
+    timeout_penalty: float = 0.0,
 ) -> SectionTimeReward:
-    """Progress along the track per tick (speed), minus a penalty for leaving the track."""
+    """Progress along the track per tick (speed), minus a penalty for leaving the track and
+    one for running out of time (so that standing still until the time limit is no refuge)."""
     return SectionTimeReward(
         time_cost_per_s=0.0,
         progress_per_m=progress_per_m,
         off_track_penalty=off_track_penalty,
         finish_bonus=finish_bonus,
+        timeout_penalty=timeout_penalty,
     )
 
 
