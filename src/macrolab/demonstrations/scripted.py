@@ -437,6 +437,16 @@ class ScriptedDriver:
         self.time_ms += self.dt_ms
         return np.array([self.steer, self.accel, self.brake], np.float32)
 
+    def _hard_brake(self, speed: float, s_m: float) -> float:
+        """How hard the driver brakes when past the limit: as hard as the wheel allows (braking
+        with the wheel turned spins the car), and only with the grip that the turn the wheel
+        asks for leaves him (friction circle; a heuristic of ours)."""
+        bend = abs(self.plan.curvature_at(s_m)) > 1.0 / 400.0
+        most = 0.3 if bend else 0.8
+        wheel = abs(math.tan(self.steer * self.steer_lock)) / self.wheelbase
+        used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
+        return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
+
     def _pedals(self, seen: dict[str, float], now: float, danger: bool, sliding: bool) -> None:
         """Set the accelerator and brake for this tick (held, noisy, quantised; hard braking
         when past the limit)."""
@@ -455,12 +465,9 @@ class ScriptedDriver:
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
-                # as hard as the wheel allows: braking with the wheel turned spins the car
-                bend = abs(self.plan.curvature_at(seen["s"])) > 1.0 / 400.0
-                most = 0.3 if bend else 0.8
-                hard = _quantise(
-                    max(0.1, most - 2.0 * abs(self.steer)), p.pedal_step, MOVEMENT_RANGES["brake"]
-                )
+                # off the brake while the rear steps out (braking on keeps the spin going)
+                hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
+                hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
                     self.accel, self.brake = 0.0, hard
                     self.last_pedal_change_ms = now
