@@ -173,3 +173,37 @@ def test_braking_profile_reaches_each_bend_at_its_speed() -> None:
     assert np.all(circle <= plain + 1e-12)
     assert circle[180] < plain[180] - 0.5
     assert circle[150] < plain[150] - 2.0  # the bend's entry: 33.9 m/s, not 36.1
+
+
+def test_hard_braking_leaves_the_grip_the_wheel_turn_uses() -> None:
+    """Past the limit the driver brakes within the friction circle of his wheel's turn: hard with
+    the wheel straight, as before with it a little turned at low speed, little at speed."""
+    env = registry.build("simulator", {"name": "track_driving"})
+    driver = ScriptedDriver(env, DriverProfile(), np.random.default_rng(0))
+    straight_m = 10.0  # E-Track 5's start straight
+    driver.steer = 0.0
+    assert driver._hard_brake(35.0, straight_m) == pytest.approx(0.8)
+    driver.steer = 0.04
+    assert driver._hard_brake(10.0, straight_m) == pytest.approx(0.8 - 2 * 0.04)
+    at_speed = driver._hard_brake(36.0, straight_m)
+    used = 36.0**2 * np.tan(0.04 * driver.steer_lock) / driver.wheelbase / (driver.mu * GRAVITY)
+    assert at_speed == pytest.approx(0.8 * np.sqrt(1 - used**2)) and at_speed < 0.72 - 0.05
+    driver.steer = 0.12
+    assert driver._hard_brake(35.0, straight_m) == 0.1  # the turn uses all the grip: the floor
+    env.close()
+
+
+def test_g_track_1s_race_that_spun_under_hard_braking_stays_on() -> None:
+    """The race docs/tracks.md names (demo seed 0, race 2, 2 laps): he used to arrive at the R100
+    kink too fast, brake 0.8 as he turned in, and spin off 1739 m into lap 2."""
+    from macrolab.tracks.torcs_xml import torcs_track_files
+
+    if "g-track-1" not in torcs_track_files():
+        pytest.skip("needs TORCS's track data (torcs-data)")
+    env = registry.build(
+        "simulator", {"name": "track_driving", "track": "g-track-1", "laps": 2, "end_m": None}
+    )
+    driver, info = _drive(env, 2, DriverProfile())
+    assert info["finished"] and not info["off_track"]
+    assert driver.limit_ticks > 0  # the limit bound, so the hard braking was driven
+    env.close()
