@@ -4,7 +4,7 @@
 # first corner and 60 m beyond: docs/tracks.md), with state bins scaled to the track
 # (conf/discretiser/grid.yaml) and the scripted demonstrator's 10 races x 2 laps of that track.
 #   macrolab experiment=tracks                                   # the list below
-#   macrolab experiment=tracks 'hydra.sweeper.params.simulator\.track=aalborg,e-track-2'
+#   macrolab experiment=tracks simulator.track=aalborg,e-track-2   # another list
 # One table per track and a summary across tracks (macrolab.experiment.tracks).
 # The list: E-Track 5 (the track every choice of this project was tuned on), alpine-2 (the one
 # other track the learner's budget below was chosen on) and three TORCS road tracks that
@@ -40,6 +40,10 @@ training:
   episodes: 12000
 learner:
   epsilon_decay_episodes: 9000
+
+# reward.timeout_penalty (running out of time costs like leaving the track) stays 0, as in the
+# main job: 25 (= off_track_penalty) was tried on the tuning tracks and rejected there, since
+# alpine-2's human-defined seed 0 then never finished (24.922 s without it; docs/tracks.md).
 
 evaluation:
   beam_search:
