@@ -43,7 +43,7 @@ learner:
 
 # reward.timeout_penalty (running out of time costs like leaving the track) stays 0, as in the
 # main job: 25 (= off_track_penalty) was tried on the tuning tracks and rejected there, since
-# alpine-2's human-defined seed 0 then never finished (24.922 s without it; docs/tracks.md).
+# alpine-2's human-defined seed 0 then never finished (24.714 s without it; docs/tracks.md).
 
 evaluation:
   beam_search:
