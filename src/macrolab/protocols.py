@@ -280,8 +280,9 @@ class Reward(Protocol):
     :class:`Simulator`); the simulator's own reward is not used.
 
     Compiled-path hook: be an instance of :class:`macrolab.execution.rewards.SectionTimeReward`,
-    whose ``compiled_parameters() -> float64[4]`` (time cost per tick, progress per m,
-    off-track penalty, finish bonus) the compiled loop evaluates; anything else runs on the
+    whose ``compiled_parameters() -> float64[6]`` (time cost per tick, progress per m,
+    off-track penalty, finish bonus, cost per unfinished m, timeout penalty) the compiled loop
+    evaluates; anything else runs on the
     generic path. Optional attributes
     ``time_cost_per_s`` and ``off_track_penalty`` let training warn when a crash can pay.
     """
