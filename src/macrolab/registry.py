@@ -469,7 +469,8 @@ def schema_of(
     ``builds(..., populate_full_signature=True)``, without its ``_target_``).
 
     Each field keeps the parameter's default (``???`` where it has none, so Hydra reports it
-    as a missing value) and its annotation as far as OmegaConf types it (int, float, bool, str,
+    as a missing value; a dataclass instance, such as a car's parameters, as the mapping of
+    its fields) and its annotation as far as OmegaConf types it (int, float, bool, str,
     Path, Optional, lists, string-keyed dicts; anything else is ``Any``). ``name`` adds a
     ``name`` field with that default (a component's registry name); ``exclude`` leaves out the
     parameters the program supplies. The class is ``<title>Schema`` in module ``home``
@@ -494,7 +495,9 @@ def schema_of(
         default = parameter.default
         if default is parameter.empty:
             default = "???"  # omegaconf.MISSING
-        elif not _representable(default):
+        elif dataclasses.is_dataclass(default) and not isinstance(default, type):
+            default = dataclasses.asdict(default)  # a parameters dataclass: its fields' defaults
+        if not _representable(default):
             continue  # an object as default: not a config value, the factory keeps it
         annotation = _schema_type(hints.get(parameter.name, Any))
         if isinstance(default, tuple | list | dict):

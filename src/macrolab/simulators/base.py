@@ -34,7 +34,7 @@ from gymnasium import spaces
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.simulators import common, noise
 from macrolab.tracks import Track, load_track
-from macrolab.units import DRIVING_MOVEMENTS, TICK_MS
+from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
 
 #: Points of the car's path the track renderer draws behind it.
 TRAIL_POINTS = 5000
@@ -99,6 +99,7 @@ class DrivingEnv(gym.Env):
         self.section_length_m = float(section_length_m)
         self.laps = int(laps)
         self.max_time_s = common.resolve_max_time_s(max_time_s, self.section_length_m)
+        self.max_ticks = int(round(self.max_time_s / TICK_S))
 
     def _set_track_section(
         self,
@@ -186,6 +187,22 @@ class DrivingEnv(gym.Env):
 
     # -- shared internals ----------------------------------------------------------------
 
+    def _end_tick(self, before_m: float, *, failed: bool) -> tuple[float, int]:
+        """End a tick the physics has advanced (``_ticks`` counted, ``_progress_m`` moved from
+        ``before_m``): keep its status and section time (:func:`common.tick_status`) for
+        ``_info`` in ``_status`` / ``_section_time_s``, and return ``(reward, status)``, the
+        reward being the metres gained. ``failed``: the car failed this tick (off the track or
+        on a wall) and that ends the episode."""
+        self._status, self._section_time_s = common.tick_status(
+            progress_m=self._progress_m,
+            before_m=before_m,
+            section_length_m=self.section_length_m,
+            failed=failed,
+            ticks=self._ticks,
+            max_ticks=self.max_ticks,
+        )
+        return self._progress_m - before_m, self._status
+
     def _emit(self) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation (float32, clipped to the space) and ``info``; draws a human frame."""
         observation = np.asarray(self._features(), dtype=np.float64).astype(np.float32)
@@ -253,7 +270,7 @@ def with_noise(cls: type[Env]) -> Callable[..., gym.Env]:
 
     noise_parameters = [
         inspect.Parameter(
-            key, inspect.Parameter.KEYWORD_ONLY, default=None, annotation=NOISE_ANNOTATION
+            key, inspect.Parameter.KEYWORD_ONLY, default={}, annotation=NOISE_ANNOTATION
         )
         for key in noise.NOISE_KEYS
         if key not in signature.parameters

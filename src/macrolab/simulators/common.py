@@ -270,8 +270,13 @@ def check_car_numbers(parameters: Any, may_be_zero: Sequence[str] = ()) -> None:
         raise ConfigError(f"simulator.car.substeps must be a whole number, got {substeps}")
 
 
-def parameters_from_config(cls: type[_Dataclass], config: Mapping[str, Any] | None) -> _Dataclass:
-    """Build a parameters dataclass from a ``simulator.car`` node, naming any unknown key."""
+def parameters_from_config(
+    cls: type[_Dataclass], config: _Dataclass | Mapping[str, Any] | None
+) -> _Dataclass:
+    """Build a parameters dataclass from a ``simulator.car`` node, naming any unknown key (an
+    instance already built, such as the signature's default, is taken as it is)."""
+    if isinstance(config, cls):
+        return config
     config = dict(config or {})
     known = {item.name for item in fields(cls)}  # type: ignore[arg-type]
     for key in config:

@@ -294,7 +294,6 @@ class HighwayRacetrackEnv(DrivingEnv):
         self.highway = self._make_highway(simulation_frequency_hz, dynamical, render_size_px)
         self.centreline = RacetrackCentreline(self.highway.road.network)
         self._set_racetrack_section(start_m, end_m, laps, max_time_s)
-        self.max_ticks = int(round(self.max_time_s / TICK_S))
         self._set_observation_bounds(
             *common.feature_bounds(
                 self.feature_names,
@@ -416,15 +415,7 @@ class HighwayRacetrackEnv(DrivingEnv):
         self._off_track = abs(self._lateral) > self._half_width() + self.off_track_margin_m
         if self._off_track and not was_off:
             self._off_track_events += 1
-        self._status, self._section_time_s = common.tick_status(
-            progress_m=self._progress_m,
-            before_m=before,
-            section_length_m=self.section_length_m,
-            failed=self._off_track and self.terminate_off_track,
-            ticks=self._ticks,
-            max_ticks=self.max_ticks,
-        )
-        return self._progress_m - before, self._status
+        return self._end_tick(before, failed=self._off_track and self.terminate_off_track)
 
     def _advance_progress(self) -> None:
         """Progress along the centre line since the last tick, and the laps it completed."""

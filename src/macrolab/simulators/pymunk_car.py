@@ -161,6 +161,10 @@ class PymunkCarParameters:
         return asdict(self)
 
 
+#: The car of the signature's default (its fields are the ``simulator.car`` defaults).
+DEFAULT_CAR = PymunkCarParameters()
+
+
 class PymunkCarEnv(DrivingEnv):
     """A pymunk rigid-body car on a track with walls, driven by ``[steer, accel, brake]``.
 
@@ -210,7 +214,7 @@ class PymunkCarEnv(DrivingEnv):
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
         lookahead_m: Sequence[float] = common.DEFAULT_LOOKAHEAD_M,
-        car: Mapping[str, Any] | None = None,
+        car: PymunkCarParameters | Mapping[str, Any] | None = DEFAULT_CAR,
         wall_offset_m: float = 0.0,
         wall_elasticity: float = 0.3,
         wall_friction: float = 0.5,
@@ -226,7 +230,6 @@ class PymunkCarEnv(DrivingEnv):
         )
         self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.car = PymunkCarParameters.from_config(car)
-        self.max_ticks = int(round(self.max_time_s / TICK_S))
         self._set_walls(wall_offset_m, wall_elasticity, wall_friction)
         self.render_size_px = int(render_size_px)
 
@@ -279,15 +282,7 @@ class PymunkCarEnv(DrivingEnv):
 
         before = self._progress_m
         self._update_progress()
-        self._status, self._section_time_s = common.tick_status(
-            progress_m=self._progress_m,
-            before_m=before,
-            section_length_m=self.section_length_m,
-            failed=self._wall_hit and self.terminate_off_track,
-            ticks=self._ticks,
-            max_ticks=self.max_ticks,
-        )
-        return self._progress_m - before, self._status
+        return self._end_tick(before, failed=self._wall_hit and self.terminate_off_track)
 
     def _pose(self) -> tuple[float, float, float]:
         x, y = self.body.position

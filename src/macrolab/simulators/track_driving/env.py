@@ -21,6 +21,9 @@ from macrolab.simulators.track_driving import compiled
 from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
 from macrolab.tracks import Track
 
+#: The car of the signature's default (its fields are the ``simulator.car`` defaults).
+DEFAULT_CAR = CarParameters()
+
 MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
 
 
@@ -70,7 +73,7 @@ class TrackDrivingEnv(DrivingEnv):
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
         lookahead_m: Sequence[float] = compiled.DEFAULT_LOOKAHEAD_M,
-        car: Mapping[str, Any] | None = None,
+        car: CarParameters | Mapping[str, Any] | None = DEFAULT_CAR,
         render_mode: str | None = None,
         render_size_px: int = 600,
     ) -> None:
@@ -82,7 +85,7 @@ class TrackDrivingEnv(DrivingEnv):
             terminate_off_track=terminate_off_track,
         )
         self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
-        self.car = CarParameters.from_config(dict(car) if car is not None else None)
+        self.car = CarParameters.from_config(car)
         self.off_track_margin_m = float(off_track_margin_m)
         self.render_size_px = int(render_size_px)
 
