@@ -101,6 +101,16 @@ class Simulator(Protocol):
     def close(self) -> None: ...
 
 
+@runtime_checkable
+class TrackSimulator(Protocol):
+    """A :class:`Simulator` on a macrolab track section (optional; the main job and the
+    scripted driver need one): ``track`` (:class:`macrolab.tracks.Track`) and the section's
+    ``section_length_m``. Checked on ``env.unwrapped``."""
+
+    track: Any
+    section_length_m: float
+
+
 # --- demonstrator ---------------------------------------------------------------------------
 
 
@@ -211,6 +221,21 @@ class Selector(Protocol):
     ) -> np.ndarray: ...
 
 
+@runtime_checkable
+class InformingSelector(Protocol):
+    """A :class:`Selector` that keeps ``last_info`` (optional): written into the library."""
+
+    last_info: dict[str, Any]
+
+
+@runtime_checkable
+class SeededSelector(Protocol):
+    """A :class:`Selector` that says whether it draws from ``rng`` (optional; one that does
+    not, e.g. ``maximin``, makes one library for every seed)."""
+
+    uses_rng: bool
+
+
 # --- discretiser ----------------------------------------------------------------------------
 
 
@@ -267,6 +292,23 @@ class FittedDiscretiser(Discretiser, Protocol):
     def load_spec(self, spec: Mapping[str, Any]) -> None: ...
 
 
+@runtime_checkable
+class TiledDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` with tile coding (optional): a state is a code of ``tilings``
+    cells of ``n_tile_states`` each."""
+
+    tilings: int
+    n_tile_states: int
+
+
+@runtime_checkable
+class SpecifiedDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` with ``spec()`` (optional): plain JSON-able values written
+    beside the Q-table and into checkpoints."""
+
+    def spec(self) -> dict[str, Any]: ...
+
+
 # --- reward ---------------------------------------------------------------------------------
 
 
@@ -296,6 +338,15 @@ class Reward(Protocol):
         terminated: bool,
         truncated: bool,
     ) -> float: ...
+
+
+@runtime_checkable
+class CrashCostReward(Reward, Protocol):
+    """A :class:`Reward` that says what a second and a crash cost (optional): training warns
+    when a crash can pay."""
+
+    time_cost_per_s: float
+    off_track_penalty: float
 
 
 # --- learner --------------------------------------------------------------------------------
@@ -366,6 +417,14 @@ class Learner(Protocol):
     def state_dict(self) -> dict[str, np.ndarray]: ...
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+@runtime_checkable
+class EpisodeStartLearner(Protocol):
+    """A :class:`Learner` with ``start_episode()`` (optional), called before each training
+    episode (per-episode exploration state)."""
+
+    def start_episode(self) -> None: ...
 
 
 @runtime_checkable
@@ -528,7 +587,7 @@ def check_discretiser(discretiser: Discretiser, observations: np.ndarray) -> np.
     )
     again = np.array([discretiser(np.asarray(o)) for o in observations], dtype=np.int64)
     _require(bool(np.array_equal(states, again)), "the same observation gave different states")
-    if hasattr(discretiser, "spec"):
+    if isinstance(discretiser, SpecifiedDiscretiser):
         import json
 
         json.dumps(discretiser.spec())  # must be plain values (written beside the Q-table)

@@ -15,6 +15,7 @@ from macrolab.errors import ConfigError
 from macrolab.execution.executor import EpisodeRecord, MacroExecutor
 from macrolab.execution.results import Curves
 from macrolab.execution.setup import Setup, episode_seed
+from macrolab.protocols import EpisodeStartLearner
 
 
 class Runner(Protocol):
@@ -66,7 +67,7 @@ class GenericRunner:
         should the guide end before the episode does).
         """
         learner = self.setup.learner
-        start_episode = getattr(learner, "start_episode", None)  # optional in the protocol
+        start_episode = learner.start_episode if isinstance(learner, EpisodeStartLearner) else None
         ticks = 0
         for i in range(count):
             e = first + i

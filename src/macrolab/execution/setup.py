@@ -25,7 +25,16 @@ from macrolab.execution.executor import MacroArrays, MacroExecutor, pack_for_sim
 from macrolab.execution.learners import TabularLearner
 from macrolab.execution.settings import TrainingSettings
 from macrolab.files import fingerprint
-from macrolab.protocols import CONTEXT_PARAMETERS, Discretiser, FittedDiscretiser, Learner, Reward
+from macrolab.protocols import (
+    CONTEXT_PARAMETERS,
+    CrashCostReward,
+    Discretiser,
+    FittedDiscretiser,
+    Learner,
+    Reward,
+    SpecifiedDiscretiser,
+    TiledDiscretiser,
+)
 
 
 @dataclass(frozen=True)
@@ -91,14 +100,14 @@ def simulator_attr(env: gym.Env, name: str, default: Any = None) -> Any:
 
 def tiling(discretiser: Discretiser) -> tuple[int, int]:
     """(tilings, cells per tiling): the protocol's optional tile coding, (1, n_states) without."""
-    tilings = int(getattr(discretiser, "tilings", 1))  # optional members of the protocol
-    return tilings, int(getattr(discretiser, "n_tile_states", discretiser.n_states))
+    if isinstance(discretiser, TiledDiscretiser):
+        return int(discretiser.tilings), int(discretiser.n_tile_states)
+    return 1, int(discretiser.n_states)
 
 
 def discretiser_spec(discretiser: Discretiser) -> dict[str, Any]:
     """The discretiser's optional ``spec()`` (written beside the Q-table), {} without one."""
-    spec = getattr(discretiser, "spec", None)  # optional in the protocol
-    return spec() if callable(spec) else {}
+    return discretiser.spec() if isinstance(discretiser, SpecifiedDiscretiser) else {}
 
 
 def guide_sequence(
@@ -307,8 +316,9 @@ def _env_identity(env: gym.Env) -> dict[str, Any]:
 
 
 def _warn_if_crash_pays(reward: Reward, max_episode_s: float) -> None:
-    cost = getattr(reward, "time_cost_per_s", None)  # optional members of the protocol
-    penalty = getattr(reward, "off_track_penalty", None)
+    if not isinstance(reward, CrashCostReward):
+        return
+    cost, penalty = reward.time_cost_per_s, reward.off_track_penalty
     if cost and penalty is not None and penalty <= cost * max_episode_s:
         warnings.warn(
             f"reward.off_track_penalty ({penalty}) <= time_cost_per_s x training.max_episode_s "

@@ -25,6 +25,7 @@ from macrolab.generation.candidates import Candidates, generate_candidates
 from macrolab.generation.library import MacroLibrary
 from macrolab.generation.selectors import check_k
 from macrolab.primitives import Primitives
+from macrolab.protocols import InformingSelector, SeededSelector
 from macrolab.units import DEVICE_QUANTUM
 
 #: The named ways of scaling movements before the distance compares candidates.
@@ -256,7 +257,8 @@ def _select(request: _Request) -> _Selection:
         where=f"selector {request.selector['name']!r}",
     )
     seconds["select"] = time.perf_counter() - started
-    extra = getattr(built_selector, "last_info", None) or {}
+    informing = isinstance(built_selector, InformingSelector)
+    extra = (built_selector.last_info if informing else None) or {}
     info = {key: value for key, value in extra.items() if not key.endswith("_s")}
     return _Selection(candidates, indices, divisors, info, seconds)
 
@@ -313,7 +315,8 @@ def library_key(
     the seed only for a selector that draws from it (not ``maximin``: every seed of an arm
     shares one library)."""
     check_components(dict(distance), dict(selector))
-    uses_rng = getattr(registry.build("selector", dict(selector)), "uses_rng", True)
+    built = registry.build("selector", dict(selector))
+    uses_rng = built.uses_rng if isinstance(built, SeededSelector) else True
     return fingerprint(
         SELECTION_FORMAT, __version__, list(primitives.movement_names),
         np.ascontiguousarray(primitives.movements), np.ascontiguousarray(primitives.duration_ms),
