@@ -8,7 +8,7 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
 from macrolab.experiment.human_macros import shipped_library_path
-from macrolab.experiment.pipeline import check_settings
+from macrolab.experiment.pipeline import checked_settings
 from macrolab.files import resolve_package_path
 
 SWEEPS = (
@@ -74,7 +74,7 @@ def test_main_job_defaults_are_a_quick_multirun_of_both_arms(compose_main):
     job = _job(cfg)
     job["paths"]["root_dir"] = "/x"
     job["paths"]["output_dir"] = "/x/out"
-    check_settings(OmegaConf.to_container(OmegaConf.create(job), resolve=True))
+    checked_settings(OmegaConf.to_container(OmegaConf.create(job), resolve=True))
 
 
 def test_short_overrides(compose_main):
@@ -139,7 +139,7 @@ def test_misspelt_key_is_one_line_error():
     from macrolab.errors import ConfigError
 
     with pytest.raises(ConfigError, match="unknown key 'sed'"):
-        check_settings({"sed": 1})
+        checked_settings({"sed": 1})
 
 
 def test_demonstration_cache_key_follows_what_the_demonstrator_drives(compose_main):

@@ -14,7 +14,7 @@ from omegaconf import OmegaConf
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking, tuning
 from macrolab.experiment.human_macros import shipped_library_path, table1_library
-from macrolab.experiment.pipeline import check_settings, first_races, read_wheel
+from macrolab.experiment.pipeline import checked_settings, first_races, read_wheel
 from macrolab.experiment.report import RunRecord
 from macrolab.generation.stage import movement_divisors
 from macrolab.primitives import Primitives
@@ -50,7 +50,7 @@ def _flat(tree: dict, prefix: str = "") -> dict:
 def test_paper_literal_is_the_paper_as_written(compose_main):
     for macros in ("pbd", "human_table1"):
         cfg = compose_main("experiment=paper_literal", f"macros={macros}")
-        check_settings(cfg)
+        checked_settings(cfg)
         assert cfg["reward"]["name"] == "time_only" and cfg["reward"]["time_cost_per_s"] == 1.0
         # every finish beats every crash: the penalty exceeds the time an episode can cost
         assert cfg["reward"]["off_track_penalty"] > cfg["training"]["max_episode_s"]
@@ -86,7 +86,7 @@ def test_each_tuning_trial_changes_one_factor_for_both_arms(compose_main):
         base = _flat(compose_main("experiment=paper_untuned", f"macros={macros}", "+tune=baseline"))
         for trial in TRIALS[1:]:
             cfg = compose_main("experiment=paper_untuned", f"macros={macros}", f"+tune={trial}")
-            check_settings(cfg)
+            checked_settings(cfg)
             flat = _flat(cfg)
             changed = {k for k in base.keys() | flat.keys() if base.get(k) != flat.get(k)}
             changed.discard("description")

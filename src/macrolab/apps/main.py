@@ -27,11 +27,11 @@ _CHECKED_SIMULATORS: dict[str, Any] = {}  # simulator config -> env, built once 
 def _check_job(cfg: DictConfig) -> None:
     """A job's config checked without its work (every job of a multirun, before the first)."""
     from macrolab.apps.hydra_app import resolved
-    from macrolab.experiment.pipeline import checked_job
+    from macrolab.experiment.pipeline import checked_settings
 
     settings = resolved(cfg)
     key = json.dumps(settings.get("simulator"), sort_keys=True, default=str)
-    _CHECKED_SIMULATORS[key] = checked_job(settings, env=_CHECKED_SIMULATORS.get(key))
+    _CHECKED_SIMULATORS[key] = checked_settings(settings, env=_CHECKED_SIMULATORS.get(key))
 
 
 @hydra_app("config", check_job=_check_job)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import DictConfig
 
 from macrolab.apps.hydra_app import hydra_app
-from macrolab.config import TrainSchema, require_keys, require_seed, schema_keys, to_container
+from macrolab.config import to_container
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.files import resolve_package_path
 
@@ -56,18 +56,11 @@ def run(
 
     values = to_container(cfg)
     values.pop("hydra", None)
-    require_keys(values, schema_keys(TrainSchema))  # settings made without Hydra
-    seed = values.get("seed", 0)
-    require_seed(seed)
-    for group in ("simulator", "discretiser", "reward", "learner"):
-        if not isinstance(values.get(group), dict):
-            raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
-    library = resolve_library_path(values.get("library"))
-    out = Path(values["output"]) if values.get("output") else Path(output_dir)
-    from macrolab import registry
     from macrolab.experiment import pipeline
 
-    env = registry.build("simulator", values["simulator"])
+    env = pipeline.checked_settings(values, app="train")
+    library = resolve_library_path(values.get("library"))
+    out = Path(values["output"]) if values.get("output") else Path(output_dir)
     # tracking=sqlite|server: an MLflow run (tracking=none by default)
     result, run_id = pipeline.tracked_training(values, env, library, out)
     echo(summary(result, library))

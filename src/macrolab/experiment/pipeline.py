@@ -17,7 +17,8 @@
    the paper's Fig. 4, 5 and 6 for this run).
 
 Each step is a stage function of typed inputs and outputs (:func:`job_settings` -> :class:`Job`,
-:func:`demonstrate` -> :class:`Demonstration`, :func:`make_macros` -> :class:`Macros`,
+its checks :func:`checked_settings`; :func:`demonstrate` -> :class:`Demonstration`,
+:func:`make_macros` -> :class:`Macros`,
 :func:`train_job` -> :class:`Trained`, :func:`evaluate_job` -> :class:`Evaluated`,
 :func:`track_start` and :func:`track`), and :func:`run_job` is those few lines.
 """
@@ -43,6 +44,7 @@ from macrolab import registry
 from macrolab.config import (
     EvaluationSchema,
     MainSchema,
+    TrainSchema,
     positive_int,
     positive_number,
     require_keys,
@@ -60,7 +62,7 @@ from macrolab.files import (
     fingerprint,
     resolve_package_path,
 )
-from macrolab.protocols import CONTEXT_PARAMETERS
+from macrolab.protocols import CONTEXT_PARAMETERS, TrackSimulator
 
 log = logging.getLogger(__name__)
 
@@ -491,45 +493,77 @@ def read_wheel(library: Any, path: Path, lock: Any) -> Any:
     return library
 
 
-def checked_job(settings: Mapping[str, Any], *, env: Any = None) -> Any:
-    """Check a job's settings without doing its work, and return its simulator.
+def checked_settings(
+    settings: Mapping[str, Any], *, env: Any = None, app: str = "main"
+) -> Any:
+    """Stage 0, checked settings: a job's (``app="main"``) or a ``macrolab-train`` run's
+    (``app="train"``) every value checked and its simulator built, before any work.
 
-    Keys, values and every component's config, the simulator's track section, and (through
-    :func:`preflight`) each training part built once: a user error is one line before any
-    work, with nothing written (no demonstration, macros, run folder or MLflow run). A
-    multirun calls this on every job before the first one starts (passing ``env``, built for
-    an earlier job with the same simulator config, saves building it again).
+    In order: the keys and what the schema's types cannot say (ranges, seeds; the keys again
+    for settings made without Hydra), the tracking store, every component's config, the
+    simulator (``env``, built for an earlier job with the same simulator config, saves building
+    it again); then for the main job its track section, each training part built once, a
+    library file read and the run's size. A user error is one line, with nothing written (no
+    demonstration, macros, run folder or MLflow run). The job, a multirun's check of every job
+    before the first starts, and ``macrolab-train`` all call this; it returns the simulator.
     """
-    check_settings(settings)
+    if app == "train":
+        _check_train_values(settings)
+    else:
+        _check_main_values(settings)
     tracking = settings.get("tracking") or {}
-    if tracking.get("enabled", True) and tracking.get("uri"):
+    if tracking.get("enabled", app != "train") and tracking.get("uri"):
         tr.check_store(str(tracking["uri"]))  # before any demonstration or job folder
     for kind in registry.KINDS:
         if isinstance(settings.get(kind), Mapping):
             registry.check_config(kind, settings[kind], supplied=CONTEXT_PARAMETERS[kind])
     env = registry.build("simulator", settings["simulator"]) if env is None else env
-    missing = [a for a in ("track", "section_length_m") if not hasattr(env.unwrapped, a)]
-    if missing:
+    if app == "train":
+        return env  # train() builds its parts, with its own checks (execution.setup)
+    if not isinstance(env.unwrapped, TrackSimulator):
+        missing = [name for name in ("track", "section_length_m") if name not in dir(env.unwrapped)]
         raise ConfigError(
             f"simulator {settings['simulator'].get('name')!r} has no {' or '.join(missing)}: "
             "the main job compares paths on a track section (docs/experiment.md); "
             "train on it with macrolab-train instead"
         )
-    preflight(settings, env)
+    _build_training_parts(settings, env)
     return env
 
 
-def preflight(settings: Mapping[str, Any], env: Any) -> None:
-    """Build every training part from its config once, and read a library file, so a bad value
-    stops the job in one line before any work: no demonstration, macros or MLflow run."""
+def _check_main_values(settings: Mapping[str, Any]) -> None:
+    """The main job's keys (:class:`MainSchema`) and the ranges its types cannot say."""
+    require_keys(settings, schema_keys(MainSchema))
+    for key in ("seed", "demo_seed"):
+        require_seed(settings.get(key), key=key)
+    positive_int(settings, "k")
+    positive_number(settings, "eps_duration_ms")
+    require_keys(settings.get("evaluation") or {}, schema_keys(EvaluationSchema), where="evaluation")
+    beam = (settings.get("evaluation") or {}).get("beam_search") or {}
+    if beam.get("enabled", False):
+        beam_settings(beam)
+
+
+def _check_train_values(settings: Mapping[str, Any]) -> None:
+    """``macrolab-train``'s keys (:class:`TrainSchema`), its seed and its component groups."""
+    require_keys(settings, schema_keys(TrainSchema))
+    require_seed(settings.get("seed", 0))
+    for group in ("simulator", "discretiser", "reward", "learner"):
+        if not isinstance(settings.get(group), dict):
+            raise ConfigError(f"{group} must be a config group, e.g. {group}=<name>")
+
+
+def _build_training_parts(settings: Mapping[str, Any], env: Any) -> None:
+    """Build every training part from its config once, read a library file and size the run,
+    so a bad value stops the job in one line before any work."""
+    from macrolab.config import check_training_resources
     from macrolab.execution.training import TrainingSettings
+    from macrolab.simulators.common import track_scales, wrapper_attr
 
     TrainingSettings.from_config(settings["training"])
     base = env.unwrapped
     section = float(base.section_length_m)
-    features = tuple(getattr(base, "feature_names", ()))
-    from macrolab.simulators.common import track_scales
-
+    features = tuple(wrapper_attr(env, "feature_names", ()))
     registry.build(
         "discretiser",
         settings["discretiser"],
@@ -542,8 +576,6 @@ def preflight(settings: Mapping[str, Any], env: Any) -> None:
     n_macros = settings.get("k")
     if settings["macros"].get("source") == "file":
         n_macros = len(macro_library(settings, None)[0])
-    from macrolab.config import check_training_resources
-
     check_training_resources(int(settings["training"]["episodes"]), n_macros=n_macros)
 
 
@@ -708,23 +740,6 @@ def keep_once(tracker: tr.JobTracker, out_dir: Path, logged: list[Path]) -> None
         )  # fmt: skip
 
 
-def check_settings(settings: Mapping[str, Any]) -> None:
-    """One-line errors for what the schema's types cannot say (ranges), before any work.
-
-    Composed by Hydra, the keys and types are already :class:`macrolab.config.MainSchema`'s;
-    its keys are checked again here for settings made without Hydra (tests, notebooks).
-    """
-    require_keys(settings, schema_keys(MainSchema))
-    for key in ("seed", "demo_seed"):
-        require_seed(settings.get(key), key=key)
-    positive_int(settings, "k")
-    positive_number(settings, "eps_duration_ms")
-    require_keys(settings.get("evaluation") or {}, schema_keys(EvaluationSchema), where="evaluation")
-    beam = (settings.get("evaluation") or {}).get("beam_search") or {}
-    if beam.get("enabled", False):
-        beam_settings(beam)
-
-
 # -- the job as stages: checked settings -> demonstrate -> macros -> train -> evaluate -> track
 @dataclass(frozen=True)
 class Job:
@@ -797,11 +812,12 @@ class Evaluated:
 
 
 def job_settings(cfg: DictConfig | Mapping[str, Any]) -> Job:
-    """Stage 0, checked settings: every value checked and the simulator built, before any work."""
+    """Stage 0: the settings checked and the simulator built (:func:`checked_settings`), and
+    where the job runs (its folder made only now, after every check)."""
     began = time.perf_counter()
     settings = to_container(cfg)
     settings.pop("hydra", None)
-    env = checked_job(settings)
+    env = checked_settings(settings)
     context = _job_context()
     out_dir = Path(settings["paths"].get("output_dir") or context.out_dir or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -211,7 +211,7 @@ def run_one(overrides: Sequence[str]) -> dict:
 
     settings = job_settings(overrides)
     simulator_key = fingerprint(settings["simulator"])
-    env = pipeline.checked_job(settings, env=_LIBRARIES.get(simulator_key))
+    env = pipeline.checked_settings(settings, env=_LIBRARIES.get(simulator_key))
     _LIBRARIES[simulator_key] = env
     demo_key = "demo" + pipeline.demonstration_key(settings) + simulator_key
     if demo_key not in _LIBRARIES:  # the cached demonstration, read once per process
