@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import json
+from dataclasses import fields
 from importlib import resources
 
 import numpy as np
@@ -37,18 +38,21 @@ segments:
 """
 
 
-def test_the_shipped_yaml_is_the_one_source_of_the_defaults() -> None:
-    shipped = yaml.safe_load(
-        (resources.files("macrolab.conf") / "demonstrator" / "scripted.yaml").read_text()
-    )
+def test_the_signature_is_the_one_source_of_the_defaults() -> None:
+    """conf/demonstrator/scripted.yaml names only its schema: its values are the signature's,
+    whose driver defaults are DriverProfile's."""
+    yaml_file = resources.files("macrolab.conf") / "demonstrator" / "scripted.yaml"
+    assert set(yaml.safe_load(yaml_file.read_text())) == {"defaults"}
+    shipped = registry.load_config_file(str(yaml_file))
     demonstrator = ScriptedDemonstrator()
     assert demonstrator.profile == DriverProfile()
     assert DriverProfile().steer_step == shipped["steer_step"] == 0.02
+    profile_keys = {field.name for field in fields(DriverProfile)}
     for key, value in shipped.items():
-        if key in ("name", "races", "laps", "max_attempts", "max_race_s"):
-            continue
-        assert getattr(demonstrator.profile, key) == value, key
-    assert (demonstrator.races, demonstrator.laps) == (shipped["races"], shipped["laps"])
+        if key in profile_keys:
+            assert getattr(demonstrator.profile, key) == value, key
+    assert (demonstrator.races, demonstrator.laps) == (shipped["races"], shipped["laps"]) == (10, 2)
+    assert registry.build("demonstrator", shipped).profile == DriverProfile()
 
 
 def _drive(env, race: int, profile: DriverProfile) -> tuple[ScriptedDriver, dict]:

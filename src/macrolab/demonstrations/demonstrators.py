@@ -20,22 +20,26 @@ a pygame window, :mod:`.keyboard`), ``file`` (a demo file or a primitive CSV) an
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
 from macrolab.demonstrations.demofile import FORMAT, DemoSet, load_demo
+from macrolab.demonstrations.keyboard import ControlFeel, GamepadAxes
 from macrolab.demonstrations.recording import RaceLog, RecordingWrapper
-from macrolab.demonstrations.scripted import SHIPPED, DriverProfile, ScriptedDriver
+from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.primitives import Primitives
+from macrolab.protocols import TrackSimulator
 from macrolab.registry import register
 
 MakeEnv = Callable[[int], gym.Env]
 OnRace = Callable[[list[RaceLog]], None]
+T = TypeVar("T")
 
 
 def _check_laps(value: Any) -> int | None:
@@ -48,6 +52,18 @@ def _check_count(name: str, value: Any, minimum: int = 1) -> int:
     return value
 
 
+#: The driver's defaults (:class:`DriverProfile`'s fields), which the signature below names.
+_PROFILE = DriverProfile()
+#: The keyboard's defaults: how keys become analogue inputs, and the gamepad's axes.
+_FEEL, _GAMEPAD = ControlFeel(), GamepadAxes()
+
+
+def _built(cls: type[T], value: T | Mapping[str, Any] | None) -> T:
+    """A copy of ``value`` if it is a ``cls`` already (a signature's default), else one made
+    from its mapping (a TypeError names an unknown key)."""
+    return replace(value) if isinstance(value, cls) else cls(**dict(value or {}))
+
+
 def race_seed(seed: int, race: int, attempt: int = 0) -> int:
     """The seed of one race (and retry), derived from the demonstration's seed."""
     return int(np.random.SeedSequence([seed, race, attempt]).generate_state(1)[0])
@@ -57,34 +73,36 @@ def race_seed(seed: int, race: int, attempt: int = 0) -> int:
 class ScriptedDemonstrator:
     """A scripted human-like driver: reaction delay, noisy quantised held inputs, skill.
 
-    Defaults: conf/demonstrator/scripted.yaml, the one source of them. An attempt that leaves
+    Defaults: the paper's 10 races of 2 laps, and the driver's are
+    :class:`~macrolab.demonstrations.scripted.DriverProfile`'s (one source; the config schema
+    ``schema/demonstrator/scripted`` is this signature). An attempt that leaves
     the track, or does not finish in ``max_race_s``, is discarded and the race driven again:
     :attr:`discarded` and :attr:`off_track` count them (in the demo's metadata as
     ``discarded_attempts`` / ``off_track_attempts`` / ``attempts``)."""
 
     def __init__(
         self,
-        races: int = SHIPPED["races"],
-        laps: int | None = SHIPPED["laps"],
-        max_attempts: int = SHIPPED["max_attempts"],
-        max_race_s: float = SHIPPED["max_race_s"],
-        skill: float = SHIPPED["skill"],
-        reaction_ms: float | None = SHIPPED["reaction_ms"],
-        hold_median_ms: float | None = SHIPPED["hold_median_ms"],
-        hold_min_ms: float = SHIPPED["hold_min_ms"],
-        hold_max_ms: float = SHIPPED["hold_max_ms"],
-        steer_noise: float | None = SHIPPED["steer_noise"],
-        pedal_noise: float | None = SHIPPED["pedal_noise"],
-        speed_noise_mps: float | None = SHIPPED["speed_noise_mps"],
-        steer_step: float = SHIPPED["steer_step"],
-        pedal_step: float = SHIPPED["pedal_step"],
-        corner_grip: float | None = SHIPPED["corner_grip"],
-        brake_grip: float | None = SHIPPED["brake_grip"],
-        line_width: float | None = SHIPPED["line_width"],
-        limit_grip: float | None = SHIPPED["limit_grip"],
-        limit_brake: float | None = SHIPPED["limit_brake"],
-        edge_margin_m: float = SHIPPED["edge_margin_m"],
-        lookahead_s: float = SHIPPED["lookahead_s"],
+        races: int = 10,
+        laps: int | None = 2,
+        max_attempts: int = 5,
+        max_race_s: float = 600,
+        skill: float = _PROFILE.skill,
+        reaction_ms: float | None = _PROFILE.reaction_ms,
+        hold_median_ms: float | None = _PROFILE.hold_median_ms,
+        hold_min_ms: float = _PROFILE.hold_min_ms,
+        hold_max_ms: float = _PROFILE.hold_max_ms,
+        steer_noise: float | None = _PROFILE.steer_noise,
+        pedal_noise: float | None = _PROFILE.pedal_noise,
+        speed_noise_mps: float | None = _PROFILE.speed_noise_mps,
+        steer_step: float = _PROFILE.steer_step,
+        pedal_step: float = _PROFILE.pedal_step,
+        corner_grip: float | None = _PROFILE.corner_grip,
+        brake_grip: float | None = _PROFILE.brake_grip,
+        line_width: float | None = _PROFILE.line_width,
+        limit_grip: float | None = _PROFILE.limit_grip,
+        limit_brake: float | None = _PROFILE.limit_brake,
+        edge_margin_m: float = _PROFILE.edge_margin_m,
+        lookahead_s: float = _PROFILE.lookahead_s,
     ) -> None:
         self.races = _check_count("races", races)
         self.laps = _check_laps(laps)
@@ -137,7 +155,7 @@ class ScriptedDemonstrator:
         progress: bool = True,
     ) -> DemoSet:
         env = RecordingWrapper(make_env(self.laps))
-        if getattr(env.unwrapped, "track", None) is None:
+        if not isinstance(env.unwrapped, TrackSimulator) or env.unwrapped.track is None:
             env.close()
             raise MacrolabError(
                 "the scripted demonstrator needs a simulator that exposes its track "
@@ -205,11 +223,9 @@ class KeyboardDemonstrator:
         wait_for_input: bool = True,
         window_px: Sequence[int] = (1100, 720),
         pixels_per_m: float = 4.0,
-        feel: Mapping[str, float] | None = None,
-        gamepad: Mapping[str, float] | None = None,
+        feel: ControlFeel | Mapping[str, float] | None = _FEEL,
+        gamepad: GamepadAxes | Mapping[str, float] | None = _GAMEPAD,
     ) -> None:
-        from macrolab.demonstrations.keyboard import ControlFeel, GamepadAxes
-
         self.races = _check_count("races", races)
         self.laps = _check_laps(laps)
         self.realtime = bool(realtime)
@@ -217,8 +233,8 @@ class KeyboardDemonstrator:
         self.window_px = (int(window_px[0]), int(window_px[1]))
         self.pixels_per_m = float(pixels_per_m)
         try:
-            self.feel = ControlFeel(**dict(feel or {}))
-            self.axes = GamepadAxes(**dict(gamepad or {}))
+            self.feel = _built(ControlFeel, feel)
+            self.axes = _built(GamepadAxes, gamepad)
         except TypeError as error:
             raise ConfigError(f"demonstrator.keyboard: {error}") from None
 

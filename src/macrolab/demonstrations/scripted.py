@@ -37,21 +37,6 @@ from macrolab.units import MOVEMENT_RANGES, TICK_MS
 GRAVITY = 9.81
 
 
-def _shipped_defaults() -> dict[str, Any]:
-    """The driver's defaults: ``conf/demonstrator/scripted.yaml``, the one source of them (the
-    Python signatures below take theirs from it, so tests drive the driver users get)."""
-    from importlib import resources
-
-    import yaml
-
-    text = (resources.files("macrolab.conf") / "demonstrator" / "scripted.yaml").read_text()
-    values = yaml.safe_load(text)
-    values.pop("name", None)
-    return values
-
-
-#: conf/demonstrator/scripted.yaml, read once.
-SHIPPED: dict[str, Any] = _shipped_defaults()
 # parameters that are durations, noise levels or distances: a negative one is a mistake
 NON_NEGATIVE = frozenset(
     {
@@ -73,25 +58,26 @@ NON_NEGATIVE = frozenset(
 class DriverProfile:
     """The scripted driver's parameters; ``None`` means "from skill" (see :meth:`resolved`).
 
-    Defaults: conf/demonstrator/scripted.yaml (:data:`SHIPPED`)."""
+    Defaults: these fields, the one source of them (``ScriptedDemonstrator``'s signature and
+    so ``conf/demonstrator/scripted.yaml``'s schema take theirs from here)."""
 
-    skill: float = SHIPPED["skill"]
-    reaction_ms: float | None = SHIPPED["reaction_ms"]
-    hold_median_ms: float | None = SHIPPED["hold_median_ms"]
-    hold_min_ms: float = SHIPPED["hold_min_ms"]
-    hold_max_ms: float = SHIPPED["hold_max_ms"]
-    steer_noise: float | None = SHIPPED["steer_noise"]
-    pedal_noise: float | None = SHIPPED["pedal_noise"]
-    speed_noise_mps: float | None = SHIPPED["speed_noise_mps"]
-    steer_step: float = SHIPPED["steer_step"]
-    pedal_step: float = SHIPPED["pedal_step"]
-    corner_grip: float | None = SHIPPED["corner_grip"]
-    brake_grip: float | None = SHIPPED["brake_grip"]
-    line_width: float | None = SHIPPED["line_width"]
-    limit_grip: float | None = SHIPPED["limit_grip"]
-    limit_brake: float | None = SHIPPED["limit_brake"]
-    edge_margin_m: float = SHIPPED["edge_margin_m"]
-    lookahead_s: float = SHIPPED["lookahead_s"]
+    skill: float = 0.8
+    reaction_ms: float | None = None
+    hold_median_ms: float | None = None
+    hold_min_ms: float = 100
+    hold_max_ms: float = 1500
+    steer_noise: float | None = None
+    pedal_noise: float | None = None
+    speed_noise_mps: float | None = None
+    steer_step: float = 0.02
+    pedal_step: float = 0.1
+    corner_grip: float | None = None
+    brake_grip: float | None = None
+    line_width: float | None = None
+    limit_grip: float | None = None
+    limit_brake: float | None = None
+    edge_margin_m: float = 2.5
+    lookahead_s: float = 0.9
     wheelbase_m: float | None = None
     steer_lock_rad: float | None = None
     grip_mu: float | None = None
