@@ -6,9 +6,8 @@ resume's back-filled one and the TORCS plugin's replays all run the same functio
 
 from __future__ import annotations
 
-from macrolab.execution.executor import MacroExecutor
 from macrolab.execution.results import Evaluation
-from macrolab.execution.setup import Setup, episode_seed, evaluation_rng
+from macrolab.execution.setup import Setup, episode_seed, evaluation_rng, make_executor
 
 
 def evaluate(setup: Setup, episodes_done: int, *, path: str = "generic") -> Evaluation:
@@ -21,14 +20,7 @@ def evaluate(setup: Setup, episodes_done: int, *, path: str = "generic") -> Eval
         from macrolab.execution.compiled_evaluation import evaluate_compiled
 
         return evaluate_compiled(setup, episodes_done)
-    executor = MacroExecutor(
-        setup.env,
-        setup.macros,
-        setup.discretiser,
-        setup.reward,
-        gamma=setup.learner.gamma,
-        max_episode_ticks=setup.max_episode_ticks,
-    )
+    executor = make_executor(setup)
     rng = evaluation_rng(setup.seed, episodes_done)
     learner = setup.learner
     record = executor.run_episode(

@@ -12,9 +12,9 @@ from typing import Protocol
 import numpy as np
 
 from macrolab.errors import ConfigError
-from macrolab.execution.executor import EpisodeRecord, MacroExecutor
+from macrolab.execution.executor import EpisodeRecord
 from macrolab.execution.results import Curves
-from macrolab.execution.setup import Setup, episode_seed
+from macrolab.execution.setup import Setup, episode_seed, make_executor
 from macrolab.protocols import EpisodeStartLearner
 
 
@@ -42,14 +42,7 @@ class GenericRunner:
 
     def __init__(self, setup: Setup) -> None:
         self.setup = setup
-        self.executor = MacroExecutor(
-            setup.env,
-            setup.macros,
-            setup.discretiser,
-            setup.reward,
-            gamma=setup.learner.gamma,
-            max_episode_ticks=setup.max_episode_ticks,
-        )
+        self.executor = make_executor(setup)
         self.block_episodes = 1
 
     def run(

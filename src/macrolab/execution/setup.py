@@ -68,6 +68,18 @@ class Setup:
     guide: np.ndarray | None = None
 
 
+def make_executor(setup: Setup) -> MacroExecutor:
+    """The generic path's executor of a setup (training episodes and the greedy evaluation)."""
+    return MacroExecutor(
+        setup.env,
+        setup.macros,
+        setup.discretiser,
+        setup.reward,
+        gamma=setup.learner.gamma,
+        max_episode_ticks=setup.max_episode_ticks,
+    )
+
+
 def episode_seed(seed: int, episode: int, *stream: int) -> int:
     """The simulator reset seed of one training episode (independent of where a run resumed)."""
     entropy = [seed, *stream, episode]

@@ -235,15 +235,20 @@ def check_store(uri: str) -> None:
     check_uri(uri)
     db = sqlite_path(uri)
     if db is not None and db.exists():
-        from macrolab.errors import MacrolabError
-
-        problem = sqlite_store_problem(db)
-        if problem is not None:
-            raise MacrolabError(
-                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
-                "again for a new store, or point tracking.uri at another one"
-            )
+        _refuse_damaged_store(db)
     _CHECKED_STORES.add(uri)
+
+
+def _refuse_damaged_store(db: Path) -> None:
+    """One line saying how to move a damaged or half-migrated SQLite store aside."""
+    from macrolab.errors import MacrolabError
+
+    problem = sqlite_store_problem(db)
+    if problem is not None:
+        raise MacrolabError(
+            f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
+            "again for a new store, or point tracking.uri at another one"
+        )
 
 
 _CHECKED_STORES: set[str] = set()
@@ -327,12 +332,7 @@ def create_sqlite_store(uri: str) -> None:
     if db.exists():
         if uri in _CHECKED_STORES:  # checked once per process (quick_check reads every page)
             return
-        problem = sqlite_store_problem(db)
-        if problem is not None:
-            raise MacrolabError(
-                f"tracking store {db} {problem}; move it aside (mv {db} {db}.damaged) and run "
-                "again for a new store, or point tracking.uri at another one"
-            )
+        _refuse_damaged_store(db)
         _CHECKED_STORES.add(uri)
         return
     from macrolab.files import DISK_FULL_ERRNOS, sweep_stale_temp_files, writer_tag
