@@ -9,7 +9,10 @@ space, and ``reset`` / ``step``:
   episode's start offsets (``options["start_offsets"]``, see
   :func:`~macrolab.simulators.noise.start_offsets`), then observe;
 * ``step``: check and clip the action, :meth:`DrivingEnv._tick` (the physics; returns the reward
-  and the status), then observe.
+  and the status), then observe;
+* :meth:`DrivingEnv._end_tick`: the end of a ``_tick`` whose physics keeps ``_progress_m`` and
+  ``_ticks`` (``pymunk``, ``highway_racetrack``): the status and section time
+  (:func:`~macrolab.simulators.common.tick_status`), kept for ``_info``, and the reward.
 
 A subclass keeps only what is its own: the physics (``_start``, ``_tick``), the features
 (``_features``) and the ``info`` dict (``_info``), its observation bounds and its rendering.
