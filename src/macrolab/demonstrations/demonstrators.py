@@ -34,7 +34,6 @@ from macrolab.demonstrations.recording import RaceLog, RecordingWrapper
 from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 from macrolab.errors import ConfigError, DataFileError, MacrolabError
 from macrolab.primitives import Primitives
-from macrolab.protocols import TrackSimulator
 from macrolab.registry import register
 
 MakeEnv = Callable[[int], gym.Env]
@@ -154,8 +153,10 @@ class ScriptedDemonstrator:
         on_race: OnRace | None = None,
         progress: bool = True,
     ) -> DemoSet:
+        from macrolab.simulators.common import wrapper_attr  # the simulator package, when used
+
         env = RecordingWrapper(make_env(self.laps))
-        if not isinstance(env.unwrapped, TrackSimulator) or env.unwrapped.track is None:
+        if wrapper_attr(env, "track") is None:  # through gymnasium's wrapper access
             env.close()
             raise MacrolabError(
                 "the scripted demonstrator needs a simulator that exposes its track "
