@@ -649,6 +649,11 @@ def _composition_error(error: Exception) -> str:
                 f"entries, write +{suggestion} (or +{key}.{entry}=...)"
             )
         return f"{key}: no such key in the config (misspelt?); to add a new key, write {suggestion}"
+    unknown = re.search(r"Key '([^']+)' not in '(\w+Schema)'", message)
+    if unknown:  # a config file sets a key its component's schema has not (simulator.section)
+        where = re.search(r"full_key: (\S+)", message)
+        key = where.group(1) if where else unknown.group(1)
+        return f"{key}: no such key in the config (misspelt, or not a key of this component)"
     merging = re.match(r"Error merging override (.+)", message)
     if merging and error.__cause__ is not None:
         reason = _first_lines(str(error.__cause__))
