@@ -101,6 +101,58 @@ def test_defaults_come_from_the_signature() -> None:
             assert value == signature.parameters[key].default, key
 
 
+@dataclasses.dataclass(frozen=True)
+class _Parts:
+    mass_kg: float = 1150.0
+    substeps: int = 2
+
+
+def test_a_dataclass_default_is_the_mapping_of_its_fields() -> None:
+    """A parameters dataclass as a default (a simulator's car) gives the node its fields."""
+
+    def factory(car: _Parts | Mapping[str, Any] | None = _Parts(), laps: int = 1) -> None: ...
+
+    schema = registry.schema_of(factory, title="TestDataclassDefault", home=__name__)
+    assert OmegaConf.to_container(OmegaConf.structured(schema)) == {
+        "car": {"mass_kg": 1150.0, "substeps": 2},
+        "laps": 1,
+    }
+
+
+@pytest.mark.parametrize(
+    ("group", "name", "factory"),
+    [
+        ("simulator", "track_driving", "macrolab.simulators.track_driving.env:TrackDrivingEnv"),
+        ("simulator", "pymunk", "macrolab.simulators.pymunk_car:PymunkCarEnv"),
+        ("demonstrator", "scripted", "macrolab.demonstrations.demonstrators:ScriptedDemonstrator"),
+        ("demonstrator", "keyboard", "macrolab.demonstrations.demonstrators:KeyboardDemonstrator"),
+    ],
+)
+def test_simulator_and_demonstrator_configs_are_their_signatures(group, name, factory) -> None:
+    """conf/simulator/* and conf/demonstrator/* name their schema only: each composed value is
+    the signature's default (a dataclass default: its fields)."""
+    import importlib
+    import inspect
+    from importlib.resources import files
+
+    import yaml
+
+    text = (files("macrolab.conf") / group / f"{name}.yaml").read_text()
+    assert set(yaml.safe_load(text)) == {"defaults"}
+    module, _, attribute = factory.partition(":")
+    signature = inspect.signature(getattr(importlib.import_module(module), attribute))
+    node = OmegaConf.to_container(_compose("config", f"{group}={name}")[group])
+    for key, parameter in signature.parameters.items():
+        default = parameter.default
+        if dataclasses.is_dataclass(default):
+            default = dataclasses.asdict(default)
+        elif isinstance(default, tuple):
+            default = list(default)
+        if key == "section" and group == "simulator":
+            continue  # the main job's own section (conf/config.yaml)
+        assert node[key] == default, key
+
+
 @pytest.mark.parametrize(
     "overrides",
     [
