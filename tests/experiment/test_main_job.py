@@ -40,6 +40,10 @@ def _run(args: list[str], cwd: Path, timeout: int = 400) -> subprocess.Completed
     )  # fmt: skip
 
 
+#: the tests of the ``multirun`` fixture (36 s) stay on one pytest-xdist worker, so it runs once
+ON_THE_MULTIRUN = pytest.mark.xdist_group("main-job-multirun")
+
+
 @pytest.fixture(scope="module")
 def multirun(tmp_path_factory):
     """``macrolab seed=0,1`` (both arms: 4 jobs) with 4 parallel joblib workers, fresh database."""
@@ -50,6 +54,7 @@ def multirun(tmp_path_factory):
 
 
 @pytest.mark.slow
+@ON_THE_MULTIRUN
 def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
     root, done = multirun
     uri = tracking.sqlite_uri(root / "outputs" / "mlflow.db")
@@ -129,6 +134,7 @@ def test_four_parallel_jobs_on_a_fresh_database_are_all_recorded(multirun):
 
 
 @pytest.mark.slow
+@ON_THE_MULTIRUN
 def test_report_app_prints_the_same_table(multirun):
     root, done = multirun
     shown = _run(["macrolab.apps.report", "tracking.experiment=tiny"], root)
@@ -211,6 +217,7 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path):
 
 
 @pytest.mark.slow
+@ON_THE_MULTIRUN
 def test_notebook_reproduces_table_and_figures(multirun, tmp_path):
     import nbformat
     from nbclient import NotebookClient
@@ -245,6 +252,7 @@ def test_notebook_reproduces_table_and_figures(multirun, tmp_path):
 
 
 @pytest.mark.slow
+@ON_THE_MULTIRUN
 def test_submitit_local_launcher_runs_a_job(multirun):
     root, _ = multirun  # same folder: the demonstration is already cached there
     done = _run(

@@ -101,6 +101,7 @@ def test_length_within_0_1_percent_of_what_the_robot_reports(name: str) -> None:
     assert abs(load_track(name).length_m - reported) / reported < 1e-3
 
 
+@pytest.mark.xdist_group("torcs")  # a torcs-bin of its own: see plugins/macrolab-torcs/tests
 def test_length_against_a_running_torcs_when_it_is_set_up() -> None:
     """Live, one track (about 2 s): TORCS started with the robot reports e-track-4's length."""
     _need_torcs()

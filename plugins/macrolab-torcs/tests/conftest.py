@@ -8,6 +8,7 @@ Without TORCS (or without the built robot) the TORCS tests are skipped with the 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -29,3 +30,12 @@ def require_torcs() -> Installation:
 @pytest.fixture(scope="session")
 def torcs_installation() -> Installation:
     return require_torcs()
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under pytest-xdist, one worker runs every TORCS test: they compare the machine's
+    ``torcs-bin`` processes before and after, so must not overlap (root conftest.py)."""
+    here = Path(__file__).resolve().parent
+    for item in items:
+        if here in item.path.resolve().parents:
+            item.add_marker(pytest.mark.xdist_group("torcs"))

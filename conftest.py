@@ -1,0 +1,73 @@
+"""What lets the suite run on several pytest-xdist workers at once (``--numprocesses=auto`` in
+``[tool.pytest.ini_options]``); a root conftest, so loaded whatever path pytest is given.
+
+Tests that must not overlap share an ``xdist_group`` (``--dist loadgroup``: one worker runs a
+whole group): the TORCS tests (they compare the machine's ``torcs-bin`` processes before and
+after) and the modules whose module-scoped fixture is an expensive real run (so it runs once,
+not once per worker). Every other shared resource is already per process or safe to share:
+``tmp_path`` folders, free ports, MLflow's template database (made under a lock, renamed into
+place), numba's cache (see :func:`_lock_numba_cache_index`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+
+def pytest_addoption(parser: pytest.Parser, pluginmanager: pytest.PytestPluginManager) -> None:
+    """Without pytest-xdist (``-p no:xdist``, or not installed) nothing would define the ini's
+    ``--numprocesses`` and ``--dist`` and pytest would refuse to start: define them as no-ops
+    then (pytest reserves ``-n`` to its plugins; ``-n 0`` needs xdist)."""
+    if pluginmanager.has_plugin("xdist"):
+        return
+    group = parser.getgroup("xdist", "without pytest-xdist (ignored: one process)")
+    group.addoption("--numprocesses", dest="numprocesses", default=None, help="ignored")
+    group.addoption("--dist", dest="dist", default="no", help="ignored")
+
+
+def pytest_configure(config: pytest.Config) -> None:  # noqa: ARG001
+    _lock_numba_cache_index()
+
+
+def _lock_numba_cache_index() -> None:
+    """Serialise numba's update of a kernel's cache index across processes.
+
+    numba writes each cache file atomically (a temporary file, then ``os.replace``), but adds
+    a signature to a kernel's index by reading the index, taking the first free data-file
+    number and writing the index back: two workers compiling new signatures of one kernel at
+    once (a fresh clone) could both take number N, leaving one signature's index entry on the
+    other's machine code. A lock beside the index, held across that read and write, makes each
+    update see the one before.
+    """
+    from numba.core import caching
+
+    from macrolab.files import file_lock
+
+    save = caching.IndexDataCacheFile.save
+    if getattr(save, "macrolab_locked", False):
+        return
+
+    def locked_save(self: Any, key: Any, data: Any) -> None:
+        with file_lock(self._index_path + ".lock"):
+            save(self, key, data)
+
+    locked_save.macrolab_locked = True  # type: ignore[attr-defined]
+    caching.IndexDataCacheFile.save = locked_save
+
+
+#: Terminal-summary sections sent by the xdist workers (whose own terminal is not shown): a
+#: conftest puts ``[title, text]`` pairs in ``config.workeroutput["terminal_summary"]``.
+_WORKER_SUMMARIES: list[tuple[str, str]] = []
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: Any) -> None:  # noqa: ARG001
+    _WORKER_SUMMARIES.extend((t, x) for t, x in node.workeroutput.get("terminal_summary", []))
+
+
+def pytest_terminal_summary(terminalreporter: Any) -> None:
+    for title, text in _WORKER_SUMMARIES:
+        terminalreporter.write_sep("-", title)
+        terminalreporter.write_line(text)
