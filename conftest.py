@@ -7,6 +7,13 @@ after) and the modules whose module-scoped fixture is an expensive real run (so 
 not once per worker). Every other shared resource is already per process or safe to share:
 ``tmp_path`` folders, free ports, MLflow's template database (made under a lock, renamed into
 place), numba's cache (see :func:`_lock_numba_cache_index`).
+
+The order matters in a fresh clone, where numba compiles each kernel in the first process that
+needs it: the main-job multirun (four jobs at once, each a fresh interpreter) must come after
+the in-process tests that compile and cache the kernels, as in the collection order, not first
+(``--no-loadscope-reorder``; xdist would otherwise start the largest groups first and the four
+jobs compile every kernel at once). The TORCS tests, long and independent of that cache, start
+first instead (:func:`pytest_collection_modifyitems`), so no worker waits on them at the end.
 """
 
 from __future__ import annotations
@@ -25,6 +32,25 @@ def pytest_addoption(parser: pytest.Parser, pluginmanager: pytest.PytestPluginMa
     group = parser.getgroup("xdist", "without pytest-xdist (ignored: one process)")
     group.addoption("--numprocesses", dest="numprocesses", default=None, help="ignored")
     group.addoption("--dist", dest="dist", default="no", help="ignored")
+    group.addoption("--no-loadscope-reorder", action="store_true", help="ignored")
+
+
+#: the xdist groups started first (see the module's docstring)
+FIRST_GROUPS = frozenset({"torcs"})
+
+
+@pytest.hookimpl(trylast=True)  # after the conftests that add the groups' marks
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """On an xdist worker, the tests of :data:`FIRST_GROUPS` first; otherwise the collection
+    order (the same on every worker, as xdist requires)."""
+    if not hasattr(config, "workerinput"):
+        return
+
+    def first(item: pytest.Item) -> bool:
+        marks = item.iter_markers("xdist_group")
+        return any(mark.args[:1] and mark.args[0] in FIRST_GROUPS for mark in marks)
+
+    items[:] = sorted(items, key=lambda item: not first(item))
 
 
 def pytest_configure(config: pytest.Config) -> None:  # noqa: ARG001
