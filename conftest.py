@@ -3,8 +3,8 @@
 
 Tests that must not overlap share an ``xdist_group`` (``--dist loadgroup``: one worker runs a
 whole group): the TORCS tests (they compare the machine's ``torcs-bin`` processes before and
-after) and the modules whose module-scoped fixture is an expensive real run (so it runs once,
-not once per worker). Every other shared resource is already per process or safe to share:
+after) and the tests of an expensive module-scoped fixture, the main-job multirun of
+``tests/experiment/test_main_job.py`` (so it runs once, not once per worker). Every other shared resource is already per process or safe to share:
 ``tmp_path`` folders, free ports, MLflow's template database (made under a lock, renamed into
 place), numba's cache (see :func:`_lock_numba_cache_index`).
 
