@@ -100,9 +100,11 @@ hydra:
     dir: ${paths.outputs_dir}/multirun/${tracking.experiment}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${arm}_seed${seed}
   sweeper:
+    # seed first, so the arms alternate (#0 human seed 0, #1 pbd seed 0, ...): the two
+    # workers' first jobs search two different libraries side by side, neither waits idle
     params:
-      macros: human_table1,pbd
       seed: range(0,5)
+      macros: human_table1,pbd
   callbacks:
     macrolab_tracking:
       _target_: macrolab.experiment.callbacks.TrackingCallback

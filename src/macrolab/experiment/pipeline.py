@@ -189,11 +189,15 @@ def library_beam_search(
     settings: Mapping[str, Any],
     beam: Mapping[str, Any],
     cache_dir: Path,
+    *,
+    wait: bool = True,
 ) -> dict[str, Any] | None:
     """What ``library`` allows on the section (two searches), cached per library and section.
 
     The jobs of a sweep that share a library (every seed of one demonstration: Maximin is
-    deterministic) search it once. None when the simulator does not support the search.
+    deterministic) search it once. None when the simulator does not support the search;
+    :data:`SEARCH_BUSY` when ``wait`` is false and another job is searching it now (the caller
+    trains meanwhile and asks again, rather than waiting idle).
     """
     from macrolab.execution.library_search import library_allows
 
@@ -204,7 +208,10 @@ def library_beam_search(
         cell, limit,
     )  # fmt: skip
     path = cache_dir / "beam_search" / f"{key}.json"
-    with file_lock(cache_dir / "beam_search" / f"{key}.lock"):
+    lock = cache_dir / "beam_search" / f"{key}.lock"
+    if not wait and not path.is_file() and _locked_elsewhere(lock):
+        return SEARCH_BUSY
+    with file_lock(lock):
         if path.is_file():
             return json.loads(path.read_text())
         found = library_allows(
@@ -217,6 +224,25 @@ def library_beam_search(
                   "cell": cell}  # fmt: skip
         atomic_write_text(path, json.dumps(result))
         return result
+
+
+#: :func:`library_beam_search`'s answer when another job holds the search (``wait=False``)
+SEARCH_BUSY: dict[str, Any] = {"busy": True}
+
+
+def _locked_elsewhere(lock: Path) -> bool:
+    """True when another process holds the :func:`~macrolab.files.file_lock` on ``lock``."""
+    import fcntl
+
+    if not lock.is_file():
+        return False
+    with open(lock, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return False
 
 
 def library_content(library: Any) -> str:
@@ -850,7 +876,7 @@ def make_macros(job: Job, demo: Demonstration) -> Macros:
     path = job.out_dir / "macro_library.json"
     library.save(path)
     log.info("macros: %d (%.1f s)", len(library), seconds)
-    found = _beam_search(job, library, metrics)
+    found = _beam_search(job, library, metrics, wait=False)  # busy elsewhere: after training
     figures = job.out_dir / "figures"
     figures.mkdir(exist_ok=True)
     try:
@@ -861,8 +887,11 @@ def make_macros(job: Job, demo: Demonstration) -> Macros:
     return Macros(library, path, metrics, found, seconds)
 
 
-def _beam_search(job: Job, library: Any, metrics: dict[str, float]) -> dict[str, Any] | None:
-    """What the macros allow (``evaluation.beam_search``), into ``metrics``; None when off."""
+def _beam_search(
+    job: Job, library: Any, metrics: dict[str, float], *, wait: bool = True
+) -> dict[str, Any] | None:
+    """What the macros allow (``evaluation.beam_search``), into ``metrics``; None when off;
+    :data:`SEARCH_BUSY` when another job is searching the same library and not ``wait``."""
     beam = job.evaluation.get("beam_search") or {}
     if not beam.get("enabled", False):
         return None
@@ -870,9 +899,11 @@ def _beam_search(job: Job, library: Any, metrics: dict[str, float]) -> dict[str,
     from macrolab.console import waiting
 
     with waiting("searching what the macros allow (beam, cells)"):
-        found = library_beam_search(job.env, library, job.settings, beam, job.cache_dir)
-    if found is None:
-        return None
+        found = library_beam_search(
+            job.env, library, job.settings, beam, job.cache_dir, wait=wait
+        )
+    if found is None or found is SEARCH_BUSY:
+        return found
     best = found["section_time_s"]
     metrics["macros/beam_section_time_s"] = best if best is not None else math.nan
     metrics["time/beam_search_s"] = time.perf_counter() - t0
@@ -1045,6 +1076,8 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             track_start(job, tracker, demo)
         macros = make_macros(job, demo)
         trained = train_job(job, macros, tracker)
+        if macros.beam is SEARCH_BUSY:  # another job searched while this one trained
+            macros.beam = _beam_search(job, macros.library, macros.metrics)
         evaluated = evaluate_job(job, demo, macros, trained)
         logged = track(job, tracker, macros, trained, evaluated) if tracker is not None else []
         seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
