@@ -23,6 +23,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -90,6 +91,10 @@ class TrackingCallback(Callback):
         )
         self.parent = (tracking["uri"], tracking["experiment"], sweep_dir)
         atexit.register(self._end_parent, "FAILED")  # unless on_multirun_end ends it first
+        if self.report:
+            threading.Thread(
+                target=prepare_report, args=self.parent[:2], name="macrolab-report", daemon=True
+            ).start()
 
     def _parent_id(self) -> str | None:
         """The parent run the jobs opened (None: no job got as far as MLflow)."""
@@ -182,6 +187,23 @@ class TrackingCallback(Callback):
         experiment_id = found.experiment_id if found is not None else "0"
         print(f"(report written to {where}; MLflow: {tracking['uri']}; runs in the UI: "
               f"{tr.ui_url(tracking['uri'], experiment_id)})", flush=True)  # fmt: skip
+
+
+def prepare_report(uri: str, experiment: str) -> None:
+    """While the jobs run, in a thread of the launcher: the imports and the MLflow store the
+    report needs (mlflow, scipy.stats, matplotlib: 3-5 s of CPU), so that the report after the
+    last job does not wait for them. Not at a lower priority: the report would then wait on
+    the import lock of a thread starved by the jobs. Best effort: the report does all it needs."""
+    try:
+        from scipy import stats  # noqa: F401 - imported for the report
+
+        from macrolab.experiment import tracking as tr
+        from macrolab.plotting import pyplot
+
+        tr.client(uri).get_experiment_by_name(experiment)  # the store's engine, opened
+        pyplot()
+    except Exception as error:  # noqa: BLE001 - the report itself will say what is wrong
+        log.debug("report not prepared ahead: %s", error)
 
 
 def link_to_artifacts(artifact_uri: str, files: list[Path]) -> None:
