@@ -56,13 +56,18 @@ OmegaConf.register_new_resolver("macrolab.if_given", _if_given, replace=True)
 
 
 def hydra_app(
-    config_name: str, *, check_job: Callable[[DictConfig], Any] | None = None
+    config_name: str,
+    *,
+    check_job: Callable[[DictConfig], Any] | None = None,
+    when_done: Callable[[], None] | None = None,
 ) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
     """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``.
 
     ``check_job(cfg)``, if given, validates one job's composed config without doing its work
     (raising :class:`MacrolabError`); a multirun calls it on each swept value before the first
     job starts, so a bad value in the last job of a sweep stops the sweep at once.
+    ``when_done()``, if given, is called once Hydra has returned from a command-line run
+    (the main job's: exit at once after a multirun, :func:`~macrolab.experiment.interrupts.exit_if_multirun_done`).
     """
 
     def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
@@ -97,7 +102,10 @@ def hydra_app(
                     if problem is not None:
                         print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
                         raise SystemExit(USER_ERROR_EXIT_CODE)
-                return hydra_main(cfg_passthrough)
+                returned = hydra_main(cfg_passthrough)
+                if when_done is not None and cfg_passthrough is None:
+                    when_done()
+                return returned
             except KeyboardInterrupt:
                 # Ctrl-C that the task did not handle itself (e.g. while Hydra composes)
                 print("interrupted", file=sys.stderr, flush=True)

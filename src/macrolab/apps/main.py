@@ -34,7 +34,14 @@ def _check_job(cfg: DictConfig) -> None:
     _CHECKED_SIMULATORS[key] = checked_job(settings, env=_CHECKED_SIMULATORS.get(key))
 
 
-@hydra_app("config", check_job=_check_job)
+def _when_done() -> None:
+    """A finished multirun's launcher exits at once (its workers joined, atexit run)."""
+    from macrolab.experiment.interrupts import exit_if_multirun_done
+
+    exit_if_multirun_done()
+
+
+@hydra_app("config", check_job=_check_job, when_done=_when_done)
 def main(cfg: DictConfig) -> float:
     """Run one job; return its objective for sweepers (``hydra/sweeper=optuna`` minimises it).
 

@@ -35,7 +35,7 @@ MARKER = ".interrupted"
 RESUME_FILE = "resume.txt"
 from macrolab import INTERRUPTED_EXIT_CODE  # noqa: E402
 
-_state: dict[str, Any] = {"interrupted": False, "sweep_dir": None, "previous": None}
+_state: dict[str, Any] = {"interrupted": False, "sweep_dir": None, "previous": None, "ended": False}
 
 
 def sweep_interrupted(sweep_dir: str | os.PathLike[str] | None = None) -> bool:
@@ -108,6 +108,44 @@ def die_with_launcher() -> None:
             os._exit(1)
 
 
+def stop_idle_workers(*, wait: bool = False) -> None:
+    """After the last job, in the launcher: its joblib (loky) workers, idle now, told to stop.
+
+    Left to interpreter exit, loky waits for each worker's own shutdown (seconds: a worker
+    that holds mlflow, numba and matplotlib takes that long to tear its modules down), after
+    the report; asked here (``wait=False``), they stop while the report is written, and
+    :func:`exit_now` then finds them gone. A no-op without loky workers.
+    """
+    loky = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(loky, "_executor", None)
+    if executor is not None:
+        with contextlib.suppress(Exception):  # at exit, best effort
+            executor.shutdown(wait=wait)
+
+
+def exit_if_multirun_done() -> None:
+    """In a ``macrolab*`` command whose multirun has just ended (not interrupted): exit now
+    (:func:`exit_now`). Otherwise, or when called as a library, return."""
+    command = os.path.basename(sys.argv[0] if sys.argv else "")
+    if command.startswith("macrolab") and _state["ended"] and not _state["interrupted"]:
+        exit_now(0)
+
+
+def exit_now(code: int = 0) -> None:
+    """End the launching process of a finished multirun at once: the workers joined, the
+    ``atexit`` handlers run (logging flushed, MLflow's and macrolab's own), the output flushed,
+    and then ``os._exit``, skipping only the teardown of the interpreter's modules (2-5 s with
+    mlflow, scipy and matplotlib imported, for nothing: the process ends)."""
+    import atexit
+
+    stop_idle_workers(wait=True)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 def resolved_node(config: DictConfig, key: str) -> Any:
     """A node of the launching process's config, interpolations (``${hydra:...}``) resolved."""
     if not HydraConfig.initialized():
@@ -121,7 +159,8 @@ class SweepInterruptCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         os.environ[LAUNCHER_PID_ENV] = str(os.getpid())  # inherited by the workers
-        _state.update(interrupted=False, sweep_dir=str(resolved_node(config, "hydra.sweep.dir")))
+        _state.update(interrupted=False, ended=False,
+                      sweep_dir=str(resolved_node(config, "hydra.sweep.dir")))  # fmt: skip
         import threading
 
         if threading.current_thread() is not threading.main_thread():
@@ -142,11 +181,13 @@ class SweepInterruptCallback(Callback):
         _state["previous"] = signal.signal(signal.SIGINT, on_sigint)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        stop_idle_workers()  # Hydra calls this before the report (end callbacks in reverse)
         if _state["previous"] is not None:
             signal.signal(signal.SIGINT, _state["previous"])
             _state["previous"] = None
         sweep_dir = _state["sweep_dir"]
         if not sweep_interrupted(sweep_dir):
+            _state["ended"] = True  # the launcher may exit at once (exit_if_multirun_done)
             return
         lines = [
             path.read_text(encoding="utf-8").strip()
