@@ -173,6 +173,25 @@ def test_the_beam_search_is_cached_per_library_and_section(tmp_path):
     assert len(list((tmp_path / "beam_search").glob("*.json"))) == 2
 
 
+def test_a_search_held_by_another_job_is_left_for_later_not_waited_for(tmp_path):
+    from macrolab.experiment.pipeline import SEARCH_BUSY
+    from macrolab.files import file_lock
+
+    env = registry.build("simulator", SHORT_SECTION)
+    library, settings = table1_library(), {"simulator": SHORT_SECTION}
+    beam = {"width": 6, "ghost_mps": [20.0]}
+    first = library_beam_search(env, library, settings, beam, tmp_path)
+    (lock,) = (tmp_path / "beam_search").glob("*.lock")
+    for cached in (tmp_path / "beam_search").glob("*.json"):
+        cached.unlink()
+    with file_lock(lock):  # another job searching this library now (its own lock handle)
+        assert library_beam_search(env, library, settings, beam, tmp_path, wait=False) is (
+            SEARCH_BUSY
+        )
+    # once it is free, the same call searches (or reads) as a waiting one would
+    assert library_beam_search(env, library, settings, beam, tmp_path, wait=False) == first
+
+
 @pytest.mark.parametrize(
     "beam, message",
     [
