@@ -127,7 +127,10 @@ def exit_if_multirun_done() -> None:
     """In a ``macrolab*`` command whose multirun has just ended (not interrupted): exit now
     (:func:`exit_now`). Otherwise, or when called as a library, return."""
     command = os.path.basename(sys.argv[0] if sys.argv else "")
-    if command.startswith("macrolab") and _state["ended"] and not _state["interrupted"]:
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)  # python -m macrolab.apps...
+    if not (command.startswith("macrolab") or str(getattr(spec, "name", "")).startswith("macrolab.")):
+        return
+    if _state["ended"] and not _state["interrupted"]:
         exit_now(0)
 
 
