@@ -6,7 +6,7 @@ whole group): the TORCS tests (they compare the machine's ``torcs-bin`` processe
 after) and the tests of an expensive module-scoped fixture, the main-job multirun of
 ``tests/experiment/test_main_job.py`` (so it runs once, not once per worker). Every other shared resource is already per process or safe to share:
 ``tmp_path`` folders, free ports, MLflow's template database (made under a lock, renamed into
-place), numba's cache (see :func:`_lock_numba_cache_index`).
+place), numba's cache (:func:`macrolab.compiling.lock_cache_index`).
 
 The order matters in a fresh clone, where numba compiles each kernel in the first process that
 needs it: the main-job multirun (four jobs at once, each a fresh interpreter) must come after
@@ -54,33 +54,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def pytest_configure(config: pytest.Config) -> None:  # noqa: ARG001
-    _lock_numba_cache_index()
+    from macrolab.compiling import lock_cache_index
 
-
-def _lock_numba_cache_index() -> None:
-    """Serialise numba's update of a kernel's cache index across processes.
-
-    numba writes each cache file atomically (a temporary file, then ``os.replace``), but adds
-    a signature to a kernel's index by reading the index, taking the first free data-file
-    number and writing the index back: two workers compiling new signatures of one kernel at
-    once (a fresh clone) could both take number N, leaving one signature's index entry on the
-    other's machine code. A lock beside the index, held across that read and write, makes each
-    update see the one before.
-    """
-    from numba.core import caching
-
-    from macrolab.files import file_lock
-
-    save = caching.IndexDataCacheFile.save
-    if getattr(save, "macrolab_locked", False):
-        return
-
-    def locked_save(self: Any, key: Any, data: Any) -> None:
-        with file_lock(self._index_path + ".lock"):
-            save(self, key, data)
-
-    locked_save.macrolab_locked = True  # type: ignore[attr-defined]
-    caching.IndexDataCacheFile.save = locked_save
+    lock_cache_index()  # numba's cache index across workers (macrolab's kernels call it too)
 
 
 #: Terminal-summary sections sent by the xdist workers (whose own terminal is not shown): a

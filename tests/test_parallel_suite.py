@@ -19,10 +19,13 @@ def _save_many(cache_dir: str, prefix: str, n: int) -> None:
 
 
 def test_two_processes_adding_signatures_to_one_numba_index_lose_none(tmp_path):
-    """numba's index update is read-add-write; under the conftest's lock two processes adding
-    signatures at once keep every entry, each pointing at its own data file."""
+    """numba's index update is read-add-write; under macrolab.compiling's lock two processes
+    adding signatures at once keep every entry, each pointing at its own data file."""
     from numba.core.caching import IndexDataCacheFile
 
+    from macrolab.compiling import lock_cache_index
+
+    lock_cache_index()
     context = multiprocessing.get_context("fork")  # the children inherit this process's numba
     children = [
         context.Process(target=_save_many, args=(str(tmp_path), prefix, 40)) for prefix in "ab"
