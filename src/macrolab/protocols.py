@@ -29,6 +29,12 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from macrolab.registry import CONTEXT_PARAMETERS
+from macrolab.simulators.base import (
+    CarSimulator,
+    LappingSimulator,
+    TickingSimulator,
+    TrackedSimulator,
+)
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -102,12 +108,14 @@ class Simulator(Protocol):
 
 
 @runtime_checkable
-class TrackSimulator(Protocol):
-    """A :class:`Simulator` on a macrolab track section (optional; the main job and the
-    scripted driver need one): ``track`` (:class:`macrolab.tracks.Track`) and the section's
-    ``section_length_m``. Checked on ``env.unwrapped``."""
+class TrackSimulator(TrackedSimulator, Protocol):
+    """A :class:`Simulator` on a macrolab track section (optional; the main job needs one):
+    ``track`` (:class:`macrolab.tracks.Track`) and the section's ``section_length_m``. Checked
+    on ``env.unwrapped``. The simulator's other optional members are defined in the simulators
+    layer (the demonstrations check them there) and re-exported here: ``TrackedSimulator``
+    (``track``), ``TickingSimulator`` (``tick_ms``), ``LappingSimulator`` (``laps``),
+    ``CarSimulator`` (``car``)."""
 
-    track: Any
     section_length_m: float
 
 
@@ -186,6 +194,32 @@ class Distance(Protocol):
     def one_to_all(self, spans: Spans, i: int) -> np.ndarray: ...
 
     def matrix(self, spans: Spans, *, dtype: Any = ..., progress: bool = ...) -> np.ndarray: ...
+
+
+@runtime_checkable
+class NearestUpdatingDistance(Protocol):
+    """A :class:`Distance` with its own Maximin step (optional; the base class has one):
+    ``update_nearest(spans, i, nearest)`` sets ``nearest = min(nearest, one_to_all(spans, i))``
+    in place, exactly."""
+
+    def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None: ...
+
+
+@runtime_checkable
+class MaximinStepDistance(Protocol):
+    """A :class:`Distance` that runs a whole pruned Maximin step (optional; ``diff``'s):
+    ``maximin_step(spans, chosen, step, nearest, owner, taken)`` folds ``chosen[step]`` into
+    ``nearest`` and ``owner`` and returns the next pick."""
+
+    def maximin_step(
+        self,
+        spans: Spans,
+        chosen: np.ndarray,
+        step: int,
+        nearest: np.ndarray,
+        owner: np.ndarray,
+        taken: np.ndarray,
+    ) -> int: ...
 
 
 # --- selector -------------------------------------------------------------------------------
@@ -299,6 +333,22 @@ class TiledDiscretiser(Discretiser, Protocol):
 
     tilings: int
     n_tile_states: int
+
+
+@runtime_checkable
+class FeatureDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` that names the features it reads (optional): shown in
+    ``macrolab-train``'s summary."""
+
+    features: tuple[str, ...]
+
+
+@runtime_checkable
+class KindDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` that names its kind (optional, e.g. ``grid``): written into the
+    policy model's description (else its class name)."""
+
+    kind: str
 
 
 @runtime_checkable
@@ -687,6 +737,7 @@ def check_reward(reward: Reward, env: gym.Env, *, steps: int = 20, seed: int = 0
 
 __all__ = [
     "CONTEXT_PARAMETERS",
+    "CarSimulator",
     "PATH_INFO_KEYS",
     "PROTOCOLS",
     "REQUIRED_INFO_KEYS",
@@ -695,12 +746,20 @@ __all__ = [
     "Discretiser",
     "Distance",
     "EpsilonSchedule",
+    "FeatureDiscretiser",
     "FittedDiscretiser",
+    "KindDiscretiser",
+    "LappingSimulator",
     "Learner",
+    "MaximinStepDistance",
+    "NearestUpdatingDistance",
     "ProtocolViolation",
     "Reward",
     "Selector",
     "Simulator",
+    "TickingSimulator",
+    "TrackSimulator",
+    "TrackedSimulator",
     "check_discretiser",
     "check_distance",
     "check_learner",

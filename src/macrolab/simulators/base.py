@@ -28,7 +28,7 @@ from __future__ import annotations
 import inspect
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -38,6 +38,53 @@ from macrolab.errors import ConfigError, MacrolabError
 from macrolab.simulators import common, noise
 from macrolab.tracks import Track, load_track
 from macrolab.units import DRIVING_MOVEMENTS, TICK_MS, TICK_S
+
+# --- a simulator's optional members (checked with isinstance on ``env.unwrapped``) ----------
+
+
+@runtime_checkable
+class TickingSimulator(Protocol):
+    """A simulator that says its tick length (optional: without, a tick is
+    :data:`~macrolab.units.TICK_MS`); see :func:`tick_ms_of`."""
+
+    tick_ms: int
+
+
+@runtime_checkable
+class TrackedSimulator(Protocol):
+    """A simulator on a macrolab :class:`~macrolab.tracks.Track` (optional; the scripted driver,
+    the keyboard's map and the demo file's track name need it)."""
+
+    track: Track
+
+
+@runtime_checkable
+class LappingSimulator(Protocol):
+    """A simulator that says how many laps an episode drives (optional: without, one)."""
+
+    laps: int
+
+
+@runtime_checkable
+class CarSimulator(Protocol):
+    """A simulator that exposes its car's parameters (optional; the scripted driver reads its
+    grip and steering geometry, falling back to its own defaults)."""
+
+    car: Any
+
+
+def track_of(env: gym.Env) -> Track | None:
+    """The macrolab track ``env``'s simulator drives (:class:`TrackedSimulator`), or None."""
+    track = env.unwrapped.track if isinstance(env.unwrapped, TrackedSimulator) else None
+    return track if isinstance(track, Track) else None
+
+
+def tick_ms_of(env: gym.Env) -> int | float:
+    """The tick length of ``env``'s simulator in ms (:data:`~macrolab.units.TICK_MS` when it
+    does not say)."""
+    base = env.unwrapped
+    return base.tick_ms if isinstance(base, TickingSimulator) else TICK_MS
+
 
 #: Points of the car's path the track renderer draws behind it.
 TRAIL_POINTS = 5000
