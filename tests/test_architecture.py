@@ -168,39 +168,6 @@ PROBES_THAT_STAY: dict[str, str] = {
     "macrolab/simulators/pymunk_car.py:PymunkCarParameters.__post_init__:*": FIELDS,
 }
 
-#: Probes on components still to turn into optional protocols (temporary: convert one, then
-#: delete its entry; the stale-entry test fails until it goes). Each names what it probes.
-STILL_PROBING: dict[str, str] = {
-    "macrolab/apps/train.py:summary:features": "a discretiser's features",
-    "macrolab/demonstrations/collect.py:_Recording.attempts_so_far:attempt_counts": (
-        "a demonstrator's attempt counts"
-    ),
-    "macrolab/demonstrations/collect.py:_Recording.make_env:name": "the simulator's track's name",
-    "macrolab/demonstrations/collect.py:_Recording.make_env:tick_ms": "the simulator's tick",
-    "macrolab/demonstrations/collect.py:_Recording.make_env:track": "the simulator's track",
-    "macrolab/demonstrations/keyboard.py:RecordSession.__init__:laps": "the simulator's laps",
-    "macrolab/demonstrations/keyboard.py:RecordSession.__init__:track": "the simulator's track",
-    "macrolab/demonstrations/recording.py:track_length_of:*": "a track's length, by three names",
-    "macrolab/demonstrations/scripted.py:ScriptedDriver.__init__:car": "the simulator's car",
-    "macrolab/demonstrations/scripted.py:ScriptedDriver.__init__:tick_ms": "the simulator's tick",
-    "macrolab/demonstrations/scripted.py:ScriptedDriver.__init__:track": "the simulator's track",
-    "macrolab/demonstrations/segmentation.py:segment_races:dt_ms": "a race log or an array",
-    "macrolab/demonstrations/segmentation.py:segment_races:movements": "a race log or an array",
-    "macrolab/execution/executor.py:MacroExecutor.__init__:tick_ms": "the simulator's tick",
-    "macrolab/experiment/policy_model.py:GreedyMacroPolicy.__init__:n_tile_states": (
-        "a discretiser's tile coding"
-    ),
-    "macrolab/experiment/policy_model.py:GreedyMacroPolicy.__init__:tilings": (
-        "a discretiser's tile coding"
-    ),
-    "macrolab/experiment/policy_model.py:save_policy_model:kind": "a discretiser's kind",
-    "macrolab/experiment/policy_model.py:save_policy_model:tilings": "a discretiser's tile coding",
-    "macrolab/generation/selectors.py:maximin_select:maximin_step": "a distance's optional hook",
-    "macrolab/generation/selectors.py:maximin_select:update_nearest": "a distance's optional hook",
-    "macrolab/generation/selectors.py:medoid_loss:update_nearest": "a distance's optional hook",
-    "macrolab/wrappers.py:build_reward:reset": "a reward's reset",
-}
-
 KINDS = {ERRORS, PYTHON, FIELDS, WRAPPERS, CHECKS, OTHERS, CONFIG, CAR}
 
 
@@ -238,7 +205,7 @@ def all_probes() -> set[str]:
 
 
 def test_no_getattr_or_hasattr_probe_outside_the_allow_list():
-    unexplained = sorted(all_probes() - PROBES_THAT_STAY.keys() - STILL_PROBING.keys())
+    unexplained = sorted(all_probes() - PROBES_THAT_STAY.keys())
     assert not unexplained, (
         "getattr/hasattr probes not in the allow-list: a component's optional member is an "
         "optional protocol (macrolab.protocols) checked with isinstance; a probe on something "
@@ -247,11 +214,10 @@ def test_no_getattr_or_hasattr_probe_outside_the_allow_list():
     )
 
 
-@pytest.mark.parametrize("listed", ["PROBES_THAT_STAY", "STILL_PROBING"])
-def test_every_listed_probe_is_still_there(listed):
+def test_every_listed_probe_is_still_there():
     """An entry whose probe was removed or moved goes from the list."""
-    stale = sorted(globals()[listed].keys() - all_probes())
-    assert not stale, f"remove from {listed} (no such probe any more): {stale}"
+    stale = sorted(PROBES_THAT_STAY.keys() - all_probes())
+    assert not stale, f"remove from PROBES_THAT_STAY (no such probe any more): {stale}"
 
 
 def test_every_probe_that_stays_has_a_documented_kind():

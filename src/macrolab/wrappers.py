@@ -42,6 +42,7 @@ from gymnasium import spaces
 from macrolab import registry
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.execution.executor import MacroExecutor, pack_for_simulator
+from macrolab.protocols import Reward
 from macrolab.simulators.common import wrapper_attr
 from macrolab.simulators.noise import ActionNoise, ObservationNoise, StartNoise
 from macrolab.units import TICK_MS
@@ -71,7 +72,7 @@ def reward_config(name: str = MAIN_JOB_REWARD) -> dict[str, Any]:
 def build_reward(reward: Any, env: gym.Env) -> Any:
     """A Reward Collector from an object, a config mapping (``name`` plus parameters) or a
     name (its main-job config, :func:`reward_config`)."""
-    if hasattr(reward, "reset") and callable(reward):
+    if isinstance(reward, Reward):
         return reward
     config = reward_config(reward) if isinstance(reward, str) else dict(reward)
     section = wrapper_attr(env, "section_length_m")

@@ -71,6 +71,8 @@ def run(
 
 def summary(result: TrainingResult, library: Path) -> str:
     """A one-screen summary of a finished training run."""
+    from macrolab.protocols import FeatureDiscretiser  # here: the module loads fast for --help
+
     final = result.final
     curves = result.curves
     finished = curves.finished.sum()
@@ -81,7 +83,7 @@ def summary(result: TrainingResult, library: Path) -> str:
     lines = [
         f"library      {library} ({result.q.shape[1]} macros)",
         f"states       {result.q.shape[0]} ({', '.join(result.discretiser.features)})"
-        if hasattr(result.discretiser, "features")
+        if isinstance(result.discretiser, FeatureDiscretiser)
         else f"states       {result.q.shape[0]}",
         f"episodes     {result.episodes} on the {result.path_used} path, "
         f"{int(curves.ticks.sum()):,} simulator ticks, {result.wall_s:.1f} s, "

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -34,6 +34,16 @@ from macrolab.files import fingerprint
 from macrolab.primitive_csv import write_primitive_csv
 from macrolab.primitives import Primitives
 from macrolab.units import TICK_MS
+
+
+@runtime_checkable
+class CountingDemonstrator(Protocol):
+    """A demonstrator that counts its attempts (optional; the built-in ``scripted`` one does):
+    ``attempt_counts()`` of the last ``demonstrate`` call, written into the demo file's
+    metadata. (Defined here: the demonstrations layer cannot import :mod:`macrolab.protocols`.)"""
+
+    def attempt_counts(self) -> dict[str, int]: ...
+
 
 DEMO_FILE = "demo.csv.gz"
 PRIMITIVE_FILE = "primitives.csv"
@@ -150,11 +160,13 @@ class _Recording:
 
     def make_env(self, laps: int | None) -> gym.Env:
         """The simulator set to ``laps`` per episode; notes the track it drives."""
+        from macrolab.simulators.base import tick_ms_of, track_of  # built: already imported
+
         env = registry.build("simulator", simulator_for_laps(self.simulator_node, laps))
-        track = getattr(env.unwrapped, "track", None)
-        self.track_info["track"] = getattr(track, "name", self.simulator_node.get("track"))
+        track = track_of(env)
+        self.track_info["track"] = self.simulator_node.get("track") if track is None else track.name
         self.track_info["track_length_m"] = track_length_of(env)
-        self.track_info["dt_ms"] = int(getattr(env.unwrapped, "tick_ms", TICK_MS))
+        self.track_info["dt_ms"] = int(tick_ms_of(env))
         return env
 
     def metadata(self, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -189,10 +201,10 @@ class _Recording:
     def attempts_so_far(self) -> dict[str, int]:
         """The resumed races' attempt counts plus this call's (a cached demonstration keeps the
         counts it was recorded with)."""
-        live = getattr(self.demonstrator, "attempt_counts", None)
-        if live is None:
+        if not isinstance(self.demonstrator, CountingDemonstrator):
             return {}
-        return {key: self.earlier_attempts.get(key, 0) + value for key, value in live().items()}
+        live = self.demonstrator.attempt_counts()
+        return {key: self.earlier_attempts.get(key, 0) + value for key, value in live.items()}
 
     def save_so_far(self, races: list[RaceLog]) -> None:
         """Write the races driven so far (the demonstrator calls this after every race)."""

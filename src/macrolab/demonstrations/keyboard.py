@@ -155,10 +155,13 @@ class RecordSession:
     ) -> None:
         import pygame
 
+        from macrolab.simulators.base import LappingSimulator, track_of  # the env's: imported
+
         self.pygame = pygame
         self.recorder = env if isinstance(env, RecordingWrapper) else RecordingWrapper(env)
         self.races = races
-        self.laps = laps or int(getattr(env.unwrapped, "laps", 1))
+        base = env.unwrapped
+        self.laps = laps or (int(base.laps) if isinstance(base, LappingSimulator) else 1)
         self.seed = seed
         self.feel = feel or ControlFeel()
         self.axes = axes or GamepadAxes()
@@ -193,7 +196,7 @@ class RecordSession:
         if pygame.joystick.get_count() > 0:
             self.joystick = pygame.joystick.Joystick(0)
             self.joystick.init()
-        self.track = getattr(env.unwrapped, "track", None)
+        self.track = track_of(env)
         self._map_cache: Any = None
         self.hud = _HUD(races=races, laps=self.laps)
         self._started = False

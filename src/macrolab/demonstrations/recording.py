@@ -172,21 +172,18 @@ def _crossing_time(distance: np.ndarray, times: np.ndarray, target: float) -> fl
 
 
 def track_length_of(env: gym.Env) -> float | None:
-    """The track length of a simulator, if it exposes one (used to unwrap progress)."""
-    from macrolab.simulators.common import wrapper_attr  # here: reading logs needs no simulator
+    """The track length of a simulator, if it exposes one (used to unwrap progress): its own
+    ``track_length_m`` or ``length_m``, else its macrolab track's (``TrackedSimulator``)."""
+    # here: reading logs needs no simulator
+    from macrolab.simulators.base import track_of
+    from macrolab.simulators.common import wrapper_attr
 
     for attribute in ("track_length_m", "length_m"):
         value = wrapper_attr(env, attribute)
         if isinstance(value, int | float):
             return float(value)
-    track = wrapper_attr(env, "track")
-    for attribute in ("length_m", "length", "total_length"):
-        value = getattr(track, attribute, None)
-        if callable(value):
-            value = value()
-        if isinstance(value, int | float | np.floating):
-            return float(value)
-    return None
+    track = track_of(env)
+    return None if track is None else float(track.length_m)
 
 
 class RecordingWrapper(gym.Wrapper):

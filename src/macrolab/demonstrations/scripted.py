@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from macrolab.errors import ConfigError, MacrolabError
-from macrolab.units import MOVEMENT_RANGES, TICK_MS
+from macrolab.units import MOVEMENT_RANGES
 
 GRAVITY = 9.81
 
@@ -282,14 +282,16 @@ class ScriptedDriver:
     """One driver: call :meth:`reset` at the start of a race, then :meth:`act` every tick."""
 
     def __init__(self, env: Any, profile: DriverProfile, rng: np.random.Generator) -> None:
+        from macrolab.simulators.base import CarSimulator, tick_ms_of, track_of  # env's: imported
+
         base = env.unwrapped
-        self.track = getattr(base, "track", None)
+        self.track = track_of(env)
         if self.track is None:
             raise MacrolabError(
                 "the scripted demonstrator needs a simulator that exposes its track "
                 "(env.unwrapped.track); this one does not"
             )
-        car = getattr(base, "car", None)
+        car = base.car if isinstance(base, CarSimulator) else None
         p = profile.resolved()
         self.wheelbase = p.wheelbase_m or getattr(car, "wheelbase_m", None) or 2.6
         self.steer_lock = p.steer_lock_rad or getattr(car, "steer_lock_rad", None) or 0.366
@@ -297,7 +299,7 @@ class ScriptedDriver:
         self.profile = p
         self.rng = rng
         self.plan = TrackPlan(self.track, p, self.mu)
-        self.dt_ms = int(getattr(base, "tick_ms", TICK_MS))
+        self.dt_ms = int(tick_ms_of(env))
         self.delay_ticks = max(0, int(round(p.reaction_ms / self.dt_ms)))
         self.reset({})
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from macrolab.compiling import announce
 from macrolab.config import to_container
+from macrolab.demonstrations.recording import RaceLog
 from macrolab.errors import ConfigError
 from macrolab.primitives import Primitives
 from macrolab.units import DEVICE_QUANTUM, DRIVING_MOVEMENTS, MOVEMENT_RANGES, TICK_MS
@@ -303,8 +304,9 @@ def segment_races(
     options = options or SegmentationOptions()
     all_movements, all_durations, all_races = [], [], []
     for race_id, race in enumerate(races):
-        movements = getattr(race, "movements", race)
-        dt_ms = int(getattr(race, "dt_ms", TICK_MS))
+        is_log = isinstance(race, RaceLog)
+        movements = race.movements if is_log else race
+        dt_ms = int(race.dt_ms) if is_log else TICK_MS
         values, durations = segment_ticks(movements, options, dt_ms=dt_ms)
         all_movements.append(values)
         all_durations.append(durations)

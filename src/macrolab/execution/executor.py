@@ -22,6 +22,7 @@ import numpy as np
 
 from macrolab.errors import DataFileError
 from macrolab.execution.learners import Decision
+from macrolab.simulators.base import tick_ms_of
 
 #: Per-tick path columns recorded when ``record_path`` is set (the state after each tick).
 PATH_COLUMNS: tuple[str, ...] = (
@@ -174,8 +175,7 @@ class MacroExecutor:
         self.max_episode_ticks = max_episode_ticks
         names = list(macros.movement_names)
         self._steer_column = names.index("steer") if "steer" in names else None
-        tick_ms = getattr(env.unwrapped, "tick_ms", 20)
-        self.tick_s = float(tick_ms) / 1000.0
+        self.tick_s = float(tick_ms_of(env)) / 1000.0
         self._actions = [np.asarray(row) for row in macros.movements]
 
     def run_episode(

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.protocols import KindDiscretiser, TiledDiscretiser
+
 try:  # the class must derive from PythonModel for pyfunc; mlflow is a dependency of macrolab
     from mlflow.pyfunc import PythonModel
 except ImportError:  # pragma: no cover - mlflow is installed with macrolab
@@ -44,8 +46,7 @@ with warnings.catch_warnings():
             self.discretiser = discretiser
             self.feature_names = tuple(feature_names)
             self.q: np.ndarray | None = None
-            self.tilings = int(getattr(discretiser, "tilings", 1))
-            self.n_tile_states = int(getattr(discretiser, "n_tile_states", 0))
+            self.tilings, self.n_tile_states = _tiling(discretiser)
 
         def __getstate__(self) -> dict[str, Any]:
             state = dict(self.__dict__)
@@ -76,6 +77,14 @@ with warnings.catch_warnings():
                 [int(np.argmax(self.values(int(self.discretiser(row))))) for row in rows],
                 dtype=np.int64,
             )
+
+
+def _tiling(discretiser: Any) -> tuple[int, int]:
+    """(tilings, cells per tiling) of a :class:`~macrolab.protocols.TiledDiscretiser`, (1, 0)
+    for any other discretiser (one table; the cell count is not used then)."""
+    if isinstance(discretiser, TiledDiscretiser):
+        return int(discretiser.tilings), int(discretiser.n_tile_states)
+    return 1, 0
 
 
 def _observations(model_input: Any, feature_names: tuple[str, ...]) -> np.ndarray:
@@ -127,8 +136,10 @@ def save_policy_model(
             {
                 "features": list(feature_names),
                 "n_macros": int(q.shape[1]),
-                "tilings": int(getattr(discretiser, "tilings", 1)),
-                "discretiser": getattr(discretiser, "kind", type(discretiser).__name__),
+                "tilings": _tiling(discretiser)[0],
+                "discretiser": discretiser.kind
+                if isinstance(discretiser, KindDiscretiser)
+                else type(discretiser).__name__,
             },
             indent=2,
         )  # fmt: skip

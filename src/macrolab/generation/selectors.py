@@ -43,6 +43,7 @@ from macrolab.errors import ConfigError, MacrolabError
 from macrolab.generation.candidates import Candidates
 from macrolab.generation.distances import Distance, Spans
 from macrolab.primitives import Primitives
+from macrolab.protocols import MaximinStepDistance, NearestUpdatingDistance
 from macrolab.registry import register
 
 BYTES_PER_GIB = 1024**3
@@ -69,7 +70,7 @@ def maximin_select(
     nearest = distance.one_to_all(spans, 0)  # min distance of each candidate to the chosen set
     taken = np.zeros(n, bool)
     taken[0] = True
-    update = getattr(distance, "update_nearest", None) or _plain_update(distance)
+    update = _update_of(distance)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -77,7 +78,7 @@ def maximin_select(
         bar = tqdm(total=k, initial=1, desc="maximin", unit="macro", leave=False, delay=2.0,
                    disable=None)  # fmt: skip  # none off a terminal (no \r in logs)
     # A metric's own step (Diff's) prunes with the triangle inequality and returns the next pick.
-    pruned = getattr(distance, "maximin_step", None)
+    pruned = distance.maximin_step if isinstance(distance, MaximinStepDistance) else None
     owner = np.zeros(n, np.int64)  # the step whose centre is nearest to each candidate
     # Chosen candidates can never win again; duplicates (0) only lose to positive distances.
     best = int(np.argmax(np.where(taken, -1.0, nearest)))  # lowest index among ties
@@ -95,6 +96,14 @@ def maximin_select(
     if bar is not None:
         bar.close()
     return chosen
+
+
+def _update_of(distance: Distance) -> Any:
+    """The distance's own ``update_nearest`` (:class:`NearestUpdatingDistance`), else the plain
+    minimum over ``one_to_all``."""
+    if isinstance(distance, NearestUpdatingDistance):
+        return distance.update_nearest
+    return _plain_update(distance)
 
 
 def _plain_update(distance: Distance):
@@ -186,7 +195,7 @@ def medoid_loss(spans: Spans, distance: Distance, medoids: np.ndarray) -> float:
 
     ``len(medoids)`` calls of ``one_to_all`` (O(K N) distances, O(N) memory)."""
     nearest = np.asarray(distance.one_to_all(spans, int(medoids[0])), dtype=np.float64).copy()
-    update = getattr(distance, "update_nearest", None) or _plain_update(distance)
+    update = _update_of(distance)
     for medoid in medoids[1:]:
         update(spans, int(medoid), nearest)
     return float(nearest.sum())
