@@ -130,3 +130,13 @@ def test_a_reward_object_is_used_as_it_is():
 
     reward = Constant()
     assert build_reward(reward, BareEnv()) is reward
+
+
+def test_the_grid_discretiser_has_features_kind_and_tile_coding():
+    from macrolab.execution.discretisers import GridDiscretiser
+
+    grid = GridDiscretiser(features={"speed_mps": [10.0, 20.0]}, feature_names=("speed_mps", "x"))
+    assert isinstance(grid, protocols.FeatureDiscretiser) and grid.features == ("speed_mps",)
+    assert isinstance(grid, protocols.KindDiscretiser) and grid.kind == "grid"
+    policy = GreedyMacroPolicy(grid, ("speed_mps", "x"))
+    assert (policy.tilings, policy.n_tile_states) == (grid.tilings, grid.n_tile_states)
