@@ -69,8 +69,8 @@ def test_a_driving_simulator_has_every_optional_member():
 
 def test_protocols_re_exports_the_simulators_optional_members():
     """One definition: macrolab.protocols names the simulators layer's classes."""
-    assert protocols.TrackedSimulator is base.TrackedSimulator
-    assert protocols.TickingSimulator is base.TickingSimulator
+    for name in protocols.SIMULATOR_MEMBERS:
+        assert getattr(protocols, name) is vars(base)[name]
     assert base.TrackedSimulator in protocols.TrackSimulator.__mro__  # builds on it
 
 

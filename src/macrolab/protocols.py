@@ -29,12 +29,6 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from macrolab.registry import CONTEXT_PARAMETERS
-from macrolab.simulators.base import (
-    CarSimulator,
-    LappingSimulator,
-    TickingSimulator,
-    TrackedSimulator,
-)
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -42,6 +36,13 @@ if TYPE_CHECKING:
     from macrolab.generation.candidates import Candidates
     from macrolab.generation.distances import Spans
     from macrolab.primitives import Primitives
+    from macrolab.simulators.base import (
+        CarSimulator,
+        LappingSimulator,
+        TickingSimulator,
+        TrackedSimulator,
+        TrackSimulator,
+    )
 
 
 #: ``info`` keys every simulator step must report (the executor, rewards and metrics read them).
@@ -107,16 +108,28 @@ class Simulator(Protocol):
     def close(self) -> None: ...
 
 
-@runtime_checkable
-class TrackSimulator(TrackedSimulator, Protocol):
-    """A :class:`Simulator` on a macrolab track section (optional; the main job needs one):
-    ``track`` (:class:`macrolab.tracks.Track`) and the section's ``section_length_m``. Checked
-    on ``env.unwrapped``. The simulator's other optional members are defined in the simulators
-    layer (the demonstrations check them there) and re-exported here: ``TrackedSimulator``
-    (``track``), ``TickingSimulator`` (``tick_ms``), ``LappingSimulator`` (``laps``),
-    ``CarSimulator`` (``car``)."""
+#: A simulator's optional members, checked with isinstance on ``env.unwrapped``: defined in
+#: :mod:`macrolab.simulators.base` (the demonstrations layer below reads them there) and
+#: re-exported here on first use (importing them here loads every built-in simulator):
+#: ``TrackedSimulator`` (``track``), ``TrackSimulator`` (``track`` and the section's
+#: ``section_length_m``; the main job needs one), ``TickingSimulator`` (``tick_ms``),
+#: ``LappingSimulator`` (``laps``), ``CarSimulator`` (``car``).
+SIMULATOR_MEMBERS: tuple[str, ...] = (
+    "CarSimulator",
+    "LappingSimulator",
+    "TickingSimulator",
+    "TrackSimulator",
+    "TrackedSimulator",
+)
 
-    section_length_m: float
+
+def __getattr__(name: str) -> Any:
+    """The simulator's optional protocols of :data:`SIMULATOR_MEMBERS`, imported when asked."""
+    if name in SIMULATOR_MEMBERS:
+        from macrolab.simulators import base
+
+        return vars(base)[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --- demonstrator ---------------------------------------------------------------------------
@@ -737,11 +750,12 @@ def check_reward(reward: Reward, env: gym.Env, *, steps: int = 20, seed: int = 0
 
 __all__ = [
     "CONTEXT_PARAMETERS",
-    "CarSimulator",
     "PATH_INFO_KEYS",
     "PROTOCOLS",
     "REQUIRED_INFO_KEYS",
+    "SIMULATOR_MEMBERS",
     "Callback",
+    "CarSimulator",
     "Demonstrator",
     "Discretiser",
     "Distance",

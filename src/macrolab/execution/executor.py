@@ -22,7 +22,6 @@ import numpy as np
 
 from macrolab.errors import DataFileError
 from macrolab.execution.learners import Decision
-from macrolab.simulators.base import tick_ms_of
 
 #: Per-tick path columns recorded when ``record_path`` is set (the state after each tick).
 PATH_COLUMNS: tuple[str, ...] = (
@@ -175,6 +174,8 @@ class MacroExecutor:
         self.max_episode_ticks = max_episode_ticks
         names = list(macros.movement_names)
         self._steer_column = names.index("steer") if "steer" in names else None
+        from macrolab.simulators.base import tick_ms_of  # the env's package: imported
+
         self.tick_s = float(tick_ms_of(env)) / 1000.0
         self._actions = [np.asarray(row) for row in macros.movements]
 

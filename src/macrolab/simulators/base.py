@@ -59,6 +59,14 @@ class TrackedSimulator(Protocol):
 
 
 @runtime_checkable
+class TrackSimulator(TrackedSimulator, Protocol):
+    """A simulator on a macrolab track section (optional; the main job needs one): ``track``
+    and the section's ``section_length_m``."""
+
+    section_length_m: float
+
+
+@runtime_checkable
 class LappingSimulator(Protocol):
     """A simulator that says how many laps an episode drives (optional: without, one)."""
 
