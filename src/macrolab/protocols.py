@@ -36,6 +36,13 @@ if TYPE_CHECKING:
     from macrolab.generation.candidates import Candidates
     from macrolab.generation.distances import Spans
     from macrolab.primitives import Primitives
+    from macrolab.simulators.base import (
+        CarSimulator,
+        LappingSimulator,
+        TickingSimulator,
+        TrackedSimulator,
+        TrackSimulator,
+    )
 
 
 #: ``info`` keys every simulator step must report (the executor, rewards and metrics read them).
@@ -101,14 +108,28 @@ class Simulator(Protocol):
     def close(self) -> None: ...
 
 
-@runtime_checkable
-class TrackSimulator(Protocol):
-    """A :class:`Simulator` on a macrolab track section (optional; the main job and the
-    scripted driver need one): ``track`` (:class:`macrolab.tracks.Track`) and the section's
-    ``section_length_m``. Checked on ``env.unwrapped``."""
+#: A simulator's optional members, checked with isinstance on ``env.unwrapped``: defined in
+#: :mod:`macrolab.simulators.base` (the demonstrations layer below reads them there) and
+#: re-exported here on first use (importing them here loads every built-in simulator):
+#: ``TrackedSimulator`` (``track``), ``TrackSimulator`` (``track`` and the section's
+#: ``section_length_m``; the main job needs one), ``TickingSimulator`` (``tick_ms``),
+#: ``LappingSimulator`` (``laps``), ``CarSimulator`` (``car``).
+SIMULATOR_MEMBERS: tuple[str, ...] = (
+    "CarSimulator",
+    "LappingSimulator",
+    "TickingSimulator",
+    "TrackSimulator",
+    "TrackedSimulator",
+)
 
-    track: Any
-    section_length_m: float
+
+def __getattr__(name: str) -> Any:
+    """The simulator's optional protocols of :data:`SIMULATOR_MEMBERS`, imported when asked."""
+    if name in SIMULATOR_MEMBERS:
+        from macrolab.simulators import base
+
+        return vars(base)[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --- demonstrator ---------------------------------------------------------------------------
@@ -186,6 +207,32 @@ class Distance(Protocol):
     def one_to_all(self, spans: Spans, i: int) -> np.ndarray: ...
 
     def matrix(self, spans: Spans, *, dtype: Any = ..., progress: bool = ...) -> np.ndarray: ...
+
+
+@runtime_checkable
+class NearestUpdatingDistance(Protocol):
+    """A :class:`Distance` with its own Maximin step (optional; the base class has one):
+    ``update_nearest(spans, i, nearest)`` sets ``nearest = min(nearest, one_to_all(spans, i))``
+    in place, exactly."""
+
+    def update_nearest(self, spans: Spans, i: int, nearest: np.ndarray) -> None: ...
+
+
+@runtime_checkable
+class MaximinStepDistance(Protocol):
+    """A :class:`Distance` that runs a whole pruned Maximin step (optional; ``diff``'s):
+    ``maximin_step(spans, chosen, step, nearest, owner, taken)`` folds ``chosen[step]`` into
+    ``nearest`` and ``owner`` and returns the next pick."""
+
+    def maximin_step(
+        self,
+        spans: Spans,
+        chosen: np.ndarray,
+        step: int,
+        nearest: np.ndarray,
+        owner: np.ndarray,
+        taken: np.ndarray,
+    ) -> int: ...
 
 
 # --- selector -------------------------------------------------------------------------------
@@ -299,6 +346,22 @@ class TiledDiscretiser(Discretiser, Protocol):
 
     tilings: int
     n_tile_states: int
+
+
+@runtime_checkable
+class FeatureDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` that names the features it reads (optional): shown in
+    ``macrolab-train``'s summary."""
+
+    features: tuple[str, ...]
+
+
+@runtime_checkable
+class KindDiscretiser(Discretiser, Protocol):
+    """A :class:`Discretiser` that names its kind (optional, e.g. ``grid``): written into the
+    policy model's description (else its class name)."""
+
+    kind: str
 
 
 @runtime_checkable
@@ -690,17 +753,27 @@ __all__ = [
     "PATH_INFO_KEYS",
     "PROTOCOLS",
     "REQUIRED_INFO_KEYS",
+    "SIMULATOR_MEMBERS",
     "Callback",
+    "CarSimulator",
     "Demonstrator",
     "Discretiser",
     "Distance",
     "EpsilonSchedule",
+    "FeatureDiscretiser",
     "FittedDiscretiser",
+    "KindDiscretiser",
+    "LappingSimulator",
     "Learner",
+    "MaximinStepDistance",
+    "NearestUpdatingDistance",
     "ProtocolViolation",
     "Reward",
     "Selector",
     "Simulator",
+    "TickingSimulator",
+    "TrackSimulator",
+    "TrackedSimulator",
     "check_discretiser",
     "check_distance",
     "check_learner",

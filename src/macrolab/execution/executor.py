@@ -174,8 +174,9 @@ class MacroExecutor:
         self.max_episode_ticks = max_episode_ticks
         names = list(macros.movement_names)
         self._steer_column = names.index("steer") if "steer" in names else None
-        tick_ms = getattr(env.unwrapped, "tick_ms", 20)
-        self.tick_s = float(tick_ms) / 1000.0
+        from macrolab.simulators.base import tick_ms_of  # the env's package: imported
+
+        self.tick_s = float(tick_ms_of(env)) / 1000.0
         self._actions = [np.asarray(row) for row in macros.movements]
 
     def run_episode(
