@@ -117,7 +117,7 @@ PYTHON = "Python's own objects: modules, import specs, classes' names, modules a
 FIELDS = "a dataclass's own fields, by name"
 WRAPPERS = "gymnasium's attribute access through wrappers (get_wrapper_attr), or an env that has none"
 CHECKS = "a conformance check saying what a plugin returned (dtype, shape) or lacks"
-OTHERS = "another library's objects (highway-env's vehicle, pygame's keys, a ConfigStore node, model input)"
+OTHERS = "another library's objects (highway-env's vehicle, pygame's keys, a ConfigStore node, model input, loky's executor)"
 CONFIG = "the shape of a config value"
 CAR = "a simulator's car: each simulator's own parameters dataclass (grip and steering geometry)"
 
@@ -143,6 +143,10 @@ PROBES_THAT_STAY: dict[str, str] = {
     "macrolab/execution/results.py:Curves.truncated_to:*": FIELDS,
     "macrolab/execution/settings.py:TrainingSettings.fingerprint_view:*": FIELDS,
     "macrolab/execution/settings.py:TrainingSettings.from_config:*": FIELDS,
+    "macrolab/compiling.py:lock_cache_index:macrolab_locked": PYTHON,
+    "macrolab/experiment/interrupts.py:exit_if_multirun_done:__spec__": PYTHON,
+    "macrolab/experiment/interrupts.py:exit_if_multirun_done:name": PYTHON,
+    "macrolab/experiment/interrupts.py:stop_idle_workers:_executor": OTHERS,
     "macrolab/experiment/pipeline.py:beam_settings:__len__": CONFIG,
     "macrolab/experiment/policy_model.py:_observations:columns": OTHERS,
     "macrolab/experiment/tracking.py:check_server_answers:reason": ERRORS,

@@ -337,7 +337,7 @@ def test_a_bad_value_anywhere_in_a_sweep_stops_it_before_the_first_job(tmp_path)
     done = _run(["macrolab.apps.main", *TINY, "seed=0,1", "training.episodes=40,-5"], tmp_path)
     assert done.returncode == 2, done.stderr[-2000:]
     assert done.stderr.strip().splitlines()[-1] == (
-        "error: macros=human_table1 seed=0 training.episodes=-5: training.episodes must be a "
+        "error: seed=0 macros=human_table1 training.episodes=-5: training.episodes must be a "
         "whole number > 0, got -5"
     )
     assert not (tmp_path / "outputs").exists()  # no job ran, no database, no sweep folder
@@ -356,7 +356,7 @@ def test_a_bad_combination_of_swept_values_stops_the_sweep_before_its_first_job(
     ]
     problem = command_line_error("config", sweep, check_job=_check_job)
     assert problem == (
-        "macros=human_table1 seed=0 discretiser.tilings=5 discretiser.features.progress_frac.bins"
+        "seed=0 macros=human_table1 discretiser.tilings=5 discretiser.features.progress_frac.bins"
         "=300: discretiser.grid: 5 tilings of 22500 cells make more state codes than an int64 "
         "holds; use fewer tilings or bins"
     )

@@ -26,7 +26,8 @@ COMMAND = [
     "training.eval_every=20", "training.checkpoint_every=20", "tracking.experiment=stop",
     "evaluation.beam_search.enabled=false",
 ]  # fmt: skip
-pytestmark = pytest.mark.slow
+# one worker runs both (pytest-xdist): the SIGKILL test counts the runs the Ctrl-C test left
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("multirun-interrupts")]
 
 
 @pytest.fixture(scope="module")

@@ -75,6 +75,7 @@ def test_paper_literal_is_the_paper_as_written(compose_main):
         "learner.gamma", "learner.epsilon_start", "reward.name", "reward.time_cost_per_s",
         "reward.off_track_penalty", "reward.progress_per_m", "reward.finish_bonus",
         "reward.unfinished_per_m",  # the time_only reward's own default (its schema shows it)
+        "reward.timeout_penalty",  # the progress reward's key, which time_only has not
     }  # fmt: skip
 
 
