@@ -3,11 +3,12 @@
 #
 # `macrolab` with these defaults is a quicker but faithful version of `experiment=paper`: both
 # arms (human-defined and PbD macros) x 5 seeds (the paper experiment runs 10) x 8,000 episodes
-# as one Hydra multirun on the joblib launcher (about 3 minutes on 2 cores, 1.5 once the
-# demonstration and searches are cached); it ends by printing the report (macrolab-report).
+# as one Hydra multirun on the joblib launcher (about 1.5 minutes on 2 cores the first time,
+# 1 once numba has compiled: benchmarks/bench_main.py --main-job); it ends by printing the
+# report (macrolab-report).
 # Fewer episodes are not faithful: at 3,000-5,000 episodes the PbD agent has not yet overtaken
 # the human-defined one (docs/experiment.md). Examples:
-#   macrolab                                          # the quickstart comparison (< 5 min)
+#   macrolab                                          # the quickstart comparison (< 2 min)
 #   macrolab experiment=paper                         # the paper: 2 arms x 10 seeds x 8,000 episodes
 #   macrolab macros=pbd seed=3 hydra.mode=RUN         # one job, no sweep
 #   macrolab experiment=paper sweep=k                 # eps_Macro-Action sweep (conf/sweep/)
