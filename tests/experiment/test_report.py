@@ -113,6 +113,24 @@ def test_report_reads_runs_back_from_mlflow(tmp_path, mlflow_uri):
         report.load_runs(uri, "nope")
 
 
+def test_a_job_that_ran_again_in_its_multirun_counts_once(mlflow_uri):
+    """A resumed sweep with a fixed folder logs its finished jobs again: the latest run of each
+    job is the one the report reads, so no seed is counted twice."""
+    for time_s in (16.0, 17.0):  # the same two jobs, logged by two invocations of one sweep
+        for seed in range(2):
+            with JobTracker(
+                mlflow_uri, "again", run_name=f"macros=human_table1,seed={seed}",
+                tags={"arm": "human", "seed": seed, "multirun": "/sweep/fixed"},
+            ) as t:  # fmt: skip
+                t.log_metrics({tracking.EVAL_SECTION_TIME: time_s + seed})
+    with JobTracker(mlflow_uri, "again", tags={"arm": "human", "seed": 9}) as t:
+        t.log_metrics({tracking.EVAL_SECTION_TIME: 30.0})  # a single job: no multirun, kept
+    records = report.load_runs(mlflow_uri, "again")
+    times = sorted(r.metrics[tracking.EVAL_SECTION_TIME] for r in records)
+    assert times == [17.0, 18.0, 30.0]
+    assert len(report.load_runs(mlflow_uri, "again", multirun="/sweep/fixed")) == 2
+
+
 def test_groups_with_their_own_demonstrations_get_a_demonstrator_column():
     runs = []
     for skill, demo, base in (("0.8", 15.0, 15.6), ("0.5", 15.7, 15.3)):

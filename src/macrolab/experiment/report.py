@@ -73,7 +73,12 @@ def load_runs(
     filter_string: str = "",
     finished_only: bool = True,
 ) -> list[RunRecord]:
-    """Runs of ``experiment`` (optionally only one multirun's), oldest first."""
+    """Runs of ``experiment`` (optionally only one multirun's), oldest first.
+
+    A job counts once: when one multirun holds several runs of the same job (its tag and run
+    name), as a resumed sweep with a fixed folder does (``experiment=paper_torcs`` re-logs its
+    finished jobs when it continues the others), only the latest is kept, so no seed is counted
+    twice in the statistics."""
     from macrolab.errors import MacrolabError
 
     mlflow_client = tracking.client(uri)
@@ -115,7 +120,23 @@ def load_runs(
         page_token = page.token
         if not page_token:
             break
-    return records
+    return _latest_run_per_job(records)
+
+
+def _latest_run_per_job(records: list[RunRecord]) -> list[RunRecord]:
+    """``records`` (oldest first) without the earlier runs of a job that ran again in the same
+    multirun; runs outside a multirun, or without a name, are all kept."""
+    latest: dict[tuple[str, str], int] = {}
+    for index, record in enumerate(records):
+        multirun = record.tags.get(tracking.MULTIRUN_TAG)
+        if multirun and record.run_name:
+            latest[(multirun, record.run_name)] = index
+    kept = set(latest.values())
+    return [
+        record
+        for index, record in enumerate(records)
+        if not (record.tags.get(tracking.MULTIRUN_TAG) and record.run_name) or index in kept
+    ]
 
 
 def latest_multirun(uri: str, experiment: str) -> str | None:
