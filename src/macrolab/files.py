@@ -137,6 +137,23 @@ def file_lock(path: str | os.PathLike[str]) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def locked_elsewhere(path: str | os.PathLike[str]) -> bool:
+    """True when another process holds :func:`file_lock` on ``path`` now (a look, not a wait:
+    the lock is not kept)."""
+    import fcntl
+
+    lock = Path(path)
+    if not lock.is_file():
+        return False
+    with open(lock, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return False
+
+
 def resolve_package_path(text: str) -> Path:
     """A path from config: ``pkg://package/relative`` inside an installed package, else a file
     path (``~`` expanded). Raises ``ModuleNotFoundError`` for an unknown package."""

@@ -60,6 +60,7 @@ from macrolab.files import (
     columns_csv,
     file_lock,
     fingerprint,
+    locked_elsewhere,
     resolve_package_path,
 )
 from macrolab.protocols import CONTEXT_PARAMETERS, TrackSimulator
@@ -211,7 +212,7 @@ def library_beam_search(
     )  # fmt: skip
     path = cache_dir / "beam_search" / f"{key}.json"
     lock = cache_dir / "beam_search" / f"{key}.lock"
-    if not wait and not path.is_file() and _locked_elsewhere(lock):
+    if not wait and not path.is_file() and locked_elsewhere(lock):
         return SEARCH_BUSY
     with file_lock(lock):
         if path.is_file():
@@ -230,21 +231,6 @@ def library_beam_search(
 
 #: :func:`library_beam_search`'s answer when another job holds the search (``wait=False``)
 SEARCH_BUSY: dict[str, Any] = {"busy": True}
-
-
-def _locked_elsewhere(lock: Path) -> bool:
-    """True when another process holds the :func:`~macrolab.files.file_lock` on ``lock``."""
-    import fcntl
-
-    if not lock.is_file():
-        return False
-    with open(lock, "a") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        fcntl.flock(handle, fcntl.LOCK_UN)
-    return False
 
 
 def library_content(library: Any) -> str:
