@@ -45,24 +45,10 @@ from macrolab.tracks import Track
 from macrolab.units import TICK_MS
 
 from macrolab_torcs.installation import Installation, find_installation
-from macrolab_torcs.process import TorcsError, TorcsProcess, TrackInfo
+from macrolab_torcs.process import STATE_FIELDS, TorcsError, TorcsProcess, TrackInfo
 
 MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
 TOP_SPEED_BOUND_MPS = 120.0  # no TORCS road car goes faster; bounds the speed features
-#: The fields of the robot's state the env reads (a state without one of them is an error).
-STATE_FIELDS = (
-    "time",
-    "distFromStart",
-    "toMiddle",
-    "yawError",
-    "vx",
-    "vy",
-    "yawRate",
-    "wheelAngle",
-    "width",
-    "x",
-    "y",
-)
 #: TORCS's length and macrolab's may differ by this much before the env refuses the pair.
 LENGTH_TOLERANCE_M = 1.0
 

@@ -52,7 +52,9 @@ _FIELD = re.compile(rb"\((\w+) ([-+\d.eEnaif]+)\)")
 #: is ``MLS1``, the field count (uint32) and these fields as little-endian doubles; an action
 #: is ``MLA1``, 4 pad bytes, steer, accel, brake. It skips formatting ~70 fields as text in the
 #: robot and parsing them with a regex here (docs/torcs.md, "Throughput").
-BIN_FIELDS = (
+#: The state's time, pose and motion, first on the wire: what the env reads every tick (a state
+#: without one of them, or with one not finite, is an error there).
+STATE_FIELDS = (
     "time",
     "distFromStart",
     "toMiddle",
@@ -64,6 +66,8 @@ BIN_FIELDS = (
     "width",
     "x",
     "y",
+)
+BIN_FIELDS = STATE_FIELDS + (
     "laps",
     "lastLapTime",
     "gear",
