@@ -201,18 +201,22 @@ def builtin_env(params: dict[str, float]) -> TrackDrivingEnv:
     )
 
 
-def run_builtin(params: dict[str, float], actions: tuple | None = None) -> dict[str, Any]:
-    """Every manoeuvre on the built-in car with ``params``."""
+def manoeuvres(env: Any) -> dict[str, Any]:
+    """The step-steer and straight-line manoeuvres on ``env``, which is closed after them."""
     from fit_car import trace  # the longitudinal manoeuvres (same folder)
 
-    env = builtin_env(params)
     try:
-        out: dict[str, Any] = {
+        return {
             "steps": [step_steer(env, v, s) for v in STEP_SPEEDS_MPS for s in STEP_STEERS],
             "straight": [trace(env, False), trace(env, True)],
         }
     finally:
         env.close()
+
+
+def run_builtin(params: dict[str, float], actions: tuple | None = None) -> dict[str, Any]:
+    """Every manoeuvre on the built-in car with ``params``."""
+    out = manoeuvres(builtin_env(params))
     if actions is not None:
         section = TrackDrivingEnv(start_m=0.0, end_m=SECTION_END_M, car={**CarParameters().as_dict(), **params})  # fmt: skip
         try:
@@ -224,16 +228,7 @@ def run_builtin(params: dict[str, float], actions: tuple | None = None) -> dict[
 
 def run_torcs() -> dict[str, Any]:
     """Every manoeuvre on TORCS, and the scripted driver's actions on the section."""
-    from fit_car import trace
-
-    env = TorcsEnv(end_m=None, laps=1, terminate_off_track=False)
-    try:
-        out: dict[str, Any] = {
-            "steps": [step_steer(env, v, s) for v in STEP_SPEEDS_MPS for s in STEP_STEERS],
-            "straight": [trace(env, False), trace(env, True)],
-        }
-    finally:
-        env.close()
+    out = manoeuvres(TorcsEnv(end_m=None, laps=1, terminate_off_track=False))
     section = TorcsEnv(start_m=0.0, end_m=SECTION_END_M)
     try:
         out["actions"] = drive_actions(section)
