@@ -37,8 +37,8 @@ STATUS_NAMES = ("running", "finished", "off_track", "timeout")
 #: ...})`` keys), in the order the simulators take them.
 START_NOISE_NAMES: tuple[str, ...] = ("lateral_m", "speed_mps", "heading_rad")
 
-#: The fixed observation features, in order (the compiled step's ``F_*`` indices) (units in the names; fractions are of the section
-#: length and of the half width).
+#: The fixed observation features, in the order of the compiled step's ``F_*`` indices (units
+#: in the names; fractions are of the section length and of the half width).
 BASE_FEATURE_NAMES: tuple[str, ...] = (
     "progress_m",
     "progress_frac",
