@@ -49,6 +49,28 @@ def test_paper_torcs_composes_with_its_documented_size():
     assert "macrolab_torcs_continue" in hydra.callbacks
 
 
+def test_paper_torcs_full_is_experiment_paper_on_torcs_made_resumable():
+    full = OmegaConf.to_container(compose_main("experiment=paper_torcs_full"))
+    paper = OmegaConf.to_container(compose_main("experiment=paper", "simulator=torcs"))
+    differ = {
+        (section, key)
+        for section in paper
+        for key in (paper[section] if isinstance(paper[section], dict) else [None])
+        if (paper[section].get(key) if key else paper[section])
+        != (full[section].get(key) if key else full[section])
+    }
+    assert differ == {("description", None), ("tracking", "experiment"),
+                      ("training", "checkpoint_every"), ("training", "keep_checkpoint"),
+                      ("training", "resume"), ("evaluation", "beam_search")}  # fmt: skip
+    assert full["training"]["episodes"] == 8000 and full["simulator"]["name"] == "torcs"
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+        hydra = compose("config", ["experiment=paper_torcs_full"], return_hydra_config=True).hydra
+    assert OmegaConf.to_container(hydra.sweep)["dir"].endswith("/multirun/paper_torcs_full")
+    assert "macrolab_torcs_continue" in hydra.callbacks
+    assert OmegaConf.to_container(hydra.sweeper.params) == {"macros": "human_table1,pbd",
+                                                            "seed": "range(0,10)"}  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [

@@ -30,6 +30,7 @@ import functools
 import json
 import logging
 import math
+import resource
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -763,6 +764,7 @@ class Job:
     out_dir: Path
     cache_dir: Path
     began: float
+    cpu_began: float
 
     @property
     def arm(self) -> str:
@@ -823,10 +825,19 @@ class Evaluated:
     video: Path | None = None
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and of its children that have ended (a simulator process such as
+    TORCS, once closed): the job's ``time/cpu_s``, a measure of its work that the machine's load
+    does not inflate, unlike its wall time."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    ended = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + ended.ru_utime + ended.ru_stime
+
+
 def job_settings(cfg: DictConfig | Mapping[str, Any]) -> Job:
     """Stage 0: the settings checked and the simulator built (:func:`checked_settings`), and
     where the job runs (its folder made only now, after every check)."""
-    began = time.perf_counter()
+    began, cpu_began = time.perf_counter(), cpu_seconds()
     settings = to_container(cfg)
     settings.pop("hydra", None)
     env = checked_settings(settings)
@@ -834,7 +845,7 @@ def job_settings(cfg: DictConfig | Mapping[str, Any]) -> Job:
     out_dir = Path(settings["paths"].get("output_dir") or context.out_dir or ".").resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     cache_dir = Path(settings["paths"]["cache_dir"]).resolve()
-    return Job(settings, env, context, out_dir, cache_dir, began)
+    return Job(settings, env, context, out_dir, cache_dir, began, cpu_began)
 
 
 def demonstrate(job: Job) -> Demonstration:
@@ -1082,8 +1093,10 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             macros.beam = _beam_search(job, macros.library, macros.metrics)
         evaluated = evaluate_job(job, demo, macros, trained)
         logged = track(job, tracker, macros, trained, evaluated) if tracker is not None else []
+        job.env.close()  # a simulator process (TORCS) ends here, so its CPU time counts below
         seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
-                   "train": trained.seconds, "total": time.perf_counter() - job.began}  # fmt: skip
+                   "train": trained.seconds, "total": time.perf_counter() - job.began,
+                   "cpu": cpu_seconds() - job.cpu_began}  # fmt: skip
         result_file = write_job_result(job, evaluated.metrics, seconds)
         if tracker is not None:
             tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})
