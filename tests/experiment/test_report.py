@@ -164,3 +164,17 @@ def test_a_demonstration_per_run_is_compared_with_a_paired_test():
     assert same.vs_demonstrator_p == pytest.approx(stats.ttest_1samp(times, 15.0).pvalue)
     alone = format_report(build_report(pbd))  # no human-defined arm: still against the demonstrator
     assert "needs both arms" in alone and "pbd vs demonstrator" in alone and "paired" in alone
+
+
+def test_the_report_sums_what_the_runs_cost():
+    timed = [_record("human", 0, 16.0), _record("pbd", 0, 14.0), _record("pbd", 1, 14.1)]
+    costs = [(100.0, 150.0), (200.0, 300.0), (60.0, math.nan)]
+    for record, (wall, cpu) in zip(timed, costs, strict=True):
+        record.metrics.update({"time/total_s": wall, "time/cpu_s": cpu})
+    built = build_report([*timed, _record("human", 1, 16.2)], experiment="exp")
+    assert built.compute == report.Compute(runs=4, wall_s=360.0, wall_runs=3, cpu_s=450.0,
+                                           cpu_runs=2)  # fmt: skip
+    assert ("compute: 3 of 4 runs timed, 0.10 h of job wall time (120 s a run), 0.12 CPU-hours "
+            "over 2 runs (225 s a run") in " ".join(format_report(built).split())  # fmt: skip
+    untimed = build_report([_record("human", 0, 16.0), _record("pbd", 0, 14.0)])
+    assert untimed.compute.text() == "compute: 2 runs, no job times logged"

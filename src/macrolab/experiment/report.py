@@ -310,6 +310,37 @@ class Comparison:
 
 
 @dataclass(frozen=True)
+class Compute:
+    """What the runs cost: each job's wall time (``time/total_s``) and CPU time (``time/cpu_s``,
+    its simulator processes included), summed over the runs that logged them."""
+
+    runs: int
+    wall_s: float
+    wall_runs: int
+    cpu_s: float
+    cpu_runs: int
+
+    @classmethod
+    def of(cls, records: Sequence[RunRecord]) -> Compute:
+        """The sums over ``records`` (a run without a figure is left out of that sum)."""
+        wall = [r.metric("time/total_s") for r in records]
+        cpu = [r.metric("time/cpu_s") for r in records]
+        wall, cpu = [w for w in wall if np.isfinite(w)], [c for c in cpu if np.isfinite(c)]
+        return cls(len(records), float(sum(wall)), len(wall), float(sum(cpu)), len(cpu))
+
+    def text(self) -> str:
+        """One line: the totals and the mean per run, in hours and seconds."""
+        if self.wall_runs == 0:
+            return f"compute: {self.runs} runs, no job times logged"
+        line = (f"compute: {self.wall_runs} of {self.runs} runs timed, {self.wall_s / 3600:.2f} h "
+                f"of job wall time ({self.wall_s / self.wall_runs:.0f} s a run)")  # fmt: skip
+        if self.cpu_runs:
+            line += (f", {self.cpu_s / 3600:.2f} CPU-hours over {self.cpu_runs} runs "
+                     f"({self.cpu_s / self.cpu_runs:.0f} s a run, simulator processes included)")  # fmt: skip
+        return line
+
+
+@dataclass(frozen=True)
 class Report:
     """Everything the table prints."""
 
@@ -317,6 +348,7 @@ class Report:
     group_by: tuple[str, ...]
     groups: tuple[GroupSummary, ...]
     comparison: Comparison | None
+    compute: Compute | None = None
 
 
 def _group_name(record: RunRecord, group_by: Sequence[str]) -> str:
@@ -432,7 +464,7 @@ def build_report(
     """Summaries plus the comparison (when grouping by arm)."""
     groups = summarise(records, group_by)
     comparison = compare(groups, baseline=baseline, treatment=treatment)
-    return Report(experiment, tuple(group_by), tuple(groups), comparison)
+    return Report(experiment, tuple(group_by), tuple(groups), comparison, Compute.of(records))
 
 
 def _mean_text(interval: Interval | None, digits: int = 3) -> str:
@@ -550,6 +582,8 @@ def format_report(report: Report) -> str:
         f"subject {PAPER_DEMONSTRATOR_S:.0f} s (PbD's minimum {PAPER_VS_DEMONSTRATOR_PCT:.1f}% "
         "shorter); one run each, no test"
     )
+    if report.compute is not None:
+        notes.append(report.compute.text())
     lines.append("")
     for note in notes:
         lines += textwrap.wrap(note, REPORT_COLUMNS, subsequent_indent="  ", break_on_hyphens=False)
