@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from macrolab.errors import ConfigError, DataFileError
-from macrolab.execution.checkpoint import load_checkpoint
+from macrolab.execution.checkpoint import load_checkpoint, save_checkpoint
 from macrolab.execution.training import TrainingInterrupted, train
 
 from .corridor import Corridor, corridor_library
@@ -73,11 +73,29 @@ def test_training_learns_and_writes_results(tmp_path):
 
 def test_resume_equals_uninterrupted(tmp_path):
     whole = run(tmp_path, "whole")
-    run(tmp_path, "first", episodes=30, checkpoint_every=10)
+    first = run(tmp_path, "first", episodes=30, checkpoint_every=10)
     checkpoint = tmp_path / "first" / "checkpoint.npz"
     assert load_checkpoint(checkpoint).episode == 30
     resumed = run(tmp_path, "resumed", resume=str(checkpoint))
     assert_same_result(whole, resumed)
+    # the training's wall time is kept across the stop: the checkpoint carries the first run's
+    assert whole.resumed_wall_s == first.resumed_wall_s == 0.0
+    assert load_checkpoint(checkpoint).header["wall_s"] == first.wall_s > 0
+    assert resumed.resumed_wall_s == first.wall_s
+    evaluation = json.loads((tmp_path / "resumed" / "evaluation.json").read_text())
+    assert evaluation["training_wall_s"] == resumed.wall_s + first.wall_s
+
+
+@pytest.mark.parametrize("wall_s", [-1.0, "soon", True, float("nan")])
+def test_a_checkpoint_with_a_bad_wall_time_is_refused_in_one_line(tmp_path, wall_s):
+    run(tmp_path, "first", episodes=20)
+    saved = load_checkpoint(tmp_path / "first" / "checkpoint.npz")
+    bad = tmp_path / "bad.npz"
+    save_checkpoint(bad, episode=saved.episode, fingerprint=saved.fingerprint,
+                    rng_state=saved.rng_state, arrays=saved.arrays,
+                    header={**saved.header, "wall_s": wall_s})  # fmt: skip
+    with pytest.raises(DataFileError, match=r"wall_s is .*, expected the seconds trained so far"):
+        run(tmp_path, "resumed", resume=str(bad))
 
 
 def test_a_finished_run_continued_with_more_episodes_equals_the_longer_run(tmp_path):

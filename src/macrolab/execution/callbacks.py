@@ -63,6 +63,8 @@ class TrainingState:
         emit_evaluation: hands a new evaluation to every callback's ``on_evaluation``.
         stop_requested: Ctrl-C arrived; the loop stops after this block's callbacks.
         checkpoint_path: where checkpoints are saved (None: no checkpoints).
+        resumed_wall_s: training wall seconds of the runs this one resumed from (a checkpoint's
+            ``wall_s``); ``wall_s``: this run's so far.
         files: name -> path of what was written to ``out_dir``.
     """
 
@@ -77,6 +79,8 @@ class TrainingState:
     stop_requested: bool = False
     checkpoint_path: Path | None = None
     files: dict[str, Path] = field(default_factory=dict)
+    resumed_wall_s: float = 0.0
+    wall_s: float = 0.0
 
     def evaluate(self, episodes_done: int) -> Evaluation:
         """A greedy evaluation on the path training runs on (compiled: in numba, same result)."""
@@ -285,6 +289,7 @@ def save_state(state: TrainingState) -> None:
         header={
             "discretiser": discretiser_spec(setup.discretiser),
             "evaluations": [ev.summary() for ev in state.evaluations],
+            "wall_s": state.resumed_wall_s + state.wall_s,
         },
     )
 

@@ -14,6 +14,7 @@ Files are written to a temporary file in the same folder and moved into place wi
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
 from collections.abc import Mapping
@@ -175,6 +176,9 @@ def check_against(
         leaf = name.rsplit("__", 1)[-1]
         if leaf in ("visits", "macro_usage", "ticks", "decisions") and (saved < 0).any():
             raise DataFileError(path, f"array {name!r} has negative counts")
+    wall_s = checkpoint.header.get("wall_s", 0.0)
+    if isinstance(wall_s, bool) or not isinstance(wall_s, int | float) or not 0 <= wall_s < math.inf:
+        raise DataFileError(path, f"wall_s is {wall_s!r}, expected the seconds trained so far (>= 0)")
     evaluations = checkpoint.header.get("evaluations", [])
     if not isinstance(evaluations, list):
         raise DataFileError(path, "evaluations must be a list")

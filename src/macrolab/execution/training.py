@@ -114,7 +114,8 @@ def train(
     state.runner = runner.name
     try:
         chosen.on_training_start(state)
-        ticks, wall = _run_blocks(state, runner, chosen, guided)
+        ticks = _run_blocks(state, runner, chosen, guided)
+        wall = state.wall_s
         final = state.evaluate(settings.episodes)
         state.evaluations.append(final)
         chosen.on_evaluation(final)
@@ -129,6 +130,7 @@ def train(
             episodes=settings.episodes,
             wall_s=wall,
             ticks_per_s=ticks / wall if wall > 0 else float("nan"),
+            resumed_wall_s=state.resumed_wall_s,
             guided=guided,
         )
         if out is not None:
@@ -142,11 +144,12 @@ def train(
 
 def _run_blocks(
     state: TrainingState, runner: Runner, callbacks: CallbackList, guided: np.ndarray
-) -> tuple[int, float]:
-    """Train from ``state.episode`` to the end in blocks; return (ticks, wall seconds)."""
+) -> int:
+    """Train from ``state.episode`` to the end in blocks (``state.wall_s`` counts the wall
+    seconds); return the ticks simulated."""
     setup = state.setup
     episodes = setup.settings.episodes
-    ticks, wall = 0, 0.0
+    ticks = 0
     while state.episode < episodes:
         e = state.episode
         stop = callbacks.stop_at(e)
@@ -154,13 +157,13 @@ def _run_blocks(
         epsilons = setup.learner.epsilon.values(e, end - e)
         began = time.perf_counter()
         ticks += runner.run(e, end - e, epsilons, state.rng, state.curves, guided[e:end])
-        wall += time.perf_counter() - began
+        state.wall_s += time.perf_counter() - began
         if callbacks.wants_episodes:
             for episode in range(e, end):
                 callbacks.on_episode_end(state.curves.metrics(episode))
         state.episode = end
         callbacks.on_block_end(state)
-    return ticks, wall
+    return ticks
 
 
 def _start(setup: Setup, out: Path | None, callbacks: CallbackList) -> TrainingState:
@@ -209,6 +212,7 @@ def _restore(state: TrainingState) -> None:
         _saved_evaluation(item) for item in checkpoint.header.get("evaluations", [])
     ]
     state.episode = start
+    state.resumed_wall_s = float(checkpoint.header.get("wall_s", 0.0))  # 0: saved before it was kept
 
 
 def _saved_evaluation(item: Mapping[str, Any]) -> Evaluation:
@@ -259,7 +263,7 @@ def write_results(out: Path, setup: Setup, result: TrainingResult) -> dict[str, 
         "n_macros": int(result.q.shape[1]),
         "discretiser": spec,
         "fingerprint": setup.fingerprint,
-        "training_wall_s": result.wall_s,
+        "training_wall_s": result.wall_s + result.resumed_wall_s,
         "ticks_per_s": result.ticks_per_s,
     }
     atomic_write_text(files["evaluation"], json.dumps(document, indent=2) + "\n")

@@ -712,7 +712,7 @@ def log_training(tracker: tr.JobTracker, result: Any, env: Any, library_path: Pa
             tr.EVAL_COMPLETED: float(final.completed),
             tr.EVAL_SECTION_TIME: float(final.section_time_s) if final.completed else None,
             "eval/decisions": float(final.decisions),
-            "train/wall_s": float(result.wall_s),
+            "train/wall_s": float(result.wall_s + result.resumed_wall_s),
             "train/ticks_per_s": float(result.ticks_per_s),
             "train/ticks": float(result.curves.ticks.sum()),
         },
@@ -980,7 +980,7 @@ def evaluate_job(job: Job, demo: Demonstration, macros: Macros, trained: Trained
         "train/last1000_completion_rate": float(finished[-1000:].mean())
         if len(curve) else math.nan,
         "train/guided_episodes": float(result.guided.sum()),
-        "train/wall_s": float(result.wall_s),
+        "train/wall_s": float(result.wall_s + result.resumed_wall_s),
         "train/ticks_per_s": float(result.ticks_per_s),
     })  # fmt: skip
     if final.completed:
@@ -1094,8 +1094,10 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
         evaluated = evaluate_job(job, demo, macros, trained)
         logged = track(job, tracker, macros, trained, evaluated) if tracker is not None else []
         job.env.close()  # a simulator process (TORCS) ends here, so its CPU time counts below
+        resumed = float(trained.result.resumed_wall_s)  # training done before a stop, if resumed
         seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
-                   "train": trained.seconds, "total": time.perf_counter() - job.began,
+                   "train": trained.seconds + resumed, "resumed": resumed,
+                   "total": time.perf_counter() - job.began + resumed,
                    "cpu": cpu_seconds() - job.cpu_began}  # fmt: skip
         result_file = write_job_result(job, evaluated.metrics, seconds)
         if tracker is not None:
