@@ -82,19 +82,21 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert whole.resumed_wall_s == first.resumed_wall_s == 0.0
     assert load_checkpoint(checkpoint).header["wall_s"] == first.wall_s > 0
     assert resumed.resumed_wall_s == first.wall_s
+    assert 0 < load_checkpoint(checkpoint).header["cpu_s"] == resumed.resumed_cpu_s
     evaluation = json.loads((tmp_path / "resumed" / "evaluation.json").read_text())
     assert evaluation["training_wall_s"] == resumed.wall_s + first.wall_s
 
 
-@pytest.mark.parametrize("wall_s", [-1.0, "soon", True, float("nan")])
-def test_a_checkpoint_with_a_bad_wall_time_is_refused_in_one_line(tmp_path, wall_s):
+@pytest.mark.parametrize("key", ["wall_s", "cpu_s"])
+@pytest.mark.parametrize("spent", [-1.0, "soon", True, float("nan")])
+def test_a_checkpoint_with_a_bad_time_spent_is_refused_in_one_line(tmp_path, key, spent):
     run(tmp_path, "first", episodes=20)
     saved = load_checkpoint(tmp_path / "first" / "checkpoint.npz")
     bad = tmp_path / "bad.npz"
     save_checkpoint(bad, episode=saved.episode, fingerprint=saved.fingerprint,
                     rng_state=saved.rng_state, arrays=saved.arrays,
-                    header={**saved.header, "wall_s": wall_s})  # fmt: skip
-    with pytest.raises(DataFileError, match=r"wall_s is .*, expected the seconds trained so far"):
+                    header={**saved.header, key: spent})  # fmt: skip
+    with pytest.raises(DataFileError, match=rf"{key} is .*, expected the seconds trained so far"):
         run(tmp_path, "resumed", resume=str(bad))
 
 

@@ -171,13 +171,10 @@ def test_the_report_sums_what_the_runs_cost():
     costs = [(100.0, 150.0), (200.0, 300.0), (60.0, math.nan)]
     for record, (wall, cpu) in zip(timed, costs, strict=True):
         record.metrics.update({"time/total_s": wall, "time/cpu_s": cpu})
-    resumed = _record("human", 2, 16.1)
-    resumed.metrics.update({"time/total_s": 40.0, "time/cpu_s": 5.0, "time/resumed_s": 30.0})
-    timed.append(resumed)  # its wall counts whole; its CPU is of the last run only: left out
     built = build_report([*timed, _record("human", 1, 16.2)], experiment="exp")
-    assert built.compute == report.Compute(runs=5, wall_s=400.0, wall_runs=4, cpu_s=450.0,
+    assert built.compute == report.Compute(runs=4, wall_s=360.0, wall_runs=3, cpu_s=450.0,
                                            cpu_runs=2)  # fmt: skip
-    assert ("compute: 4 of 5 runs timed, 0.11 h of job wall time (100 s a run), 0.12 CPU-hours "
+    assert ("compute: 3 of 4 runs timed, 0.10 h of job wall time (120 s a run), 0.12 CPU-hours "
             "over 2 runs (225 s a run") in " ".join(format_report(built).split())  # fmt: skip
     untimed = build_report([_record("human", 0, 16.0), _record("pbd", 0, 14.0)])
     assert untimed.compute.text() == "compute: 2 runs, no job times logged"

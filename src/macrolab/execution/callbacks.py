@@ -38,6 +38,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from macrolab import registry
+from macrolab.cputime import cpu_seconds
 from macrolab.errors import ConfigError
 from macrolab.execution.checkpoint import save_checkpoint
 from macrolab.execution.results import Curves, EpisodeMetrics, Evaluation
@@ -63,8 +64,9 @@ class TrainingState:
         emit_evaluation: hands a new evaluation to every callback's ``on_evaluation``.
         stop_requested: Ctrl-C arrived; the loop stops after this block's callbacks.
         checkpoint_path: where checkpoints are saved (None: no checkpoints).
-        resumed_wall_s: training wall seconds of the runs this one resumed from (a checkpoint's
-            ``wall_s``); ``wall_s``: this run's so far.
+        resumed_wall_s, resumed_cpu_s: training wall and CPU seconds of the runs this one
+            resumed from (a checkpoint's ``wall_s``, ``cpu_s``); ``wall_s``: this run's so far;
+            ``cpu_began``: :func:`~macrolab.cputime.cpu_seconds` when this run started.
         files: name -> path of what was written to ``out_dir``.
     """
 
@@ -80,7 +82,9 @@ class TrainingState:
     checkpoint_path: Path | None = None
     files: dict[str, Path] = field(default_factory=dict)
     resumed_wall_s: float = 0.0
+    resumed_cpu_s: float = 0.0
     wall_s: float = 0.0
+    cpu_began: float = field(default_factory=cpu_seconds)
 
     def evaluate(self, episodes_done: int) -> Evaluation:
         """A greedy evaluation on the path training runs on (compiled: in numba, same result)."""
@@ -290,6 +294,7 @@ def save_state(state: TrainingState) -> None:
             "discretiser": discretiser_spec(setup.discretiser),
             "evaluations": [ev.summary() for ev in state.evaluations],
             "wall_s": state.resumed_wall_s + state.wall_s,
+            "cpu_s": state.resumed_cpu_s + cpu_seconds() - state.cpu_began,
         },
     )
 

@@ -176,9 +176,10 @@ def check_against(
         leaf = name.rsplit("__", 1)[-1]
         if leaf in ("visits", "macro_usage", "ticks", "decisions") and (saved < 0).any():
             raise DataFileError(path, f"array {name!r} has negative counts")
-    wall_s = checkpoint.header.get("wall_s", 0.0)
-    if isinstance(wall_s, bool) or not isinstance(wall_s, int | float) or not 0 <= wall_s < math.inf:
-        raise DataFileError(path, f"wall_s is {wall_s!r}, expected the seconds trained so far (>= 0)")
+    for key in ("wall_s", "cpu_s"):
+        spent = checkpoint.header.get(key, 0.0)
+        if isinstance(spent, bool) or not isinstance(spent, int | float) or not 0 <= spent < math.inf:
+            raise DataFileError(path, f"{key} is {spent!r}, expected the seconds trained so far (>= 0)")
     evaluations = checkpoint.header.get("evaluations", [])
     if not isinstance(evaluations, list):
         raise DataFileError(path, "evaluations must be a list")

@@ -194,9 +194,10 @@ class TrainingResult:
         episodes: episodes trained in total.
         wall_s: wall-clock seconds of training in this call (not counting evaluation).
         ticks_per_s: simulated ticks per wall-clock second of training in this call.
-        resumed_wall_s: the training wall seconds of the earlier calls this one resumed from
-            (their checkpoint keeps the sum; 0 for a fresh start). ``wall_s + resumed_wall_s``
-            is the whole training's, however often it was stopped and resumed.
+        resumed_wall_s, resumed_cpu_s: the training wall and CPU seconds (child processes
+            such as TORCS included, :func:`macrolab.cputime.cpu_seconds`) of the earlier calls
+            this one resumed from (their checkpoint keeps the sums; 0 for a fresh start).
+            ``wall_s + resumed_wall_s`` is the whole training's, however often it was stopped.
         files: name -> path of what was written to ``out_dir``.
         guided: bool[episodes], the episodes that drove the guide (``training.guide_share``),
             not the learner's choices.
@@ -213,5 +214,6 @@ class TrainingResult:
     wall_s: float
     ticks_per_s: float
     resumed_wall_s: float = 0.0
+    resumed_cpu_s: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
     guided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))

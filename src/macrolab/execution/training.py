@@ -131,6 +131,7 @@ def train(
             wall_s=wall,
             ticks_per_s=ticks / wall if wall > 0 else float("nan"),
             resumed_wall_s=state.resumed_wall_s,
+            resumed_cpu_s=state.resumed_cpu_s,
             guided=guided,
         )
         if out is not None:
@@ -212,7 +213,9 @@ def _restore(state: TrainingState) -> None:
         _saved_evaluation(item) for item in checkpoint.header.get("evaluations", [])
     ]
     state.episode = start
-    state.resumed_wall_s = float(checkpoint.header.get("wall_s", 0.0))  # 0: saved before it was kept
+    # 0 from a checkpoint saved before these were kept
+    state.resumed_wall_s = float(checkpoint.header.get("wall_s", 0.0))
+    state.resumed_cpu_s = float(checkpoint.header.get("cpu_s", 0.0))
 
 
 def _saved_evaluation(item: Mapping[str, Any]) -> Evaluation:

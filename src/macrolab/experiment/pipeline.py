@@ -30,7 +30,6 @@ import functools
 import json
 import logging
 import math
-import resource
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -53,6 +52,7 @@ from macrolab.config import (
     schema_keys,
     to_container,
 )
+from macrolab.cputime import cpu_seconds
 from macrolab.errors import ConfigError
 from macrolab.experiment import tracking as tr
 from macrolab.files import (
@@ -825,15 +825,6 @@ class Evaluated:
     video: Path | None = None
 
 
-def cpu_seconds() -> float:
-    """CPU time of this process and of its children that have ended (a simulator process such as
-    TORCS, once closed): the job's ``time/cpu_s``, a measure of its work that the machine's load
-    does not inflate, unlike its wall time."""
-    own = resource.getrusage(resource.RUSAGE_SELF)
-    ended = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + ended.ru_utime + ended.ru_stime
-
-
 def job_settings(cfg: DictConfig | Mapping[str, Any]) -> Job:
     """Stage 0: the settings checked and the simulator built (:func:`checked_settings`), and
     where the job runs (its folder made only now, after every check)."""
@@ -1093,12 +1084,13 @@ def run_job(cfg: DictConfig | Mapping[str, Any]) -> JobResult:
             macros.beam = _beam_search(job, macros.library, macros.metrics)
         evaluated = evaluate_job(job, demo, macros, trained)
         logged = track(job, tracker, macros, trained, evaluated) if tracker is not None else []
-        job.env.close()  # a simulator process (TORCS) ends here, so its CPU time counts below
-        resumed = float(trained.result.resumed_wall_s)  # training done before a stop, if resumed
+        job.env.close()  # the job's simulator process (TORCS), if any, ends with the job
+        result = trained.result  # its resumed_*: the training done before a stop, if resumed
         seconds = {"demonstrate": demo.seconds, "macros": macros.seconds,
-                   "train": trained.seconds + resumed, "resumed": resumed,
-                   "total": time.perf_counter() - job.began + resumed,
-                   "cpu": cpu_seconds() - job.cpu_began}  # fmt: skip
+                   "train": trained.seconds + result.resumed_wall_s,
+                   "resumed": result.resumed_wall_s,
+                   "total": time.perf_counter() - job.began + result.resumed_wall_s,
+                   "cpu": cpu_seconds() - job.cpu_began + result.resumed_cpu_s}  # fmt: skip
         result_file = write_job_result(job, evaluated.metrics, seconds)
         if tracker is not None:
             tracker.log_metrics({f"time/{k}_s": v for k, v in seconds.items()})

@@ -311,9 +311,9 @@ class Comparison:
 
 @dataclass(frozen=True)
 class Compute:
-    """What the runs cost: each job's wall time (``time/total_s``, its training before a stop
-    included when it was resumed) and CPU time (``time/cpu_s``, its simulator processes included;
-    only of runs that were not resumed, whose earlier CPU is not kept), summed over the runs."""
+    """What the runs cost: each job's wall time (``time/total_s``) and CPU time (``time/cpu_s``,
+    its simulator processes included), its training before a stop included when it was resumed,
+    summed over the runs that logged them."""
 
     runs: int
     wall_s: float
@@ -325,7 +325,7 @@ class Compute:
     def of(cls, records: Sequence[RunRecord]) -> Compute:
         """The sums over ``records`` (a run without a figure is left out of that sum)."""
         wall = [r.metric("time/total_s") for r in records]
-        cpu = [r.metric("time/cpu_s") for r in records if not r.metrics.get("time/resumed_s")]
+        cpu = [r.metric("time/cpu_s") for r in records]
         wall, cpu = [w for w in wall if np.isfinite(w)], [c for c in cpu if np.isfinite(c)]
         return cls(len(records), float(sum(wall)), len(wall), float(sum(cpu)), len(cpu))
 
