@@ -61,6 +61,8 @@ def test_the_tracks_experiment_composes() -> None:
     params = cfg.hydra.sweeper.params
     tracks = str(params["simulator.track"]).split(",")
     assert tracks[0] == "e_track_5" and len(tracks) == 5
+    # the report's seeds are 10-19, which no choice saw (the tuning used seeds 0-2)
+    assert str(params["seed"]) == "range(10,20)"
     assert cfg.simulator.section == "default"
     assert cfg.hydra.callbacks.macrolab_tracking._target_.endswith("TracksCallback")
 

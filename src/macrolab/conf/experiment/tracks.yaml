@@ -1,5 +1,5 @@
 # @package _global_
-# The comparison on several tracks (issue 16): both arms x 3 seeds on each track of the list,
+# The comparison on several tracks (issue 16): both arms x 10 seeds on each track of the list,
 # each on that track's own default section (its file's `default`, else the start line through its
 # first corner and 60 m beyond: docs/tracks.md), with state bins scaled to the track
 # (conf/discretiser/grid.yaml) and the scripted demonstrator's 10 races x 2 laps of that track.
@@ -9,8 +9,10 @@
 # The list: E-Track 5 (the track every choice of this project was tuned on), alpine-2 (the one
 # other track the learner's budget below was chosen on) and three TORCS road tracks that
 # nothing was tuned on (held out): g-track-2, corkscrew and g-track-1 (docs/tracks.md has the
-# scripted driver's discards on each). 3 seeds, not 10, to fit here on 2 shared cores. TORCS's
-# tracks by name need torcs-data.
+# scripted driver's discards on each). Seeds 10-19: no choice saw them (the tuning used seeds
+# 0-2: conf/tune/*, alpine-2's budget below), as experiment=paper reports on seeds 10-29
+# (docs/experiment.md). 100 runs; wall time on 2 shared cores: docs/tracks.md. TORCS's tracks
+# by name need torcs-data.
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
@@ -54,7 +56,7 @@ hydra:
     params:
       simulator.track: e_track_5,g-track-2,corkscrew,alpine-2,g-track-1
       macros: human_table1,pbd
-      seed: range(0,3)
+      seed: range(10,20)
   sweep:
     subdir: ${hydra.job.num}_${simulator.track}_${arm}_seed${seed}
   callbacks:
