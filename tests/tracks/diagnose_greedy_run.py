@@ -7,7 +7,7 @@ The job folder is one written with ``tracking=none`` (its ``.hydra/config.yaml``
 ``macrolab experiment=tracks hydra.mode=RUN simulator.track=corkscrew macros=human_table1 seed=2
 tracking=none hydra.run.dir=/tmp/stall``. Per decision it prints the car's pose, the state's
 bins, the chosen macro's Q and visits against the best alternatives; where the run repeats a
-decision in the same state (a stall) it prints the whole Q row there. ``--probe N``: from the
+decision in the same state without moving (a stall) it prints the whole Q row there. ``--probe N``: from the
 stall, every sequence of N macros (then greedy) is run, and how many finish is printed: whether
 any macro gets the car out of it (40 macros: N=1 is 40 runs, N=2 1,600).
 """
@@ -26,6 +26,10 @@ import yaml
 from macrolab.execution.setup import Setup, episode_seed, evaluation_rng, make_executor, prepare
 from macrolab.experiment.pipeline import checked_settings
 
+#: A decision that starts in the same state less than this far (progress, m) from the one
+#: before it is a stall.
+STILL_M = 0.1
+
 
 def load_job(folder: Path) -> tuple[Setup, list[str], list[int]]:
     """The job's setup with its final Q-table, its macro names and its greedy macro sequence."""
@@ -39,7 +43,8 @@ def load_job(folder: Path) -> tuple[Setup, list[str], list[int]]:
     table = np.load(folder / "training" / "q_table.npz")
     setup.learner.q[...] = table["q"]
     setup.learner.visits[...] = table["visits"]
-    names = [m["name"] for m in json.loads((folder / "macro_library.json").read_text())["macros"]]
+    macros = json.loads((folder / "macro_library.json").read_text())["macros"]
+    names = [str(m.get("name", f"m{i}")) for i, m in enumerate(macros)]
     final = json.loads((folder / "training" / "evaluation.json").read_text())["final"]
     return setup, names, [int(m) for m in final["macros"]]
 
@@ -87,7 +92,9 @@ def show(setup: Setup, names: list[str], sequence: list[int]) -> int | None:
         print(f"{i:2d} at {pose['progress_m']:6.1f} m, lateral {pose['lateral_m']:5.2f} m, "
               f"heading error {pose['heading_error_rad']:5.2f} rad, {pose['speed_mps']:5.1f} m/s: "
               f"{names[d.macro]} Q {q[d.macro]:.2f} (n={visits[d.macro]}); best {best}")  # fmt: skip
-        if i and d.state == decisions[i - 1].state:
+        at = features.index("progress_m")
+        moved = i and abs(observations[i][at] - observations[i - 1][at]) > STILL_M
+        if i and d.state == decisions[i - 1].state and not moved:
             n_tile = getattr(setup.learner, "n_tile_states", d.state + 1)
             print("stall in state", setup.discretiser.describe(d.state % n_tile))
             for m in np.argsort(-q):
