@@ -11,8 +11,8 @@
 # nothing was tuned on (held out): g-track-2, corkscrew and g-track-1 (docs/tracks.md has the
 # scripted driver's discards on each). Seeds 10-19: no choice saw them (the tuning used seeds
 # 0-2: conf/tune/*, alpine-2's budget below), as experiment=paper reports on seeds 10-29
-# (docs/experiment.md). 100 runs; wall time on 2 shared cores: docs/tracks.md. TORCS's tracks
-# by name need torcs-data.
+# (docs/experiment.md). 100 runs: 21 min wall here (2 shared cores, load average 5 to 10;
+# docs/tracks.md). TORCS's tracks by name need torcs-data.
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
