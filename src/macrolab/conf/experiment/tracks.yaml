@@ -37,7 +37,8 @@ demonstrator:
 # 0.2 -> 0 over 9,000 (the main job: 8,000 over 6,000). Monte Carlo pushes its frontier along the
 # section a stretch at a time; on alpine-2's 631 m section (E-Track 5's is 390 m) exploration
 # ended at 6,000 episodes with the frontier short of the end (human-defined seeds 0 and 2 never
-# finished a training episode). Chosen on E-Track 5 and alpine-2 (docs/tracks.md).
+# finished a training episode). Chosen on E-Track 5 and alpine-2, seeds 0-2 (docs/tracks.md);
+# on seeds 10-19 alpine-2's human-defined arm still finishes only 1 of 10 (not re-tuned).
 training:
   episodes: 12000
 learner:
