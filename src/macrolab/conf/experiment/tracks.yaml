@@ -1,5 +1,5 @@
 # @package _global_
-# The comparison on several tracks (issue 16): both arms x 3 seeds on each track of the list,
+# The comparison on several tracks (issue 16): both arms x 10 seeds on each track of the list,
 # each on that track's own default section (its file's `default`, else the start line through its
 # first corner and 60 m beyond: docs/tracks.md), with state bins scaled to the track
 # (conf/discretiser/grid.yaml) and the scripted demonstrator's 10 races x 2 laps of that track.
@@ -9,8 +9,10 @@
 # The list: E-Track 5 (the track every choice of this project was tuned on), alpine-2 (the one
 # other track the learner's budget below was chosen on) and three TORCS road tracks that
 # nothing was tuned on (held out): g-track-2, corkscrew and g-track-1 (docs/tracks.md has the
-# scripted driver's discards on each). 3 seeds, not 10, to fit here on 2 shared cores. TORCS's
-# tracks by name need torcs-data.
+# scripted driver's discards on each). Seeds 10-19: no choice saw them (the tuning used seeds
+# 0-2: conf/tune/*, alpine-2's budget below), as experiment=paper reports on seeds 10-29
+# (docs/experiment.md). 100 runs: 21 min wall here (2 shared cores, load average 5 to 10;
+# docs/tracks.md). TORCS's tracks by name need torcs-data.
 defaults:
   - override /simulator: track_driving
   - override /demonstrator: scripted
@@ -35,7 +37,8 @@ demonstrator:
 # 0.2 -> 0 over 9,000 (the main job: 8,000 over 6,000). Monte Carlo pushes its frontier along the
 # section a stretch at a time; on alpine-2's 631 m section (E-Track 5's is 390 m) exploration
 # ended at 6,000 episodes with the frontier short of the end (human-defined seeds 0 and 2 never
-# finished a training episode). Chosen on E-Track 5 and alpine-2 (docs/tracks.md).
+# finished a training episode). Chosen on E-Track 5 and alpine-2, seeds 0-2 (docs/tracks.md);
+# on seeds 10-19 alpine-2's human-defined arm still finishes only 1 of 10 (not re-tuned).
 training:
   episodes: 12000
 learner:
@@ -54,7 +57,7 @@ hydra:
     params:
       simulator.track: e_track_5,g-track-2,corkscrew,alpine-2,g-track-1
       macros: human_table1,pbd
-      seed: range(0,3)
+      seed: range(10,20)
   sweep:
     subdir: ${hydra.job.num}_${simulator.track}_${arm}_seed${seed}
   callbacks:
