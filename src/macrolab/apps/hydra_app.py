@@ -21,7 +21,7 @@ import copy
 import os
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import hydra
@@ -79,9 +79,10 @@ def hydra_app(
                     remove_bookkeeping_only_run_dir()
                 raise
 
+        hydra_task = exit_on_user_error(task_leaving_nothing_on_error)
         hydra_main = hydra.main(
             version_base=VERSION_BASE, config_path=CONFIG_PATH, config_name=config_name
-        )(exit_on_user_error(task_leaving_nothing_on_error))
+        )(hydra_task)
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
             import macrolab
@@ -98,10 +99,18 @@ def hydra_app(
                         print(text)
                         raise SystemExit(0)
                 if cfg_passthrough is None:
-                    problem = command_line_error(config_name, sys.argv[1:], check_job=check_job)
-                    if problem is not None:
-                        print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
-                        raise SystemExit(USER_ERROR_EXIT_CODE)
+                    with _checked_command_line(config_name, sys.argv[1:], check_job) as checked:
+                        problem, composed = checked
+                        if problem is not None:
+                            print(f"error: {mask_passwords(problem)}", file=sys.stderr, flush=True)
+                            raise SystemExit(USER_ERROR_EXIT_CODE)
+                        ran = composed is not None and _run_composed(
+                            composed, config_name, hydra_task
+                        )
+                    if ran:  # the config composed for the check, run as Hydra runs it
+                        if when_done is not None:
+                            when_done()
+                        return None
                 returned = hydra_main(cfg_passthrough)
                 if when_done is not None and cfg_passthrough is None:
                     when_done()
@@ -282,8 +291,23 @@ def command_line_error(
     overrides (Hydra then reports it as it always does). A job that ``check_job`` refuses is
     one line too; any other exception from it propagates, so the check is never skipped.
     """
+    with _checked_command_line(config_name, argv, check_job) as (problem, _):
+        return problem
+
+
+@contextlib.contextmanager
+def _checked_command_line(
+    config_name: str,
+    argv: Sequence[str],
+    check_job: Callable[[DictConfig], Any] | None,
+) -> Iterator[tuple[str | None, DictConfig | None]]:
+    """:func:`command_line_error`'s check, yielding ``(problem, composed)`` while Hydra is still
+    initialised: ``composed`` is the config of a plain run (overrides only, no sweep, no
+    ``--cfg``-like flag) that composed without a problem, which :func:`_run_composed` can run
+    instead of Hydra composing it twice more; None otherwise."""
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        return None
+        yield None, None
+        return
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -293,35 +317,94 @@ def command_line_error(
 
     args = _parse_args(argv)
     if args is None or args.help or args.hydra_help or args.info or args.shell_completion:
-        return None
+        yield None, None
+        return
     if args.config_path or args.experimental_rerun:
-        return None
+        yield None, None
+        return
     name = args.config_name or config_name
     overrides = list(args.overrides)
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
     except OverrideParseException as error:
-        return _parse_error(error)
+        yield _parse_error(error), None
+        return
     config_dir = None
     if args.config_dir is not None:
         config_dir = os.path.abspath(args.config_dir)
         if not os.path.isdir(config_dir):
-            return f"--config-dir {args.config_dir}: no such folder ({config_dir})"
+            yield f"--config-dir {args.config_dir}: no such folder ({config_dir})", None
+            return
     previous_dir = os.environ.pop(CONFIG_DIR_ENV, None)
     if config_dir is not None:
         os.environ[CONFIG_DIR_ENV] = config_dir  # the search-path plugin adds it
     try:
         with contextlib.ExitStack() as stack:
-            if not GlobalHydra.instance().is_initialized():
+            fresh = not GlobalHydra.instance().is_initialized()
+            if fresh:
                 module = CONFIG_PATH.removeprefix("pkg://")
                 stack.enter_context(
                     initialize_config_module(module, version_base=VERSION_BASE, job_name=name)
                 )
-            return _composed_error(name, bool(args.multirun), overrides, parsed, check_job)
+            problem, composed = _composed_error(
+                name, bool(args.multirun), overrides, parsed, check_job
+            )
+            plain = fresh and _plain_run(args) and not any(o.is_sweep_override() for o in parsed)
+            yield problem, (composed if plain and problem is None else None)
     finally:
         os.environ.pop(CONFIG_DIR_ENV, None)
         if previous_dir is not None:
             os.environ[CONFIG_DIR_ENV] = previous_dir
+
+
+def _plain_run(args: Any) -> bool:
+    """The command line is a run and nothing else: overrides, ``--config-name``/``-dir``."""
+    return not (
+        args.multirun or args.cfg or args.version or args.resolve or args.package
+    )
+
+
+def _run_composed(cfg: DictConfig, config_name: str, task: Callable[[DictConfig], Any]) -> bool:
+    """Run ``task`` on the config composed for the check, as Hydra's own run does after
+    composing it (``Hydra.run``: log set-up, callbacks, ``run_job`` with its run folder, config
+    copy and job log; a failing task reported by ``run_and_report``), so the config is composed
+    once, not three times (0.15 s CPU each). False, leaving the run to Hydra, if Hydra's
+    internals it needs are not there (another Hydra version) or the config is not a plain run.
+    """
+    try:
+        from hydra._internal.callbacks import Callbacks
+        from hydra._internal.utils import run_and_report
+        from hydra.core.global_hydra import GlobalHydra
+        from hydra.core.utils import configure_log, run_job
+        from hydra.types import HydraContext, RunMode
+    except ImportError:
+        return False
+    from omegaconf import open_dict, read_write
+
+    if cfg.hydra.mode not in (None, RunMode.RUN):
+        return False
+    with read_write(cfg.hydra), open_dict(cfg.hydra):  # what Hydra adds to a run's overrides
+        cfg.hydra.mode = RunMode.RUN
+        cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
+    loader = GlobalHydra.instance().config_loader()
+
+    def run() -> None:
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        callbacks = Callbacks(cfg)
+        callbacks.on_run_start(config=cfg, config_name=config_name)
+        returned = run_job(
+            hydra_context=HydraContext(config_loader=loader, callbacks=callbacks),
+            task_function=task,
+            config=cfg,
+            job_dir_key="hydra.run.dir",
+            job_subdir_key=None,
+            configure_logging=True,
+        )
+        callbacks.on_run_end(config=cfg, config_name=config_name, job_return=returned)
+        _ = returned.return_value  # a failed job raises here, as in Hydra
+
+    run_and_report(run)
+    return True
 
 
 def _composed_error(
@@ -330,8 +413,9 @@ def _composed_error(
     overrides: Sequence[str],
     parsed: Sequence[Any],
     check_job: Callable[[DictConfig], Any] | None,
-) -> str | None:
-    """:func:`command_line_error`'s composing, inside an initialised Hydra."""
+) -> tuple[str | None, DictConfig | None]:
+    """:func:`command_line_error`'s composing, inside an initialised Hydra: the problem, and the
+    config of a plain run (None for a multirun)."""
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException
@@ -344,17 +428,17 @@ def _composed_error(
         if not (multirun or cfg.hydra.mode == RunMode.MULTIRUN):
             if any(override.is_sweep_override() for override in parsed):
                 _compose(name, overrides)  # Hydra's own words: a sweep needs --multirun
-            return _run_folder_error(cfg, multirun=False)
+            return _run_folder_error(cfg, multirun=False), cfg
         problem = _sweep_job_error(name, cfg, overrides, check_job)
-        return problem or _run_folder_error(cfg, multirun=True)
+        return problem or _run_folder_error(cfg, multirun=True), None
     except MissingConfigException as error:
-        return _missing_config_error(error, parsed)
+        return _missing_config_error(error, parsed), None
     except ConfigCompositionException as error:
-        return _composition_error(error)
+        return _composition_error(error), None
     except HydraException as error:  # another of Hydra's reports on the command line
-        return _first_lines(str(error))
+        return _first_lines(str(error)), None
     except (MacrolabError, _NotComposed) as error:
-        return " ".join(str(error).split())
+        return " ".join(str(error).split()), None
 
 
 class _NotComposed(Exception):
