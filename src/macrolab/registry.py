@@ -194,9 +194,9 @@ def register(kind: str, name: str) -> Callable[[T], T]:
 
 
 def registry(kind: str) -> Registry:
-    """The fully loaded registry of ``kind``: built-ins and plugins."""
-    _load_builtins(kind)
-    load_plugins()
+    """The fully loaded registry of ``kind``: its built-ins and every plugin (not the other
+    kinds' built-ins: ``macrolab-generate`` needs only distances and selectors)."""
+    load_kinds((kind,))
     return _registry(kind)
 
 
@@ -370,19 +370,28 @@ def _load_builtins(kind: str) -> None:
 
 
 def load_plugins(*, force: bool = False) -> None:
-    """Import every plugin entry point once (again with ``force``, e.g. after an install).
+    """Import every built-in component and every plugin entry point once (again with
+    ``force``, e.g. after an install).
 
     Built-ins load first; plugins then in the order of their distribution and entry-point
     names, so when two plugins claim one name the same one wins on every machine.
     """
+    load_kinds(KINDS, force=force)
+
+
+def load_kinds(kinds: abc.Iterable[str], *, force: bool = False) -> None:
+    """Import the built-ins of ``kinds``, then every plugin entry point once: all an app that
+    composes only those kinds needs (a plugin registering another kind loads that kind's
+    built-ins first, in :func:`register`, so built-in names still win)."""
     global _plugins_loaded
+    for kind in kinds:
+        _registry(kind)  # an unknown kind is one line
+        _load_builtins(kind)
     if _plugins_loaded and not force:
         return
     _plugins_loaded = True
     if force:
         _packages_distributions.cache_clear()
-    for kind in KINDS:
-        _load_builtins(kind)
     points = entry_points(group=ENTRY_POINT_GROUP)
     for entry_point in sorted(points, key=lambda ep: (_distribution_name(ep), ep.name)):
         _load_entry_point(entry_point)

@@ -263,7 +263,7 @@ def summary(
     return "\n".join(lines)
 
 
-@hydra_app("generate", check_job=settings_from_config)
+@hydra_app("generate", check_job=settings_from_config, kinds=("distance", "selector"))
 def main(cfg: DictConfig) -> None:
     """Hydra task: validate, then run into ``output`` or the Hydra run folder."""
     settings = settings_from_config(cfg)

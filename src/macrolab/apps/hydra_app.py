@@ -60,6 +60,7 @@ def hydra_app(
     *,
     check_job: Callable[[DictConfig], Any] | None = None,
     when_done: Callable[[], None] | None = None,
+    kinds: Sequence[str] | None = None,
 ) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
     """Turn ``task(cfg)`` into a Hydra entry point composing ``conf/<config_name>.yaml``.
 
@@ -68,6 +69,8 @@ def hydra_app(
     job starts, so a bad value in the last job of a sweep stops the sweep at once.
     ``when_done()``, if given, is called once Hydra has returned from a command-line run
     (the main job's: exit at once after a multirun, :func:`~macrolab.experiment.interrupts.exit_if_multirun_done`).
+    ``kinds``, if given, are the only component kinds the config composes: only their schemas
+    are stored (:func:`macrolab.apps.schemas.only_kinds`), not every component's.
     """
 
     def decorator(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
@@ -85,6 +88,12 @@ def hydra_app(
         )(hydra_task)
 
         def entry(cfg_passthrough: DictConfig | None = None) -> Any:
+            from macrolab.apps import schemas
+
+            with schemas.only_kinds(kinds):
+                return composed_entry(cfg_passthrough)
+
+        def composed_entry(cfg_passthrough: DictConfig | None) -> Any:
             import macrolab
 
             macrolab.started()

@@ -11,9 +11,11 @@ Hydra's own composition, and every default has one source: the signature or the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +30,8 @@ SETTINGS_GROUP = "schema/settings"
 
 _stored = False
 _help_only = False
+_stored_kinds: set[str] = set()  # the component kinds stored so far, when not all (_stored)
+_kinds: tuple[str, ...] | None = None  # the kinds this process composes; None = every kind
 
 
 def help_only() -> None:
@@ -38,12 +42,27 @@ def help_only() -> None:
     _help_only = True
 
 
+@contextlib.contextmanager
+def only_kinds(kinds: Sequence[str] | None) -> Iterator[None]:
+    """Inside the block, :func:`store_schemas` stores the schemas of ``kinds``' components
+    only (their built-ins and every plugin's), for an app that composes no other kind
+    (``macrolab-generate``: distance and selector; the others' built-ins cost about 0.5 s).
+    None: every kind, as outside the block."""
+    global _kinds
+    previous, _kinds = _kinds, None if kinds is None else tuple(kinds)
+    try:
+        yield
+    finally:
+        _kinds = previous
+
+
 def store_schemas() -> None:
     """Fill Hydra's ConfigStore: every component's schema (by loading the registries, plugins
     included), the training settings' (from ``TrainingSettings``), the shared settings' and the
-    apps'. Idempotent; Hydra composes from it through its ``structured://`` source."""
+    apps'; inside :func:`only_kinds`, only those kinds' components. Idempotent; Hydra composes
+    from it through its ``structured://`` source."""
     global _stored
-    if _stored:
+    if _stored or (_kinds is not None and _stored_kinds.issuperset(_kinds)):
         return
     from hydra.core.config_store import ConfigStore
 
@@ -56,6 +75,11 @@ def store_schemas() -> None:
         _stored = True
         return
     from macrolab import registry
+
+    if _kinds is not None:  # each registration stores its component's schema
+        registry.load_kinds(_kinds)
+        _stored_kinds.update(_kinds)
+        return
     from macrolab.execution.training import TrainingSettings
 
     registry.load_plugins()  # each registration stores its component's schema
