@@ -298,3 +298,69 @@ def test_a_sweep_with_a_bad_value_stops_before_its_first_job(tmp_path):
     problem = command_line_error("generate", ["-m", "k=3,0"], check_job=settings_from_config)
     assert problem == "k=0: k must be a whole number > 0, got 0"
     assert command_line_error("generate", ["-m", "k=3,5"], check_job=settings_from_config) is None
+
+
+# Runs the app in a fresh process, counting Hydra's compositions (a spy that calls through)
+# and listing the macrolab modules the run imported.
+COUNTED_RUN = """
+import sys
+from hydra._internal.config_loader_impl import ConfigLoaderImpl
+calls = []
+load = ConfigLoaderImpl.load_configuration
+def counted(self, *args, **kwargs):
+    calls.append(kwargs.get("config_name"))
+    return load(self, *args, **kwargs)
+ConfigLoaderImpl.load_configuration = counted
+from macrolab.apps.generate import main
+sys.argv = ["macrolab-generate", *sys.argv[1:]]
+try:
+    main()
+finally:
+    print("compositions", len(calls))
+    print("modules", " ".join(sorted(m for m in sys.modules if m.startswith("macrolab."))))
+"""
+
+
+def counted_run(args, cwd, env=None):
+    done = subprocess.run(
+        [sys.executable, "-c", COUNTED_RUN, *args],
+        cwd=cwd, capture_output=True, text=True, env=env, timeout=300,
+    )  # fmt: skip
+    report = dict(line.split(" ", 1) for line in done.stdout.splitlines() if " " in line)
+    return done, int(report["compositions"]), set(report["modules"].split())
+
+
+def test_a_run_composes_once_and_imports_no_other_kind(tmp_path):
+    done, compositions, modules = counted_run(["k=3", f"output={tmp_path}"], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert compositions == 1
+    assert (tmp_path / "macro_library.json").is_file() and (tmp_path / "macros.png").is_file()
+    assert {"macrolab.generation.distances", "macrolab.generation.selectors"} <= modules
+    other_kinds = {"macrolab.execution.learners", "macrolab.execution.rewards",
+                   "macrolab.execution.callbacks", "macrolab.execution.training",
+                   "macrolab.demonstrations.demonstrators"}  # fmt: skip
+    assert not modules & other_kinds
+
+
+def test_a_refused_run_composes_once_too(tmp_path):
+    done, compositions, _ = counted_run(["k=0"], cwd=tmp_path)
+    assert done.returncode == 2 and done.stderr.startswith("error: k must be a whole number")
+    assert compositions == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_the_composed_once_run_keeps_what_hydras_own_run_writes(tmp_path):
+    """The same run folder, config copy and Hydra config as when Hydra composes (its path is
+    taken with HYDRA_FULL_ERROR=1, which skips the check)."""
+    written = {}
+    for name, env in (("hydra", {"HYDRA_FULL_ERROR": "1"}), ("once", {})):
+        out = tmp_path / name
+        done = cli(["k=3", "figure_file=null", f"output={out}"], tmp_path, {**os.environ, **env})
+        assert done.returncode == 0, done.stderr
+        (copy,) = (out / ".hydra").iterdir()
+        written[name] = {
+            file: (copy / file).read_text().replace(str(out), "OUT")
+            for file in ("config.yaml", "hydra.yaml", "overrides.yaml")
+        }
+        assert (out / "generate.log").read_text().count("INFO") == 2
+    assert written["once"] == written["hydra"]
+    assert "- hydra.mode=RUN" in written["once"]["hydra.yaml"]
