@@ -17,8 +17,10 @@
    (about 210,000 candidates), cold (an empty numba cache) and warm, against the vectorised
    NumPy baseline in the same run twice over: as a command (``naive_generate.py``: the same
    reader, library file and figure, the naive selection; no Hydra, no numba) and in process
-   (tick matrix + selection only). Then what a process pays before its work: the interpreter,
-   numpy, numba's import and first cached kernel, and ``--help`` (imports + one composition).
+   (tick matrix + selection only), ``--repeats`` pairs of a warm command and the baseline
+   command back to back, each with its load. Then what a process pays before its work: the
+   interpreter, numpy, numba's import and first cached kernel, ``--help`` (imports + one
+   composition) and a refused run (``k=0``: the schemas, one composition and the checks).
 4. With --kmedoids-scale: selector=kmedoids at 200,000 candidates (CLARA, the default above
    25,000), its time and peak memory in a process of its own (target 60 s, 2 GB), and at
    20,000 its loss beside FasterPAM's on the full matrix (both losses summed over all 20,000).
@@ -31,7 +33,6 @@ Data: synthetic human-like driving (macrolab.generation.synthetic), deterministi
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -213,12 +214,17 @@ def _child_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def _process(args: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
-    """One child process: (wall s, CPU s, its stdout); a failure stops the benchmark."""
+def _process(
+    args: list[str], env: dict[str, str] | None = None, expect: int = 0
+) -> tuple[float, float, str]:
+    """One child process: (wall s, CPU s, its stdout); another exit code than ``expect`` stops
+    the benchmark."""
     import subprocess
 
     began, began_cpu = time.perf_counter(), _child_cpu()
-    done = subprocess.run(args, check=True, capture_output=True, text=True, env=env)
+    done = subprocess.run(args, capture_output=True, text=True, env=env)
+    if done.returncode != expect:
+        raise SystemExit(f"{' '.join(args)}: exit {done.returncode}\n{done.stderr}")
     return time.perf_counter() - began, _child_cpu() - began_cpu, done.stdout
 
 
@@ -253,18 +259,21 @@ def _floor(scratch, env: dict[str, str]) -> list[tuple[str, float, float]]:
     _process(kernel, kernel_env)  # compile it once: the rows are warm
     _process([app, "--help"], env)  # the schema cache --help reads
     rows = []
-    for label, args, child_env in (
-        ("python -c pass", [python, "-c", "pass"], env),
-        ("python -c 'import numpy'", [python, "-c", "import numpy"], env),
-        ("numba: import + first cached kernel", kernel, kernel_env),
-        ("macrolab-generate --help (Hydra: one composition)", [app, "--help"], env),
+    for label, args, child_env, expect in (
+        ("python -c pass", [python, "-c", "pass"], env, 0),
+        ("python -c 'import numpy'", [python, "-c", "import numpy"], env, 0),
+        ("python -c 'import numba'", [python, "-c", "import numba"], env, 0),
+        ("numba: import + first cached kernel", kernel, kernel_env, 0),
+        ("macrolab-generate --help (Hydra: one composition)", [app, "--help"], env, 0),
+        # start-up, the distance and selector schemas, one composition, the checks; no kernel
+        ("macrolab-generate k=0 (refused after its checks)", [app, "k=0"], env, 2),
     ):
-        best = min((_process(args, child_env)[:2] for _ in range(3)), key=lambda r: r[1])
-        rows.append((label, *best))
+        runs = [_process(args, child_env, expect)[:2] for _ in range(3)]
+        rows.append((label, *min(runs, key=lambda r: r[1])))
     return rows
 
 
-def whole_command() -> None:
+def whole_command(repeats: int = 3) -> None:
     import tempfile
     from pathlib import Path
 
@@ -278,27 +287,27 @@ def whole_command() -> None:
         f"5. macrolab-generate as a command, {len(candidates):,} candidates, K={K}, "
         f"maximin + diff, figure included (load {os.getloadavg()[0]:.1f})"
     )
-    runs = {}
     with tempfile.TemporaryDirectory() as scratch:
         csv = Path(scratch) / "races.csv"
         write_primitive_csv(csv, primitives)
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(scratch) / "numba")}
-        for name in ("cold", "warm", "warm"):  # one numba cache: empty, then filled
-            out = Path(scratch) / name
-            args = [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"]
-            wall, cpu, summary = _process(args, env)
-            best = runs.get(name, (math.inf, math.inf, ""))
-            runs[name] = (min(best[0], wall), min(best[1], cpu), summary)
-            assert (out / "macros.png").is_file() and (out / "macro_library.json").is_file()
-        naive_out = Path(scratch) / "naive"
-        naive_wall, naive_cpu, _ = _process(
-            [sys.executable, str(naive_app), str(csv), str(naive_out), str(K)], env
-        )
+        out = Path(scratch) / "out"
+        args = [str(app), f"input={csv}", f"output={out}", f"k={K}", "selector.progress=false"]
+        cold_wall, cold_cpu, _ = _process(args, env)  # an empty numba cache, filled here
+        pairs = []  # (warm command, baseline command) back to back, each pair at its own load
+        for _ in range(repeats):
+            command = _process(args, env)
+            naive_out = Path(scratch) / "naive"
+            naive = _process(
+                [sys.executable, str(naive_app), str(csv), str(naive_out), str(K)], env
+            )
+            pairs.append((command, naive[:2], os.getloadavg()[0]))
+        assert (out / "macros.png").is_file() and (out / "macro_library.json").is_file()
         same = _same_macros(naive_out / "macro_library.json", out / "macro_library.json")
         floor = _floor(scratch, env)
     began_cpu = time.process_time()
     build_s, matrix = timed(lambda: naive_tick_matrix(primitives, candidates), 1)
-    naive_s, naive = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
+    naive_s, naive_chosen = timed(lambda matrix=matrix: naive_maximin(matrix, K), 1)
     baseline_cpu = time.process_time() - began_cpu
     del matrix
     spans = Spans.from_candidates(primitives, candidates)
@@ -306,21 +315,23 @@ def whole_command() -> None:
     maximin_select(spans, diff, 2)
     select_s, chosen = timed(lambda: maximin_select(spans, diff, K), 3)
     baseline = build_s + naive_s
-    print(
-        f"   baseline as a command (benchmarks/naive_generate.py: read, tick matrix, selection, "
-        f"library, figure): {naive_wall:.2f} s wall, {naive_cpu:.2f} s CPU; same macros: {same}"
-    )
+    print(f"   command, cold numba cache: {cold_wall:6.2f} s wall, {cold_cpu:5.2f} s CPU")
+    print("   warm command and the baseline as a command (benchmarks/naive_generate.py: read, "
+          "tick matrix, selection, library, figure), back to back:")  # fmt: skip
+    for (wall, cpu, _), (naive_wall, naive_cpu), load in pairs:
+        print(f"     command {wall:6.2f} s wall {cpu:5.2f} s CPU; baseline {naive_wall:6.2f} s "
+              f"wall {naive_cpu:5.2f} s CPU: {naive_wall / wall:5.1f}x wall, "
+              f"{naive_cpu / cpu:5.1f}x CPU (target >= 10x)  (load {load:.1f})")  # fmt: skip
+    best = min(cpu for (_, cpu, _), _, _ in pairs)
+    best_naive = min(naive_cpu for _, (_, naive_cpu), _ in pairs)
+    print(f"   best of {repeats}: command {best:.2f} s CPU, baseline {best_naive:.2f} s CPU: "
+          f"{best_naive / best:.1f}x; same macros: {same}")  # fmt: skip
     print(
         f"   baseline in process: tick matrix {build_s:.2f} s + selection {naive_s:.2f} s = "
-        f"{baseline:.2f} s wall, {baseline_cpu:.2f} s CPU; identical selection: "
-        f"{np.array_equal(chosen, naive)}"
+        f"{baseline:.2f} s wall, {baseline_cpu:.2f} s CPU ({baseline_cpu / best:.1f}x the best "
+        f"command CPU); identical selection: {np.array_equal(chosen, naive_chosen)}"
     )
-    for name, (wall, cpu, _) in runs.items():
-        print(f"   command, {name:4s} numba cache: {wall:6.2f} s wall, {cpu:5.2f} s CPU; against the "
-              f"baseline command {naive_wall / wall:5.1f}x wall, {naive_cpu / cpu:5.1f}x CPU; "
-              f"against the in-process baseline {baseline / wall:5.1f}x wall, "
-              f"{baseline_cpu / cpu:5.1f}x CPU  (target >= 10x warm)")  # fmt: skip
-    phases = next(line for line in runs["warm"][2].splitlines() if "seconds" in line)
+    phases = next(line for line in pairs[-1][0][2].splitlines() if "seconds" in line)
     print(f"   the warm command's own phases (wall, from its summary): {phases.split(None, 1)[1]}")
     print("   what a process pays before that work (best of 3, warm caches):")
     for label, wall, cpu in floor:
@@ -329,7 +340,7 @@ def whole_command() -> None:
         f"   in-process selection {select_s:.3f} s  ratio {baseline / select_s:5.1f}x  (target >= 30x)"
         f"  (load {os.getloadavg()[0]:.1f})"
     )
-    if not (same and np.array_equal(chosen, naive)):
+    if not (same and np.array_equal(chosen, naive_chosen)):
         raise SystemExit("the command and the baseline chose different macros")
 
 
@@ -356,6 +367,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--command", action="store_true", help="macrolab-generate at 200k, cold and warm"
     )
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="--command: warm command + baseline pairs"
+    )
     args = parser.parse_args(argv)
     if args.clara_child:
         clara_child(args.clara_child)
@@ -364,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
         kmedoids_at_scale(args.candidates, 20_000)
         return 0
     if args.command:
-        whole_command()
+        whole_command(args.repeats)
         return 0
     paper_scale()
     large_scale(args.candidates, args.dtw_large)
