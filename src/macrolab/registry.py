@@ -210,6 +210,11 @@ def all_components() -> list[Component]:
     return [component for kind in KINDS for component in registry(kind)]
 
 
+def loaded_components() -> list[Component]:
+    """The components registered so far, of every kind, loading nothing more."""
+    return [component for kind in KINDS for component in _registry(kind)]
+
+
 def is_plugin(kind: str, name: str) -> bool:
     """Whether the component ``name`` of ``kind`` comes from a plugin (not from macrolab)."""
     return get(kind, name).provider != BUILTIN_PROVIDER
@@ -376,25 +381,71 @@ def load_plugins(*, force: bool = False) -> None:
     Built-ins load first; plugins then in the order of their distribution and entry-point
     names, so when two plugins claim one name the same one wins on every machine.
     """
-    load_kinds(KINDS, force=force)
+    for kind in KINDS:
+        _load_builtins(kind)
+    _load_entry_points(lambda label: True, force=force)
 
 
 def load_kinds(kinds: abc.Iterable[str], *, force: bool = False) -> None:
-    """Import the built-ins of ``kinds``, then every plugin entry point once: all an app that
+    """Import the built-ins of ``kinds``, then the plugin entry points once: all an app that
     composes only those kinds needs (a plugin registering another kind loads that kind's
-    built-ins first, in :func:`register`, so built-in names still win)."""
-    global _plugins_loaded
+    built-ins first, in :func:`register`, so built-in names still win). With
+    :func:`know_plugin_kinds`, a plugin known to register none of ``kinds`` is not imported."""
+    wanted = set()
     for kind in kinds:
         _registry(kind)  # an unknown kind is one line
         _load_builtins(kind)
+        wanted.add(kind)
+
+    def accept(label: str) -> bool:
+        known = _plugin_kinds
+        return known is None or label not in known or bool(wanted & known[label])
+
+    _load_entry_points(accept, force=force)
+
+
+def know_plugin_kinds(kinds: Mapping[str, abc.Iterable[str]] | None) -> None:
+    """Tell the registry which kinds each plugin entry point (``name = value``) registers, as
+    recorded by an earlier process (:mod:`macrolab.apps.schemas`); None: not known."""
+    global _plugin_kinds
+    _plugin_kinds = None if kinds is None else {k: frozenset(v) for k, v in kinds.items()}
+
+
+_plugin_kinds: dict[str, frozenset[str]] | None = None
+_loaded_entry_points: set[str] = set()
+
+
+def plugins_loaded() -> bool:
+    """Whether every plugin entry point has been imported."""
+    return _plugins_loaded
+
+
+def _load_entry_points(accept: Callable[[str], bool], *, force: bool) -> None:
+    """Import the entry points not imported yet that ``accept`` takes, in a stable order."""
+    global _plugins_loaded
     if _plugins_loaded and not force:
         return
-    _plugins_loaded = True
     if force:
+        _loaded_entry_points.clear()
         _packages_distributions.cache_clear()
-    points = entry_points(group=ENTRY_POINT_GROUP)
-    for entry_point in sorted(points, key=lambda ep: (_distribution_name(ep), ep.name)):
+        _sorted_entry_points.cache_clear()
+    every = True
+    for entry_point in _sorted_entry_points():
+        label = f"{entry_point.name} = {entry_point.value}"
+        if label in _loaded_entry_points:
+            continue
+        if not accept(label):
+            every = False
+            continue
+        _loaded_entry_points.add(label)
         _load_entry_point(entry_point)
+    _plugins_loaded = every
+
+
+@functools.cache
+def _sorted_entry_points() -> tuple[EntryPoint, ...]:
+    points = entry_points(group=ENTRY_POINT_GROUP)
+    return tuple(sorted(points, key=lambda ep: (_distribution_name(ep), ep.name)))
 
 
 def _distribution_name(entry_point: EntryPoint) -> str:

@@ -317,7 +317,7 @@ try:
     main()
 finally:
     print("compositions", len(calls))
-    print("modules", " ".join(sorted(m for m in sys.modules if m.startswith("macrolab."))))
+    print("modules", " ".join(sorted(m for m in sys.modules if m.startswith("macrolab"))))
 """
 
 
@@ -364,3 +364,24 @@ def test_the_composed_once_run_keeps_what_hydras_own_run_writes(tmp_path):
         assert (out / "generate.log").read_text().count("INFO") == 2
     assert written["once"] == written["hydra"]
     assert "- hydra.mode=RUN" in written["once"]["hydra.yaml"]
+
+
+def test_a_plugin_of_another_kind_is_not_imported_once_its_kinds_are_known(tmp_path):
+    """The first run imports every plugin and records the kinds each registers; the next
+    imports only those that register a distance or selector, and a plugin's distance works."""
+    pytest.importorskip("macrolab_tslib")
+    cache = tmp_path / "cache" / "schemas-py.json"
+    env = {**os.environ, "MACROLAB_SCHEMA_CACHE": str(cache)}
+    args = ["distance=tslib_dtw", "k=3", "figure_file=null", f"output={tmp_path / 'out'}"]
+    runs = [counted_run(args, tmp_path, env) for _ in range(2)]
+    for done, compositions, modules in runs:
+        assert done.returncode == 0, done.stderr
+        assert compositions == 1 and "macrolab_tslib.distances" in modules
+    library = MacroLibrary.load(tmp_path / "out" / "macro_library.json")
+    assert library.metadata["distance"]["name"] == "tslib_dtw"
+    recorded = json.loads(cache.with_name("plugin-kinds-py.json").read_text())["kinds"]
+    assert "distance" in recorded["tslib = macrolab_tslib.components"]
+    other = [label for label, kinds in recorded.items() if not {"distance", "selector"} & {*kinds}]
+    for label in other:  # e.g. macrolab-torcs: a simulator only
+        module = label.split(" = ")[1]
+        assert module in runs[0][2] and module not in runs[1][2]

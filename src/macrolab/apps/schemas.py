@@ -77,7 +77,11 @@ def store_schemas() -> None:
     from macrolab import registry
 
     if _kinds is not None:  # each registration stores its component's schema
+        known = _plugin_kinds()  # None: not known yet, so every plugin is loaded
+        registry.know_plugin_kinds(known)
         registry.load_kinds(_kinds)
+        if known is None:
+            _write_plugin_kinds()
         _stored_kinds.update(_kinds)
         return
     from macrolab.execution.training import TrainingSettings
@@ -87,6 +91,7 @@ def store_schemas() -> None:
     store.store(group=SETTINGS_GROUP, name="training", node=training)
     _stored = True
     _write_cache(store)
+    _write_plugin_kinds()
 
 
 def __getattr__(name: str) -> Any:
@@ -188,6 +193,62 @@ def _store_cached(store: Any) -> bool:
         group, _, name = key.rpartition("/")
         store.store(group=group, name=name, node=node)
     return True
+
+
+# -- which kinds each plugin registers, so an app of a few kinds imports only their plugins ---
+
+
+def _plugin_kinds_path() -> Path:
+    path = cache_path()
+    return path.with_name(f"plugin-kinds-{path.name.rpartition('-')[2]}")
+
+
+def _write_plugin_kinds() -> None:
+    """Record the kinds each loaded plugin entry point registered (best effort), keyed like
+    the schema cache by the entry points and the plugin modules' files. Entry points that
+    registered nothing (or failed) are not recorded: they are always imported (and warn)."""
+    from macrolab import registry
+
+    plugin = [c for c in registry.loaded_components() if c.provider != registry.BUILTIN_PROVIDER]
+    if not registry.plugins_loaded() or any(c.entry_point is None for c in plugin):
+        return  # not every plugin seen, or a component no entry point accounts for
+    kinds: dict[str, set[str]] = {}
+    for component in plugin:
+        kinds.setdefault(str(component.entry_point), set()).add(component.kind)
+    modules = {c.factory.__module__ for c in plugin}
+    modules |= {label.split(" = ", 1)[-1].split(":")[0].strip() for label in kinds}
+    files = sorted({f for m in modules if (f := getattr(sys.modules.get(m), "__file__", None))})
+    stamps = _file_stamps(files)
+    if len(stamps) != len(files):
+        return
+    content = {
+        "sources": _sources(),
+        "prefix": sys.prefix,  # another environment has other plugins
+        "files": stamps,
+        "kinds": {label: sorted(found) for label, found in kinds.items()},
+    }
+    path = _plugin_kinds_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+        partial.write_text(json.dumps(content), encoding="utf-8")
+        partial.replace(path)
+    except OSError:
+        return
+
+
+def _plugin_kinds() -> dict[str, list[str]] | None:
+    """Entry-point label -> the kinds it registers, if recorded and still fresh; else None."""
+    try:
+        content = json.loads(_plugin_kinds_path().read_text(encoding="utf-8"))
+        files = [entry[0] for entry in content["files"]]
+        if content["sources"] != _sources() or content["prefix"] != sys.prefix:
+            return None
+        if _file_stamps(files) != content["files"]:
+            return None
+        return {str(label): list(found) for label, found in content["kinds"].items()}
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError):
+        return None
 
 
 def _components() -> list[Any]:
