@@ -131,6 +131,7 @@ PROBES_THAT_STAY: dict[str, str] = {
     "macrolab/apps/hydra_app.py:hydra_app.decorator:__name__": PYTHON,
     "macrolab/apps/schemas.py:_schema_nodes:node": OTHERS,
     "macrolab/apps/schemas.py:_write_cache:__file__": PYTHON,
+    "macrolab/apps/schemas.py:_write_plugin_kinds:__file__": PYTHON,
     "macrolab/config.py:to_container:full_key": ERRORS,
     "macrolab/demonstrations/keyboard.py:RecordSession.__init__:*": OTHERS,
     "macrolab/demonstrations/scripted.py:DriverProfile.__post_init__:*": FIELDS,
