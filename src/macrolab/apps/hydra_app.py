@@ -10,8 +10,11 @@ the wrong type for its schema, an override Hydra cannot parse) are found before 
 :func:`command_line_error`, which composes the config through Hydra's public compose API as
 Hydra is about to (same search path, plugins included, same overrides; a multirun's jobs too)
 and turns Hydra's and OmegaConf's multi-line reports into one line. It only reads configs: then
-Hydra runs unchanged, with its own launchers, sweepers and multirun. Set ``HYDRA_FULL_ERROR=1``
-to skip it and see Hydra's own report.
+Hydra runs unchanged, with its own launchers, sweepers and multirun. A plain run (overrides
+only) is not composed again: the checked config goes to Hydra's ``run_job`` as ``Hydra.run``
+would pass it (:func:`_run_composed`; the same run folder, config copy, logs and callbacks), so
+the config is composed once, not three times. Set ``HYDRA_FULL_ERROR=1`` to skip all this and
+see Hydra's own report.
 """
 
 from __future__ import annotations
