@@ -371,9 +371,7 @@ def _checked_command_line(
 
 def _plain_run(args: Any) -> bool:
     """The command line is a run and nothing else: overrides, ``--config-name``/``-dir``."""
-    return not (
-        args.multirun or args.cfg or args.version or args.resolve or args.package
-    )
+    return not (args.multirun or args.cfg or args.version or args.resolve or args.package)
 
 
 def _run_composed(cfg: DictConfig, config_name: str, task: Callable[[DictConfig], Any]) -> bool:
@@ -395,9 +393,10 @@ def _run_composed(cfg: DictConfig, config_name: str, task: Callable[[DictConfig]
 
     if cfg.hydra.mode not in (None, RunMode.RUN):
         return False
-    with read_write(cfg.hydra), open_dict(cfg.hydra):  # what Hydra adds to a run's overrides
-        cfg.hydra.mode = RunMode.RUN
-        cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
+    if cfg.hydra.mode is None:  # what Hydra adds to a run's overrides when no config sets it
+        with read_write(cfg.hydra), open_dict(cfg.hydra):
+            cfg.hydra.mode = RunMode.RUN
+            cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
     loader = GlobalHydra.instance().config_loader()
 
     def run() -> None:
