@@ -76,7 +76,7 @@ def store_schemas() -> None:
         return
     from macrolab import registry
 
-    if _kinds is not None:  # each registration stores its component's schema
+    if _kinds is not None and not _help_only:  # --help without a cache: all, and the cache
         known = _plugin_kinds()  # None: not known yet, so every plugin is loaded
         registry.know_plugin_kinds(known)
         registry.load_kinds(_kinds)
