@@ -378,9 +378,12 @@ def _run_composed(cfg: DictConfig, config_name: str, task: Callable[[DictConfig]
     """Run ``task`` on the config composed for the check, as Hydra's own run does after
     composing it (``Hydra.run``: log set-up, callbacks, ``run_job`` with its run folder, config
     copy and job log; a failing task reported by ``run_and_report``), so the config is composed
-    once, not three times (0.15 s CPU each). False, leaving the run to Hydra, if Hydra's
-    internals it needs are not there (another Hydra version) or the config is not a plain run.
+    once, not three times (0.15 s CPU each). False, leaving the run to Hydra, on a Hydra other
+    than 1.3 (whose ``Hydra.run`` this follows; its internals may differ), if the internals it
+    needs are not there, or if the config is not a plain run.
     """
+    if not hydra.__version__.startswith("1.3."):
+        return False
     try:
         from hydra._internal.callbacks import Callbacks
         from hydra._internal.utils import run_and_report
