@@ -161,29 +161,99 @@ def narrow_track_caution(width_m: float, skill: float) -> float:
 #: friction circle leaves none; engine braking, drag and a light foot remain).
 BEND_BRAKE_FLOOR = 0.3
 
+#: A point of the racing line is in a bend from this curvature up (R400): the pedals are gentler
+BEND_CURVATURE = 1.0 / 400.0
+#: The most brake the driver's pedals give on a straight and in a bend (before the wheel's turn)
+STRAIGHT_BRAKE_MAX = 0.6
+BEND_BRAKE_MAX = 0.15
+
 
 def braking_profile(
-    curvature: np.ndarray, corner_a: float, brake_a: float, step_m: float, circle: bool
+    curvature: np.ndarray,
+    corner_a: float,
+    brake_a: float,
+    step_m: float,
+    circle: bool,
+    cap: np.ndarray | None = None,
 ) -> np.ndarray:
     """Speed per point of a closed loop: the bend speed ``sqrt(corner_a / |k|)`` (at most
     90 m/s), lowered so that braking at ``brake_a`` reaches each bend in time.
 
     With ``circle`` the braking shares the grip with the bend (friction circle): at a point of
     curvature ``k`` passed at ``v`` he brakes at ``brake_a sqrt(1 - (v^2 k / corner_a)^2)``, at
-    least ``BEND_BRAKE_FLOOR`` of it."""
+    least ``BEND_BRAKE_FLOOR`` of it. ``cap`` (per point, 1 = none) is the most of ``brake_a``
+    his pedals allow there (where it is below 1, the braking is at most that share)."""
     v = np.minimum(np.sqrt(corner_a / np.maximum(curvature, 1e-6)), 90.0)
     n = len(v)
     for _ in range(3):  # braking before each bend, around the closed loop
         for i in range(n - 1, -1, -1):
             ahead = v[(i + 1) % n]
             reach = math.sqrt(ahead * ahead + 2.0 * brake_a * step_m)
+            share = 1.0
             if circle and reach < v[i]:
                 used = min(1.0, reach * reach * curvature[i] / corner_a)
                 share = max(BEND_BRAKE_FLOOR, math.sqrt(1.0 - used * used))
                 reach = math.sqrt(ahead * ahead + 2.0 * brake_a * share * step_m)
+            if cap is not None and cap[i] < share and reach < v[i]:
+                reach = math.sqrt(ahead * ahead + 2.0 * brake_a * cap[i] * step_m)
             if reach < v[i]:
                 v[i] = reach
     return v
+
+
+#: A bend for the pedals is also a gentler curve taken fast: from this share of the grip used
+#: sideways up (a heuristic of ours: braking 0.5 at 55 m/s in e-track-4's R690 spins the car)
+FAST_BEND_GRIP = 0.3
+#: The plan switches to his pedals' braking only where it asks for more than they give by more
+#: than this, at the worst point of an approach (the default list of experiment=tracks plans as
+#: before: its largest such gap is 6.7 m/s, corkscrew's; docs/tracks.md)
+PEDAL_GAP_MPS = 8.0
+
+
+def in_bend(
+    curvature: float | np.ndarray, speed: float | np.ndarray, mu: float, fast: Any = True
+) -> Any:
+    """Whether a point of the line is a bend for the pedals: curvature over ``BEND_CURVATURE``,
+    or (where ``fast``) a curve passed at ``speed`` with over ``FAST_BEND_GRIP`` of the grip
+    used sideways."""
+    k = np.abs(curvature)
+    return (k > BEND_CURVATURE) | (fast & (speed * speed * k > FAST_BEND_GRIP * mu * GRAVITY))
+
+
+def pedal_braking_plan(
+    speed: np.ndarray,
+    tightest: np.ndarray,
+    line_curvature: np.ndarray,
+    corner_a: float,
+    brake_a: float,
+    step_m: float,
+    mu: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``speed`` with its braking in bends at most what the pedals give there
+    (``BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX`` of ``brake_a``), on each approach where that plan
+    is lower than ``speed`` by more than ``PEDAL_GAP_MPS`` somewhere; unchanged elsewhere.
+    Also the points so changed (where the pedals count fast curves as bends too)."""
+    bend = in_bend(line_curvature, speed, mu)
+    cap = np.where(bend, BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX, 1.0)
+    pedal = braking_profile(tightest, corner_a, brake_a, step_m, True, cap)
+    lower = pedal < speed
+    out, changed = speed.copy(), np.zeros(len(speed), bool)
+    if not lower.any():
+        return out, changed
+    # each run of points where the pedals' plan is lower (a closed loop: a run may wrap)
+    n = len(speed)
+    start = int(np.argmin(lower)) if not lower.all() else 0
+    order = (np.arange(n) + start) % n
+    run: list[int] = []
+    for i in [*order.tolist(), -1]:
+        if i >= 0 and lower[i]:
+            run.append(i)
+            continue
+        if run and float(np.max(speed[run] - pedal[run])) > PEDAL_GAP_MPS:
+            out[run] = pedal[run]
+            changed[run] = True
+        run = []
+    return out, changed
 
 
 class TrackPlan:
@@ -243,6 +313,13 @@ class TrackPlan:
         # tighter one (a heuristic of ours; E-Track 5, 20 m wide, plans as before)
         circle = caution != 1.0
         self.speed = braking_profile(tightest, corner_a, brake_a, self.step_m, circle)
+        # where that plan asks in its bends for far more braking than his pedals give there,
+        # he plans that approach with his pedals' braking (issue 16's hairpins; narrow only)
+        self.pedal_planned = np.zeros(n, bool)
+        if circle:
+            self.speed, self.pedal_planned = pedal_braking_plan(
+                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
+            )
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
@@ -276,6 +353,12 @@ class TrackPlan:
 
     def line_point(self, s_m: float) -> np.ndarray:
         return self.points[self.index(s_m)]
+
+    def in_bend(self, s_m: float, speed: float, mu: float) -> bool:
+        """Whether the pedals are in a bend at ``s_m`` (see :func:`in_bend`; a fast curve
+        counts only on an approach planned with the pedals' braking)."""
+        i = self.index(s_m)
+        return bool(in_bend(self.curvature[i], speed, mu, bool(self.pedal_planned[i])))
 
 
 class ScriptedDriver:
@@ -429,7 +512,7 @@ class ScriptedDriver:
         """How hard the driver brakes when past the limit: as hard as the wheel allows (braking
         with the wheel turned spins the car), and only with the grip that the turn the wheel
         asks for leaves him (friction circle; a heuristic of ours)."""
-        bend = abs(self.plan.curvature_at(s_m)) > 1.0 / 400.0
+        bend = self.plan.in_bend(s_m, speed, self.mu)
         most = 0.3 if bend else 0.8
         wheel = abs(math.tan(self.steer * self.steer_lock)) / self.wheelbase
         used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
@@ -466,10 +549,11 @@ class ScriptedDriver:
             error += p.speed_noise_mps * self.rng.standard_normal()
             # in a bend the tyres' grip is mostly used sideways: gentler pedals, or the car spins
             # and never brake hard with the wheel turned
-            bend = abs(self.plan.curvature_at(seen["s"])) > 1.0 / 400.0
+            bend = self.plan.in_bend(seen["s"], speed, self.mu)
             turned = abs(self.steer)
             accel_max = min(0.5 if bend else 1.0, max(0.3, 1.0 - 3.0 * turned))
-            brake_max = min(0.15 if bend else 0.6, max(0.1, 0.6 - 5.0 * turned))
+            most = BEND_BRAKE_MAX if bend else STRAIGHT_BRAKE_MAX
+            brake_max = min(most, max(0.1, 0.6 - 5.0 * turned))
             if sliding:
                 accel, brake = 0.2, 0.0
             elif danger and error < 2.0:
