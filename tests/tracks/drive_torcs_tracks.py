@@ -1,12 +1,15 @@
 """Drive the default scripted driver on TORCS's tracks (docs/tracks.md's tables).
 
-    python tests/tracks/drive_torcs_tracks.py [--races 3] [--laps 1] [--csv out.csv] [track ...]
+    python tests/tracks/drive_torcs_tracks.py [--races 3] [--laps 1] [--csv out.csv]
+        [--before old.csv] [--jobs 2] [track ...]
 
 Per track: how many races (no retries) left the track and where, the mean time to finish, and
 how many ticks the driver's look-ahead limit braked. Races use the demonstrator's race seeds
 (demo seed 0), so race ``i`` is the demonstration's race ``i`` first attempt: with
 ``--races 10 --laps 2`` a track with no race off is one whose demonstration discards nothing.
-``--csv`` also writes the table (the committed ``driver_*.csv`` files beside this script).
+``--csv`` also writes the table (the committed ``driver_*.csv`` files beside this script);
+``--before`` adds a ``before`` column, the ``off`` of each track in an earlier table (the
+committed one, read before it is overwritten); ``--jobs`` drives that many tracks at a time.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -23,6 +27,10 @@ from macrolab.demonstrations.scripted import DriverProfile, ScriptedDriver
 from macrolab.tracks.torcs_xml import torcs_track_files
 
 COLUMNS = ("track", "length_m", "races", "laps", "off", "where", "mean_s", "limit_ticks")
+
+
+def _drive_one(job: tuple[str, int, int]) -> dict[str, object]:
+    return drive(*job)
 
 
 def drive(name: str, races: int, laps: int) -> dict[str, object]:
@@ -69,22 +77,33 @@ def main() -> None:
     parser.add_argument("--races", type=int, default=3)
     parser.add_argument("--laps", type=int, default=1)
     parser.add_argument("--csv", help="also write the table to this CSV file")
+    parser.add_argument("--before", help="an earlier table: its 'off' becomes column 'before'")
+    parser.add_argument("--jobs", type=int, default=1, help="tracks driven at a time")
     args = parser.parse_args()
     names = args.tracks or ["e_track_5", *sorted(torcs_track_files())]
+    before = {}
+    if args.before:
+        with open(args.before, newline="") as old:
+            before = {row["track"]: row["off"] for row in csv.DictReader(old)}
     rows = []
-    for name in names:
-        row = drive(name, args.races, args.laps)
-        rows.append(row)
-        print(
-            f"{name:14s} off {row['off']}/{args.races} ({row['where']}) mean {row['mean_s']} s "
-            f"limit_ticks {row['limit_ticks']}",
-            flush=True,
-        )
+    jobs = [(name, args.races, args.laps) for name in names]
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        for row in pool.map(_drive_one, jobs):
+            if args.before:
+                row["before"] = before.get(str(row["track"]), "-")
+            rows.append(row)
+            print(
+                f"{row['track']:14s} off {row['off']}/{args.races} ({row['where']}) "
+                f"mean {row['mean_s']} s limit_ticks {row['limit_ticks']}"
+                + (f" before {row['before']}" if args.before else ""),
+                flush=True,
+            )
     clean = sum(r["off"] == 0 for r in rows)
     print(f"{len(rows)} tracks, {clean} with no race off; load average {os.getloadavg()[0]:.1f}")
     if args.csv:
+        columns = (*COLUMNS[:5], "before", *COLUMNS[5:]) if args.before else COLUMNS
         with open(args.csv, "w", newline="") as out:
-            writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
+            writer = csv.DictWriter(out, columns, lineterminator="\n")
             writer.writeheader()
             writer.writerows(rows)
 

@@ -166,6 +166,8 @@ BEND_CURVATURE = 1.0 / 400.0
 #: The most brake the driver's pedals give on a straight and in a bend (before the wheel's turn)
 STRAIGHT_BRAKE_MAX = 0.6
 BEND_BRAKE_MAX = 0.15
+#: His hardest braking when past the limit on a straight (until it makes the rear step out)
+HARD_BRAKE_MAX = 0.8
 
 
 def braking_profile(
@@ -320,6 +322,9 @@ class TrackPlan:
             self.speed, self.pedal_planned = pedal_braking_plan(
                 self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
             )
+        # a track with such an approach is demanding: his pedals take more care all along it
+        # (ScriptedDriver._pedals); on any other track he drives as before
+        self.demanding = bool(self.pedal_planned.any())
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
@@ -398,6 +403,7 @@ class ScriptedDriver:
         self.last_pedal_change_ms = -1e9
         self.segment_hint = -1
         self.limit_ticks = 0  # ticks past the limit speed (the override braked)
+        self.hard_most = HARD_BRAKE_MAX  # his hardest braking on a straight (see _pedals)
         self._last_xy: tuple[float, float] | None = None
         self._heading = 0.0
         if info:
@@ -513,10 +519,15 @@ class ScriptedDriver:
         with the wheel turned spins the car), and only with the grip that the turn the wheel
         asks for leaves him (friction circle; a heuristic of ours)."""
         bend = self.plan.in_bend(s_m, speed, self.mu)
-        most = 0.3 if bend else 0.8
+        most = 0.3 if bend else self.hard_most
         wheel = abs(math.tan(self.steer * self.steer_lock)) / self.wheelbase
         used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
         return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
+
+    def _fast_bend(self, speed: float, s_m: float) -> bool:
+        """In a bend of the line taken with over ``FAST_BEND_GRIP`` of the grip used sideways."""
+        k = abs(self.plan.curvature_at(s_m))
+        return k > BEND_CURVATURE and speed * speed * k > FAST_BEND_GRIP * self.mu * GRAVITY
 
     def _pedals(self, seen: dict[str, float], now: float, danger: bool, sliding: bool) -> None:
         """Set the accelerator and brake for this tick (held, noisy, quantised; hard braking
@@ -536,13 +547,26 @@ class ScriptedDriver:
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
-                # off the brake while the rear steps out (braking on keeps the spin going)
+                # off the brake while the rear steps out (braking on keeps the spin going);
+                # and on a demanding track, once his hardest braking has made it step out, he
+                # brakes no harder than his pedals' usual most on a straight for the race
+                if self.plan.demanding and sliding and self.brake > STRAIGHT_BRAKE_MAX:
+                    self.hard_most = STRAIGHT_BRAKE_MAX
                 hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
                 hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
                     self.accel, self.brake = 0.0, hard
                     self.last_pedal_change_ms = now
                 self.next_pedal_ms = now + p.hold_min_ms
+        elif (
+            self.plan.demanding
+            and self.brake > BEND_BRAKE_MAX
+            and self._fast_bend(speed, seen["s"])
+        ):
+            # turning into a fast bend with the brake still on: he comes off it to a bend's
+            # braking at once (held braking there spins the car; wheel-2's R300 at 43 m/s)
+            self.brake = _quantise(BEND_BRAKE_MAX, p.pedal_step, MOVEMENT_RANGES["brake"])
+            self.last_pedal_change_ms = now
         elif now >= self.next_pedal_ms or (urgent and since_pedal >= p.hold_min_ms):
             noise = p.pedal_noise * self.rng.standard_normal()
             # people misjudge their speed a little at every decision
