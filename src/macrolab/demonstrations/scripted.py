@@ -166,8 +166,6 @@ BEND_CURVATURE = 1.0 / 400.0
 #: The most brake the driver's pedals give on a straight and in a bend (before the wheel's turn)
 STRAIGHT_BRAKE_MAX = 0.6
 BEND_BRAKE_MAX = 0.15
-#: His hardest braking when past the limit on a straight (until it makes the rear step out)
-HARD_BRAKE_MAX = 0.8
 
 
 def braking_profile(
@@ -207,19 +205,18 @@ def braking_profile(
 #: sideways up (a heuristic of ours: braking 0.5 at 55 m/s in e-track-4's R690 spins the car)
 FAST_BEND_GRIP = 0.3
 #: The plan switches to his pedals' braking only where it asks for more than they give by more
-#: than this, at the worst point of an approach (the default list of experiment=tracks plans as
-#: before: its largest such gap is 6.7 m/s, corkscrew's; docs/tracks.md)
+#: than this, at the worst point of an approach. Chosen above the largest such gap on the
+#: default list of experiment=tracks (6.7 m/s, corkscrew's), so that those tracks plan and drive
+#: as before (their demonstrations were in use); the failing tracks' are 10 to 24 m/s
 PEDAL_GAP_MPS = 8.0
 
 
-def in_bend(
-    curvature: float | np.ndarray, speed: float | np.ndarray, mu: float, fast: Any = True
-) -> Any:
+def in_bend(curvature: float, speed: float, mu: float, fast: bool = True) -> bool:
     """Whether a point of the line is a bend for the pedals: curvature over ``BEND_CURVATURE``,
-    or (where ``fast``) a curve passed at ``speed`` with over ``FAST_BEND_GRIP`` of the grip
+    or (with ``fast``) a curve passed at ``speed`` with over ``FAST_BEND_GRIP`` of the grip
     used sideways."""
-    k = np.abs(curvature)
-    return (k > BEND_CURVATURE) | (fast & (speed * speed * k > FAST_BEND_GRIP * mu * GRAVITY))
+    k = abs(curvature)
+    return k > BEND_CURVATURE or (fast and speed * speed * k > FAST_BEND_GRIP * mu * GRAVITY)
 
 
 def pedal_braking_plan(
@@ -229,13 +226,12 @@ def pedal_braking_plan(
     corner_a: float,
     brake_a: float,
     step_m: float,
-    mu: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``speed`` with its braking in bends at most what the pedals give there
     (``BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX`` of ``brake_a``), on each approach where that plan
     is lower than ``speed`` by more than ``PEDAL_GAP_MPS`` somewhere; unchanged elsewhere.
-    Also the points so changed (where the pedals count fast curves as bends too)."""
-    bend = in_bend(line_curvature, speed, mu)
+    Also the points so changed (a track with any is *demanding*: see ``TrackPlan``)."""
+    bend = np.abs(line_curvature) > BEND_CURVATURE
     cap = np.where(bend, BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX, 1.0)
     pedal = braking_profile(tightest, corner_a, brake_a, step_m, True, cap)
     lower = pedal < speed
@@ -320,10 +316,11 @@ class TrackPlan:
         self.pedal_planned = np.zeros(n, bool)
         if circle:
             self.speed, self.pedal_planned = pedal_braking_plan(
-                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
+                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m
             )
         # a track with such an approach is demanding: his pedals take more care all along it
-        # (ScriptedDriver._pedals); on any other track he drives as before
+        # (a fast curve is a bend for them; ScriptedDriver._pedals); on any other track he
+        # plans and drives as before
         self.demanding = bool(self.pedal_planned.any())
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
@@ -361,9 +358,8 @@ class TrackPlan:
 
     def in_bend(self, s_m: float, speed: float, mu: float) -> bool:
         """Whether the pedals are in a bend at ``s_m`` (see :func:`in_bend`; a fast curve
-        counts only on an approach planned with the pedals' braking)."""
-        i = self.index(s_m)
-        return bool(in_bend(self.curvature[i], speed, mu, bool(self.pedal_planned[i])))
+        counts only on a demanding track)."""
+        return in_bend(float(self.curvature[self.index(s_m)]), speed, mu, self.demanding)
 
 
 class ScriptedDriver:
@@ -403,7 +399,6 @@ class ScriptedDriver:
         self.last_pedal_change_ms = -1e9
         self.segment_hint = -1
         self.limit_ticks = 0  # ticks past the limit speed (the override braked)
-        self.hard_most = HARD_BRAKE_MAX  # his hardest braking on a straight (see _pedals)
         self._last_xy: tuple[float, float] | None = None
         self._heading = 0.0
         if info:
@@ -519,7 +514,7 @@ class ScriptedDriver:
         with the wheel turned spins the car), and only with the grip that the turn the wheel
         asks for leaves him (friction circle; a heuristic of ours)."""
         bend = self.plan.in_bend(s_m, speed, self.mu)
-        most = 0.3 if bend else self.hard_most
+        most = 0.3 if bend else 0.8
         wheel = abs(math.tan(self.steer * self.steer_lock)) / self.wheelbase
         used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
         return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
@@ -547,11 +542,7 @@ class ScriptedDriver:
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
-                # off the brake while the rear steps out (braking on keeps the spin going);
-                # and on a demanding track, once his hardest braking has made it step out, he
-                # brakes no harder than his pedals' usual most on a straight for the race
-                if self.plan.demanding and sliding and self.brake > STRAIGHT_BRAKE_MAX:
-                    self.hard_most = STRAIGHT_BRAKE_MAX
+                # off the brake while the rear steps out (braking on keeps the spin going)
                 hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
                 hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
