@@ -226,12 +226,17 @@ def pedal_braking_plan(
     corner_a: float,
     brake_a: float,
     step_m: float,
+    fast_mu: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``speed`` with its braking in bends at most what the pedals give there
     (``BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX`` of ``brake_a``), on each approach where that plan
     is lower than ``speed`` by more than ``PEDAL_GAP_MPS`` somewhere; unchanged elsewhere.
-    Also the points so changed (a track with any is *demanding*: see ``TrackPlan``)."""
-    bend = np.abs(line_curvature) > BEND_CURVATURE
+    Also the points so changed (a track with any is *demanding*: see ``TrackPlan``). With
+    ``fast_mu`` (the grip), a fast curve at ``speed`` is a bend too (see :func:`in_bend`)."""
+    k = np.abs(line_curvature)
+    bend = k > BEND_CURVATURE
+    if fast_mu is not None:
+        bend |= speed * speed * k > FAST_BEND_GRIP * fast_mu * GRAVITY
     cap = np.where(bend, BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX, 1.0)
     pedal = braking_profile(tightest, corner_a, brake_a, step_m, True, cap)
     lower = pedal < speed
@@ -315,13 +320,17 @@ class TrackPlan:
         # he plans that approach with his pedals' braking (issue 16's hairpins; narrow only)
         self.pedal_planned = np.zeros(n, bool)
         if circle:
-            self.speed, self.pedal_planned = pedal_braking_plan(
+            self.pedal_planned = pedal_braking_plan(
                 self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m
-            )
+            )[1]
         # a track with such an approach is demanding: his pedals take more care all along it
-        # (a fast curve is a bend for them; ScriptedDriver._pedals); on any other track he
-        # plans and drives as before
+        # (a fast curve is a bend for them; ScriptedDriver._pedals), and so his plan counts
+        # fast curves as bends too; on any other track he plans and drives as before
         self.demanding = bool(self.pedal_planned.any())
+        if self.demanding:
+            self.speed, self.pedal_planned = pedal_braking_plan(
+                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
+            )
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
