@@ -13,7 +13,7 @@ import yaml
 
 from macrolab import registry
 from macrolab.demonstrations.collect import collect_demonstrations
-from macrolab.demonstrations.demonstrators import ScriptedDemonstrator, race_seed
+from macrolab.demonstrations.demonstrators import ScriptedDemonstrator
 from macrolab.demonstrations.scripted import (
     GRAVITY,
     DriverProfile,
@@ -24,6 +24,8 @@ from macrolab.demonstrations.scripted import (
 )
 from macrolab.demonstrations.statistics import attempt_metrics, demo_statistics
 from macrolab.tracks import load_track
+
+from .driving import drive_race
 
 S_BEND = """width_m: 10
 orientation: clockwise
@@ -55,25 +57,13 @@ def test_the_signature_is_the_one_source_of_the_defaults() -> None:
     assert registry.build("demonstrator", shipped).profile == DriverProfile()
 
 
-def _drive(env, race: int, profile: DriverProfile) -> tuple[ScriptedDriver, dict]:
-    driver = ScriptedDriver(env, profile, np.random.default_rng(race_seed(0, race, 0)))
-    _, info = env.reset(seed=race_seed(0, race, 0) % (2**31))
-    driver.reset(info)
-    for _ in range(200_000):
-        _, _, terminated, truncated, info = env.step(driver.act())
-        driver.observe(info)
-        if terminated or truncated:
-            break
-    return driver, info
-
-
 def test_on_e_track_5_the_limit_never_binds() -> None:
     """The limit (brake hard when past it) is never reached by the default driver on E-Track 5,
     so its default demonstration is what it was before the limit existed (to the bit). Three
     races of the default demonstration's ten (seed 0) here; docs/tracks.md has all ten."""
     env = registry.build("simulator", {"name": "track_driving", "laps": 2})
     for race in (0, 5, 9):
-        driver, info = _drive(env, race, DriverProfile())
+        driver, info = drive_race(env, race, DriverProfile())
         assert info["finished"] and not info["off_track"]
         assert driver.limit_ticks == 0
     env.close()
@@ -207,7 +197,7 @@ def test_g_track_1s_race_that_spun_under_hard_braking_stays_on() -> None:
     env = registry.build(
         "simulator", {"name": "track_driving", "track": "g-track-1", "laps": 2, "end_m": None}
     )
-    driver, info = _drive(env, 2, DriverProfile())
+    driver, info = drive_race(env, 2, DriverProfile())
     assert info["finished"] and not info["off_track"]
     assert driver.limit_ticks > 0  # the limit bound, so the hard braking was driven
     env.close()

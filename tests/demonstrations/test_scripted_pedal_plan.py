@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from macrolab import registry
-from macrolab.demonstrations.demonstrators import race_seed
 from macrolab.demonstrations.scripted import (
     BEND_BRAKE_MAX,
     PEDAL_GAP_MPS,
@@ -25,6 +24,8 @@ from macrolab.demonstrations.scripted import (
     pedal_braking_plan,
 )
 from macrolab.tracks.torcs_xml import torcs_track_files
+
+from .driving import drive_race
 
 
 def _loop(approach_per_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -97,15 +98,7 @@ def _race(name: str, race: int) -> tuple[ScriptedDriver, dict]:
     env = registry.build(
         "simulator", {"name": "track_driving", "track": name, "laps": 1, "end_m": None}
     )
-    seed = race_seed(0, race, 0)
-    driver = ScriptedDriver(env, DriverProfile(), np.random.default_rng(seed))
-    _, info = env.reset(seed=seed % (2**31))
-    driver.reset(info)
-    for _ in range(200_000):
-        _, _, terminated, truncated, info = env.step(driver.act())
-        driver.observe(info)
-        if terminated or truncated:
-            break
+    driver, info = drive_race(env, race, DriverProfile())
     env.close()
     return driver, info
 
