@@ -197,7 +197,7 @@ class TrainingResult:
         resumed_wall_s, resumed_cpu_s: the training wall and CPU seconds (child processes
             such as TORCS included, :func:`macrolab.cputime.cpu_seconds`) of the earlier calls
             this one resumed from (their checkpoint keeps the sums; 0 for a fresh start).
-            ``wall_s + resumed_wall_s`` is the whole training's, however often it was stopped.
+            :attr:`whole_wall_s` is the whole training's, however often it was stopped.
         files: name -> path of what was written to ``out_dir``.
         guided: bool[episodes], the episodes that drove the guide (``training.guide_share``),
             not the learner's choices.
@@ -217,3 +217,8 @@ class TrainingResult:
     resumed_cpu_s: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
     guided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+
+    @property
+    def whole_wall_s(self) -> float:
+        """Wall seconds of the whole training: this call's and those it resumed from."""
+        return self.wall_s + self.resumed_wall_s

@@ -266,7 +266,7 @@ def write_results(out: Path, setup: Setup, result: TrainingResult) -> dict[str, 
         "n_macros": int(result.q.shape[1]),
         "discretiser": spec,
         "fingerprint": setup.fingerprint,
-        "training_wall_s": result.wall_s + result.resumed_wall_s,
+        "training_wall_s": result.whole_wall_s,
         "ticks_per_s": result.ticks_per_s,
     }
     atomic_write_text(files["evaluation"], json.dumps(document, indent=2) + "\n")

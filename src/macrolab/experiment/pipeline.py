@@ -712,7 +712,7 @@ def log_training(tracker: tr.JobTracker, result: Any, env: Any, library_path: Pa
             tr.EVAL_COMPLETED: float(final.completed),
             tr.EVAL_SECTION_TIME: float(final.section_time_s) if final.completed else None,
             "eval/decisions": float(final.decisions),
-            "train/wall_s": float(result.wall_s + result.resumed_wall_s),
+            "train/wall_s": float(result.whole_wall_s),
             "train/ticks_per_s": float(result.ticks_per_s),
             "train/ticks": float(result.curves.ticks.sum()),
         },
@@ -971,7 +971,7 @@ def evaluate_job(job: Job, demo: Demonstration, macros: Macros, trained: Trained
         "train/last1000_completion_rate": float(finished[-1000:].mean())
         if len(curve) else math.nan,
         "train/guided_episodes": float(result.guided.sum()),
-        "train/wall_s": float(result.wall_s + result.resumed_wall_s),
+        "train/wall_s": float(result.whole_wall_s),
         "train/ticks_per_s": float(result.ticks_per_s),
     })  # fmt: skip
     if final.completed:
