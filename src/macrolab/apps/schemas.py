@@ -165,14 +165,7 @@ def _write_cache(store: Any) -> None:
         | {__file__, sys.modules["macrolab.execution.training"].__file__ or ""}
     )
     content = {"sources": _sources(), "files": _file_stamps(files), "nodes": _schema_nodes(store)}
-    path = cache_path()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-        partial.write_text(json.dumps(content, default=str), encoding="utf-8")
-        partial.replace(path)
-    except OSError:
-        return
+    _write_best_effort(cache_path(), json.dumps(content, default=str))
 
 
 def _store_cached(store: Any) -> bool:
@@ -227,14 +220,16 @@ def _write_plugin_kinds() -> None:
         "files": stamps,
         "kinds": {label: sorted(found) for label, found in kinds.items()},
     }
-    path = _plugin_kinds_path()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-        partial.write_text(json.dumps(content), encoding="utf-8")
-        partial.replace(path)
-    except OSError:
-        return
+    _write_best_effort(_plugin_kinds_path(), json.dumps(content))
+
+
+def _write_best_effort(path: Path, text: str) -> None:
+    """A cache file written whole (:func:`macrolab.files.atomic_write_text`), or not at all:
+    a read-only home just has no cache."""
+    from macrolab.files import atomic_write_text
+
+    with contextlib.suppress(OSError):
+        atomic_write_text(path, text)
 
 
 def _plugin_kinds() -> dict[str, list[str]] | None:
