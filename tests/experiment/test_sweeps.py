@@ -135,9 +135,13 @@ def test_a_multirun_on_a_server_is_a_parent_run_with_its_jobs_as_children(tmp_pa
 
 @pytest.mark.slow
 def test_optuna_minimises_the_main_apps_objective(tmp_path):
-    """``hydra/sweeper=optuna`` needs a float from each job: the section time, or the penalty."""
+    """``hydra/sweeper=optuna`` needs a float from each job: the section time, or the penalty.
+
+    The sampler's seed is fixed: unseeded, TPE draws the same ``seed`` twice one time in four,
+    and the report rightly counts a repeated job once."""
     done = _run(["macrolab.apps.main", "hydra/sweeper=optuna", "hydra.sweeper.n_trials=2",
                  "hydra.sweeper.n_jobs=1", "hydra.sweeper.params={seed: 'range(0,4)'}",
+                 "hydra.sweeper.sampler.seed=0",
                  *_cheap(), "tracking.experiment=optuna", "simulator.end_m=390"],
                  tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
@@ -147,7 +151,7 @@ def test_optuna_minimises_the_main_apps_objective(tmp_path):
     from macrolab.experiment import report
 
     records = report.load_runs(uri, "optuna")
-    assert len(records) == 2
+    assert len({r.params["seed"] for r in records}) == 2
     objectives = [r.metrics[pipeline.OBJECTIVE] for r in records]
     assert best == pytest.approx(min(objectives))
     for record in records:  # 20 episodes do not finish the section: the documented penalty
