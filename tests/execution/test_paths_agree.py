@@ -197,6 +197,19 @@ def test_paths_agree_on_the_timeout_penalty(tmp_path):
     assert_same_training(generic, compiled)
 
 
+def test_paths_agree_when_a_stall_ends_episodes(tmp_path):
+    """``simulator.stall_s``: the brake-and-coast macros stop the car, which ends the episode as
+    leaving the track does (the off-track penalty, on that tick), the same on both paths."""
+    simulator = {**SIMULATOR, "stall_s": 1.0, "stall_speed_mps": 2.0}
+    learner = {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.8}
+    reward = {"name": "progress", "progress_per_m": 1.0, "off_track_penalty": 1000.0}
+    generic, compiled = both_paths(tmp_path, learner, simulator=simulator, reward=reward)
+    stalled = generic.curves.off_track & (generic.curves.ret < -800)
+    assert stalled.any()  # some episodes ended in a stall and were charged for it
+    assert not generic.curves.truncated.any()  # none stood still until the time limit
+    assert_same_training(generic, compiled)
+
+
 def test_off_track_penalty_is_charged_once_per_excursion():
     """Full lock at speed leaves the track and stays off: one excursion, one penalty."""
     from macrolab import registry

@@ -132,6 +132,32 @@ def test_braking_from_40_mps_stops_at_the_grip_limit() -> None:
     assert state[compiled.S_VX] == 0.0  # stopped, never reversing
 
 
+def test_a_stall_ends_the_episode_as_leaving_the_track_and_only_when_asked() -> None:
+    """Braked to a stop on the track: with ``stall_s`` the episode ends ``stall_s`` after the car
+    drops below ``stall_speed_mps``, as leaving the track (``off_track``, ``stalled``); without
+    it the car stands there until the time limit."""
+    stopping = [0.0, 0.0, 1.0]
+    ended = {}
+    for stall_s in (None, 1.0):
+        env = TrackDrivingEnv(start_speed_mps=10.0, max_time_s=8.0, stall_s=stall_s)
+        env.reset(seed=0)
+        slow_since = None
+        for tick in range(1, 1_000):
+            _, _, terminated, truncated, info = env.step(np.array(stopping, np.float32))
+            if slow_since is None and info["speed_mps"] < 0.5:
+                slow_since = tick
+            if terminated or truncated:
+                break
+        ended[stall_s] = (tick, slow_since, terminated, truncated, info)
+    tick, _, terminated, truncated, info = ended[None]
+    assert (tick, terminated, truncated) == (400, False, True)  # 8 s: out of time
+    assert not info["off_track"] and not info["stalled"]
+    tick, slow_since, terminated, truncated, info = ended[1.0]
+    assert slow_since < 400 and tick == slow_since + 49  # 50 slow ticks of 20 ms, counting the first
+    assert (terminated, truncated, info["status"]) == (True, False, "off_track")
+    assert info["off_track"] and info["stalled"] and abs(info["lateral_m"]) < 1.0  # on the track
+
+
 def test_too_fast_into_the_r100_bend_runs_wide_and_braking_first_pays() -> None:
     limit = cornering_speed_mps(CarParameters(), 100.0)
     assert 33 < limit < 38
@@ -310,6 +336,8 @@ def test_human_window_opens_headless() -> None:
             r"unknown name 'wheel'; expected one of: steer",
         ),
         ({"track": "no_such_track"}, DataFileError, r"unknown track; built-in tracks: e_track_5"),
+        ({"stall_s": 0.0}, ConfigError, r"simulator.stall_s must be null or > 0 s, got 0.0"),
+        ({"stall_speed_mps": -1.0}, ConfigError, r"simulator.stall_speed_mps must be >= 0"),
     ],
 )
 def test_bad_configuration_gets_one_line(kwargs, error, message) -> None:

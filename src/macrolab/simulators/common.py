@@ -437,8 +437,10 @@ def driving_info(
     heading_rad: float,
     lateral_m: float,
     speed_mps: float,
+    stalled: bool = False,
 ) -> dict[str, Any]:
-    """The ``info`` dict every driving simulator returns (``section_time_s`` once finished)."""
+    """The ``info`` dict every driving simulator returns (``section_time_s`` once finished;
+    ``stalled`` where a stall ended the episode, which then also counts as ``off_track``)."""
     finished = status == FINISHED
     return {
         "progress_m": progress_m,
@@ -456,6 +458,7 @@ def driving_info(
         "heading_rad": heading_rad,
         "lateral_m": lateral_m,
         "speed_mps": speed_mps,
+        "stalled": stalled,
     }
 
 

@@ -17,7 +17,8 @@ Arrays (all float64, built once in Python)
     ``C_LAP_LENGTH`` (track length, m), ``C_OFF_TRACK_LIMIT`` (|lateral| beyond which the car is
     off the track: half width + margin, m), ``C_TERMINATE_OFF_TRACK`` (1.0: leaving ends the
     episode), ``C_MAX_TIME`` (s, then the status is TIMEOUT), ``C_TICK_S`` (0.02),
-    ``C_N_LOOKAHEAD``, then the lookahead distances (m) for the ``curvature_ahead_*`` features.
+    ``C_N_LOOKAHEAD``, ``C_STALL_S`` and ``C_STALL_SPEED`` (a stall: 0 s is none), then the
+    lookahead distances (m) for the ``curvature_ahead_*`` features.
 ``state``
     float64[N_STATE], one car; layout ``S_*`` below. Fill it with :func:`reset`.
 
@@ -30,7 +31,8 @@ Functions
     advance one 20 ms tick holding ``[steer, accel, brake]`` (normalised: steer in [-1, 1],
     positive = left; pedals in [0, 1]; clipped here) and return the status: ``RUNNING``,
     ``FINISHED`` (section done; ``state[S_FINISH_TIME]`` is its time, interpolated inside the
-    tick), ``OFF_TRACK`` (left the track and ``C_TERMINATE_OFF_TRACK`` is set) or ``TIMEOUT``.
+    tick), ``OFF_TRACK`` (left the track and ``C_TERMINATE_OFF_TRACK`` is set, or stalled) or
+    ``TIMEOUT``.
 ``hold(state, steer, accel, brake, n_ticks, segments, info, car, course) -> (int, int)``
     repeat ``step_tick`` up to ``n_ticks`` times (the executor holding one primitive), stopping
     at the first status other than RUNNING; returns ``(status, ticks_run)``.
@@ -41,6 +43,13 @@ Functions
 A lap is completed each time progress passes a multiple of the track length; then
 ``state[S_LAPS_DONE]`` grows by one and ``state[S_LAST_LAP_TIME]`` holds that lap's time.
 Leaving the track is counted in ``state[S_OFF_TRACK_EVENTS]`` (each time the car goes off).
+
+A stall, when ``C_STALL_S`` > 0: the car slower than ``C_STALL_SPEED`` m/s for ``C_STALL_S``
+seconds in a row (``state[S_SLOW_S]`` counts them) ends the episode as leaving the track does:
+status ``OFF_TRACK``, ``S_IS_OFF_TRACK`` set (so a reward charges its off-track penalty on that
+tick) and ``S_STALLED`` set, which tells the two apart. A car stopped on the track with no
+reverse gear may have no way on (docs/tracks.md's diagnosis); this ends the episode there
+instead of at the time limit. Off by default.
 
 The compiled path is noise-free and deterministic; the Env adds configured noise around it with
 its seeded generator (a compiled caller adds its own noise to the actions if it wants any).
@@ -132,7 +141,9 @@ S_OFF_TRACK_EVENTS = 17
 S_IS_OFF_TRACK = 18  # 1.0 while beyond the off-track limit
 S_FINISH_TIME = 19  # section time (s) once finished, -1 before
 S_STATUS = 20
-N_STATE = 21
+S_SLOW_S = 21  # seconds in a row below the stall speed (counted only when a stall is set)
+S_STALLED = 22  # 1.0 once the episode ended in a stall
+N_STATE = 23
 
 # -- course layout ----------------------------------------------------------------------------
 C_START_S = 0
@@ -143,7 +154,9 @@ C_TERMINATE_OFF_TRACK = 4
 C_MAX_TIME = 5
 C_TICK_S = 6
 C_N_LOOKAHEAD = 7
-N_COURSE_BASE = 8
+C_STALL_S = 8  # seconds below C_STALL_SPEED that end the episode; 0: no stall ending
+C_STALL_SPEED = 9  # m/s
+N_COURSE_BASE = 10
 
 # -- observation layout (then one curvature_ahead per lookahead distance) -------------------
 F_PROGRESS_M = 0
@@ -171,9 +184,11 @@ def make_course(
     terminate_off_track: bool = True,
     max_time_s: float = 300.0,
     lookahead_m: tuple[float, ...] = DEFAULT_LOOKAHEAD_M,
+    stall_s: float | None = None,
+    stall_speed_mps: float = 0.5,
 ) -> np.ndarray:
     """The float64 course array for an episode from ``start_m`` over ``section_length_m``
-    (``None``: one lap)."""
+    (``None``: one lap); ``stall_s`` ``None`` has no stall ending."""
     length = track.length_m if section_length_m is None else float(section_length_m)
     course = np.zeros(N_COURSE_BASE + len(lookahead_m))
     course[C_START_S] = float(start_m)
@@ -184,6 +199,8 @@ def make_course(
     course[C_MAX_TIME] = float(max_time_s)
     course[C_TICK_S] = TICK_S
     course[C_N_LOOKAHEAD] = len(lookahead_m)
+    course[C_STALL_S] = 0.0 if stall_s is None else float(stall_s)
+    course[C_STALL_SPEED] = float(stall_speed_mps)
     course[N_COURSE_BASE:] = np.asarray(lookahead_m, dtype=np.float64)
     return course
 
@@ -382,6 +399,16 @@ def step_tick(
         state[S_LAPS_DONE] += 1.0
 
     off = abs(lateral) > course[C_OFF_TRACK_LIMIT]
+    stalled = False
+    if course[C_STALL_S] > 0.0:
+        if speed_of(state) < course[C_STALL_SPEED]:
+            state[S_SLOW_S] += tick
+        else:
+            state[S_SLOW_S] = 0.0
+        stalled = state[S_SLOW_S] >= course[C_STALL_S] - 1e-9
+        if stalled:
+            state[S_STALLED] = 1.0
+            off = True  # ends the episode as leaving the track does (module docstring)
     if off and state[S_IS_OFF_TRACK] < 0.5:
         state[S_OFF_TRACK_EVENTS] += 1.0
     state[S_IS_OFF_TRACK] = 1.0 if off else 0.0
@@ -393,7 +420,7 @@ def step_tick(
             previous_time, tick, previous_progress, progress, section
         )
         status = FINISHED
-    elif off and course[C_TERMINATE_OFF_TRACK] > 0.5:
+    elif off and (course[C_TERMINATE_OFF_TRACK] > 0.5 or stalled):
         status = OFF_TRACK
     elif state[S_TIME] >= course[C_MAX_TIME] - 1e-9:
         status = TIMEOUT

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.errors import ConfigError
 from macrolab.simulators import common
 from macrolab.simulators.base import DrivingEnv, with_noise
 from macrolab.simulators.track_driving import compiled
@@ -34,7 +35,8 @@ class TrackDrivingEnv(DrivingEnv):
     see :func:`~macrolab.simulators.track_driving.compiled.feature_names`). Reward: metres
     gained along the track in the tick. An episode ends when the section is driven
     (``terminated``, ``info["finished"]``), when the car leaves the track if
-    ``terminate_off_track`` (``terminated``, ``info["off_track"]``), or after ``max_time_s``
+    ``terminate_off_track`` (``terminated``, ``info["off_track"]``), when it stalls if
+    ``stall_s`` is set (as leaving the track, with ``info["stalled"]``), or after ``max_time_s``
     (``truncated``).
 
     Args:
@@ -51,6 +53,10 @@ class TrackDrivingEnv(DrivingEnv):
             as off the track.
         terminate_off_track: end the episode on leaving the track (else drive on, on grass).
         max_time_s: truncate after this long; ``None``: 30 s + 1 s per 5 m of section.
+        stall_s: end the episode as if the car left the track once it has been slower than
+            ``stall_speed_mps`` for this many seconds in a row (a car stopped with no reverse
+            gear may have no way on); ``None`` (default): no stall ending.
+        stall_speed_mps: the speed below which the car counts as standing still.
         lookahead_m: distances ahead for the ``curvature_ahead_<d>m_1pm`` features.
         car: car parameters (:class:`~macrolab.simulators.track_driving.car.CarParameters`).
         render_mode: ``"rgb_array"`` or ``"human"``.
@@ -72,6 +78,8 @@ class TrackDrivingEnv(DrivingEnv):
         off_track_margin_m: float = 0.0,
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
+        stall_s: float | None = None,
+        stall_speed_mps: float = 0.5,
         lookahead_m: Sequence[float] = compiled.DEFAULT_LOOKAHEAD_M,
         car: CarParameters | Mapping[str, Any] | None = DEFAULT_CAR,
         render_mode: str | None = None,
@@ -87,6 +95,12 @@ class TrackDrivingEnv(DrivingEnv):
         self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.car = CarParameters.from_config(car)
         self.off_track_margin_m = float(off_track_margin_m)
+        if stall_s is not None and not stall_s > 0:
+            raise ConfigError(f"simulator.stall_s must be null or > 0 s, got {stall_s!r}")
+        if not stall_speed_mps >= 0:
+            raise ConfigError(f"simulator.stall_speed_mps must be >= 0, got {stall_speed_mps!r}")
+        self.stall_s = None if stall_s is None else float(stall_s)
+        self.stall_speed_mps = float(stall_speed_mps)
         self.render_size_px = int(render_size_px)
 
         self._segments, self._info_table = self.track.arrays()
@@ -99,6 +113,8 @@ class TrackDrivingEnv(DrivingEnv):
             terminate_off_track=self.terminate_off_track,
             max_time_s=self.max_time_s,
             lookahead_m=self.lookahead_m,
+            stall_s=self.stall_s,
+            stall_speed_mps=self.stall_speed_mps,
         )
         self.state = compiled.new_state()
         self._features_out = np.zeros(len(self.feature_names))
@@ -179,6 +195,7 @@ class TrackDrivingEnv(DrivingEnv):
             heading_rad=float(math.remainder(state[compiled.S_HEADING], 2 * math.pi)),
             lateral_m=float(state[compiled.S_LATERAL]),
             speed_mps=float(compiled.speed_of(state)),
+            stalled=bool(state[compiled.S_STALLED] > 0.5),
         )
 
     def _pose(self) -> tuple[float, float, float]:
