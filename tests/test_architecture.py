@@ -115,7 +115,9 @@ def test_lengths_are_counted_from_def_to_the_last_line():
 ERRORS = "an exception's optional fields (YAML, OmegaConf, HTTP and SQL errors)"
 PYTHON = "Python's own objects: modules, import specs, classes' names, modules and annotations"
 FIELDS = "a dataclass's own fields, by name"
-WRAPPERS = "gymnasium's attribute access through wrappers (get_wrapper_attr), or an env that has none"
+WRAPPERS = (
+    "gymnasium's attribute access through wrappers (get_wrapper_attr), or an env that has none"
+)
 CHECKS = "a conformance check saying what a plugin returned (dtype, shape) or lacks"
 OTHERS = "another library's objects (highway-env's vehicle, pygame's keys, a ConfigStore node, model input, loky's executor)"
 CONFIG = "the shape of a config value"
@@ -177,7 +179,7 @@ KINDS = {ERRORS, PYTHON, FIELDS, WRAPPERS, CHECKS, OTHERS, CONFIG, CAR}
 
 
 def probes(tree: ast.Module, where: str) -> Iterator[str]:
-    """"path:function:attribute" of every ``getattr``/``hasattr`` call in a module (``*``: an
+    """ "path:function:attribute" of every ``getattr``/``hasattr`` call in a module (``*``: an
     attribute name that is not a string literal)."""
 
     def walk(node: ast.AST, prefix: str) -> Iterator[str]:

@@ -92,6 +92,7 @@ def _name(where: str, key: str) -> str:
 
 # -- schemas: the apps' top-level keys and the shared settings ---------------------------------
 
+
 @dataclass
 class TrackingSchema:
     """``tracking``: MLflow or none (``conf/tracking/*.yaml`` set ``enabled`` and ``uri``).
@@ -227,7 +228,6 @@ APP_SCHEMAS: dict[str, type] = {
 def schema_keys(schema: type) -> tuple[str, ...]:
     """The keys of a schema dataclass (for settings made without Hydra, e.g. in tests)."""
     return tuple(f.name for f in dataclasses.fields(schema))
-
 
 
 # -- resource guards: a run that cannot fit the machine stops before it allocates -------------

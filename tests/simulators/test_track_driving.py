@@ -153,7 +153,9 @@ def test_a_stall_ends_the_episode_as_leaving_the_track_and_only_when_asked() -> 
     assert (tick, terminated, truncated) == (400, False, True)  # 8 s: out of time
     assert not info["off_track"] and not info["stalled"]
     tick, slow_since, terminated, truncated, info = ended[1.0]
-    assert slow_since < 400 and tick == slow_since + 49  # 50 slow ticks of 20 ms, counting the first
+    assert (
+        slow_since < 400 and tick == slow_since + 49
+    )  # 50 slow ticks of 20 ms, counting the first
     assert (terminated, truncated, info["status"]) == (True, False, "off_track")
     assert info["off_track"] and info["stalled"] and abs(info["lateral_m"]) < 1.0  # on the track
 

@@ -645,8 +645,10 @@ def _sweep_job_error(
     def is_plain(text: str) -> bool:
         override = parsed[text]
         key = override.key_or_group
-        return override.type == OverrideType.CHANGE and not key.startswith("hydra") and (
-            key not in groups
+        return (
+            override.type == OverrideType.CHANGE
+            and not key.startswith("hydra")
+            and (key not in groups)
         )
 
     def structure(job: Sequence[str]) -> tuple[str, ...]:

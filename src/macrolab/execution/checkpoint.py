@@ -178,8 +178,14 @@ def check_against(
             raise DataFileError(path, f"array {name!r} has negative counts")
     for key in ("wall_s", "cpu_s"):
         spent = checkpoint.header.get(key, 0.0)
-        if isinstance(spent, bool) or not isinstance(spent, int | float) or not 0 <= spent < math.inf:
-            raise DataFileError(path, f"{key} is {spent!r}, expected the seconds trained so far (>= 0)")
+        if (
+            isinstance(spent, bool)
+            or not isinstance(spent, int | float)
+            or not 0 <= spent < math.inf
+        ):
+            raise DataFileError(
+                path, f"{key} is {spent!r}, expected the seconds trained so far (>= 0)"
+            )
     evaluations = checkpoint.header.get("evaluations", [])
     if not isinstance(evaluations, list):
         raise DataFileError(path, "evaluations must be a list")

@@ -128,7 +128,9 @@ def exit_if_multirun_done() -> None:
     (:func:`exit_now`). Otherwise, or when called as a library, return."""
     command = os.path.basename(sys.argv[0] if sys.argv else "")
     spec = getattr(sys.modules.get("__main__"), "__spec__", None)  # python -m macrolab.apps...
-    if not (command.startswith("macrolab") or str(getattr(spec, "name", "")).startswith("macrolab.")):
+    if not (
+        command.startswith("macrolab") or str(getattr(spec, "name", "")).startswith("macrolab.")
+    ):
         return
     if _state["ended"] and not _state["interrupted"]:
         exit_now(0)

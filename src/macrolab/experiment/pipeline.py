@@ -506,9 +506,7 @@ def read_wheel(library: Any, path: Path, lock: Any) -> Any:
     return library
 
 
-def checked_settings(
-    settings: Mapping[str, Any], *, env: Any = None, app: str = "main"
-) -> Any:
+def checked_settings(settings: Mapping[str, Any], *, env: Any = None, app: str = "main") -> Any:
     """Stage 0, checked settings: a job's (``app="main"``) or a ``macrolab-train`` run's
     (``app="train"``) every value checked and its simulator built, before any work.
 
@@ -551,7 +549,9 @@ def _check_main_values(settings: Mapping[str, Any]) -> None:
         require_seed(settings.get(key), key=key)
     positive_int(settings, "k")
     positive_number(settings, "eps_duration_ms")
-    require_keys(settings.get("evaluation") or {}, schema_keys(EvaluationSchema), where="evaluation")
+    require_keys(
+        settings.get("evaluation") or {}, schema_keys(EvaluationSchema), where="evaluation"
+    )
     beam = (settings.get("evaluation") or {}).get("beam_search") or {}
     if beam.get("enabled", False):
         beam_settings(beam)
@@ -903,9 +903,7 @@ def _beam_search(
     from macrolab.console import waiting
 
     with waiting("searching what the macros allow (beam, cells)"):
-        found = library_beam_search(
-            job.env, library, job.settings, beam, job.cache_dir, wait=wait
-        )
+        found = library_beam_search(job.env, library, job.settings, beam, job.cache_dir, wait=wait)
     if found is None or found is SEARCH_BUSY:
         return found
     best = found["section_time_s"]

@@ -434,7 +434,6 @@ def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return flat
 
 
-
 @functools.cache
 def provenance_tags() -> dict[str, str]:
     """``macrolab.version`` and, from a git checkout of macrolab, ``mlflow.source.git.commit``
