@@ -158,7 +158,9 @@ def fresh(library: MacroLibrary, scratch: Path) -> None:
 
     lib = scratch / "lib.json"
     library.save(lib)
-    load = f"from macrolab.generation.library import MacroLibrary as M; lib = M.load({str(lib)!r})\n"
+    load = (
+        f"from macrolab.generation.library import MacroLibrary as M; lib = M.load({str(lib)!r})\n"
+    )
     scripts = {
         "matplotlib": load + "from macrolab.files import atomic_save_figure\n"
         "from macrolab.generation.figures import macro_figure\n"

@@ -74,7 +74,9 @@ def main() -> None:
     baseline = statistics.median(wall for wall, _ in runs)
     baseline_cpu = statistics.median(cpu for _, cpu in runs)
     load = os.getloadavg()
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {options.runs} runs each, medians")
+    print(
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {options.runs} runs each, medians"
+    )
     print(f"{BASELINE[0]:<28} wall {baseline:6.3f} s  cpu {baseline_cpu:6.3f} s  (baseline)")
     for label, args in APPS.items():
         runs = [run_s(args) for _ in range(options.runs)]
