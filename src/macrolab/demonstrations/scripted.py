@@ -175,6 +175,7 @@ def braking_profile(
     step_m: float,
     circle: bool,
     cap: np.ndarray | None = None,
+    fast: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """Speed per point of a closed loop: the bend speed ``sqrt(corner_a / |k|)`` (at most
     90 m/s), lowered so that braking at ``brake_a`` reaches each bend in time.
@@ -182,12 +183,17 @@ def braking_profile(
     With ``circle`` the braking shares the grip with the bend (friction circle): at a point of
     curvature ``k`` passed at ``v`` he brakes at ``brake_a sqrt(1 - (v^2 k / corner_a)^2)``, at
     least ``BEND_BRAKE_FLOOR`` of it. ``cap`` (per point, 1 = none) is the most of ``brake_a``
-    his pedals allow there (where it is below 1, the braking is at most that share)."""
+    his pedals allow there (where it is below 1, the braking is at most that share). ``fast``
+    ``(speed, above, below)``: he brakes at ``above`` of ``brake_a`` above ``speed``, at ``below``
+    of it below (see ``FAST_BRAKING_MPS``)."""
     v = np.minimum(np.sqrt(corner_a / np.maximum(curvature, 1e-6)), 90.0)
     n = len(v)
+    full_a = brake_a
     for _ in range(3):  # braking before each bend, around the closed loop
         for i in range(n - 1, -1, -1):
             ahead = v[(i + 1) % n]
+            if fast is not None:
+                brake_a = full_a * (fast[1] if ahead > fast[0] else fast[2])
             reach = math.sqrt(ahead * ahead + 2.0 * brake_a * step_m)
             share = 1.0
             if circle and reach < v[i]:
@@ -259,10 +265,100 @@ def pedal_braking_plan(
     return out, changed
 
 
+#: Braking hard above this speed makes the built-in car's rear step out even in a straight line
+#: (the load moves to the front: with 0.5 brake the car is unstable in yaw from about 43 m/s,
+#: with 0.3 from about 53). On an approach with a ``FAST_DROP_MPS`` drop, above this speed the
+#: driver brakes lightly (``FAST_BRAKE_MAX``), plans that braking (``FAST_BRAKE_SHARE`` of his
+#: usual) so he starts earlier, and eases off (to ``FAST_BRAKE_EASE``) rather than letting go
+#: when the rear steps out: threshold braking, as people are taught it
+FAST_BRAKING_MPS = 40.0
+FAST_BRAKE_MAX = 0.3
+FAST_BRAKE_EASE = 0.2
+#: 0.3 brake at 40 to 60 m/s decelerates the built-in car 5.6 to 6.3 m/s^2 (with drag and
+#: engine braking), 0.68 to 0.77 of the default driver's ``brake_a`` on a narrow track; with margin
+FAST_BRAKE_SHARE = 0.6
+#: ... and below FAST_BRAKING_MPS on such an approach he plans this share of his usual braking
+#: (he still comes off the brake when the rear steps out there, and is late otherwise)
+ZONE_BRAKE_SHARE = 0.8
+#: An approach is braked that way where the speed he reaches before it (full throttle from the
+#: plan, the car's power and drag) falls by more than this to the bend. Chosen above the largest
+#: such drop on the default list of experiment=tracks (alpine-2's 46 -> 13 m/s, 33), so that
+#: those tracks plan and drive as before; street-1's is 62 -> 16, spring's 56 -> 16
+FAST_DROP_MPS = 36.0
+
+
+def reachable_speed(speed: np.ndarray, step_m: float, car: Any) -> np.ndarray:
+    """The speed per point of a closed loop that full throttle reaches under the plan
+    ``speed`` (its drive force ``min(max_drive_force_n, power_w / v)`` less drag and rolling
+    resistance): where the car will be, not the plan's 90 m/s on a straight."""
+    mass = float(car.mass_kg)
+    drag = 0.5 * float(car.air_density_kgpm3) * float(car.drag_area_m2)
+    rolling = float(car.rolling_coefficient) * mass * GRAVITY
+    power, most = float(car.power_w), float(car.max_drive_force_n)
+    n = len(speed)
+    out = speed.copy()
+    for _ in range(2):  # around the closed loop twice: the start's speed comes from the end
+        for i in range(n):
+            v = float(out[i])
+            a = (min(most, power / max(v, 1.0)) - drag * v * v - rolling) / mass
+            j = (i + 1) % n
+            out[j] = min(float(speed[j]), math.sqrt(max(v * v + 2.0 * a * step_m, 0.0)))
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[list[int]]:
+    """The runs of ``True`` points of a closed loop (a run may wrap around the end)."""
+    n = len(mask)
+    if not mask.any():
+        return []
+    start = int(np.argmin(mask)) if not mask.all() else 0
+    runs, run = [], []
+    for i in [*((np.arange(n) + start) % n).tolist(), -1]:
+        if i >= 0 and mask[i]:
+            run.append(i)
+        elif run:
+            runs.append(run)
+            run = []
+    return runs
+
+
+def fast_braking_zones(reach: np.ndarray) -> np.ndarray:
+    """The points of the braking zones (where ``reach``, the reachable speed, falls) whose
+    speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end."""
+    n = len(reach)
+    zones = np.zeros(n, bool)
+    for run in _runs(np.roll(reach, -1) < reach - 1e-9):
+        if float(reach[run[0]] - reach[(run[-1] + 1) % n]) > FAST_DROP_MPS:
+            zones[run] = True
+    return zones
+
+
+def fast_braking_plan(
+    speed: np.ndarray, zones: np.ndarray, lighter: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``speed`` with each run of points where ``lighter`` (the plan braked at
+    ``FAST_BRAKE_SHARE`` above ``FAST_BRAKING_MPS``) is lower taken from it, where that run
+    meets a fast braking zone (``zones``); and the points where he brakes that way (those runs
+    and the zones). Unchanged, and no point, on a track with no zone."""
+    out, where = speed.copy(), zones.copy()
+    for run in _runs(lighter < speed):
+        if zones[run].any():
+            out[run] = lighter[run]
+            where[run] = True
+    return out, where
+
+
 class TrackPlan:
     """What the driver knows about the track: a racing line and a target speed per metre."""
 
-    def __init__(self, track: Any, profile: DriverProfile, mu: float, step_m: float = 1.0) -> None:
+    def __init__(
+        self,
+        track: Any,
+        profile: DriverProfile,
+        mu: float,
+        step_m: float = 1.0,
+        car: Any = None,
+    ) -> None:
         self.track = track
         self.length_m = float(track.length_m)
         n = max(8, int(math.ceil(self.length_m / step_m)))
@@ -331,6 +427,21 @@ class TrackPlan:
             self.speed, self.pedal_planned = pedal_braking_plan(
                 self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
             )
+        # an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s into
+        # the R16) he brakes lightly while fast, and so earlier (FAST_BRAKING_MPS); knowing how
+        # fast the car gets there needs the car (``car``: its power and drag); without one, or
+        # on a track without such an approach (the default list), the plan is as before
+        self.fast_braking = np.zeros(n, bool)
+        if car is not None:
+            zones = fast_braking_zones(reachable_speed(self.speed, self.step_m, car))
+            if zones.any():
+                fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
+                lighter = braking_profile(
+                    tightest, corner_a, brake_a, self.step_m, circle, fast=fast
+                )
+                self.speed, self.fast_braking = fast_braking_plan(
+                    self.speed, zones, np.minimum(self.speed, lighter)
+                )
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
@@ -391,7 +502,7 @@ class ScriptedDriver:
         self.mu = p.grip_mu or getattr(car, "mu", None) or 1.0
         self.profile = p
         self.rng = rng
-        self.plan = TrackPlan(self.track, p, self.mu)
+        self.plan = TrackPlan(self.track, p, self.mu, car=car)
         self.dt_ms = int(tick_ms_of(env))
         self.delay_ticks = max(0, int(round(p.reaction_ms / self.dt_ms)))
         self.reset({})
@@ -528,6 +639,11 @@ class ScriptedDriver:
         used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
         return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
 
+    def _straight_braking(self, s_m: float, speed: float) -> bool:
+        """On a fast braking zone (``TrackPlan.fast_braking``), on a straight of the line."""
+        i = self.plan.index(s_m)
+        return bool(self.plan.fast_braking[i]) and not self.plan.in_bend(s_m, speed, self.mu)
+
     def _fast_bend(self, speed: float, s_m: float) -> bool:
         """In a bend of the line taken with over ``FAST_BEND_GRIP`` of the grip used sideways."""
         k = abs(self.plan.curvature_at(s_m))
@@ -548,11 +664,19 @@ class ScriptedDriver:
         )
         # past the limit for what is coming within the reaction time: brake hard, now
         too_fast = speed > self.plan.limit_speed(seen["s"], seen["s"] + 5.0)
+        # on a fast braking zone he eases off when the rear steps out, never letting go, and
+        # while fast (over FAST_BRAKING_MPS) he brakes lightly
+        fast = speed > FAST_BRAKING_MPS and self._straight_braking(seen["s"], speed)
+        eased = max(FAST_BRAKE_EASE, self.brake - p.pedal_step)
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
                 # off the brake while the rear steps out (braking on keeps the spin going)
                 hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
+                if fast and sliding:
+                    hard = eased
+                elif fast:
+                    hard = min(hard, FAST_BRAKE_MAX)
                 hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
                     self.accel, self.brake = 0.0, hard
@@ -578,7 +702,11 @@ class ScriptedDriver:
             accel_max = min(0.5 if bend else 1.0, max(0.3, 1.0 - 3.0 * turned))
             most = BEND_BRAKE_MAX if bend else STRAIGHT_BRAKE_MAX
             brake_max = min(most, max(0.1, 0.6 - 5.0 * turned))
-            if sliding:
+            if fast:
+                brake_max = min(brake_max, FAST_BRAKE_MAX)
+            if sliding and fast and error < -1.5:
+                accel, brake = 0.0, eased
+            elif sliding:
                 accel, brake = 0.2, 0.0
             elif danger and error < 2.0:
                 accel, brake = 0.0, 0.0
