@@ -322,13 +322,17 @@ def _runs(mask: np.ndarray) -> list[list[int]]:
     return runs
 
 
-def fast_braking_zones(reach: np.ndarray) -> np.ndarray:
+def fast_braking_zones(reach: np.ndarray, demanding: bool = False) -> np.ndarray:
     """The points of the braking zones (where ``reach``, the reachable speed, falls) whose
-    speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end."""
+    speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end; with
+    ``demanding`` (``TrackPlan.demanding``), every zone that starts above ``FAST_BRAKING_MPS``."""
     n = len(reach)
     zones = np.zeros(n, bool)
     for run in _runs(np.roll(reach, -1) < reach - 1e-9):
-        if float(reach[run[0]] - reach[(run[-1] + 1) % n]) > FAST_DROP_MPS:
+        entry = float(reach[run[0]])
+        if entry - float(reach[(run[-1] + 1) % n]) > FAST_DROP_MPS or (
+            demanding and entry > FAST_BRAKING_MPS
+        ):
             zones[run] = True
     return zones
 
@@ -433,7 +437,8 @@ class TrackPlan:
         # on a track without such an approach (the default list), the plan is as before
         self.fast_braking = np.zeros(n, bool)
         if car is not None:
-            zones = fast_braking_zones(reachable_speed(self.speed, self.step_m, car))
+            reach = reachable_speed(self.speed, self.step_m, car)
+            zones = fast_braking_zones(reach, self.demanding)
             if zones.any():
                 fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
                 lighter = braking_profile(
