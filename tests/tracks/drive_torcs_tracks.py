@@ -1,7 +1,7 @@
 """Drive the default scripted driver on TORCS's tracks (docs/tracks.md's tables).
 
     python tests/tracks/drive_torcs_tracks.py [--races 3] [--laps 1] [--csv out.csv]
-        [--before old.csv] [--jobs 2] [track ...]
+        [--before old.csv] [--jobs 2] [--max-race-s 1200] [track ...]
 
 Per track: how many races (no retries) left the track and where, the mean time to finish, and
 how many ticks the driver's look-ahead limit braked. Races use the demonstrator's race seeds
@@ -10,6 +10,9 @@ how many ticks the driver's look-ahead limit braked. Races use the demonstrator'
 ``--csv`` also writes the table (the committed ``driver_*.csv`` files beside this script);
 ``--before`` adds a ``before`` column, the ``off`` of each track in an earlier table (the
 committed one, read before it is overwritten); ``--jobs`` drives that many tracks at a time.
+A race that does not finish in ``--max-race-s`` (20 min; spring's 2 laps take 28) counts as a
+failure too, marked ``not finished in ... s`` in ``where`` (the demonstrator's own limit is its
+``max_race_s``).
 """
 
 from __future__ import annotations
@@ -29,11 +32,11 @@ from macrolab.tracks.torcs_xml import torcs_track_files
 COLUMNS = ("track", "length_m", "races", "laps", "off", "where", "mean_s", "limit_ticks")
 
 
-def _drive_one(job: tuple[str, int, int]) -> dict[str, object]:
+def _drive_one(job: tuple[str, int, int, float]) -> dict[str, object]:
     return drive(*job)
 
 
-def drive(name: str, races: int, laps: int) -> dict[str, object]:
+def drive(name: str, races: int, laps: int, max_race_s: float = 1200.0) -> dict[str, object]:
     """One track's row: its races driven one after the other from a standing start."""
     env = registry.build(
         "simulator", {"name": "track_driving", "track": name, "laps": laps, "end_m": None}
@@ -45,7 +48,7 @@ def drive(name: str, races: int, laps: int) -> dict[str, object]:
         _, info = env.reset(seed=seed % (2**31))
         driver.reset(info)
         tick = 0
-        while tick < 1200 * 1000 // 20:  # at most 20 minutes
+        while tick < max_race_s * 1000 // 20:
             _, _, terminated, truncated, info = env.step(driver.act())
             driver.observe(info)
             if terminated or truncated:
@@ -53,7 +56,8 @@ def drive(name: str, races: int, laps: int) -> dict[str, object]:
             tick += 1
         limit_ticks += driver.limit_ticks
         if info.get("off_track") or not info.get("finished"):
-            fails.append(f"race {race} at {info.get('progress_m', 0.0):.0f}m")
+            late = "" if info.get("off_track") else f" not finished in {max_race_s:.0f} s"
+            fails.append(f"race {race} at {info.get('progress_m', 0.0):.0f}m{late}")
         else:
             times.append(tick * 0.02)
     row = {
@@ -79,6 +83,7 @@ def main() -> None:
     parser.add_argument("--csv", help="also write the table to this CSV file")
     parser.add_argument("--before", help="an earlier table: its 'off' becomes column 'before'")
     parser.add_argument("--jobs", type=int, default=1, help="tracks driven at a time")
+    parser.add_argument("--max-race-s", type=float, default=1200.0, help="a race's time limit")
     args = parser.parse_args()
     names = args.tracks or ["e_track_5", *sorted(torcs_track_files())]
     before = {}
@@ -86,7 +91,7 @@ def main() -> None:
         with open(args.before, newline="") as old:
             before = {row["track"]: row["off"] for row in csv.DictReader(old)}
     rows = []
-    jobs = [(name, args.races, args.laps) for name in names]
+    jobs = [(name, args.races, args.laps, args.max_race_s) for name in names]
     with ProcessPoolExecutor(max(1, args.jobs)) as pool:
         for row in pool.map(_drive_one, jobs):
             if args.before:

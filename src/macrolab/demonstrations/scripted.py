@@ -272,14 +272,14 @@ def pedal_braking_plan(
 #: usual) so he starts earlier, and eases off (to ``FAST_BRAKE_EASE``) rather than letting go
 #: when the rear steps out: threshold braking, as people are taught it
 FAST_BRAKING_MPS = 40.0
-FAST_BRAKE_MAX = 0.3
-FAST_BRAKE_EASE = 0.2
+FAST_BRAKE_MAX = 0.2
+FAST_BRAKE_EASE = 0.1
 #: 0.3 brake at 40 to 60 m/s decelerates the built-in car 5.6 to 6.3 m/s^2 (with drag and
 #: engine braking), 0.68 to 0.77 of the default driver's ``brake_a`` on a narrow track; with margin
-FAST_BRAKE_SHARE = 0.6
+FAST_BRAKE_SHARE = 0.5
 #: ... and below FAST_BRAKING_MPS on such an approach he plans this share of his usual braking
 #: (he still comes off the brake when the rear steps out there, and is late otherwise)
-ZONE_BRAKE_SHARE = 0.8
+ZONE_BRAKE_SHARE = 0.7
 #: An approach is braked that way where the speed he reaches before it (full throttle from the
 #: plan, the car's power and drag) falls by more than this to the bend. Chosen above the largest
 #: such drop on the default list of experiment=tracks (alpine-2's 46 -> 13 m/s, 33), so that
