@@ -266,19 +266,20 @@ def pedal_braking_plan(
 
 
 #: Braking hard above this speed makes the built-in car's rear step out even in a straight line
-#: (the load moves to the front: with 0.5 brake the car is unstable in yaw from about 43 m/s,
-#: with 0.3 from about 53). On an approach with a ``FAST_DROP_MPS`` drop, above this speed the
-#: driver brakes lightly (``FAST_BRAKE_MAX``), plans that braking (``FAST_BRAKE_SHARE`` of his
-#: usual) so he starts earlier, and eases off (to ``FAST_BRAKE_EASE``) rather than letting go
-#: when the rear steps out: threshold braking, as people are taught it
+#: (the load moves to the front axle: at 48 m/s a yaw disturbance dies out under 0.2 brake and
+#: grows under 0.5; tests/tracks/braking_stability.py). On a fast braking zone (an approach with
+#: a ``FAST_DROP_MPS`` drop, or on a demanding track any from above this speed), above this
+#: speed the driver brakes at most ``FAST_BRAKE_MAX``, plans that braking (``FAST_BRAKE_SHARE``
+#: of his usual) so he starts earlier, and when the rear steps out eases off a step at a time
+#: (down to ``FAST_BRAKE_EASE``) rather than letting go: threshold braking, as people learn it
 FAST_BRAKING_MPS = 40.0
 FAST_BRAKE_MAX = 0.2
 FAST_BRAKE_EASE = 0.1
-#: 0.3 brake at 40 to 60 m/s decelerates the built-in car 5.6 to 6.3 m/s^2 (with drag and
-#: engine braking), 0.68 to 0.77 of the default driver's ``brake_a`` on a narrow track; with margin
+#: 0.2 brake at 40 to 60 m/s decelerates the built-in car 4.3 to 5.1 m/s^2 (with drag and
+#: engine braking), 0.5 to 0.65 of the default driver's ``brake_a`` on a narrow track
 FAST_BRAKE_SHARE = 0.5
 #: ... and below FAST_BRAKING_MPS on such an approach he plans this share of his usual braking
-#: (he still comes off the brake when the rear steps out there, and is late otherwise)
+#: (he still comes off the brake there when the rear steps out, and was late without it)
 ZONE_BRAKE_SHARE = 0.7
 #: An approach is braked that way where the speed he reaches before it (full throttle from the
 #: plan, the car's power and drag) falls by more than this to the bend. Chosen above the largest
@@ -352,6 +353,21 @@ def fast_braking_plan(
     return out, where
 
 
+def _line_curvature(points: np.ndarray, half: int) -> np.ndarray:
+    """The curvature of a closed line of points, from its headings, averaged over
+    ``2 half + 1`` points."""
+    delta = np.roll(points, -1, axis=0) - points
+    heading = np.arctan2(delta[:, 1], delta[:, 0])
+    seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
+    turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
+    curvature = turn / seg
+    return np.convolve(
+        np.concatenate((curvature[-half:], curvature, curvature[:half])),
+        np.ones(2 * half + 1) / (2 * half + 1),
+        mode="valid",
+    )
+
+
 class TrackPlan:
     """What the driver knows about the track: a racing line and a target speed per metre."""
 
@@ -382,18 +398,8 @@ class TrackPlan:
             [track.pose_at(v, lat)[:2] for v, lat in zip(s, self.lateral, strict=True)]
         )
         self.points = points
-        # curvature of the line itself, from its headings
-        delta = np.roll(points, -1, axis=0) - points
-        heading = np.arctan2(delta[:, 1], delta[:, 0])
-        seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
-        turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
-        line_curvature = turn / seg
         half = max(1, int(round(10.0 / self.step_m)))
-        line_curvature = np.convolve(
-            np.concatenate((line_curvature[-half:], line_curvature, line_curvature[:half])),
-            np.ones(2 * half + 1) / (2 * half + 1),
-            mode="valid",
-        )
+        line_curvature = _line_curvature(points, half)
         # the tightest curvature within +-10 m, so the speed never rises at a bend's entry
         tightest = np.abs(line_curvature)
         padded = np.concatenate((tightest[-half:], tightest, tightest[:half]))
@@ -431,22 +437,7 @@ class TrackPlan:
             self.speed, self.pedal_planned = pedal_braking_plan(
                 self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
             )
-        # an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s into
-        # the R16) he brakes lightly while fast, and so earlier (FAST_BRAKING_MPS); knowing how
-        # fast the car gets there needs the car (``car``: its power and drag); without one, or
-        # on a track without such an approach (the default list), the plan is as before
-        self.fast_braking = np.zeros(n, bool)
-        if car is not None:
-            reach = reachable_speed(self.speed, self.step_m, car)
-            zones = fast_braking_zones(reach, self.demanding)
-            if zones.any():
-                fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
-                lighter = braking_profile(
-                    tightest, corner_a, brake_a, self.step_m, circle, fast=fast
-                )
-                self.speed, self.fast_braking = fast_braking_plan(
-                    self.speed, zones, np.minimum(self.speed, lighter)
-                )
+        self._plan_fast_braking(car, tightest, corner_a, brake_a, circle)
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
@@ -455,6 +446,25 @@ class TrackPlan:
         limit_corner_a = profile.limit_grip * mu * GRAVITY * caution
         limit_brake_a = profile.limit_brake * mu * GRAVITY * caution
         self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, False)
+
+    def _plan_fast_braking(
+        self, car: Any | None, tightest: np.ndarray, corner_a: float, brake_a: float, circle: bool
+    ) -> None:
+        """On an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s
+        into the R16) he brakes lightly while fast, and so earlier (``FAST_BRAKING_MPS``);
+        how fast the car gets there takes the car (its power and drag). On a track without
+        such an approach (the default list), or without the car, the plan is left as it is."""
+        self.fast_braking = np.zeros(len(self.speed), bool)
+        if car is None:
+            return
+        reach = reachable_speed(self.speed, self.step_m, car)
+        zones = fast_braking_zones(reach, self.demanding)
+        if zones.any():
+            fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
+            lighter = braking_profile(tightest, corner_a, brake_a, self.step_m, circle, fast=fast)
+            self.speed, self.fast_braking = fast_braking_plan(
+                self.speed, zones, np.minimum(self.speed, lighter)
+            )
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
