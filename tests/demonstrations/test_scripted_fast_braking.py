@@ -15,6 +15,7 @@ import pytest
 from macrolab import registry
 from macrolab.demonstrations.demonstrators import race_seed
 from macrolab.demonstrations.scripted import (
+    DEMANDING_PEDAL_GAP_MPS,
     FAST_BRAKE_MAX,
     FAST_BRAKING_MPS,
     FAST_DROP_MPS,
@@ -24,6 +25,7 @@ from macrolab.demonstrations.scripted import (
     braking_profile,
     fast_braking_plan,
     fast_braking_zones,
+    pedal_braking_plan,
     reachable_speed,
 )
 from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
@@ -163,3 +165,18 @@ def test_a_straight_into_a_hairpin_is_braked_to_the_plan_and_stays_on(tmp_path) 
     assert len(entries) == 4
     assert max(entries) < plan.target_speed(HAIRPINS_M[0]) + 4.0
     assert before["off_track"] and before["progress_m"] < 1000.0
+
+
+def test_on_a_demanding_track_an_approach_is_replanned_from_a_smaller_gap() -> None:
+    """A short R300 into an R60: the pedals' plan is lower by less than PEDAL_GAP_MPS (kept
+    on any track) but by more than DEMANDING_PEDAL_GAP_MPS (taken on a demanding one)."""
+    curvature = np.zeros(1000)
+    curvature[560:600] = 1 / 300.0
+    curvature[600:620] = 1 / 60.0
+    speed = braking_profile(curvature, 9.4, 8.3, 1.0, True)
+    _, kept = pedal_braking_plan(speed, curvature, curvature, 9.4, 8.3, 1.0)
+    out, changed = pedal_braking_plan(
+        speed, curvature, curvature, 9.4, 8.3, 1.0, gap=DEMANDING_PEDAL_GAP_MPS
+    )
+    assert not kept.any() and changed[580]
+    assert np.all(out <= speed) and out[580] < speed[580] - DEMANDING_PEDAL_GAP_MPS

@@ -215,6 +215,12 @@ FAST_BEND_GRIP = 0.3
 #: default list of experiment=tracks (6.7 m/s, corkscrew's), so that those tracks plan and drive
 #: as before (their demonstrations were in use); the failing tracks' are 10 to 24 m/s
 PEDAL_GAP_MPS = 8.0
+#: On a demanding track (one with such an approach) the pedals' plan is taken on every approach
+#: where it is lower by more than this (spring, race 1 of 10 x 2, left an S-bend entered at
+#: 25.5 m/s for 20 planned, on an approach under the 8 m/s gap). 3 was the one value tried: it
+#: kept all 15 demanding tracks on at 3 x 1 and spring on at 10 x 2; the default list of
+#: experiment=tracks is not demanding (its 8 m/s rule unchanged)
+DEMANDING_PEDAL_GAP_MPS = 3.0
 
 
 def in_bend(curvature: float, speed: float, mu: float, fast: bool = True) -> bool:
@@ -233,10 +239,11 @@ def pedal_braking_plan(
     brake_a: float,
     step_m: float,
     fast_mu: float | None = None,
+    gap: float = PEDAL_GAP_MPS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``speed`` with its braking in bends at most what the pedals give there
     (``BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX`` of ``brake_a``), on each approach where that plan
-    is lower than ``speed`` by more than ``PEDAL_GAP_MPS`` somewhere; unchanged elsewhere.
+    is lower than ``speed`` by more than ``gap`` (``PEDAL_GAP_MPS``) somewhere; unchanged elsewhere.
     Also the points so changed (a track with any is *demanding*: see ``TrackPlan``). With
     ``fast_mu`` (the grip), a fast curve at ``speed`` is a bend too (see :func:`in_bend`)."""
     k = np.abs(line_curvature)
@@ -258,7 +265,7 @@ def pedal_braking_plan(
         if i >= 0 and lower[i]:
             run.append(i)
             continue
-        if run and float(np.max(speed[run] - pedal[run])) > PEDAL_GAP_MPS:
+        if run and float(np.max(speed[run] - pedal[run])) > gap:
             out[run] = pedal[run]
             changed[run] = True
         run = []
@@ -435,7 +442,14 @@ class TrackPlan:
         self.demanding = bool(self.pedal_planned.any())
         if self.demanding:
             self.speed, self.pedal_planned = pedal_braking_plan(
-                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
+                self.speed,
+                tightest,
+                line_curvature,
+                corner_a,
+                brake_a,
+                self.step_m,
+                mu,
+                DEMANDING_PEDAL_GAP_MPS,
             )
         self._plan_fast_braking(car, tightest, corner_a, brake_a, circle)
         self.curvature = line_curvature
