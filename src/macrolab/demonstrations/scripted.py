@@ -376,7 +376,10 @@ def _line_curvature(points: np.ndarray, half: int) -> np.ndarray:
 
 
 class TrackPlan:
-    """What the driver knows about the track: a racing line and a target speed per metre."""
+    """What the driver knows about the track: a racing line and a target speed per metre.
+
+    With ``car`` (the simulator's car: its power, drag and mass) he also knows how fast the car
+    gets on each straight, and so where he brakes from high speed (``fast_braking``)."""
 
     def __init__(
         self,
@@ -693,8 +696,8 @@ class ScriptedDriver:
         )
         # past the limit for what is coming within the reaction time: brake hard, now
         too_fast = speed > self.plan.limit_speed(seen["s"], seen["s"] + 5.0)
-        # on a fast braking zone he eases off when the rear steps out, never letting go, and
-        # while fast (over FAST_BRAKING_MPS) he brakes lightly
+        # on a fast braking zone's straight, over FAST_BRAKING_MPS, he brakes lightly and eases
+        # off when the rear steps out instead of letting go (TrackPlan.fast_braking)
         fast = speed > FAST_BRAKING_MPS and self._straight_braking(seen["s"], speed)
         eased = max(FAST_BRAKE_EASE, self.brake - p.pedal_step)
         if too_fast:
