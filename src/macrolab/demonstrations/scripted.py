@@ -175,6 +175,7 @@ def braking_profile(
     step_m: float,
     circle: bool,
     cap: np.ndarray | None = None,
+    fast: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """Speed per point of a closed loop: the bend speed ``sqrt(corner_a / |k|)`` (at most
     90 m/s), lowered so that braking at ``brake_a`` reaches each bend in time.
@@ -182,12 +183,17 @@ def braking_profile(
     With ``circle`` the braking shares the grip with the bend (friction circle): at a point of
     curvature ``k`` passed at ``v`` he brakes at ``brake_a sqrt(1 - (v^2 k / corner_a)^2)``, at
     least ``BEND_BRAKE_FLOOR`` of it. ``cap`` (per point, 1 = none) is the most of ``brake_a``
-    his pedals allow there (where it is below 1, the braking is at most that share)."""
+    his pedals allow there (where it is below 1, the braking is at most that share). ``fast``
+    ``(speed, above, below)``: he brakes at ``above`` of ``brake_a`` above ``speed``, at ``below``
+    of it below (see ``FAST_BRAKING_MPS``)."""
     v = np.minimum(np.sqrt(corner_a / np.maximum(curvature, 1e-6)), 90.0)
     n = len(v)
+    full_a = brake_a
     for _ in range(3):  # braking before each bend, around the closed loop
         for i in range(n - 1, -1, -1):
             ahead = v[(i + 1) % n]
+            if fast is not None:
+                brake_a = full_a * (fast[1] if ahead > fast[0] else fast[2])
             reach = math.sqrt(ahead * ahead + 2.0 * brake_a * step_m)
             share = 1.0
             if circle and reach < v[i]:
@@ -209,6 +215,12 @@ FAST_BEND_GRIP = 0.3
 #: default list of experiment=tracks (6.7 m/s, corkscrew's), so that those tracks plan and drive
 #: as before (their demonstrations were in use); the failing tracks' are 10 to 24 m/s
 PEDAL_GAP_MPS = 8.0
+#: On a demanding track (one with such an approach) the pedals' plan is taken on every approach
+#: where it is lower by more than this (spring, race 1 of 10 x 2, left an S-bend entered at
+#: 25.5 m/s for 20 planned, on an approach under the 8 m/s gap). 3 was the one value tried: it
+#: kept all 15 demanding tracks on at 3 x 1 and spring on at 10 x 2; the default list of
+#: experiment=tracks is not demanding (its 8 m/s rule unchanged)
+DEMANDING_PEDAL_GAP_MPS = 3.0
 
 
 def in_bend(curvature: float, speed: float, mu: float, fast: bool = True) -> bool:
@@ -227,10 +239,11 @@ def pedal_braking_plan(
     brake_a: float,
     step_m: float,
     fast_mu: float | None = None,
+    gap: float = PEDAL_GAP_MPS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``speed`` with its braking in bends at most what the pedals give there
     (``BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX`` of ``brake_a``), on each approach where that plan
-    is lower than ``speed`` by more than ``PEDAL_GAP_MPS`` somewhere; unchanged elsewhere.
+    is lower than ``speed`` by more than ``gap`` (``PEDAL_GAP_MPS``) somewhere; unchanged elsewhere.
     Also the points so changed (a track with any is *demanding*: see ``TrackPlan``). With
     ``fast_mu`` (the grip), a fast curve at ``speed`` is a bend too (see :func:`in_bend`)."""
     k = np.abs(line_curvature)
@@ -252,17 +265,130 @@ def pedal_braking_plan(
         if i >= 0 and lower[i]:
             run.append(i)
             continue
-        if run and float(np.max(speed[run] - pedal[run])) > PEDAL_GAP_MPS:
+        if run and float(np.max(speed[run] - pedal[run])) > gap:
             out[run] = pedal[run]
             changed[run] = True
         run = []
     return out, changed
 
 
-class TrackPlan:
-    """What the driver knows about the track: a racing line and a target speed per metre."""
+#: Braking hard above this speed makes the built-in car's rear step out even in a straight line
+#: (the load moves to the front axle: at 48 m/s a yaw disturbance dies out under 0.2 brake and
+#: grows under 0.5; tests/tracks/braking_stability.py). On a fast braking zone (an approach with
+#: a ``FAST_DROP_MPS`` drop, or on a demanding track any from above this speed), above this
+#: speed the driver brakes at most ``FAST_BRAKE_MAX``, plans that braking (``FAST_BRAKE_SHARE``
+#: of his usual) so he starts earlier, and when the rear steps out eases off a step at a time
+#: (down to ``FAST_BRAKE_EASE``) rather than letting go: threshold braking, as people learn it
+FAST_BRAKING_MPS = 40.0
+FAST_BRAKE_MAX = 0.2
+FAST_BRAKE_EASE = 0.1
+#: 0.2 brake at 40 to 60 m/s decelerates the built-in car 4.3 to 5.1 m/s^2 (with drag and
+#: engine braking), 0.5 to 0.65 of the default driver's ``brake_a`` on a narrow track
+FAST_BRAKE_SHARE = 0.5
+#: ... and below FAST_BRAKING_MPS on such an approach he plans this share of his usual braking
+#: (he still comes off the brake there when the rear steps out, and was late without it)
+ZONE_BRAKE_SHARE = 0.7
+#: An approach is braked that way where the speed he reaches before it (full throttle from the
+#: plan, the car's power and drag) falls by more than this to the bend. Chosen above the largest
+#: such drop on the default list of experiment=tracks (alpine-2's 46 -> 13 m/s, 33), so that
+#: those tracks plan and drive as before; street-1's is 62 -> 16, spring's 56 -> 16
+FAST_DROP_MPS = 36.0
 
-    def __init__(self, track: Any, profile: DriverProfile, mu: float, step_m: float = 1.0) -> None:
+
+def reachable_speed(speed: np.ndarray, step_m: float, car: Any) -> np.ndarray:
+    """The speed per point of a closed loop that full throttle reaches under the plan
+    ``speed`` (its drive force ``min(max_drive_force_n, power_w / v)`` less drag and rolling
+    resistance): where the car will be, not the plan's 90 m/s on a straight."""
+    mass = float(car.mass_kg)
+    drag = 0.5 * float(car.air_density_kgpm3) * float(car.drag_area_m2)
+    rolling = float(car.rolling_coefficient) * mass * GRAVITY
+    power, most = float(car.power_w), float(car.max_drive_force_n)
+    n = len(speed)
+    out = speed.copy()
+    for _ in range(2):  # around the closed loop twice: the start's speed comes from the end
+        for i in range(n):
+            v = float(out[i])
+            a = (min(most, power / max(v, 1.0)) - drag * v * v - rolling) / mass
+            j = (i + 1) % n
+            out[j] = min(float(speed[j]), math.sqrt(max(v * v + 2.0 * a * step_m, 0.0)))
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[list[int]]:
+    """The runs of ``True`` points of a closed loop (a run may wrap around the end)."""
+    n = len(mask)
+    if not mask.any():
+        return []
+    start = int(np.argmin(mask)) if not mask.all() else 0
+    runs, run = [], []
+    for i in [*((np.arange(n) + start) % n).tolist(), -1]:
+        if i >= 0 and mask[i]:
+            run.append(i)
+        elif run:
+            runs.append(run)
+            run = []
+    return runs
+
+
+def fast_braking_zones(reach: np.ndarray, demanding: bool = False) -> np.ndarray:
+    """The points of the braking zones (where ``reach``, the reachable speed, falls) whose
+    speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end; with
+    ``demanding`` (``TrackPlan.demanding``), every zone that starts above ``FAST_BRAKING_MPS``."""
+    n = len(reach)
+    zones = np.zeros(n, bool)
+    for run in _runs(np.roll(reach, -1) < reach - 1e-9):
+        entry = float(reach[run[0]])
+        if entry - float(reach[(run[-1] + 1) % n]) > FAST_DROP_MPS or (
+            demanding and entry > FAST_BRAKING_MPS
+        ):
+            zones[run] = True
+    return zones
+
+
+def fast_braking_plan(
+    speed: np.ndarray, zones: np.ndarray, lighter: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``speed`` with each run of points where ``lighter`` (the plan braked at
+    ``FAST_BRAKE_SHARE`` above ``FAST_BRAKING_MPS``) is lower taken from it, where that run
+    meets a fast braking zone (``zones``); and the points where he brakes that way (those runs
+    and the zones). Unchanged, and no point, on a track with no zone."""
+    out, where = speed.copy(), zones.copy()
+    for run in _runs(lighter < speed):
+        if zones[run].any():
+            out[run] = lighter[run]
+            where[run] = True
+    return out, where
+
+
+def _line_curvature(points: np.ndarray, half: int) -> np.ndarray:
+    """The curvature of a closed line of points, from its headings, averaged over
+    ``2 half + 1`` points."""
+    delta = np.roll(points, -1, axis=0) - points
+    heading = np.arctan2(delta[:, 1], delta[:, 0])
+    seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
+    turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
+    curvature = turn / seg
+    return np.convolve(
+        np.concatenate((curvature[-half:], curvature, curvature[:half])),
+        np.ones(2 * half + 1) / (2 * half + 1),
+        mode="valid",
+    )
+
+
+class TrackPlan:
+    """What the driver knows about the track: a racing line and a target speed per metre.
+
+    With ``car`` (the simulator's car: its power, drag and mass) he also knows how fast the car
+    gets on each straight, and so where he brakes from high speed (``fast_braking``)."""
+
+    def __init__(
+        self,
+        track: Any,
+        profile: DriverProfile,
+        mu: float,
+        step_m: float = 1.0,
+        car: Any = None,
+    ) -> None:
         self.track = track
         self.length_m = float(track.length_m)
         n = max(8, int(math.ceil(self.length_m / step_m)))
@@ -282,18 +408,8 @@ class TrackPlan:
             [track.pose_at(v, lat)[:2] for v, lat in zip(s, self.lateral, strict=True)]
         )
         self.points = points
-        # curvature of the line itself, from its headings
-        delta = np.roll(points, -1, axis=0) - points
-        heading = np.arctan2(delta[:, 1], delta[:, 0])
-        seg = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-6)
-        turn = np.angle(np.exp(1j * (np.roll(heading, -1) - heading)))
-        line_curvature = turn / seg
         half = max(1, int(round(10.0 / self.step_m)))
-        line_curvature = np.convolve(
-            np.concatenate((line_curvature[-half:], line_curvature, line_curvature[:half])),
-            np.ones(2 * half + 1) / (2 * half + 1),
-            mode="valid",
-        )
+        line_curvature = _line_curvature(points, half)
         # the tightest curvature within +-10 m, so the speed never rises at a bend's entry
         tightest = np.abs(line_curvature)
         padded = np.concatenate((tightest[-half:], tightest, tightest[:half]))
@@ -329,8 +445,16 @@ class TrackPlan:
         self.demanding = bool(self.pedal_planned.any())
         if self.demanding:
             self.speed, self.pedal_planned = pedal_braking_plan(
-                self.speed, tightest, line_curvature, corner_a, brake_a, self.step_m, mu
+                self.speed,
+                tightest,
+                line_curvature,
+                corner_a,
+                brake_a,
+                self.step_m,
+                mu,
+                DEMANDING_PEDAL_GAP_MPS,
             )
+        self._plan_fast_braking(car, tightest, corner_a, brake_a, circle)
         self.curvature = line_curvature
         # the limit: the speed past which the driver sees he is too fast for what is coming
         # (the grip he would dare at most, and the braking he can surely make), looked up
@@ -339,6 +463,25 @@ class TrackPlan:
         limit_corner_a = profile.limit_grip * mu * GRAVITY * caution
         limit_brake_a = profile.limit_brake * mu * GRAVITY * caution
         self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, False)
+
+    def _plan_fast_braking(
+        self, car: Any | None, tightest: np.ndarray, corner_a: float, brake_a: float, circle: bool
+    ) -> None:
+        """On an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s
+        into the R16) he brakes lightly while fast, and so earlier (``FAST_BRAKING_MPS``);
+        how fast the car gets there takes the car (its power and drag). On a track without
+        such an approach (the default list), or without the car, the plan is left as it is."""
+        self.fast_braking = np.zeros(len(self.speed), bool)
+        if car is None:
+            return
+        reach = reachable_speed(self.speed, self.step_m, car)
+        zones = fast_braking_zones(reach, self.demanding)
+        if zones.any():
+            fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
+            lighter = braking_profile(tightest, corner_a, brake_a, self.step_m, circle, fast=fast)
+            self.speed, self.fast_braking = fast_braking_plan(
+                self.speed, zones, np.minimum(self.speed, lighter)
+            )
 
     def index(self, s_m: float) -> int:
         return int(s_m % self.length_m / self.step_m) % len(self.speed)
@@ -391,7 +534,7 @@ class ScriptedDriver:
         self.mu = p.grip_mu or getattr(car, "mu", None) or 1.0
         self.profile = p
         self.rng = rng
-        self.plan = TrackPlan(self.track, p, self.mu)
+        self.plan = TrackPlan(self.track, p, self.mu, car=car)
         self.dt_ms = int(tick_ms_of(env))
         self.delay_ticks = max(0, int(round(p.reaction_ms / self.dt_ms)))
         self.reset({})
@@ -528,6 +671,11 @@ class ScriptedDriver:
         used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
         return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
 
+    def _straight_braking(self, s_m: float, speed: float) -> bool:
+        """On a fast braking zone (``TrackPlan.fast_braking``), on a straight of the line."""
+        i = self.plan.index(s_m)
+        return bool(self.plan.fast_braking[i]) and not self.plan.in_bend(s_m, speed, self.mu)
+
     def _fast_bend(self, speed: float, s_m: float) -> bool:
         """In a bend of the line taken with over ``FAST_BEND_GRIP`` of the grip used sideways."""
         k = abs(self.plan.curvature_at(s_m))
@@ -548,11 +696,19 @@ class ScriptedDriver:
         )
         # past the limit for what is coming within the reaction time: brake hard, now
         too_fast = speed > self.plan.limit_speed(seen["s"], seen["s"] + 5.0)
+        # on a fast braking zone's straight, over FAST_BRAKING_MPS, he brakes lightly and eases
+        # off when the rear steps out instead of letting go (TrackPlan.fast_braking)
+        fast = speed > FAST_BRAKING_MPS and self._straight_braking(seen["s"], speed)
+        eased = max(FAST_BRAKE_EASE, self.brake - p.pedal_step)
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
                 # off the brake while the rear steps out (braking on keeps the spin going)
                 hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
+                if fast and sliding:
+                    hard = eased
+                elif fast:
+                    hard = min(hard, FAST_BRAKE_MAX)
                 hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
                     self.accel, self.brake = 0.0, hard
@@ -578,7 +734,11 @@ class ScriptedDriver:
             accel_max = min(0.5 if bend else 1.0, max(0.3, 1.0 - 3.0 * turned))
             most = BEND_BRAKE_MAX if bend else STRAIGHT_BRAKE_MAX
             brake_max = min(most, max(0.1, 0.6 - 5.0 * turned))
-            if sliding:
+            if fast:
+                brake_max = min(brake_max, FAST_BRAKE_MAX)
+            if sliding and fast and error < -1.5:
+                accel, brake = 0.0, eased
+            elif sliding:
                 accel, brake = 0.2, 0.0
             elif danger and error < 2.0:
                 accel, brake = 0.0, 0.0
