@@ -201,3 +201,24 @@ def test_g_track_1s_race_that_spun_under_hard_braking_stays_on() -> None:
     assert info["finished"] and not info["off_track"]
     assert driver.limit_ticks > 0  # the limit bound, so the hard braking was driven
     env.close()
+
+
+def test_a_long_track_records_within_the_simulators_own_limit(tmp_path) -> None:
+    """spring's lap takes the driver about 840 s, past the 600 s a race was once allowed: the
+    default limit is the simulator's episode limit (30 s + 1 s per 5 m), so it records."""
+    from macrolab.tracks.torcs_xml import torcs_track_files
+
+    if "spring" not in torcs_track_files():
+        pytest.skip("needs TORCS's track data (torcs-data)")
+    simulator = {"name": "track_driving", "track": "spring", "laps": 1, "end_m": None}
+    env = registry.build("simulator", simulator)
+    assert ScriptedDemonstrator().race_limit_s(env) == env.unwrapped.max_time_s > 4_000
+    assert ScriptedDemonstrator(max_race_s=600).race_limit_s(env) == 600.0
+    env.close()
+    collected = collect_demonstrations(
+        simulator, {"name": "scripted", "races": 1, "laps": 1}, None, seed=0,
+        out_dir=tmp_path / "demo", progress=False,
+    )  # fmt: skip
+    assert collected.demo.metadata["discarded_attempts"] == 0
+    (race,) = collected.demo.races
+    assert race.lap_times_s[0] > 600

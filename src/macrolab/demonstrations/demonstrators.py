@@ -53,6 +53,8 @@ def _check_count(name: str, value: Any, minimum: int = 1) -> int:
 
 #: The driver's defaults (:class:`DriverProfile`'s fields), which the signature below names.
 _PROFILE = DriverProfile()
+#: An attempt's time limit on a simulator that has no episode limit of its own (s).
+FALLBACK_RACE_S = 600.0
 #: The keyboard's defaults: how keys become analogue inputs, and the gamepad's axes.
 _FEEL, _GAMEPAD = ControlFeel(), GamepadAxes()
 
@@ -75,7 +77,9 @@ class ScriptedDemonstrator:
     Defaults: the paper's 10 races of 2 laps, and the driver's are
     :class:`~macrolab.demonstrations.scripted.DriverProfile`'s (one source; the config schema
     ``schema/demonstrator/scripted`` is this signature). An attempt that leaves
-    the track, or does not finish in ``max_race_s``, is discarded and the race driven again:
+    the track, or does not finish in ``max_race_s`` (``None``: the simulator's own episode
+    limit, its ``max_time_s``, which grows with the laps' length; else 600 s), is discarded and
+    the race driven again:
     :attr:`discarded` and :attr:`off_track` count them (in the demo's metadata as
     ``discarded_attempts`` / ``off_track_attempts`` / ``attempts``)."""
 
@@ -84,7 +88,7 @@ class ScriptedDemonstrator:
         races: int = 10,
         laps: int | None = 2,
         max_attempts: int = 5,
-        max_race_s: float = 600,
+        max_race_s: float | None = None,
         skill: float = _PROFILE.skill,
         reaction_ms: float | None = _PROFILE.reaction_ms,
         hold_median_ms: float | None = _PROFILE.hold_median_ms,
@@ -106,13 +110,15 @@ class ScriptedDemonstrator:
         self.races = _check_count("races", races)
         self.laps = _check_laps(laps)
         self.max_attempts = _check_count("max_attempts", max_attempts)
-        if (
+        if max_race_s is not None and (
             isinstance(max_race_s, bool)
             or not isinstance(max_race_s, int | float)
             or max_race_s <= 0
         ):
-            raise ConfigError(f"demonstrator.max_race_s must be a number > 0, got {max_race_s!r}")
-        self.max_race_s = float(max_race_s)
+            raise ConfigError(
+                f"demonstrator.max_race_s must be null or a number > 0, got {max_race_s!r}"
+            )
+        self.max_race_s = None if max_race_s is None else float(max_race_s)
         self.profile = DriverProfile(
             skill=skill,
             reaction_ms=reaction_ms,
@@ -185,6 +191,12 @@ class ScriptedDemonstrator:
             env.close()
         return DemoSet(races, dict(self.attempt_counts()))
 
+    def race_limit_s(self, env: gym.Env) -> float:
+        """How long an attempt may take: ``max_race_s``, else the simulator's episode limit."""
+        if self.max_race_s is not None:
+            return self.max_race_s
+        return float(getattr(env.unwrapped, "max_time_s", None) or FALLBACK_RACE_S)
+
     def _drive_race(self, env: RecordingWrapper, seed: int, race: int) -> RaceLog:
         for attempt in range(self.max_attempts):
             self.attempts += 1
@@ -192,7 +204,7 @@ class ScriptedDemonstrator:
             driver = ScriptedDriver(env, self.profile, rng)
             _, info = env.reset(seed=race_seed(seed, race, attempt) % (2**31))
             driver.reset(info)
-            for _ in range(int(self.max_race_s * 1000 / env.dt_ms)):
+            for _ in range(int(self.race_limit_s(env) * 1000 / env.dt_ms)):
                 _, _, terminated, truncated, info = env.step(driver.act())
                 driver.observe(info)
                 if terminated or truncated:
