@@ -53,7 +53,7 @@ def _check_count(name: str, value: Any, minimum: int = 1) -> int:
 
 #: The driver's defaults (:class:`DriverProfile`'s fields), which the signature below names.
 _PROFILE = DriverProfile()
-#: An attempt's time limit on a simulator that has no episode limit of its own (s).
+#: An attempt's time limit on a simulator that is no DrivingEnv (which has its own limit), s.
 FALLBACK_RACE_S = 600.0
 #: The keyboard's defaults: how keys become analogue inputs, and the gamepad's axes.
 _FEEL, _GAMEPAD = ControlFeel(), GamepadAxes()
@@ -193,9 +193,13 @@ class ScriptedDemonstrator:
 
     def race_limit_s(self, env: gym.Env) -> float:
         """How long an attempt may take: ``max_race_s``, else the simulator's episode limit."""
+        from macrolab.simulators.base import DrivingEnv
+
         if self.max_race_s is not None:
             return self.max_race_s
-        return float(getattr(env.unwrapped, "max_time_s", None) or FALLBACK_RACE_S)
+        if isinstance(env.unwrapped, DrivingEnv):
+            return float(env.unwrapped.max_time_s)
+        return FALLBACK_RACE_S
 
     def _drive_race(self, env: RecordingWrapper, seed: int, race: int) -> RaceLog:
         for attempt in range(self.max_attempts):

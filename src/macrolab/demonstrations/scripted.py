@@ -360,6 +360,18 @@ def fast_braking_plan(
     return out, where
 
 
+def _apex_line(curvature: np.ndarray, step_m: float) -> np.ndarray:
+    """The line's side, in [-1, 1] of the usable half-width: the inside of each bend at its apex,
+    following the track's curvature smoothed over about 80 m (a closed loop)."""
+    window = max(1, int(round(60.0 / step_m)))
+    kernel = np.hanning(2 * window + 1)
+    kernel /= kernel.sum()
+    padded = np.concatenate((curvature[-window:], curvature, curvature[:window]))
+    smooth = np.convolve(padded, kernel, mode="valid")
+    peak = max(float(np.max(np.abs(smooth))), 1e-9)
+    return np.clip(smooth / peak, -1.0, 1.0)
+
+
 def _line_curvature(points: np.ndarray, half: int) -> np.ndarray:
     """The curvature of a closed line of points, from its headings, averaged over
     ``2 half + 1`` points."""
@@ -395,15 +407,8 @@ class TrackPlan:
         self.step_m = self.length_m / n
         s = np.arange(n) * self.step_m
         curvature = np.array([track.curvature_at(v) for v in s])
-        # inside of the bend at its apex: the line follows the curvature smoothed over ~80 m
-        window = max(1, int(round(60.0 / self.step_m)))
-        kernel = np.hanning(2 * window + 1)
-        kernel /= kernel.sum()
-        padded = np.concatenate((curvature[-window:], curvature, curvature[:window]))
-        smooth = np.convolve(padded, kernel, mode="valid")
-        peak = max(float(np.max(np.abs(smooth))), 1e-9)
         usable = max(0.0, track.half_width_m - profile.edge_margin_m)
-        self.lateral = profile.line_width * usable * np.clip(smooth / peak, -1.0, 1.0)
+        self.lateral = profile.line_width * usable * _apex_line(curvature, self.step_m)
         points = np.array(
             [track.pose_at(v, lat)[:2] for v, lat in zip(s, self.lateral, strict=True)]
         )
