@@ -539,7 +539,12 @@ class ScriptedDriver:
         self.mu = p.grip_mu or getattr(car, "mu", None) or 1.0
         self.profile = p
         self.rng = rng
-        self.plan = TrackPlan(self.track, p, self.mu, car=car)
+        # the fast braking zones need the car's power, drag and mass: the built-in car has them
+        # (a TORCS car, read from its file for the wheel and the grip, has not: no zones there)
+        from macrolab.simulators.track_driving.car import CarParameters
+
+        dynamics = car if isinstance(car, CarParameters) else None
+        self.plan = TrackPlan(self.track, p, self.mu, car=dynamics)
         self.dt_ms = int(tick_ms_of(env))
         self.delay_ticks = max(0, int(round(p.reaction_ms / self.dt_ms)))
         self.reset({})
