@@ -65,13 +65,24 @@ def test_a_bad_option_of_macrolab_components_is_one_line(capsys):
     assert len(err) == 1 and err[0].startswith("error: argument --kind: invalid choice: 'nope'")
 
 
+#: Run a command with SIGINT at its default, as from a terminal: a suite started in the
+#: background (``cmd &``) inherits SIGINT ignored, and a command then rightly ignores Ctrl-C.
+#: ``exec`` keeps the process (its pid) and the default disposition.
+WITH_CTRL_C = [
+    sys.executable, "-c",
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+    "os.execv(sys.argv[1], sys.argv[1:])",
+]  # fmt: skip
+
+
 def test_ctrl_c_while_a_command_imports_is_one_line_and_exit_130():
     script = Path(sys.executable).with_name("macrolab-components")
     if not script.exists():
         pytest.skip("macrolab is not installed with its console scripts in this environment")
     process = subprocess.Popen(
-        [str(script), "--params"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+        [*WITH_CTRL_C, str(script), "--params"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # numpy loaded: macrolab's import has begun
         try:

@@ -157,8 +157,11 @@ def test_an_exception_in_the_loop_leaves_nothing(torcs_installation):
     assert pid not in torcs_pids()
 
 
+# Python's own Ctrl-C handler, as in a terminal: a suite started in the background (`cmd &`)
+# hands its children SIGINT ignored
 CHILD = """
-import sys
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from macrolab_torcs.env import TorcsEnv, TorcsPhysicsWarning
 env = TorcsEnv()
 env.reset(seed=0)
