@@ -27,12 +27,15 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.units import MOVEMENT_RANGES
+
+if TYPE_CHECKING:  # the simulator's package imports numba: imported where it is used
+    from macrolab.simulators.track_driving.car import CarParameters
 
 GRAVITY = 9.81
 
@@ -295,20 +298,19 @@ ZONE_BRAKE_SHARE = 0.7
 FAST_DROP_MPS = 36.0
 
 
-def reachable_speed(speed: np.ndarray, step_m: float, car: Any) -> np.ndarray:
+def reachable_speed(speed: np.ndarray, step_m: float, car: CarParameters) -> np.ndarray:
     """The speed per point of a closed loop that full throttle reaches under the plan
-    ``speed`` (its drive force ``min(max_drive_force_n, power_w / v)`` less drag and rolling
-    resistance): where the car will be, not the plan's 90 m/s on a straight."""
+    ``speed`` (the car's :func:`drive_surplus_n`): where the car will be, not the plan's
+    90 m/s on a straight."""
+    from macrolab.simulators.track_driving.car import drive_surplus_n
+
     mass = float(car.mass_kg)
-    drag = 0.5 * float(car.air_density_kgpm3) * float(car.drag_area_m2)
-    rolling = float(car.rolling_coefficient) * mass * GRAVITY
-    power, most = float(car.power_w), float(car.max_drive_force_n)
     n = len(speed)
     out = speed.copy()
     for _ in range(2):  # around the closed loop twice: the start's speed comes from the end
         for i in range(n):
             v = float(out[i])
-            a = (min(most, power / max(v, 1.0)) - drag * v * v - rolling) / mass
+            a = drive_surplus_n(car, v) / mass
             j = (i + 1) % n
             out[j] = min(float(speed[j]), math.sqrt(max(v * v + 2.0 * a * step_m, 0.0)))
     return out

@@ -165,18 +165,22 @@ class CarParameters:
         return car
 
 
-def top_speed_mps(car: CarParameters) -> float:
-    """Top speed on the flat at full throttle: power / v = drag + rolling resistance."""
+def drive_surplus_n(car: CarParameters, speed_mps: float) -> float:
+    """Full throttle's force on the flat at ``speed_mps`` left after drag and rolling
+    resistance: ``min(max_drive_force_n, power_w / v) - drag v^2 - rolling`` (N); below 1 m/s
+    the drive force is the low-speed cap."""
     drag = 0.5 * car.air_density_kgpm3 * car.drag_area_m2
     rolling = car.rolling_coefficient * car.mass_kg * GRAVITY
+    drive = min(car.max_drive_force_n, car.power_w / max(speed_mps, 1.0))
+    return drive - drag * speed_mps * speed_mps - rolling
 
-    def surplus(v: float) -> float:
-        return min(car.max_drive_force_n, car.power_w / v) - drag * v * v - rolling
 
+def top_speed_mps(car: CarParameters) -> float:
+    """Top speed on the flat at full throttle: power / v = drag + rolling resistance."""
     low, high = 1e-3, 1e4  # surplus > 0 at low, < 0 at high: bisect to the root
     for _ in range(200):
         middle = 0.5 * (low + high)
-        low, high = (middle, high) if surplus(middle) > 0 else (low, middle)
+        low, high = (middle, high) if drive_surplus_n(car, middle) > 0 else (low, middle)
     return 0.5 * (low + high)
 
 
