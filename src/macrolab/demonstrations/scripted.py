@@ -715,12 +715,14 @@ class ScriptedDriver:
         if too_fast:
             self.limit_ticks += 1
             if since_pedal >= p.hold_min_ms or self.brake == 0.0:
-                # off the brake while the rear steps out (braking on keeps the spin going)
-                hard = 0.0 if sliding else self._hard_brake(speed, seen["s"])
-                if fast and sliding:
-                    hard = eased
-                elif fast:
-                    hard = min(hard, FAST_BRAKE_MAX)
+                # off the brake while the rear steps out (braking on keeps the spin going); on
+                # a fast braking zone he eases off instead, and otherwise brakes lightly there
+                if sliding:
+                    hard = eased if fast else 0.0
+                else:
+                    hard = self._hard_brake(speed, seen["s"])
+                    if fast:
+                        hard = min(hard, FAST_BRAKE_MAX)
                 hard = _quantise(hard, p.pedal_step, MOVEMENT_RANGES["brake"])
                 if (0.0, hard) != (self.accel, self.brake):
                     self.accel, self.brake = 0.0, hard
