@@ -158,6 +158,9 @@ C_STALL_S = 8  # seconds below C_STALL_SPEED that end the episode; 0: no stall e
 C_STALL_SPEED = 9  # m/s
 N_COURSE_BASE = 10
 
+#: Below this speed (m/s) the car counts as standing still, for a stall (``C_STALL_SPEED``).
+DEFAULT_STALL_SPEED_MPS = 0.5
+
 # -- observation layout (then one curvature_ahead per lookahead distance) -------------------
 F_PROGRESS_M = 0
 F_PROGRESS_FRAC = 1
@@ -185,7 +188,7 @@ def make_course(
     max_time_s: float = 300.0,
     lookahead_m: tuple[float, ...] = DEFAULT_LOOKAHEAD_M,
     stall_s: float | None = None,
-    stall_speed_mps: float = 0.5,
+    stall_speed_mps: float = DEFAULT_STALL_SPEED_MPS,
 ) -> np.ndarray:
     """The float64 course array for an episode from ``start_m`` over ``section_length_m``
     (``None``: one lap); ``stall_s`` ``None`` has no stall ending."""

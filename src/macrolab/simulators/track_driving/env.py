@@ -79,7 +79,7 @@ class TrackDrivingEnv(DrivingEnv):
         terminate_off_track: bool = True,
         max_time_s: float | None = None,
         stall_s: float | None = None,
-        stall_speed_mps: float = 0.5,
+        stall_speed_mps: float = compiled.DEFAULT_STALL_SPEED_MPS,
         lookahead_m: Sequence[float] = compiled.DEFAULT_LOOKAHEAD_M,
         car: CarParameters | Mapping[str, Any] | None = DEFAULT_CAR,
         render_mode: str | None = None,
