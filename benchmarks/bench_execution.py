@@ -55,12 +55,12 @@ from macrolab.simulators.track_driving import compiled as sim
 def bare_loop(n_ticks, segments, track_info, car, course, start):
     """The baseline: the simulator's compiled step in a loop, one constant action."""
     state = np.zeros(sim.N_STATE)
-    sim.reset(state, segments, track_info, course, start[0], start[1], start[2])
+    sim.reset(state, segments, track_info, course, start[0], start[1], start[2], start[3])
     episodes = 0
     for _ in range(n_ticks):
         status = sim.step_tick(state, 0.0, 0.6, 0.0, segments, track_info, car, course)
         if status != sim.RUNNING:
-            sim.reset(state, segments, track_info, course, start[0], start[1], start[2])
+            sim.reset(state, segments, track_info, course, start[0], start[1], start[2], start[3])
             episodes += 1
     return episodes
 

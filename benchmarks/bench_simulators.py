@@ -86,7 +86,7 @@ def env_actions(n: int, low: np.ndarray, high: np.ndarray, rng: np.random.Genera
 def compiled_drive(n_ticks, segments, info, car, course, out):
     """A line-following driver on the compiled path; returns finished sections."""
     state = np.zeros(sim.N_STATE)
-    sim.reset(state, segments, info, course, 0.0, 20.0, 0.0)
+    sim.reset(state, segments, info, course, 0.0, 20.0, 0.0, 0.0)
     finished = 0
     for _ in range(n_ticks):
         sim.observe(state, segments, info, course, out)
@@ -97,7 +97,7 @@ def compiled_drive(n_ticks, segments, info, car, course, out):
         status = sim.step_tick(state, steer, accel, brake, segments, info, car, course)
         if status != sim.RUNNING:
             finished += status == sim.FINISHED
-            sim.reset(state, segments, info, course, 0.0, 20.0, 0.0)
+            sim.reset(state, segments, info, course, 0.0, 20.0, 0.0, 0.0)
     return finished
 
 

@@ -161,6 +161,57 @@ def test_paths_agree_on_guided_episodes_which_drive_the_guide(tmp_path, tilings)
     assert (generic.curves.decisions[guided] == generic.curves.decisions[guided][0]).all()
 
 
+@pytest.mark.parametrize(
+    "learner",
+    [
+        {"name": "monte_carlo", "gamma": 0.99, "epsilon_start": 0.5},
+        {"name": "q_learning", "alpha": 0.3, "gamma": 0.998, "epsilon_start": 0.3},
+    ],
+    ids=["mc", "smdp-q"],
+)
+def test_paths_agree_on_exploring_starts(tmp_path, learner):
+    """``training.exploring_starts``: a share of the episodes starts part-way along the section
+    (the simulator's ``sample_start``), the same poses on both paths; guided episodes and the
+    greedy evaluations start on the line."""
+    from macrolab.execution.training import exploring_starts, guided_episodes
+    from macrolab.simulators.track_driving.env import TrackDrivingEnv
+
+    generic, compiled = both_paths(
+        tmp_path, learner, training={"exploring_starts": 0.5, "guide_share": 0.2}
+    )
+    assert_same_training(generic, compiled)
+    guided = guided_episodes(11, 0, 24, 0.2)
+    env = TrackDrivingEnv(end_m=180.0, max_time_s=30.0)
+    starts = exploring_starts(env, 11, 0, 24, 0.5, guided)
+    exploring = np.array([pose is not None for pose in starts])
+    np.testing.assert_array_equal(generic.exploring, exploring)
+    np.testing.assert_array_equal(compiled.exploring, exploring)
+    assert 0 < exploring.sum() < 24 and not (exploring & guided).any()
+    assert exploring_starts(env, 11, 5, 19, 0.5, guided[5:]) == starts[5:]  # resume-proof
+    progress = np.array([pose.progress_m for pose in starts if pose is not None])
+    assert ((progress > 0.0) & (progress < 180.0)).all()
+    # an exploring start sets off part-way: it reaches the end in fewer ticks than any
+    # episode from the line that finished (those drive the whole 180 m)
+    finished = generic.curves.finished
+    from_line = finished & ~exploring
+    if (finished & exploring).any() and from_line.any():
+        assert (
+            generic.curves.ticks[finished & exploring].min() < generic.curves.ticks[from_line].min()
+        )
+    assert np.array_equal(generic.from_the_line, ~exploring & ~guided)
+    assert all(e.summary()["ticks"] > 0 for e in generic.evaluations)
+
+
+def test_exploring_starts_on_a_simulator_that_cannot_is_one_line_before_any_episode():
+    from macrolab.execution.training import train
+
+    with pytest.raises(ConfigError, match="training.exploring_starts needs a simulator"):
+        train(simulator={"name": "pymunk", "end_m": 180.0}, discretiser=DISCRETISER,
+              reward=REWARD, learner={"name": "monte_carlo"},
+              training={"episodes": 3, "progress": False, "exploring_starts": 0.5},
+              library=driving_library(), seed=0)  # fmt: skip
+
+
 def test_a_guide_that_cannot_finish_is_one_line_before_any_episode():
     from macrolab.errors import MacrolabError
     from macrolab.execution.training import train

@@ -286,3 +286,13 @@ def test_friction_circle_caps_the_force_and_keeps_its_direction(fx, fy, limit):
         assert math.hypot(gx, gy) == pytest.approx(limit)
         assert gx * fy == pytest.approx(gy * fx, abs=1e-6 * limit * limit)  # same direction
         assert gx * fx >= 0 and gy * fy >= 0
+
+
+def test_a_start_pose_is_refused_in_one_line_by_a_simulator_that_cannot_start_part_way():
+    """Exploring starts need ``sample_start`` and ``_start_at``; the pymunk car has neither."""
+    from macrolab.simulators.base import ExploringStartSimulator
+
+    env = PymunkCarEnv(end_m=200.0)
+    assert not isinstance(env, ExploringStartSimulator)
+    with pytest.raises(MacrolabError, match="cannot start part-way along its section"):
+        env.reset(seed=0, options={"start_pose": {"progress_m": 50.0}})

@@ -93,7 +93,7 @@ def test_full_throttle_on_a_straight_reaches_the_predicted_top_speed() -> None:
     segments, info = straight.arrays()
     course = compiled.make_course(straight, section_length_m=19_000.0, max_time_s=1_000.0)
     state = compiled.new_state()
-    compiled.reset(state, segments, info, course, 0.0, 0.0, 0.0)
+    compiled.reset(state, segments, info, course, 0.0, 0.0, 0.0, 0.0)
     status, ticks = compiled.hold(
         state, 0.0, 1.0, 0.0, 10_000, segments, info, car.to_array(), course
     )
@@ -109,7 +109,7 @@ def test_acceleration_follows_power_drag_and_rolling_resistance() -> None:
     course = compiled.make_course(straight, section_length_m=4_000.0)
     for speed in (35.0, 50.0):
         state = compiled.new_state()
-        compiled.reset(state, segments, info, course, 0.0, speed, 0.0)
+        compiled.reset(state, segments, info, course, 0.0, speed, 0.0, 0.0)
         compiled.step_tick(state, 0.0, 1.0, 0.0, segments, info, car.to_array(), course)
         resist = 0.5 * 1.2 * 0.8 * speed**2 + car.rolling_coefficient * car.mass_kg * GRAVITY
         expected = (car.power_w / speed - resist) / car.mass_kg
@@ -122,7 +122,7 @@ def test_braking_from_40_mps_stops_at_the_grip_limit() -> None:
     segments, info = straight.arrays()
     course = compiled.make_course(straight, section_length_m=900.0)
     state = compiled.new_state()
-    compiled.reset(state, segments, info, course, 0.0, 40.0, 0.0)
+    compiled.reset(state, segments, info, course, 0.0, 40.0, 0.0, 0.0)
     _, ticks = compiled.hold(state, 0.0, 0.0, 1.0, 400, segments, info, car.to_array(), course)
     while compiled.speed_of(state) > 0.0:
         compiled.step_tick(state, 0.0, 0.0, 1.0, segments, info, car.to_array(), course)
@@ -266,7 +266,7 @@ def test_env_and_compiled_path_are_one_model() -> None:
     segments, info, car, course = env.compiled_arrays()
     env.reset(seed=0)
     state = compiled.new_state()
-    compiled.reset(state, segments, info, course, 0.0, 15.0, 0.0)
+    compiled.reset(state, segments, info, course, 0.0, 15.0, 0.0, 0.0)
     out = np.zeros(len(env.feature_names))
     for i in range(200):
         action = (0.3 * math.sin(i / 15), 0.7, 0.1 if i % 40 == 0 else 0.0)
@@ -277,7 +277,7 @@ def test_env_and_compiled_path_are_one_model() -> None:
         compiled.observe(state, segments, info, course, out)
         assert np.array_equal(observation, out.astype(np.float32))
     held = compiled.new_state()
-    compiled.reset(held, segments, info, course, 0.0, 15.0, 0.0)
+    compiled.reset(held, segments, info, course, 0.0, 15.0, 0.0, 0.0)
     again = held.copy()
     assert compiled.hold(held, 0.1, 0.5, 0.0, 30, segments, info, car, course) == (
         compiled.RUNNING,
@@ -345,3 +345,87 @@ def test_human_window_opens_headless() -> None:
 def test_bad_configuration_gets_one_line(kwargs, error, message) -> None:
     with pytest.raises(error, match=message):
         make_env(**kwargs)
+
+
+def test_a_start_pose_starts_part_way_and_progress_counts_on_from_it() -> None:
+    """``reset(options={"start_pose": ...})``: the car at that progress, offset, speed and
+    heading; the section still ends where it ends; the next plain reset is on the line."""
+    env = TrackDrivingEnv(start_m=0.0, end_m=T1_END_M)
+    pose = {"progress_m": T1_START_M - 40.0, "lateral_m": 2.0, "speed_mps": 20.0}
+    _, info = env.reset(seed=0, options={"start_pose": pose})
+    assert info["progress_m"] == pytest.approx(T1_START_M - 40.0, abs=1e-9)
+    assert info["lateral_m"] == pytest.approx(2.0, abs=1e-9)
+    assert info["speed_mps"] == pytest.approx(20.0)
+    x, y, heading = env.track.pose_at(T1_START_M - 40.0, 2.0)
+    assert (info["x"], info["y"], info["heading_rad"]) == pytest.approx((x, y, heading))
+    ticks = 0
+    while True:
+        features, _, terminated, truncated, info = env.step(
+            follow(env.unwrapped._features(), env.feature_names, 20.0)
+        )
+        ticks += 1
+        if terminated or truncated:
+            break
+    assert info["finished"] and info["progress_m"] >= T1_END_M
+    # 40 m of straight and the bend at about 20 m/s, not the whole section from a standstill
+    assert ticks * 0.02 < (40.0 + T1_END_M - T1_START_M) / 15.0
+    _, info = env.reset(seed=0)
+    assert info["progress_m"] == 0.0 and info["speed_mps"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("pose", "message"),
+    [
+        ({"progress_m": -1.0}, r"progress_m must be in \[0, "),
+        ({"progress_m": 1e6}, r"progress_m must be in \[0, "),
+        ({"lateral_m": 1.0}, "must map progress_m"),
+        ({"progress_m": 5.0, "spin": 1.0}, "must map progress_m"),
+        ({"progress_m": "far"}, "must map progress_m"),
+    ],
+)
+def test_a_bad_start_pose_is_one_line(pose, message) -> None:
+    env = TrackDrivingEnv(end_m=200.0)
+    with pytest.raises(ConfigError, match=message):
+        env.reset(seed=0, options={"start_pose": pose})
+
+
+def test_sample_start_draws_poses_on_the_track_below_the_grip_limited_speed() -> None:
+    """Exploring starts (``sample_start``): uniform along the section, on the middle half of
+    the track, aligned, at 50-100% of the grip-limited speed; the same draws, the same poses."""
+    from macrolab.simulators.track_driving.car import grip_limited_speeds
+
+    env = TrackDrivingEnv(start_m=0.0, end_m=T1_END_M)
+    poses = [env.sample_start(np.random.default_rng(k)) for k in range(200)]
+    assert poses[:5] == [env.sample_start(np.random.default_rng(k)) for k in range(5)]
+    progress = np.array([p.progress_m for p in poses])
+    assert progress.min() >= 0.0 and progress.max() < T1_END_M
+    assert progress.min() < 0.1 * T1_END_M and progress.max() > 0.9 * T1_END_M
+    half = env.track.half_width_m
+    assert all(abs(p.lateral_m) <= 0.5 * half and p.heading_rad == 0.0 for p in poses)
+    car = env.car
+    steps = np.arange(0.0, T1_END_M + 501.0)
+    limit = grip_limited_speeds(car, [env.track.curvature_at(s) for s in steps], 1.0)
+    for pose in poses:
+        cap = float(np.interp(pose.progress_m, steps, limit))
+        assert 0.5 * cap - 1e-9 <= pose.speed_mps <= cap + 1e-9
+    in_bend = [p for p in poses if T1_START_M + 10 < p.progress_m < T1_END_M - 10]
+    assert in_bend and max(p.speed_mps for p in in_bend) <= cornering_speed_mps(car, 100.0)
+    for pose in poses[:20]:  # each one is a start the simulator takes, on the track
+        _, info = env.reset(seed=0, options={"start_pose": pose})
+        assert not info["off_track"]
+
+
+def test_grip_limited_speeds_respect_bends_braking_and_the_standing_start() -> None:
+    from macrolab.simulators.track_driving.car import grip_limited_speeds
+
+    car = CarParameters()
+    curvature = np.r_[np.zeros(300), np.full(100, 1 / 50.0), np.zeros(300)]
+    speeds = grip_limited_speeds(car, curvature, 1.0, start_speed_mps=0.0)
+    assert speeds[0] == 0.0
+    assert np.all(speeds <= top_speed_mps(car) + 1e-9)
+    assert np.allclose(speeds[300:400], cornering_speed_mps(car, 50.0))
+    grip = car.mu * GRAVITY
+    rises = speeds[1:] ** 2 - speeds[:-1] ** 2
+    assert np.all(rises <= 2 * grip * 1.0 + 1e-6)  # no faster than full throttle (<= mu g)
+    assert np.all(-rises <= 2 * grip * 1.0 + 1e-6)  # and brakes at mu g at most
+    assert speeds[250] > speeds[299] >= cornering_speed_mps(car, 50.0) - 1e-9

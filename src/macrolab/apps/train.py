@@ -75,8 +75,9 @@ def summary(result: TrainingResult, library: Path) -> str:
 
     final = result.final
     curves = result.curves
-    finished = curves.finished.sum()
-    best = float(curves.section_time_s[curves.finished].min()) if finished else math.nan
+    own = result.from_the_line  # neither guided nor an exploring start
+    finished = (curves.finished & own).sum()
+    best = float(curves.section_time_s[curves.finished & own].min()) if finished else math.nan
     time_text = f"{final.section_time_s:.3f} s" if final.completed else "did not finish"
     if not final.completed and final.off_track:
         time_text += " (left the track)"
@@ -88,7 +89,7 @@ def summary(result: TrainingResult, library: Path) -> str:
         f"episodes     {result.episodes} on the {result.path_used} path, "
         f"{int(curves.ticks.sum()):,} simulator ticks, {result.wall_s:.1f} s, "
         f"{result.ticks_per_s:,.0f} ticks/s",
-        f"finished     {int(finished)} of {len(curves.ret)} training episodes"
+        f"finished     {int(finished)} of {int(own.sum())} training episodes from the line"
         + (f", best {best:.3f} s" if finished else ""),
         f"greedy eval  {time_text}, {final.decisions} decisions",
     ]

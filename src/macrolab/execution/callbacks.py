@@ -68,6 +68,8 @@ class TrainingState:
             resumed from (a checkpoint's ``wall_s``, ``cpu_s``); ``wall_s``: this run's so far;
             ``cpu_began``: :func:`~macrolab.cputime.cpu_seconds` when this run started.
         files: name -> path of what was written to ``out_dir``.
+        exploring: bool[episodes], the episodes that start part-way along the section
+            (``training.exploring_starts``; empty: none): their times are not the section's.
     """
 
     setup: Setup
@@ -85,6 +87,15 @@ class TrainingState:
     resumed_cpu_s: float = 0.0
     wall_s: float = 0.0
     cpu_began: float = field(default_factory=cpu_seconds)
+    exploring: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+
+    def section_times(self) -> np.ndarray:
+        """Each episode's section time: NaN unless it finished, and for an exploring start."""
+        curves = self.curves
+        times = np.where(curves.finished, curves.section_time_s, np.nan)
+        if len(self.exploring) == len(times):
+            times[self.exploring] = np.nan
+        return times
 
     def evaluate(self, episodes_done: int) -> Evaluation:
         """A greedy evaluation on the path training runs on (compiled: in numba, same result)."""

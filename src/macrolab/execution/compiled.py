@@ -26,6 +26,7 @@ for the same seed (``tests/execution/test_paths_agree.py``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -35,6 +36,7 @@ from macrolab.compiling import announce
 from macrolab.execution.discretisers import GridDiscretiser
 from macrolab.execution.learners import MONTE_CARLO, Q_LEARNING, TabularLearner
 from macrolab.execution.rewards import SectionTimeReward
+from macrolab.simulators.base import StartPose
 from macrolab.simulators.track_driving import compiled as sim
 
 announce()  # one line on stderr if this process compiles a kernel
@@ -58,9 +60,10 @@ def simulator_model(env: Any) -> dict[str, Any]:
         "track_info": track_info,
         "car": car,
         "course": course,
-        # reset(lateral_m, speed_mps, heading_offset_rad), as the Env's noise-free reset
+        # reset(lateral_m, speed_mps, heading_offset_rad, progress_m), as the Env's
+        # noise-free reset
         "start": np.array(
-            [base.start_lateral_m, max(base.start_speed_mps, 0.0), 0.0], dtype=np.float64
+            [base.start_lateral_m, max(base.start_speed_mps, 0.0), 0.0, 0.0], dtype=np.float64
         ),
         "n_features": len(base.feature_names),
         # the Env rounds observations to float32 and clips them to its observation space
@@ -178,7 +181,7 @@ class Model(NamedTuple):
     track_info: np.ndarray
     car: np.ndarray
     course: np.ndarray
-    start: np.ndarray  # reset(lateral_m, speed_mps, heading_offset_rad)
+    start: np.ndarray  # reset(lateral_m, speed_mps, heading_offset_rad, progress_m): the line
     n_features: int
     max_ticks: int
 
@@ -525,6 +528,7 @@ def _observe_state(model: Model, grid: Grid, scratch: _Scratch) -> int:
 def _run_episode(
     epsilon: float,
     guide: np.ndarray,
+    start: np.ndarray,
     rng: Any,
     task: Task,
     learning: Learning,
@@ -532,13 +536,13 @@ def _run_episode(
     usage: np.ndarray,
     path: np.ndarray | None,
 ) -> tuple:
-    """One episode from the section start, learning as it goes (the :data:`GREEDY` kind:
-    not); drives ``guide`` first (empty: none) and records ``path`` (None: none). Returns
-    ``(decisions, tick)``, ``tick`` as in :func:`_run_macro`; the decisions are in ``scratch``."""
+    """One episode from ``start`` (:attr:`Model.start`'s layout: the line, or an exploring
+    start), learning as it goes (the :data:`GREEDY` kind: not); drives ``guide`` first (empty:
+    none) and records ``path`` (None: none). Returns ``(decisions, tick)``, ``tick`` as in
+    :func:`_run_macro`; the decisions are in ``scratch``."""
     car_state, model, grid = scratch.car_state, task.model, task.grid
-    start = model.start
     sim.reset(car_state, model.segments, model.track_info, model.course, start[0], start[1],
-              start[2])  # fmt: skip
+              start[2], start[3])  # fmt: skip
     state = _observe_state(model, grid, scratch)
     tick = (0, 0.0, car_state[sim.S_PROGRESS], car_state[sim.S_IS_OFF_TRACK] > 0.5, sim.RUNNING)
     n_dec = 0
@@ -591,6 +595,7 @@ def run_episodes(
     epsilons: np.ndarray,
     guided: np.ndarray,
     guide: np.ndarray,
+    starts: np.ndarray,
     rng: Any,
     task: Task,
     learning: Learning,
@@ -598,15 +603,16 @@ def run_episodes(
 ) -> int:
     """Train ``len(epsilons)`` episodes in place (Q, visits, rng, ``out``); return ticks run.
 
-    Episode ``i`` explores with ``epsilons[i]``; ``guided[i]`` makes it drive ``guide`` first.
+    Episode ``i`` explores with ``epsilons[i]``, starts at ``starts[i]`` (:attr:`Model.start`'s
+    layout); ``guided[i]`` makes it drive ``guide`` first.
     """
     scratch = _scratch(learning, task.model)
     no_guide = np.zeros(0, np.int64)
     n_tile_states = task.grid.n_tile_states
     total_ticks = 0
     for i in range(len(epsilons)):
-        n_dec, tick = _run_episode(epsilons[i], guide if guided[i] else no_guide, rng, task,
-                                   learning, scratch, out.usage[i], None)  # fmt: skip
+        n_dec, tick = _run_episode(epsilons[i], guide if guided[i] else no_guide, starts[i], rng,
+                                   task, learning, scratch, out.usage[i], None)  # fmt: skip
         if learning.kind == MONTE_CARLO:  # backwards over the episode
             _mc_backup(learning, task.grid, scratch, n_dec, first_episode + i)
         if learning.one_state_per_episode:
@@ -703,9 +709,14 @@ class CompiledRunner:
         rng: np.random.Generator,
         curves: Any,
         guided: np.ndarray,
+        starts: Sequence[StartPose | None],
     ) -> int:
         """Train episodes ``first .. first + count - 1`` and write their curves; return ticks."""
         learner = self.setup.learner
+        rows = np.tile(self.task.model.start, (count, 1))  # the line, but exploring starts
+        for i, pose in enumerate(starts):
+            if pose is not None:
+                rows[i] = (pose.lateral_m, pose.speed_mps, pose.heading_rad, pose.progress_m)
         out = Outputs(
             np.zeros(count),
             np.full(count, np.nan),
@@ -719,6 +730,7 @@ class CompiledRunner:
             _contiguous(epsilons, np.float64),
             _contiguous(guided, np.bool_),
             self.guide,
+            rows,
             rng,
             self.task,
             Learning(*self.learner_settings, learner.q, learner.visits, self.visit_stamp),

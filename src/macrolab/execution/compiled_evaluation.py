@@ -45,7 +45,7 @@ def greedy_episode(
     scratch = _scratch(learning, task.model)
     usage = np.zeros(learning.q.shape[1], np.int64)
     n_dec, tick = _run_episode(
-        0.0, np.zeros(0, np.int64), rng, task, learning, scratch, usage, path
+        0.0, np.zeros(0, np.int64), task.model.start, rng, task, learning, scratch, usage, path
     )
     macros_out[:n_dec] = scratch.d_macro[:n_dec]
     t, ret, _, _, status = tick

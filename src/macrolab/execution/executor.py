@@ -186,9 +186,11 @@ class MacroExecutor:
         seed: int | None = None,
         on_decision: Callable[[Decision], None] | None = None,
         record_path: bool = False,
+        options: dict[str, Any] | None = None,
     ) -> EpisodeRecord:
-        """Run one episode; ``choose(state) -> macro`` is the policy, ``on_decision`` sees each."""
-        observation, info = self.env.reset(seed=seed)
+        """Run one episode; ``choose(state) -> macro`` is the policy, ``on_decision`` sees each;
+        ``options`` go to the simulator's ``reset`` (an exploring start's ``start_pose``)."""
+        observation, info = self.env.reset(seed=seed, options=options)
         self.reward.reset(observation, info)
         state = int(self.discretiser(observation))
         usage = np.zeros(self.macros.n_macros, dtype=np.int64)

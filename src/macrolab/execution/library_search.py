@@ -92,7 +92,7 @@ def _problem(env: Any, library: Any) -> _Problem | None:
     segments, info, car, course = base.compiled_arrays()
     start = sim.new_state()
     sim.reset(start, segments, info, course, float(base.start_lateral_m),
-              float(base.start_speed_mps), 0.0)  # fmt: skip
+              float(base.start_speed_mps), 0.0, 0.0)  # fmt: skip
     return _Problem(
         movements=np.ascontiguousarray(np.asarray(movements, dtype=np.float64)[:, order]),
         ticks=np.asarray(ticks, dtype=np.int64),

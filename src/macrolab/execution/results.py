@@ -201,6 +201,8 @@ class TrainingResult:
         files: name -> path of what was written to ``out_dir``.
         guided: bool[episodes], the episodes that drove the guide (``training.guide_share``),
             not the learner's choices.
+        exploring: bool[episodes], the episodes that started part-way along the section
+            (``training.exploring_starts``): their times and finishes are not the section's.
     """
 
     q: np.ndarray
@@ -217,6 +219,17 @@ class TrainingResult:
     resumed_cpu_s: float = 0.0
     files: dict[str, Path] = field(default_factory=dict)
     guided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+    exploring: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+
+    @property
+    def from_the_line(self) -> np.ndarray:
+        """bool[episodes]: the learner's own episodes from the section's start (neither guided
+        nor an exploring start), whose times and finishes are the section's."""
+        own = np.ones(len(self.curves.ret), dtype=np.bool_)
+        for mask in (self.guided, self.exploring):
+            if len(mask) == len(own):
+                own &= ~mask
+        return own
 
     @property
     def whole_wall_s(self) -> float:

@@ -16,6 +16,7 @@ from macrolab.execution.executor import EpisodeRecord
 from macrolab.execution.results import Curves
 from macrolab.execution.setup import Setup, episode_seed, make_executor
 from macrolab.protocols import EpisodeStartLearner
+from macrolab.simulators.base import START_POSE_OPTION, StartPose
 
 
 class Runner(Protocol):
@@ -32,6 +33,7 @@ class Runner(Protocol):
         rng: np.random.Generator,
         curves: Curves,
         guided: np.ndarray,
+        starts: Sequence[StartPose | None],
     ) -> int: ...
 
 
@@ -53,11 +55,13 @@ class GenericRunner:
         rng: np.random.Generator,
         curves: Curves,
         guided: np.ndarray,
+        starts: Sequence[StartPose | None],
     ) -> int:
         """Run episodes ``first .. first+count-1`` into ``curves``; return ticks simulated.
 
         ``guided[i]``: episode ``first + i`` drives ``setup.guide`` (then the learner's choice,
-        should the guide end before the episode does).
+        should the guide end before the episode does). ``starts[i]``: where it starts (None:
+        the section's start; a pose: an exploring start, ``training.exploring_starts``).
         """
         learner = self.setup.learner
         start_episode = learner.start_episode if isinstance(learner, EpisodeStartLearner) else None
@@ -74,8 +78,12 @@ class GenericRunner:
             if guided[i]:
                 assert self.setup.guide is not None
                 choose = _following(self.setup.guide, choose)
+            options = None if starts[i] is None else {START_POSE_OPTION: starts[i]}
             record = self.executor.run_episode(
-                choose, seed=episode_seed(self.setup.seed, e), on_decision=learner.observe
+                choose,
+                seed=episode_seed(self.setup.seed, e),
+                on_decision=learner.observe,
+                options=options,
             )
             learner.end_episode(record.decisions)
             _store(curves, e, record, epsilon)

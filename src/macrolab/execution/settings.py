@@ -25,6 +25,7 @@ TRAINING_KEYS = {
     "resume",
     "block_episodes",
     "guide_share",
+    "exploring_starts",
     "keep_checkpoint",
 }
 #: Training keys that do not change the learning result (left out of the fingerprint).
@@ -72,6 +73,10 @@ class TrainingSettings:
         guide_share: the share of training episodes that drive the guide (0: none, the paper's
             method): the fastest macro sequence a search finds that a policy over the learner's
             states can follow (docs/experiment.md, "Guided exploration").
+        exploring_starts: the share of training episodes that start part-way along the section
+            (0: none, the paper's method), at a pose the simulator draws (its ``sample_start``;
+            Sutton and Barto's exploring starts, docs/execution.md); guided episodes and the
+            greedy evaluations start on the line.
         keep_checkpoint: keep ``checkpoint.npz`` after a run that finished all its episodes
             (to continue it with more); an interrupted run always keeps it.
     """
@@ -85,6 +90,7 @@ class TrainingSettings:
     resume: str | None = None
     block_episodes: int = 100
     guide_share: float = 0.0
+    exploring_starts: float = 0.0
     keep_checkpoint: bool = False
 
     @classmethod
@@ -97,10 +103,11 @@ class TrainingSettings:
             positive_int(values, key, where="training")
         check_training_resources(values["episodes"])  # before anything is made
         positive_number(values, "max_episode_s", where="training")
-        share = values["guide_share"]
-        if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
-            raise ConfigError(f"training.guide_share must be a number in [0, 1], got {share!r}")
-        values["guide_share"] = float(share)
+        for key in ("guide_share", "exploring_starts"):
+            share = values[key]
+            if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
+                raise ConfigError(f"training.{key} must be a number in [0, 1], got {share!r}")
+            values[key] = float(share)
         if not isinstance(values["keep_checkpoint"], bool):
             raise ConfigError(
                 f"training.keep_checkpoint must be true or false, got {values['keep_checkpoint']!r}"
@@ -119,6 +126,7 @@ class TrainingSettings:
             for key in sorted(TRAINING_KEYS)
             if key not in RESULT_NEUTRAL_KEYS
         }
-        if not self.guide_share:  # unguided runs keep the fingerprint they had before the option
-            del view["guide_share"]
+        for key in ("guide_share", "exploring_starts"):
+            if not view[key]:  # runs without keep the fingerprint they had before the option
+                del view[key]
         return view

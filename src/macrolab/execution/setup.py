@@ -35,6 +35,7 @@ from macrolab.protocols import (
     SpecifiedDiscretiser,
     TiledDiscretiser,
 )
+from macrolab.simulators.base import ExploringStartSimulator, StartPose
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,28 @@ def guided_episodes(seed: int, first: int, count: int, share: float) -> np.ndarr
         return np.zeros(count, dtype=np.bool_)
     draws = [episode_seed(seed, e, GUIDE_STREAM) / 2.0**32 for e in range(first, first + count)]
     return np.asarray(draws) < share
+
+
+EXPLORING_STREAM = 0xE5_7A27  # the generator stream of the exploring-start draws
+
+
+def exploring_starts(
+    env: gym.Env, seed: int, first: int, count: int, share: float, guided: np.ndarray
+) -> list[StartPose | None]:
+    """Where each of episodes ``first .. first+count-1`` starts: None on the line, or a pose
+    the simulator draws (``sample_start``) for a share ``share`` of them, the ``guided`` ones
+    excepted; each episode's draws come from its own generator of ``(seed, episode)``, so the
+    training stream is untouched and a resumed run draws the same."""
+    if share <= 0.0:
+        return [None] * count
+    base = env.unwrapped
+    assert isinstance(base, ExploringStartSimulator)  # prepare checked it
+    starts: list[StartPose | None] = []
+    for i, e in enumerate(range(first, first + count)):
+        rng = np.random.default_rng([seed, EXPLORING_STREAM, e])
+        draw = rng.random() < share and not guided[i]
+        starts.append(base.sample_start(rng) if draw else None)
+    return starts
 
 
 def evaluation_rng(seed: int, episodes_done: int) -> np.random.Generator:
@@ -219,6 +242,14 @@ def prepare(
     _fit_discretiser(parts)  # a no-op for one restored from a checkpoint above
     built = _build_learner(parts.discretiser, configs["learner"], parts.macros.n_macros)
     _check_plugins(configs, parts, built, ("discretiser", "learner"))
+    if settings.exploring_starts > 0 and not isinstance(
+        parts.env.unwrapped, ExploringStartSimulator
+    ):
+        raise ConfigError(
+            f"training.exploring_starts needs a simulator that can start part-way along its "
+            f"section (sample_start, as track_driving has); {type(parts.env.unwrapped).__name__} "
+            "cannot: set training.exploring_starts=0"
+        )
     guide = None
     if settings.guide_share > 0:
         guide = guide_sequence(parts.env, parts.discretiser, parts.macros, settings.max_episode_s)

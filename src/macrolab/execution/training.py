@@ -55,11 +55,13 @@ from macrolab.execution.setup import (
     discretiser_spec,
     episode_seed,
     evaluation_rng,
+    exploring_starts,
     guided_episodes,
     load_library,
     prepare,
 )
 from macrolab.files import atomic_write_bytes, atomic_write_text, columns_csv
+from macrolab.simulators.base import StartPose
 
 EpisodeCallback = Callable[[EpisodeMetrics], None]
 
@@ -108,13 +110,14 @@ def train(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     settings = setup.settings
-    guided = guided_episodes(setup.seed, 0, settings.episodes, settings.guide_share)
+    guided, starts = _episode_starts(setup)
     state = _start(setup, out, chosen)
+    state.exploring = np.array([pose is not None for pose in starts], dtype=np.bool_)
     runner = make_runner(setup)
     state.runner = runner.name
     try:
         chosen.on_training_start(state)
-        ticks = _run_blocks(state, runner, chosen, guided)
+        ticks = _run_blocks(state, runner, chosen, guided, starts)
         wall = state.wall_s
         final = state.evaluate(settings.episodes)
         state.evaluations.append(final)
@@ -133,6 +136,7 @@ def train(
             resumed_wall_s=state.resumed_wall_s,
             resumed_cpu_s=state.resumed_cpu_s,
             guided=guided,
+            exploring=state.exploring,
         )
         if out is not None:
             state.files.update(write_results(out, setup, result))
@@ -143,8 +147,23 @@ def train(
     return result
 
 
+def _episode_starts(setup: Setup) -> tuple[np.ndarray, list[StartPose | None]]:
+    """Which episodes drive the guide, and where each starts (None: on the line); drawn from
+    ``(seed, episode)`` alone, so a resumed run draws the same."""
+    settings = setup.settings
+    guided = guided_episodes(setup.seed, 0, settings.episodes, settings.guide_share)
+    starts = exploring_starts(
+        setup.env, setup.seed, 0, settings.episodes, settings.exploring_starts, guided
+    )
+    return guided, starts
+
+
 def _run_blocks(
-    state: TrainingState, runner: Runner, callbacks: CallbackList, guided: np.ndarray
+    state: TrainingState,
+    runner: Runner,
+    callbacks: CallbackList,
+    guided: np.ndarray,
+    starts: Sequence[StartPose | None],
 ) -> int:
     """Train from ``state.episode`` to the end in blocks (``state.wall_s`` counts the wall
     seconds); return the ticks simulated."""
@@ -157,7 +176,9 @@ def _run_blocks(
         end = min(episodes, e + runner.block_episodes, episodes if stop is None else stop)
         epsilons = setup.learner.epsilon.values(e, end - e)
         began = time.perf_counter()
-        ticks += runner.run(e, end - e, epsilons, state.rng, state.curves, guided[e:end])
+        ticks += runner.run(
+            e, end - e, epsilons, state.rng, state.curves, guided[e:end], starts[e:end]
+        )
         state.wall_s += time.perf_counter() - began
         if callbacks.wants_episodes:
             for episode in range(e, end):

@@ -53,6 +53,4 @@ class MLflowCallback(TrainingCallback):
         curves = state.curves
         self.tracker.log_curve(tr.TRAIN_RETURN, curves.ret)
         self.tracker.log_curve(tr.TRAIN_OFF_TRACK, curves.off_track.astype(np.float64))
-        self.tracker.log_curve(
-            tr.TRAIN_SECTION_TIME, np.where(curves.finished, curves.section_time_s, np.nan)
-        )
+        self.tracker.log_curve(tr.TRAIN_SECTION_TIME, state.section_times())

@@ -809,7 +809,7 @@ class Macros:
 @dataclass
 class Trained:
     """The train stage's output: the training result and the learner's own section-time
-    curve (guided episodes left out)."""
+    curve (guided episodes and exploring starts left out)."""
 
     result: Any
     curve: np.ndarray
@@ -938,10 +938,9 @@ def train_job(job: Job, macros: Macros, tracker: tr.JobTracker | None) -> Traine
         callbacks_config=settings.get("callbacks"),
     )
     seconds = time.perf_counter() - t0
-    # the learner's own episodes: guided ones (training.guide_share) drove the guide
-    curve = np.asarray(result.curves.section_time_s, dtype=np.float64)
-    if len(result.guided) == len(curve):
-        curve = curve[~result.guided]
+    # the learner's own episodes from the line: guided ones (training.guide_share) drove the
+    # guide, exploring starts (training.exploring_starts) began part-way
+    curve = np.asarray(result.curves.section_time_s, dtype=np.float64)[result.from_the_line]
     final = result.final
     log.info("trained %d episodes (%.1f s): greedy run %s", result.episodes, seconds,
              f"{final.section_time_s:.3f} s" if final.completed else "did not finish")  # fmt: skip
@@ -969,6 +968,7 @@ def evaluate_job(job: Job, demo: Demonstration, macros: Macros, trained: Trained
         "train/last1000_completion_rate": float(finished[-1000:].mean())
         if len(curve) else math.nan,
         "train/guided_episodes": float(result.guided.sum()),
+        "train/exploring_start_episodes": float(result.exploring.sum()),
         "train/wall_s": float(result.whole_wall_s),
         "train/ticks_per_s": float(result.ticks_per_s),
     })  # fmt: skip

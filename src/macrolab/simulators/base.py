@@ -7,7 +7,9 @@ space, and ``reset`` / ``step``:
 
 * ``reset``: seed, :meth:`DrivingEnv._before_start`, then :meth:`DrivingEnv._start` with the
   episode's start offsets (``options["start_offsets"]``, see
-  :func:`~macrolab.simulators.noise.start_offsets`), then observe;
+  :func:`~macrolab.simulators.noise.start_offsets`), or :meth:`DrivingEnv._start_at` when
+  ``options["start_pose"]`` starts it part-way along the section (an exploring start,
+  :class:`StartPose`), then observe;
 * ``step``: check and clip the action, :meth:`DrivingEnv._tick` (the physics; returns the reward
   and the status), then observe;
 * :meth:`DrivingEnv._end_tick`: the end of a ``_tick`` whose physics keeps ``_progress_m`` and
@@ -27,7 +29,8 @@ from __future__ import annotations
 
 import inspect
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import gymnasium as gym
@@ -79,6 +82,49 @@ class CarSimulator(Protocol):
     grip and steering geometry, falling back to its own defaults)."""
 
     car: Any
+
+
+#: The ``reset`` option that starts an episode part-way along the section: a :class:`StartPose`
+#: (or a mapping of its fields).
+START_POSE_OPTION = "start_pose"
+
+
+@dataclass(frozen=True)
+class StartPose:
+    """Where an exploring start puts the car: ``progress_m`` along the section (0: its start),
+    ``lateral_m`` left of the centreline, moving at ``speed_mps``, pointing ``heading_rad`` off
+    the track's direction (start offsets, :mod:`macrolab.simulators.noise`, add to the last
+    three)."""
+
+    progress_m: float
+    lateral_m: float = 0.0
+    speed_mps: float = 0.0
+    heading_rad: float = 0.0
+
+    @classmethod
+    def of(cls, value: StartPose | Mapping[str, Any]) -> StartPose:
+        """A pose from ``reset``'s option (a pose or a mapping of its fields), checked."""
+        if isinstance(value, StartPose):
+            return value
+        names = [f.name for f in fields(cls)]
+        numbers = isinstance(value, Mapping) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in value.values()
+        )
+        if not numbers or "progress_m" not in value or any(k not in names for k in value):
+            raise ConfigError(
+                f"reset options {START_POSE_OPTION!r} must map progress_m (and optionally "
+                f"{', '.join(names[1:])}) to numbers, got {value!r}"
+            )
+        return cls(**{key: float(v) for key, v in value.items()})
+
+
+@runtime_checkable
+class ExploringStartSimulator(Protocol):
+    """A simulator that can start an episode part-way along its section (optional;
+    ``training.exploring_starts`` needs it): ``sample_start(rng)`` draws a pose from the
+    generator, and ``reset(options={"start_pose": pose})`` starts the episode there."""
+
+    def sample_start(self, rng: np.random.Generator) -> StartPose: ...
 
 
 def track_of(env: gym.Env) -> Track | None:
@@ -181,13 +227,18 @@ class DrivingEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Put the car at the section start (plus ``options["start_offsets"]``, if given)."""
+        """Put the car at the section start, or at ``options["start_pose"]`` (a
+        :class:`StartPose`), plus ``options["start_offsets"]``, if given."""
         super().reset(seed=seed)
         self._before_start()
+        pose = (options or {}).get(START_POSE_OPTION)
         offsets = noise.start_offsets(options, self.np_random)
         if self.fixed_start and any(offsets):
             raise MacrolabError(f"reset options {noise.START_OFFSETS_OPTION!r}: {self.fixed_start}")
-        self._start(*offsets)
+        if pose is None:
+            self._start(*offsets)
+        else:
+            self._start_at(StartPose.of(pose), *offsets)
         self._trail.clear()
         self._mark_trail()
         return self._emit()
@@ -222,6 +273,16 @@ class DrivingEnv(gym.Env):
     def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
         """Put the car at the section start, moved by these offsets; clear the clocks."""
         raise NotImplementedError
+
+    def _start_at(
+        self, pose: StartPose, lateral_m: float, speed_mps: float, heading_rad: float
+    ) -> None:
+        """Put the car at ``pose`` part-way along the section, moved by these offsets (a
+        simulator that can: an exploring start); clear the clocks."""
+        raise MacrolabError(
+            f"reset options {START_POSE_OPTION!r}: the {type(self).__name__} simulator cannot "
+            "start part-way along its section"
+        )
 
     def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
         """Advance one tick holding the (checked, clipped) movement: ``(reward, status)``."""

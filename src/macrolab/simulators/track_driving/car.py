@@ -187,3 +187,28 @@ def top_speed_mps(car: CarParameters) -> float:
 def cornering_speed_mps(car: CarParameters, radius_m: float) -> float:
     """Steady-state speed limit of a bend of ``radius_m`` on the flat: sqrt(mu g R)."""
     return math.sqrt(car.mu * GRAVITY * radius_m)
+
+
+def grip_limited_speeds(
+    car: CarParameters, curvature_1pm: np.ndarray, step_m: float, start_speed_mps: float = 0.0
+) -> np.ndarray:
+    """The fastest the car can be at each of evenly spaced points (``step_m`` apart) after a
+    start at ``start_speed_mps`` on the first, and still take every bend after it: each point's
+    :func:`cornering_speed_mps` (capped at :func:`top_speed_mps`), lowered going forwards by
+    full throttle (:func:`drive_surplus_n`, at most ``mu g``) and backwards by braking at
+    ``mu g``. A heuristic of flat ground and full grip (no load transfer), so a real car is at
+    best near it."""
+    top = top_speed_mps(car)
+    curvature = np.abs(np.asarray(curvature_1pm, dtype=np.float64))
+    with np.errstate(divide="ignore"):
+        speeds = np.minimum(np.sqrt(car.mu * GRAVITY / curvature), top)
+    grip = car.mu * GRAVITY
+    step = float(step_m)
+    speeds[0] = min(speeds[0], max(float(start_speed_mps), 0.0))
+    for i in range(1, len(speeds)):
+        v = speeds[i - 1]
+        accel = min(max(drive_surplus_n(car, v), 0.0) / car.mass_kg, grip)
+        speeds[i] = min(speeds[i], math.sqrt(v * v + 2.0 * accel * step))
+    for i in range(len(speeds) - 2, -1, -1):
+        speeds[i] = min(speeds[i], math.sqrt(speeds[i + 1] ** 2 + 2.0 * grip * step))
+    return speeds

@@ -24,9 +24,10 @@ Arrays (all float64, built once in Python)
 
 Functions
 ---------
-``reset(state, segments, info, course, lateral_m, speed_mps, heading_offset_rad)``
-    put the car at the section start, ``lateral_m`` left of the centreline, aligned with the
-    track plus ``heading_offset_rad``, moving at ``speed_mps``; clears the clocks.
+``reset(state, segments, info, course, lateral_m, speed_mps, heading_offset_rad, progress_m)``
+    put the car ``progress_m`` along the section (0: at its start; more: an exploring start),
+    ``lateral_m`` left of the centreline, aligned with the track plus ``heading_offset_rad``,
+    moving at ``speed_mps``; clears the clocks (progress counts on from ``progress_m``).
 ``step_tick(state, steer, accel, brake, segments, info, car, course) -> int``
     advance one 20 ms tick holding ``[steer, accel, brake]`` (normalised: steer in [-1, 1],
     positive = left; pedals in [0, 1]; clipped here) and return the status: ``RUNNING``,
@@ -222,9 +223,11 @@ def reset(
     lateral_m: float,
     speed_mps: float,
     heading_offset_rad: float,
+    progress_m: float,
 ) -> None:
-    """Place the car at the section start and clear the clocks (see the module docstring)."""
-    start = course[C_START_S]
+    """Place the car ``progress_m`` along the section (0: its start), aligned with the track
+    plus ``heading_offset_rad``, and clear the clocks (see the module docstring)."""
+    start = course[C_START_S] + progress_m
     x, y, heading = kernels.pose_at(segments, info, start, lateral_m)
     state[:] = 0.0
     state[S_X] = x
@@ -236,6 +239,7 @@ def reset(
     seg = kernels.segment_index(segments, info, start)
     state[S_SEGMENT] = seg
     state[S_TRACK_S] = kernels.wrap_distance(info, start)
+    state[S_PROGRESS] = progress_m
     state[S_LATERAL] = lateral
     state[S_LAST_LAP_TIME] = -1.0
     state[S_FINISH_TIME] = -1.0

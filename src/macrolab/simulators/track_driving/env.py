@@ -17,9 +17,13 @@ import numpy as np
 
 from macrolab.errors import ConfigError
 from macrolab.simulators import common
-from macrolab.simulators.base import DrivingEnv, with_noise
+from macrolab.simulators.base import DrivingEnv, StartPose, with_noise
 from macrolab.simulators.track_driving import compiled
-from macrolab.simulators.track_driving.car import CarParameters, top_speed_mps
+from macrolab.simulators.track_driving.car import (
+    CarParameters,
+    grip_limited_speeds,
+    top_speed_mps,
+)
 from macrolab.tracks import Track
 
 #: The car of the signature's default (its fields are the ``simulator.car`` defaults).
@@ -120,6 +124,7 @@ class TrackDrivingEnv(DrivingEnv):
         self._features_out = np.zeros(len(self.feature_names))
         self._set_observation_bounds(*self._feature_bounds())
         self._lap_times: list[float] = []
+        self._start_speed_profile: tuple[np.ndarray, np.ndarray] | None = None
         self._start(0.0, 0.0, 0.0)
 
     def _feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -144,16 +149,56 @@ class TrackDrivingEnv(DrivingEnv):
     # -- the simulator's own part of the skeleton ----------------------------------------
 
     def _start(self, lateral_m: float, speed_mps: float, heading_rad: float) -> None:
-        compiled.reset(
-            self.state,
-            self._segments,
-            self._info_table,
-            self.course,
-            self.start_lateral_m + lateral_m,
-            max(self.start_speed_mps + speed_mps, 0.0),
-            heading_rad,
-        )
+        self._place(0.0, self.start_lateral_m + lateral_m, self.start_speed_mps + speed_mps,
+                    heading_rad)  # fmt: skip
+
+    def _start_at(
+        self, pose: StartPose, lateral_m: float, speed_mps: float, heading_rad: float
+    ) -> None:
+        if not 0.0 <= pose.progress_m < self.section_length_m:
+            raise ConfigError(
+                f"reset options 'start_pose': progress_m must be in [0, "
+                f"{self.section_length_m:g}) m (the section), got {pose.progress_m!r}"
+            )
+        self._place(pose.progress_m, pose.lateral_m + lateral_m, pose.speed_mps + speed_mps,
+                    pose.heading_rad + heading_rad)  # fmt: skip
+
+    def _place(self, progress_m: float, lateral_m: float, speed_mps: float, heading: float) -> None:
+        compiled.reset(self.state, self._segments, self._info_table, self.course, lateral_m,
+                       max(speed_mps, 0.0), heading, progress_m)  # fmt: skip
         self._lap_times = []
+
+    #: Exploring starts (:meth:`sample_start`): the share of the half width either side of the
+    #: centreline they start on, and the range of the grip-limited speed they start at. Our
+    #: choice (a heuristic, not tuned): on the track and not faster than the bends ahead allow.
+    START_LATERAL_SHARE = 0.5
+    START_SPEED_SHARE = (0.5, 1.0)
+
+    def sample_start(self, rng: np.random.Generator) -> StartPose:
+        """An exploring start: uniform along the section, uniform on the middle half of the
+        track, aligned with it, at a uniform share of :attr:`START_SPEED_SHARE` of the
+        grip-limited speed there (:func:`~.car.grip_limited_speeds`: as fast as the car gets
+        from the section's start and can still slow for the bends ahead); draws 3 doubles."""
+        progress = float(rng.random()) * self.section_length_m
+        lateral = (2.0 * float(rng.random()) - 1.0) * self.START_LATERAL_SHARE
+        low, high = self.START_SPEED_SHARE
+        share = low + (high - low) * float(rng.random())
+        positions, speeds = self._start_speeds()
+        speed = share * float(np.interp(progress, positions, speeds))
+        return StartPose(progress, lateral * self.track.half_width_m, speed, 0.0)
+
+    def _start_speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grip-limited speed from the section's start along it and 500 m beyond (the bends
+        after its end still count near the end), by metre of progress; computed once."""
+        if self._start_speed_profile is None:
+            step = 1.0
+            positions = np.arange(0.0, self.section_length_m + 500.0 + step, step)
+            curvature = [self.track.curvature_at(self.start_m + s) for s in positions]
+            speeds = grip_limited_speeds(
+                self.car, np.asarray(curvature), step, self.start_speed_mps
+            )
+            self._start_speed_profile = (positions, speeds)
+        return self._start_speed_profile
 
     def _tick(self, steer: float, accel: float, brake: float) -> tuple[float, int]:
         state = self.state
