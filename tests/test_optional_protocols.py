@@ -52,7 +52,8 @@ def test_a_bare_simulator_gets_the_defaults():
     assert base.tick_ms_of(env) == TICK_MS
     assert base.track_of(env) is None
     assert track_length_of(env) is None
-    for optional in (base.TrackedSimulator, base.LappingSimulator, base.CarSimulator):
+    for optional in (base.TrackedSimulator, base.LappingSimulator, base.CarSimulator,
+                     base.ExploringStartSimulator):  # fmt: skip
         assert not isinstance(env.unwrapped, optional)
 
 
@@ -65,6 +66,7 @@ def test_a_driving_simulator_has_every_optional_member():
     assert isinstance(unwrapped, base.LappingSimulator) and unwrapped.laps == 2
     assert isinstance(unwrapped, base.CarSimulator)
     assert isinstance(unwrapped, protocols.TrackSimulator)
+    assert isinstance(unwrapped, protocols.ExploringStartSimulator)
 
 
 def test_protocols_re_exports_the_simulators_optional_members():

@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from macrolab.primitives import Primitives
     from macrolab.simulators.base import (
         CarSimulator,
+        ExploringStartSimulator,
         LappingSimulator,
         TickingSimulator,
         TrackedSimulator,
@@ -113,9 +114,11 @@ class Simulator(Protocol):
 #: re-exported here on first use (importing them here loads every built-in simulator):
 #: ``TrackedSimulator`` (``track``), ``TrackSimulator`` (``track`` and the section's
 #: ``section_length_m``; the main job needs one), ``TickingSimulator`` (``tick_ms``),
-#: ``LappingSimulator`` (``laps``), ``CarSimulator`` (``car``).
+#: ``LappingSimulator`` (``laps``), ``CarSimulator`` (``car``), ``ExploringStartSimulator``
+#: (``sample_start`` and the ``start_pose`` reset option; ``training.exploring_starts`` needs it).
 SIMULATOR_MEMBERS: tuple[str, ...] = (
     "CarSimulator",
+    "ExploringStartSimulator",
     "LappingSimulator",
     "TickingSimulator",
     "TrackSimulator",
@@ -760,6 +763,7 @@ __all__ = [
     "Discretiser",
     "Distance",
     "EpsilonSchedule",
+    "ExploringStartSimulator",
     "FeatureDiscretiser",
     "FittedDiscretiser",
     "KindDiscretiser",

@@ -151,6 +151,15 @@ def test_bad_input_is_one_line_before_work(tmp_path):
         run(tmp_path, "z", guide_share=1.5)
     with pytest.raises(ConfigError, match="guide_share needs the built-in track_driving"):
         run(tmp_path, "w", guide_share=0.1)  # the corridor cannot copy its states
+    for share in (-0.1, 2, True, "half"):
+        with pytest.raises(ConfigError, match=r"training.exploring_starts must be a number in"):
+            train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+                  training={"progress": False, "exploring_starts": share},
+                  library=corridor_library(MACROS), seed=0)  # fmt: skip
+    with pytest.raises(ConfigError, match="exploring_starts needs a simulator that can start"):
+        train(simulator=Corridor(), discretiser=DISCRETISER, reward=REWARD, learner=LEARNER,
+              training={"progress": False, "exploring_starts": 0.2},
+              library=corridor_library(MACROS), seed=0)  # fmt: skip
 
 
 def test_compiled_path_is_refused_for_a_simulator_it_cannot_compile(tmp_path):
