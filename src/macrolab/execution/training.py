@@ -10,8 +10,9 @@ evaluation (:mod:`~macrolab.execution.evaluation`), and the results written.
 
 Reproducibility: one ``numpy.random.Generator`` seeded by ``seed`` drives every exploration and
 tie-breaking draw of training, on both paths, in the same order; each episode resets the
-simulator with a seed derived from ``(seed, episode)``; each greedy evaluation uses a generator
-derived from ``(seed, episodes done)``. A checkpoint holds the generator's exact state, so
+simulator with a seed derived from ``(seed, episode)``, and whether it is guided or an
+exploring start (and where) is drawn from ``(seed, episode)`` too; each greedy evaluation uses
+a generator derived from ``(seed, episodes done)``. A checkpoint holds the generator's exact state, so
 resuming gives the result of the uninterrupted run.
 
 The names other modules import from here (settings, results, setup) are re-exported.
