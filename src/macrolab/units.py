@@ -16,6 +16,9 @@ import numpy as np
 TICK_MS = 20
 TICK_S = TICK_MS / 1000.0
 
+#: Standard gravity (m/s^2), the one value every simulator and the scripted driver use.
+GRAVITY_MPS2 = 9.81
+
 #: The driving movements, in the order of the paper's Eq. 9: wheel, accelerator, brake.
 DRIVING_MOVEMENTS: tuple[str, str, str] = ("steer", "accel", "brake")
 

@@ -15,7 +15,6 @@ from macrolab import registry
 from macrolab.demonstrations.collect import collect_demonstrations
 from macrolab.demonstrations.demonstrators import ScriptedDemonstrator
 from macrolab.demonstrations.scripted import (
-    GRAVITY,
     DriverProfile,
     ScriptedDriver,
     TrackPlan,
@@ -24,6 +23,7 @@ from macrolab.demonstrations.scripted import (
 )
 from macrolab.demonstrations.statistics import attempt_metrics, demo_statistics
 from macrolab.tracks import load_track
+from macrolab.units import GRAVITY_MPS2
 
 from .driving import drive_race
 
@@ -139,8 +139,8 @@ def test_braking_in_a_bend_shares_the_grip_on_a_narrow_track(tmp_path) -> None:
     c1_entry = narrow.index(320.0)
     tightest = np.abs(narrow.curvature)
     caution = narrow_track_caution(10.0, 0.8)
-    corner_a = DriverProfile().resolved().corner_grip * 1.2 * GRAVITY * caution
-    brake_a = DriverProfile().resolved().brake_grip * 1.2 * GRAVITY * caution
+    corner_a = DriverProfile().resolved().corner_grip * 1.2 * GRAVITY_MPS2 * caution
+    brake_a = DriverProfile().resolved().brake_grip * 1.2 * GRAVITY_MPS2 * caution
     # a narrow track's profile is the circle's: lower than straight-line braking would give
     plain = braking_profile(np.maximum(tightest, 0.0), corner_a, brake_a, narrow.step_m, False)
     assert narrow.speed[c1_entry] < plain[c1_entry] - 1.0
@@ -180,7 +180,9 @@ def test_hard_braking_leaves_the_grip_the_wheel_turn_uses() -> None:
     driver.steer = 0.04
     assert driver._hard_brake(10.0, straight_m) == pytest.approx(0.8 - 2 * 0.04)
     at_speed = driver._hard_brake(36.0, straight_m)
-    used = 36.0**2 * np.tan(0.04 * driver.steer_lock) / driver.wheelbase / (driver.mu * GRAVITY)
+    used = (
+        36.0**2 * np.tan(0.04 * driver.steer_lock) / driver.wheelbase / (driver.mu * GRAVITY_MPS2)
+    )
     assert at_speed == pytest.approx(0.8 * np.sqrt(1 - used**2)) and at_speed < 0.72 - 0.05
     driver.steer = 0.12
     assert driver._hard_brake(35.0, straight_m) == 0.1  # the turn uses all the grip: the floor

@@ -15,13 +15,13 @@ from macrolab import registry
 from macrolab.errors import ConfigError, DataFileError
 from macrolab.simulators.track_driving import compiled
 from macrolab.simulators.track_driving.car import (
-    GRAVITY,
     CarParameters,
     cornering_speed_mps,
     top_speed_mps,
 )
 from macrolab.simulators.track_driving.env import TrackDrivingEnv, make_env
 from macrolab.tracks import Segment, Track
+from macrolab.units import GRAVITY_MPS2
 
 T1_START_M = 100.0
 T1_END_M = 100.0 + math.radians(132.5) * 100.0
@@ -87,7 +87,7 @@ def test_full_throttle_on_a_straight_reaches_the_predicted_top_speed() -> None:
     # at top speed, power balances drag and rolling resistance
     drag = 0.5 * car.air_density_kgpm3 * car.drag_area_m2
     assert car.power_w / predicted == pytest.approx(
-        drag * predicted**2 + car.rolling_coefficient * car.mass_kg * GRAVITY, rel=1e-9
+        drag * predicted**2 + car.rolling_coefficient * car.mass_kg * GRAVITY_MPS2, rel=1e-9
     )
     straight = Track("straight", 20.0, (Segment.straight("long", 20_000.0),), closed=False)
     segments, info = straight.arrays()
@@ -111,7 +111,7 @@ def test_acceleration_follows_power_drag_and_rolling_resistance() -> None:
         state = compiled.new_state()
         compiled.reset(state, segments, info, course, 0.0, speed, 0.0, 0.0)
         compiled.step_tick(state, 0.0, 1.0, 0.0, segments, info, car.to_array(), course)
-        resist = 0.5 * 1.2 * 0.8 * speed**2 + car.rolling_coefficient * car.mass_kg * GRAVITY
+        resist = 0.5 * 1.2 * 0.8 * speed**2 + car.rolling_coefficient * car.mass_kg * GRAVITY_MPS2
         expected = (car.power_w / speed - resist) / car.mass_kg
         assert (compiled.speed_of(state) - speed) / 0.02 == pytest.approx(expected, rel=0.02)
 
@@ -128,7 +128,11 @@ def test_braking_from_40_mps_stops_at_the_grip_limit() -> None:
         compiled.step_tick(state, 0.0, 0.0, 1.0, segments, info, car.to_array(), course)
     distance = state[compiled.S_PROGRESS]
     # about v^2 / (2 mu g) (the front saturates first, drag helps)
-    assert 0.85 * 40**2 / (2 * car.mu * GRAVITY) < distance < 1.2 * 40**2 / (2 * car.mu * GRAVITY)
+    assert (
+        0.85 * 40**2 / (2 * car.mu * GRAVITY_MPS2)
+        < distance
+        < 1.2 * 40**2 / (2 * car.mu * GRAVITY_MPS2)
+    )
     assert state[compiled.S_VX] == 0.0  # stopped, never reversing
 
 
@@ -185,7 +189,7 @@ def test_full_lock_at_speed_is_violent_and_small_steering_is_smooth() -> None:
         if len(headings) == 25:
             features = dict(zip(env.feature_names, env._features(), strict=True))
             lateral_accel = features["speed_mps"] * features["yaw_rate_radps"]
-            assert lateral_accel > 0.8 * car.mu * GRAVITY  # at the grip limit within 0.5 s
+            assert lateral_accel > 0.8 * car.mu * GRAVITY_MPS2  # at the grip limit within 0.5 s
             assert features["lateral_speed_mps"] < -2.0  # the car slides (body slip)
             assert features["wheel_angle_rad"] == pytest.approx(car.steer_lock_rad)
             assert math.degrees(headings[-1]) > 10.0
@@ -340,6 +344,8 @@ def test_human_window_opens_headless() -> None:
         ({"track": "no_such_track"}, DataFileError, r"unknown track; built-in tracks: e_track_5"),
         ({"stall_s": 0.0}, ConfigError, r"simulator.stall_s must be null or > 0 s, got 0.0"),
         ({"stall_speed_mps": -1.0}, ConfigError, r"simulator.stall_speed_mps must be >= 0"),
+        ({"stall_s": "1 s"}, ConfigError, r"simulator.stall_s must be null or > 0 s, got '1 s'"),
+        ({"stall_speed_mps": None}, ConfigError, r"simulator.stall_speed_mps must be >= 0"),
     ],
 )
 def test_bad_configuration_gets_one_line(kwargs, error, message) -> None:
@@ -424,7 +430,7 @@ def test_grip_limited_speeds_respect_bends_braking_and_the_standing_start() -> N
     assert speeds[0] == 0.0
     assert np.all(speeds <= top_speed_mps(car) + 1e-9)
     assert np.allclose(speeds[300:400], cornering_speed_mps(car, 50.0))
-    grip = car.mu * GRAVITY
+    grip = car.mu * GRAVITY_MPS2
     rises = speeds[1:] ** 2 - speeds[:-1] ** 2
     assert np.all(rises <= 2 * grip * 1.0 + 1e-6)  # no faster than full throttle (<= mu g)
     assert np.all(-rises <= 2 * grip * 1.0 + 1e-6)  # and brakes at mu g at most

@@ -32,12 +32,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from macrolab.errors import ConfigError, MacrolabError
-from macrolab.units import MOVEMENT_RANGES
+from macrolab.units import GRAVITY_MPS2, MOVEMENT_RANGES
 
 if TYPE_CHECKING:  # the simulator's package imports numba: imported where it is used
     from macrolab.simulators.track_driving.car import CarParameters
-
-GRAVITY = 9.81
 
 
 # parameters that are durations, noise levels or distances: a negative one is a mistake
@@ -231,7 +229,7 @@ def in_bend(curvature: float, speed: float, mu: float, fast: bool = True) -> boo
     or (with ``fast``) a curve passed at ``speed`` with over ``FAST_BEND_GRIP`` of the grip
     used sideways."""
     k = abs(curvature)
-    return k > BEND_CURVATURE or (fast and speed * speed * k > FAST_BEND_GRIP * mu * GRAVITY)
+    return k > BEND_CURVATURE or (fast and speed * speed * k > FAST_BEND_GRIP * mu * GRAVITY_MPS2)
 
 
 def pedal_braking_plan(
@@ -252,7 +250,7 @@ def pedal_braking_plan(
     k = np.abs(line_curvature)
     bend = k > BEND_CURVATURE
     if fast_mu is not None:
-        bend |= speed * speed * k > FAST_BEND_GRIP * fast_mu * GRAVITY
+        bend |= speed * speed * k > FAST_BEND_GRIP * fast_mu * GRAVITY_MPS2
     cap = np.where(bend, BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX, 1.0)
     pedal = braking_profile(tightest, corner_a, brake_a, step_m, True, cap)
     lower = pedal < speed
@@ -421,8 +419,8 @@ class TrackPlan:
         tightest = np.abs(line_curvature)
         padded = np.concatenate((tightest[-half:], tightest, tightest[:half]))
         tightest = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
-        corner_a = profile.corner_grip * mu * GRAVITY
-        brake_a = profile.brake_grip * mu * GRAVITY
+        corner_a = profile.corner_grip * mu * GRAVITY_MPS2
+        brake_a = profile.brake_grip * mu * GRAVITY_MPS2
         # a narrower track leaves less room to run wide: the driver dares less of the grip
         # (exactly 1 from E-Track 5's 20 m up; the less skilled, the more he keeps back)
         caution = narrow_track_caution(track.width_m, profile.skill)
@@ -467,8 +465,8 @@ class TrackPlan:
         # (the grip he would dare at most, and the braking he can surely make), looked up
         # ahead; it overrides his pedals only where he is past it (never on E-Track 5 with the
         # default driver: tests/demonstrations/test_any_track_driver.py)
-        limit_corner_a = profile.limit_grip * mu * GRAVITY * caution
-        limit_brake_a = profile.limit_brake * mu * GRAVITY * caution
+        limit_corner_a = profile.limit_grip * mu * GRAVITY_MPS2 * caution
+        limit_brake_a = profile.limit_brake * mu * GRAVITY_MPS2 * caution
         self.limit = braking_profile(tightest, limit_corner_a, limit_brake_a, self.step_m, False)
 
     def _plan_fast_braking(
@@ -680,7 +678,7 @@ class ScriptedDriver:
         bend = self.plan.in_bend(s_m, speed, self.mu)
         most = 0.3 if bend else 0.8
         wheel = abs(math.tan(self.steer * self.steer_lock)) / self.wheelbase
-        used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY))
+        used = min(1.0, speed * speed * wheel / (self.mu * GRAVITY_MPS2))
         return max(0.1, min(most - 2.0 * abs(self.steer), most * math.sqrt(1.0 - used * used)))
 
     def _straight_braking(self, s_m: float, speed: float) -> bool:
@@ -691,7 +689,7 @@ class ScriptedDriver:
     def _fast_bend(self, speed: float, s_m: float) -> bool:
         """In a bend of the line taken with over ``FAST_BEND_GRIP`` of the grip used sideways."""
         k = abs(self.plan.curvature_at(s_m))
-        return k > BEND_CURVATURE and speed * speed * k > FAST_BEND_GRIP * self.mu * GRAVITY
+        return k > BEND_CURVATURE and speed * speed * k > FAST_BEND_GRIP * self.mu * GRAVITY_MPS2
 
     def _pedals(self, seen: dict[str, float], now: float, danger: bool, sliding: bool) -> None:
         """Set the accelerator and brake for this tick (held, noisy, quantised; hard braking

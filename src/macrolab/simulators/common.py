@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.tracks import DEFAULT_SECTION, Track
-from macrolab.units import TICK_S
+from macrolab.units import GRAVITY_MPS2, TICK_S
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +123,6 @@ def resolve_max_time_s(max_time_s: Any, section_length_m: float) -> float:
 REFERENCE_HALF_WIDTH_M = 10.0
 REFERENCE_CORNER_RADIUS_M = 100.0
 REFERENCE_MU = 1.2
-GRAVITY_MPS2 = 9.81
 
 
 def corner_speed_mps(mu: float, radius_m: float) -> float:

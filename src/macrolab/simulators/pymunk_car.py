@@ -48,9 +48,8 @@ from macrolab.simulators import common
 from macrolab.simulators.base import DrivingEnv, with_noise
 from macrolab.simulators.track_driving.car import CarParameters
 from macrolab.tracks import Track, kernels
-from macrolab.units import TICK_S
+from macrolab.units import GRAVITY_MPS2, TICK_S
 
-GRAVITY_MPS2 = 9.81
 CAR_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
 #: Below this wheel speed (m/s) the slip angle uses this speed, so a car at rest stays defined.

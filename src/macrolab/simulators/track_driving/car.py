@@ -23,8 +23,7 @@ import numpy as np
 
 from macrolab.errors import ConfigError
 from macrolab.simulators.common import check_car_numbers, parameters_from_config
-
-GRAVITY = 9.81
+from macrolab.units import GRAVITY_MPS2
 
 # Layout of the float64 car array used by the compiled step (CAR_* = column index).
 CAR_MASS = 0
@@ -170,7 +169,7 @@ def drive_surplus_n(car: CarParameters, speed_mps: float) -> float:
     resistance: ``min(max_drive_force_n, power_w / v) - drag v^2 - rolling`` (N); below 1 m/s
     the drive force is the low-speed cap."""
     drag = 0.5 * car.air_density_kgpm3 * car.drag_area_m2
-    rolling = car.rolling_coefficient * car.mass_kg * GRAVITY
+    rolling = car.rolling_coefficient * car.mass_kg * GRAVITY_MPS2
     drive = min(car.max_drive_force_n, car.power_w / max(speed_mps, 1.0))
     return drive - drag * speed_mps * speed_mps - rolling
 
@@ -186,7 +185,7 @@ def top_speed_mps(car: CarParameters) -> float:
 
 def cornering_speed_mps(car: CarParameters, radius_m: float) -> float:
     """Steady-state speed limit of a bend of ``radius_m`` on the flat: sqrt(mu g R)."""
-    return math.sqrt(car.mu * GRAVITY * radius_m)
+    return math.sqrt(car.mu * GRAVITY_MPS2 * radius_m)
 
 
 def grip_limited_speeds(
@@ -201,8 +200,8 @@ def grip_limited_speeds(
     top = top_speed_mps(car)
     curvature = np.abs(np.asarray(curvature_1pm, dtype=np.float64))
     with np.errstate(divide="ignore"):
-        speeds = np.minimum(np.sqrt(car.mu * GRAVITY / curvature), top)
-    grip = car.mu * GRAVITY
+        speeds = np.minimum(np.sqrt(car.mu * GRAVITY_MPS2 / curvature), top)
+    grip = car.mu * GRAVITY_MPS2
     step = float(step_m)
     speeds[0] = min(speeds[0], max(float(start_speed_mps), 0.0))
     for i in range(1, len(speeds)):

@@ -111,11 +111,10 @@ from macrolab.simulators.track_driving.car import (
     CAR_TYRE_C,
     CAR_TYRE_E,
     CAR_YAW_INERTIA,
-    GRAVITY,
 )
 from macrolab.tracks import kernels
 from macrolab.tracks.geometry import Track
-from macrolab.units import TICK_S
+from macrolab.units import GRAVITY_MPS2, TICK_S
 
 announce()  # one line on stderr if this process compiles a kernel
 
@@ -279,7 +278,7 @@ def _integrate(
     wheelbase = lf + lr
     height = car[CAR_CG_HEIGHT]
     mu = car[CAR_MU]
-    rolling = car[CAR_ROLLING] * mass * GRAVITY
+    rolling = car[CAR_ROLLING] * mass * GRAVITY_MPS2
     if on_grass:
         mu *= car[CAR_OFF_TRACK_GRIP]
         rolling *= car[CAR_OFF_TRACK_ROLLING]
@@ -309,8 +308,8 @@ def _integrate(
             sin_d = math.sin(delta)
         # axle loads with longitudinal load transfer
         transfer = mass * long_accel * height / wheelbase
-        load_front = max(mass * GRAVITY * lr / wheelbase - transfer, 0.0)
-        load_rear = max(mass * GRAVITY * lf / wheelbase + transfer, 0.0)
+        load_front = max(mass * GRAVITY_MPS2 * lr / wheelbase - transfer, 0.0)
+        load_rear = max(mass * GRAVITY_MPS2 * lf / wheelbase + transfer, 0.0)
         grip_front = mu * load_front
         grip_rear = mu * car[CAR_REAR_GRIP_RATIO] * load_rear
         # longitudinal tyre forces; resisting ones act only while rolling forward (no reverse)
