@@ -86,8 +86,10 @@ def pbd_library(cfg, out: Path, k: int = 40):
 
 
 def composed_node(group: str, option: str) -> dict:
-    root = Path(__file__).resolve().parents[1] / "src" / "macrolab" / "conf"
-    return OmegaConf.to_container(OmegaConf.load(root / group / f"{option}.yaml"))
+    """One config group's node as the main job composes it (its schema's defaults included)."""
+    with initialize_config_module(config_module="macrolab.conf", version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"{group}={option}"])
+    return OmegaConf.to_container(cfg[group], resolve=True)
 
 
 def composed(overrides: list[str]):
