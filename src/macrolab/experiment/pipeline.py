@@ -703,6 +703,16 @@ def tracked_training(
     return result, tracker.run_id if tracker is not None else None
 
 
+def training_cost(result: Any) -> dict[str, float]:
+    """What training cost, for the main job's and ``macrolab-train``'s runs alike: its wall
+    seconds (resumed parts included), ticks per second, and ticks simulated."""
+    return {
+        "train/wall_s": float(result.whole_wall_s),
+        "train/ticks_per_s": float(result.ticks_per_s),
+        "train/ticks": float(result.curves.ticks.sum()),
+    }
+
+
 def log_training(tracker: tr.JobTracker, result: Any, env: Any, library_path: Path) -> None:
     """A training run's greedy evaluation (``eval/*``), files and policy model into its MLflow
     run (``macrolab-train``; its curves come from the MLflow callback)."""
@@ -712,9 +722,7 @@ def log_training(tracker: tr.JobTracker, result: Any, env: Any, library_path: Pa
             tr.EVAL_COMPLETED: float(final.completed),
             tr.EVAL_SECTION_TIME: float(final.section_time_s) if final.completed else None,
             "eval/decisions": float(final.decisions),
-            "train/wall_s": float(result.whole_wall_s),
-            "train/ticks_per_s": float(result.ticks_per_s),
-            "train/ticks": float(result.curves.ticks.sum()),
+            **training_cost(result),
         },
         missing={tr.EVAL_SECTION_TIME: "the greedy run did not finish the section"},
     )
@@ -969,8 +977,7 @@ def evaluate_job(job: Job, demo: Demonstration, macros: Macros, trained: Trained
         if len(curve) else math.nan,
         "train/guided_episodes": float(result.guided.sum()),
         "train/exploring_start_episodes": float(result.exploring.sum()),
-        "train/wall_s": float(result.whole_wall_s),
-        "train/ticks_per_s": float(result.ticks_per_s),
+        **training_cost(result),
     })  # fmt: skip
     if final.completed:
         metrics[tr.EVAL_SECTION_TIME] = float(final.section_time_s)
