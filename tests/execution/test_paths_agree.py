@@ -341,7 +341,8 @@ def test_a_plugin_subclass_that_overrides_behaviour_runs_on_the_generic_path(scr
         run(zero_reward, {"name": "monte_carlo"}, path="compiled")
 
 
-def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
+@pytest.mark.parametrize("exploring_starts", [0.0, 0.4], ids=["from-the-line", "exploring"])
+def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path, exploring_starts):
     import os
     import signal
 
@@ -352,7 +353,7 @@ def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
                      learner={"name": "monte_carlo", "epsilon_start": 0.4},
                      training={"episodes": 20, "eval_every": 10, "checkpoint_every": 10,
                                "max_episode_s": 30.0, "progress": False, "block_episodes": 4,
-                               **training},
+                               "exploring_starts": exploring_starts, **training},
                      library=driving_library(), seed=5, out_dir=tmp_path / name)  # fmt: skip
 
     whole = run("whole")
@@ -365,7 +366,8 @@ def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
         train(simulator=SIMULATOR, discretiser=DISCRETISER, reward=REWARD,
               learner={"name": "monte_carlo", "epsilon_start": 0.4},
               training={"episodes": 20, "eval_every": 10, "checkpoint_every": 10,
-                        "max_episode_s": 30.0, "progress": False, "block_episodes": 4},
+                        "max_episode_s": 30.0, "progress": False, "block_episodes": 4,
+                        "exploring_starts": exploring_starts},
               library=driving_library(), seed=5, out_dir=tmp_path / "cut",
               callbacks=[interrupt])  # fmt: skip
     assert caught.value.episode == 8  # the end of the block in which Ctrl-C arrived
@@ -373,6 +375,8 @@ def test_compiled_path_ctrl_c_then_resume_equals_uninterrupted(tmp_path):
     assert resumed.path_used == "compiled"
     np.testing.assert_array_equal(whole.q, resumed.q)
     np.testing.assert_array_equal(whole.curves.ret, resumed.curves.ret)
+    np.testing.assert_array_equal(whole.exploring, resumed.exploring)
+    assert whole.exploring.any() == (exploring_starts > 0)
     assert whole.final.summary() == resumed.final.summary()
 
 
