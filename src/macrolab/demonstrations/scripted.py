@@ -294,6 +294,13 @@ ZONE_BRAKE_SHARE = 0.7
 #: such drop on the default list of experiment=tracks (alpine-2's 46 -> 13 m/s, 33), so that
 #: those tracks plan and drive as before; street-1's is 62 -> 16, spring's 56 -> 16
 FAST_DROP_MPS = 36.0
+#: On a *very fast* track, one where the car reaches more than this somewhere, every approach
+#: that starts above ``FAST_BRAKING_MPS`` is braked that way, as on a demanding track (a
+#: heuristic of ours: the ovals' 61 to 68 m/s straights and forza's 68, where braking 0.1 to 0.6
+#: at 50 to 54 m/s with the wheel a step or two off centre spun the car). Chosen above the
+#: fastest the car reaches on the default list of experiment=tracks (g-track-2's 56.8 m/s,
+#: from ``reachable_speed``), so that those tracks plan and drive as before
+VERY_FAST_MPS = 60.0
 
 
 def reachable_speed(speed: np.ndarray, step_m: float, car: CarParameters) -> np.ndarray:
@@ -333,7 +340,8 @@ def _runs(mask: np.ndarray) -> list[list[int]]:
 def fast_braking_zones(reach: np.ndarray, demanding: bool = False) -> np.ndarray:
     """The points of the braking zones (where ``reach``, the reachable speed, falls) whose
     speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end; with
-    ``demanding`` (``TrackPlan.demanding``), every zone that starts above ``FAST_BRAKING_MPS``."""
+    ``demanding`` (``TrackPlan.demanding`` or ``TrackPlan.very_fast``), every zone that starts
+    above ``FAST_BRAKING_MPS``."""
     n = len(reach)
     zones = np.zeros(n, bool)
     for run in _runs(np.roll(reach, -1) < reach - 1e-9):
@@ -474,13 +482,17 @@ class TrackPlan:
     ) -> None:
         """On an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s
         into the R16) he brakes lightly while fast, and so earlier (``FAST_BRAKING_MPS``);
-        how fast the car gets there takes the car (its power and drag). On a track without
-        such an approach (the default list), or without the car, the plan is left as it is."""
+        how fast the car gets there takes the car (its power and drag). A track where the car
+        reaches over ``VERY_FAST_MPS`` is ``very_fast``: every approach from above
+        ``FAST_BRAKING_MPS`` is such a zone there. On a track without such an approach (the
+        default list), or without the car, the plan is left as it is."""
         self.fast_braking = np.zeros(len(self.speed), bool)
+        self.very_fast = False
         if car is None:
             return
         reach = reachable_speed(self.speed, self.step_m, car)
-        zones = fast_braking_zones(reach, self.demanding)
+        self.very_fast = float(np.max(reach)) > VERY_FAST_MPS
+        zones = fast_braking_zones(reach, self.demanding or self.very_fast)
         if zones.any():
             fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
             lighter = braking_profile(tightest, corner_a, brake_a, self.step_m, circle, fast=fast)
