@@ -301,6 +301,13 @@ FAST_DROP_MPS = 36.0
 #: fastest the car reaches on the default list of experiment=tracks (g-track-2's 56.8 m/s,
 #: from ``reachable_speed``), so that those tracks plan and drive as before
 VERY_FAST_MPS = 60.0
+#: On a demanding or very fast track, above ``FAST_BRAKING_MPS``, the driver corrects his wheel
+#: early once it is more than this share of a step off what he wants (elsewhere
+#: ``0.02 + 0.5 / (5 + speed)``, 1.5 steps at 47 m/s). A heuristic of ours, the one value tried:
+#: that fast one step (0.02) asks 0.4 of the grip (0.5 at 47 m/s, 0.7 at 55; kinematic), and
+#: ole-road-1's race 2 (10 x 2) held 0.04 for a second where he wanted 0.057 and ran wide off
+#: an R300 at 47 m/s; it also kept forza's straights (53 m/s) from weaving
+FAST_STEER_SLACK_STEPS = 0.6
 
 
 def reachable_speed(speed: np.ndarray, step_m: float, car: CarParameters) -> np.ndarray:
@@ -668,7 +675,10 @@ class ScriptedDriver:
         sliding = speed > 8.0 and abs(seen["yaw_rate"] - expected_yaw) > 0.12
         danger = danger or sliding
         # how far off the wheel may be before the driver corrects early: less at speed
-        off_line = abs(wanted_steer - self.steer) > 0.02 + 0.5 / (5.0 + speed)
+        slack = 0.02 + 0.5 / (5.0 + speed)
+        if (self.plan.demanding or self.plan.very_fast) and speed > FAST_BRAKING_MPS:
+            slack = min(slack, FAST_STEER_SLACK_STEPS * p.steer_step)  # see the constant
+        off_line = abs(wanted_steer - self.steer) > slack
 
         since_steer = now - self.last_steer_change_ms
         if now >= self.next_steer_ms or ((danger or off_line) and since_steer >= p.hold_min_ms):
