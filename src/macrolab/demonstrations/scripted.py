@@ -294,6 +294,20 @@ ZONE_BRAKE_SHARE = 0.7
 #: such drop on the default list of experiment=tracks (alpine-2's 46 -> 13 m/s, 33), so that
 #: those tracks plan and drive as before; street-1's is 62 -> 16, spring's 56 -> 16
 FAST_DROP_MPS = 36.0
+#: On a *very fast* track, one where the car reaches more than this somewhere, every approach
+#: that starts above ``FAST_BRAKING_MPS`` is braked that way, as on a demanding track (a
+#: heuristic of ours: the ovals' 61 to 68 m/s straights and forza's 68, where braking 0.1 to 0.6
+#: at 50 to 54 m/s with the wheel a step or two off centre spun the car). Chosen above the
+#: fastest the car reaches on the default list of experiment=tracks (g-track-2's 56.8 m/s,
+#: from ``reachable_speed``), so that those tracks plan and drive as before
+VERY_FAST_MPS = 60.0
+#: On a demanding or very fast track, above ``FAST_BRAKING_MPS``, the driver corrects his wheel
+#: early once it is more than this share of a step off what he wants (elsewhere
+#: ``0.02 + 0.5 / (5 + speed)``, 1.5 steps at 47 m/s). A heuristic of ours, the one value tried:
+#: that fast one step (0.02) asks 0.4 of the grip (0.5 at 47 m/s, 0.7 at 55; kinematic), and
+#: ole-road-1's race 2 (10 x 2) held 0.04 for a second where he wanted 0.057 and ran wide off
+#: an R300 at 47 m/s; it also kept forza's straights (53 m/s) from weaving
+FAST_STEER_SLACK_STEPS = 0.6
 
 
 def reachable_speed(speed: np.ndarray, step_m: float, car: CarParameters) -> np.ndarray:
@@ -333,7 +347,8 @@ def _runs(mask: np.ndarray) -> list[list[int]]:
 def fast_braking_zones(reach: np.ndarray, demanding: bool = False) -> np.ndarray:
     """The points of the braking zones (where ``reach``, the reachable speed, falls) whose
     speed falls by more than ``FAST_DROP_MPS`` from the zone's start to its end; with
-    ``demanding`` (``TrackPlan.demanding``), every zone that starts above ``FAST_BRAKING_MPS``."""
+    ``demanding`` (``TrackPlan.demanding`` or ``TrackPlan.very_fast``), every zone that starts
+    above ``FAST_BRAKING_MPS``."""
     n = len(reach)
     zones = np.zeros(n, bool)
     for run in _runs(np.roll(reach, -1) < reach - 1e-9):
@@ -474,13 +489,17 @@ class TrackPlan:
     ) -> None:
         """On an approach where he brakes from high speed far down (street-1's 62 -> 16 m/s
         into the R16) he brakes lightly while fast, and so earlier (``FAST_BRAKING_MPS``);
-        how fast the car gets there takes the car (its power and drag). On a track without
-        such an approach (the default list), or without the car, the plan is left as it is."""
+        how fast the car gets there takes the car (its power and drag). A track where the car
+        reaches over ``VERY_FAST_MPS`` is ``very_fast``: every approach from above
+        ``FAST_BRAKING_MPS`` is such a zone there. On a track without such an approach (the
+        default list), or without the car, the plan is left as it is."""
         self.fast_braking = np.zeros(len(self.speed), bool)
+        self.very_fast = False
         if car is None:
             return
         reach = reachable_speed(self.speed, self.step_m, car)
-        zones = fast_braking_zones(reach, self.demanding)
+        self.very_fast = float(np.max(reach)) > VERY_FAST_MPS
+        zones = fast_braking_zones(reach, self.demanding or self.very_fast)
         if zones.any():
             fast = (FAST_BRAKING_MPS, FAST_BRAKE_SHARE, ZONE_BRAKE_SHARE)
             lighter = braking_profile(tightest, corner_a, brake_a, self.step_m, circle, fast=fast)
@@ -656,7 +675,10 @@ class ScriptedDriver:
         sliding = speed > 8.0 and abs(seen["yaw_rate"] - expected_yaw) > 0.12
         danger = danger or sliding
         # how far off the wheel may be before the driver corrects early: less at speed
-        off_line = abs(wanted_steer - self.steer) > 0.02 + 0.5 / (5.0 + speed)
+        slack = 0.02 + 0.5 / (5.0 + speed)
+        if (self.plan.demanding or self.plan.very_fast) and speed > FAST_BRAKING_MPS:
+            slack = min(slack, FAST_STEER_SLACK_STEPS * p.steer_step)  # see the constant
+        off_line = abs(wanted_steer - self.steer) > slack
 
         since_steer = now - self.last_steer_change_ms
         if now >= self.next_steer_ms or ((danger or off_line) and since_steer >= p.hold_min_ms):
