@@ -64,10 +64,15 @@ def positive_int(cfg: Mapping[str, Any], key: str, *, where: str = "") -> int:
     return value
 
 
+def is_number(value: Any) -> bool:
+    """An int or a float, not a bool (``True`` is an int to Python, never a number here)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def non_negative_number(cfg: Mapping[str, Any], key: str, *, where: str = "") -> float:
     """The value at ``key`` as a float >= 0."""
     value = _get(cfg, key, where)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+    if not is_number(value) or not value >= 0:
         raise ConfigError(f"{_name(where, key)} must be a number >= 0, got {value!r}")
     return float(value)
 
@@ -75,7 +80,7 @@ def non_negative_number(cfg: Mapping[str, Any], key: str, *, where: str = "") ->
 def positive_number(cfg: Mapping[str, Any], key: str, *, where: str = "") -> float:
     """The value at ``key`` as a float > 0."""
     value = _get(cfg, key, where)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+    if not is_number(value) or not value > 0:
         raise ConfigError(f"{_name(where, key)} must be a number > 0, got {value!r}")
     return float(value)
 

@@ -11,7 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from macrolab.config import check_training_resources, positive_int, positive_number, require_keys
+from macrolab.config import (
+    check_training_resources,
+    is_number,
+    positive_int,
+    positive_number,
+    require_keys,
+)
 from macrolab.errors import ConfigError
 
 PATHS = ("auto", "compiled", "generic")
@@ -105,7 +111,7 @@ class TrainingSettings:
         positive_number(values, "max_episode_s", where="training")
         for key in ("guide_share", "exploring_starts"):
             share = values[key]
-            if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
+            if not is_number(share) or not 0 <= share <= 1:
                 raise ConfigError(f"training.{key} must be a number in [0, 1], got {share!r}")
             values[key] = float(share)
         if not isinstance(values["keep_checkpoint"], bool):

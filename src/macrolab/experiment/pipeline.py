@@ -45,6 +45,7 @@ from macrolab.config import (
     EvaluationSchema,
     MainSchema,
     TrainSchema,
+    is_number,
     positive_int,
     positive_number,
     require_keys,
@@ -275,7 +276,7 @@ def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float], list[float
     if (
         isinstance(paces, str | Mapping)
         or not paces
-        or not all(isinstance(p, int | float) and not isinstance(p, bool) and p > 0 for p in paces)
+        or not all(is_number(p) and p > 0 for p in paces)
     ):
         raise ConfigError(
             "evaluation.beam_search.ghost_mps must be a positive speed in m/s or a list of "
@@ -286,7 +287,7 @@ def beam_settings(beam: Mapping[str, Any]) -> tuple[int, list[float], list[float
         isinstance(cell, str | Mapping)
         or not hasattr(cell, "__len__")
         or len(cell) != 3
-        or not all(isinstance(c, int | float) and not isinstance(c, bool) and c > 0 for c in cell)
+        or not all(is_number(c) and c > 0 for c in cell)
     ):
         raise ConfigError(
             "evaluation.beam_search.cell must be null or three positive sizes [progress m, "

@@ -37,6 +37,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from macrolab.config import is_number
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.simulators import common, noise
 from macrolab.tracks import Track, load_track
@@ -107,9 +108,7 @@ class StartPose:
         if isinstance(value, StartPose):
             return value
         names = [f.name for f in fields(cls)]
-        numbers = isinstance(value, Mapping) and all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in value.values()
-        )
+        numbers = isinstance(value, Mapping) and all(is_number(v) for v in value.values())
         if not numbers or "progress_m" not in value or any(k not in names for k in value):
             raise ConfigError(
                 f"reset options {START_POSE_OPTION!r} must map progress_m (and optionally "

@@ -20,6 +20,7 @@ from typing import Any, TypeVar
 import numpy as np
 from gymnasium import spaces
 
+from macrolab.config import is_number
 from macrolab.errors import ConfigError, MacrolabError
 from macrolab.tracks import DEFAULT_SECTION, Track
 from macrolab.units import GRAVITY_MPS2, TICK_S
@@ -258,7 +259,7 @@ def check_car_numbers(parameters: Any, may_be_zero: Sequence[str] = ()) -> None:
     for the fields in ``may_be_zero``) and ``substeps`` is whole: the checks both cars share."""
     for item in fields(parameters):
         value = getattr(parameters, item.name)
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not is_number(value):
             raise ConfigError(f"simulator.car.{item.name} must be a number, got {value!r}")
         allow_zero = item.name in may_be_zero
         if not (value >= 0 if allow_zero else value > 0) or not math.isfinite(value):

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from macrolab.config import is_number
 from macrolab.errors import ConfigError
 from macrolab.simulators import common
 from macrolab.simulators.base import DrivingEnv, StartPose, with_noise
@@ -30,10 +31,6 @@ from macrolab.tracks import Track
 DEFAULT_CAR = CarParameters()
 
 MAX_YAW_RATE = 50.0  # rad/s: observation bound, far beyond any spin
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 class TrackDrivingEnv(DrivingEnv):
@@ -103,9 +100,9 @@ class TrackDrivingEnv(DrivingEnv):
         self._set_track_section(track, section, start_m, end_m, laps, max_time_s)
         self.car = CarParameters.from_config(car)
         self.off_track_margin_m = float(off_track_margin_m)
-        if stall_s is not None and not (_is_number(stall_s) and stall_s > 0):
+        if stall_s is not None and not (is_number(stall_s) and stall_s > 0):
             raise ConfigError(f"simulator.stall_s must be null or > 0 s, got {stall_s!r}")
-        if not (_is_number(stall_speed_mps) and stall_speed_mps >= 0):
+        if not (is_number(stall_speed_mps) and stall_speed_mps >= 0):
             raise ConfigError(f"simulator.stall_speed_mps must be >= 0, got {stall_speed_mps!r}")
         self.stall_s = None if stall_s is None else float(stall_s)
         self.stall_speed_mps = float(stall_speed_mps)
