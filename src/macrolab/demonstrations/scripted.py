@@ -253,23 +253,11 @@ def pedal_braking_plan(
         bend |= speed * speed * k > FAST_BEND_GRIP * fast_mu * GRAVITY_MPS2
     cap = np.where(bend, BEND_BRAKE_MAX / STRAIGHT_BRAKE_MAX, 1.0)
     pedal = braking_profile(tightest, corner_a, brake_a, step_m, True, cap)
-    lower = pedal < speed
     out, changed = speed.copy(), np.zeros(len(speed), bool)
-    if not lower.any():
-        return out, changed
-    # each run of points where the pedals' plan is lower (a closed loop: a run may wrap)
-    n = len(speed)
-    start = int(np.argmin(lower)) if not lower.all() else 0
-    order = (np.arange(n) + start) % n
-    run: list[int] = []
-    for i in [*order.tolist(), -1]:
-        if i >= 0 and lower[i]:
-            run.append(i)
-            continue
-        if run and float(np.max(speed[run] - pedal[run])) > gap:
+    for run in _runs(pedal < speed):  # each run of points where the pedals' plan is lower
+        if float(np.max(speed[run] - pedal[run])) > gap:
             out[run] = pedal[run]
             changed[run] = True
-        run = []
     return out, changed
 
 
